@@ -1,0 +1,1 @@
+"""CLI commands (being built; see the issue tracker)."""

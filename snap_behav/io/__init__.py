@@ -1,0 +1,1 @@
+"""Reading and writing the project's tables and output files safely."""

@@ -1,0 +1,149 @@
+"""The trajectories and trials tables: schema checks, Parquet read/write through temp files.
+
+``X.parquet`` holds the samples (one row per sample); its trials table is ``X.trials.parquet``.
+Schemas: ``data/schemas/trajectories.schema.json`` and ``trials.schema.json``. Table-level
+metadata (cleaning steps, seeds, provenance) travels in the Parquet schema under ``snap_behav``.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from snap_behav.errors import SchemaError
+from snap_behav.io.safe import atomic_path
+from snap_behav.resources import resource_dir
+
+KEY = ("study", "layout", "task", "source", "subject", "trial")
+META_KEY = b"snap_behav"
+
+
+@lru_cache(maxsize=None)
+def load_schema(name: str) -> dict[str, Any]:
+    """Load ``data/schemas/{name}.schema.json``."""
+    return json.loads((resource_dir("schemas") / f"{name}.schema.json").read_text())
+
+
+def _coerce(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
+    try:
+        if dtype == "string":
+            if col.isna().any():
+                row = int(np.flatnonzero(col.isna().to_numpy())[0])
+                raise SchemaError("expected a text value, found a missing value",
+                                  source=source, item=f"row {row}", field=name)
+            return col.astype(str)
+        if dtype == "int64":
+            vals = pd.to_numeric(col, errors="raise")
+            if not np.all(np.isfinite(vals)) or not np.all(np.asarray(vals) == np.round(vals)):
+                bad = ~(np.isfinite(vals) & (np.asarray(vals) == np.round(vals)))
+                row = int(np.flatnonzero(np.asarray(bad))[0])
+                raise SchemaError(f"expected an integer, got {col.iloc[row]!r}",
+                                  source=source, item=f"row {row}", field=name)
+            return vals.astype(np.int64)
+        if dtype == "float64":
+            return pd.to_numeric(col, errors="raise").astype(np.float64)
+        if dtype == "bool":
+            if col.dtype == bool:
+                return col
+            ok = col.isin([True, False, 0, 1])
+            if not ok.all():
+                row = int(np.flatnonzero(~ok.to_numpy())[0])
+                raise SchemaError(f"expected true/false, got {col.iloc[row]!r}",
+                                  source=source, item=f"row {row}", field=name)
+            return col.astype(bool)
+    except (ValueError, TypeError) as exc:
+        raise SchemaError(f"expected {dtype}: {exc}", source=source, field=name) from None
+    raise SchemaError(f"schema names unknown dtype {dtype!r}", source=source, field=name)
+
+
+def check_table(df: pd.DataFrame, kind: str = "trajectories", source: str = "<table>",
+                sort: bool = True) -> pd.DataFrame:
+    """Check ``df`` against the ``kind`` schema and return it with canonical dtypes and order.
+
+    Required columns must be present; known optional columns are coerced; other columns are kept
+    (after the schema's columns). Rows are sorted by the key (and ``t`` for trajectories).
+    """
+    schema = load_schema(kind)
+    cols = schema["x-columns"]
+    missing = [c for c, spec in cols.items() if spec.get("required") and c not in df.columns]
+    if missing:
+        raise SchemaError(f"missing required column(s) {missing}; columns present: "
+                          f"{list(df.columns)}", source=source, field=missing[0])
+    out = {}
+    for c, spec in cols.items():
+        if c in df.columns:
+            out[c] = _coerce(df[c].reset_index(drop=True), spec["dtype"], source, c)
+    for c in df.columns:
+        if c not in cols:
+            out[c] = df[c].reset_index(drop=True)
+    table = pd.DataFrame(out)
+    if sort:
+        order = [c for c in schema["x-order"] if c in table.columns]
+        table = table.sort_values(order, kind="mergesort").reset_index(drop=True)
+    return table
+
+
+def trials_path(path: str | Path) -> Path:
+    """``X.parquet`` -> ``X.trials.parquet``."""
+    path = Path(path)
+    stem = path.name[: -len(".parquet")] if path.name.endswith(".parquet") else path.name
+    return path.with_name(f"{stem}.trials.parquet")
+
+
+def write_table(df: pd.DataFrame, path: str | Path, metadata: dict[str, Any] | None = None) -> Path:
+    """Write one DataFrame as Parquet atomically, with JSON ``metadata`` in the file schema."""
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[META_KEY] = json.dumps(metadata or {}, sort_keys=True, default=str).encode()
+    table = table.replace_schema_metadata(meta)
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+    return Path(path)
+
+
+def read_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """Read a Parquet table and its ``snap_behav`` metadata."""
+    path = Path(path)
+    if not path.exists():
+        raise SchemaError("file not found", source=path)
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise SchemaError(f"not a readable Parquet file: {exc}", source=path) from None
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    meta = json.loads(raw) if raw else {}
+    return table.to_pandas(), meta
+
+
+def write_trajectories(samples: pd.DataFrame, path: str | Path, trials: pd.DataFrame | None = None,
+                       metadata: dict[str, Any] | None = None) -> Path:
+    """Check and write a trajectories table (and its trials table beside it)."""
+    samples = check_table(samples, "trajectories", source=str(path))
+    if trials is not None:
+        trials = check_table(trials, "trials", source=str(trials_path(path)))
+    write_table(samples, path, metadata)
+    if trials is not None:
+        write_table(trials, trials_path(path), metadata)
+    return Path(path)
+
+
+def read_trajectories(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict[str, Any]]:
+    """Read a trajectories table, its trials table if present, and the table metadata."""
+    df, meta = read_table(path)
+    df = check_table(df, "trajectories", source=str(path), sort=False)
+    tp = trials_path(path)
+    trials = check_table(read_table(tp)[0], "trials", source=str(tp), sort=False) if tp.exists() else None
+    return df, trials, meta
+
+
+def trials_from_samples(samples: pd.DataFrame) -> pd.DataFrame:
+    """The minimal trials table (keys + synthetic) of a trajectories table."""
+    return (samples.groupby(list(KEY), sort=True, observed=True)["synthetic"].any()
+            .reset_index())

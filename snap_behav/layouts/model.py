@@ -1,0 +1,148 @@
+"""The floorplan model: walkable area, doors, named points and regions, in metres.
+
+A :class:`Layout` is immutable. Its ``walkable`` polygon (with holes for obstacles) covers every
+place a person could stand when all doors are open; each :class:`Door` is a footprint polygon inside
+that area. A closed door is a wall: :attr:`Layout.free_area` is the walkable area minus the
+footprints of the closed doors. Changing a door's state returns a new layout.
+
+World frame (DESIGN.md): x east, y north, metres, origin at the plan's lower-left.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any
+
+import shapely
+from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from snap_behav.errors import LayoutError
+
+
+def _frozen(mapping: Mapping | None) -> Mapping:
+    return MappingProxyType(dict(mapping or {}))
+
+
+@dataclass(frozen=True)
+class Door:
+    """A named door: a footprint polygon inside the walkable area and its state.
+
+    Parameters
+    ----------
+    name
+        Identifier used by tasks (``doors_closed`` / ``doors_opened``).
+    geometry
+        Footprint polygon of the doorway, in metres.
+    is_open
+        Whether people can pass. A closed door is a wall.
+    """
+
+    name: str
+    geometry: Polygon
+    is_open: bool = True
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        c = self.geometry.centroid
+        return (float(c.x), float(c.y))
+
+
+@dataclass(frozen=True)
+class Layout:
+    """An immutable floorplan in metres.
+
+    Parameters
+    ----------
+    name
+        Layout id (``fourroom``, ``deepmind``, ...).
+    walkable
+        Walkable area with all doors open (holes are obstacles).
+    doors
+        Named doors, footprints inside ``walkable``.
+    points
+        Named points (starts, goals), ``name -> (x, y)``.
+    regions
+        Optional named regions (rooms).
+    metadata
+        Provenance, licence, ``approximation`` flag, units, georeference, ...
+    """
+
+    name: str
+    walkable: Polygon | MultiPolygon
+    doors: tuple[Door, ...] = ()
+    points: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    regions: Mapping[str, Polygon] = field(default_factory=dict)
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "doors", tuple(self.doors))
+        object.__setattr__(
+            self, "points", _frozen({k: (float(v[0]), float(v[1])) for k, v in self.points.items()})
+        )
+        object.__setattr__(self, "regions", _frozen(self.regions))
+        object.__setattr__(self, "metadata", _frozen(self.metadata))
+        names = [d.name for d in self.doors]
+        if len(set(names)) != len(names):
+            raise LayoutError(f"door names must be unique, got {names}", source=self.name)
+
+    # --- geometry ---------------------------------------------------------------------------
+    @property
+    def free_area(self) -> BaseGeometry:
+        """Walkable area minus closed doors: where an agent may be."""
+        closed = [d.geometry for d in self.doors if not d.is_open]
+        if not closed:
+            return self.walkable
+        return self.walkable.difference(shapely.union_all(closed))
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the walkable area (all doors included)."""
+        return tuple(float(b) for b in self.walkable.bounds)  # type: ignore[return-value]
+
+    @property
+    def size(self) -> tuple[float, float]:
+        xmin, ymin, xmax, ymax = self.bounds
+        return (xmax - xmin, ymax - ymin)
+
+    @property
+    def approximation(self) -> bool:
+        """True for a labelled stand-in (e.g. the shipped FEP plan)."""
+        return bool(self.metadata.get("approximation", False))
+
+    def is_free(self, x: float, y: float) -> bool:
+        """Whether the point lies in the free area (closed doors are walls)."""
+        return bool(self.free_area.covers(Point(x, y)))
+
+    # --- doors ------------------------------------------------------------------------------
+    def door(self, name: str) -> Door:
+        for d in self.doors:
+            if d.name == name:
+                return d
+        raise LayoutError(
+            f"unknown door '{name}'; this layout has {[d.name for d in self.doors]}",
+            source=self.name,
+        )
+
+    def with_doors(self, **states: bool) -> Layout:
+        """Return a copy with the named doors set open (True) or closed (False)."""
+        for n in states:
+            self.door(n)
+        doors = tuple(
+            replace(d, is_open=bool(states[d.name])) if d.name in states else d for d in self.doors
+        )
+        return replace(self, doors=doors)
+
+    def with_metadata(self, **items: Any) -> Layout:
+        meta = dict(self.metadata)
+        meta.update(items)
+        return replace(self, metadata=meta)
+
+    def point(self, name: str) -> tuple[float, float]:
+        if name not in self.points:
+            raise LayoutError(
+                f"unknown point '{name}'; this layout names {sorted(self.points)}", source=self.name
+            )
+        return self.points[name]

@@ -1,0 +1,1 @@
+"""Figures. Every plot function takes an optional ``ax``, returns the Axes and never shows."""

@@ -1,0 +1,133 @@
+"""Occupancy grids: rasterising a layout, cell <-> world conversion, state indexing.
+
+Rasterising rule: a cell is free when its **centre** lies in the layout's free area (closed doors
+are walls); ``shapely.contains_xy`` tests all centres at once. Cells are ``cell_size`` metres square
+(default 1 m, DESIGN.md), indexed ``(row, col)`` with row 0 at the **bottom** (south); cell
+``(r, c)`` spans ``x in [x0 + c*s, x0 + (c+1)*s)``, ``y in [y0 + r*s, y0 + (r+1)*s)``.
+
+Free cells are also the agent's *states* (paper 3.1): state ``i`` is the ``i``-th free cell in
+row-major order (:attr:`GridMap.free_cells`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import shapely
+
+from snap_behav.layouts.model import Layout
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """A boolean occupancy grid in the world frame.
+
+    Parameters
+    ----------
+    free
+        ``(rows, cols)`` bool array, True where walkable; row 0 is the bottom row.
+    cell_size
+        Cell edge in metres.
+    origin
+        World coordinates of the lower-left corner of cell (0, 0).
+    """
+
+    free: np.ndarray
+    cell_size: float = 1.0
+    origin: tuple[float, float] = (0.0, 0.0)
+    name: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        arr = np.ascontiguousarray(self.free, dtype=bool)
+        arr.setflags(write=False)
+        object.__setattr__(self, "free", arr)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.free.shape  # type: ignore[return-value]
+
+    @property
+    def n_free(self) -> int:
+        return int(self.free.sum())
+
+    # --- frames -----------------------------------------------------------------------------
+    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
+        """World points ``(..., 2)`` -> integer cells ``(..., 2)`` as (row, col). Not clipped."""
+        xy = np.asarray(xy, dtype=float)
+        col = np.floor((xy[..., 0] - self.origin[0]) / self.cell_size).astype(np.int64)
+        row = np.floor((xy[..., 1] - self.origin[1]) / self.cell_size).astype(np.int64)
+        return np.stack([row, col], axis=-1)
+
+    def cell_to_world(self, rc: np.ndarray) -> np.ndarray:
+        """Cells ``(..., 2)`` as (row, col) -> world coordinates of their centres ``(..., 2)``."""
+        rc = np.asarray(rc)
+        x = self.origin[0] + (rc[..., 1] + 0.5) * self.cell_size
+        y = self.origin[1] + (rc[..., 0] + 0.5) * self.cell_size
+        return np.stack([x, y], axis=-1)
+
+    def in_bounds(self, rc: np.ndarray) -> np.ndarray:
+        rc = np.asarray(rc)
+        return (rc[..., 0] >= 0) & (rc[..., 0] < self.shape[0]) & (rc[..., 1] >= 0) & (
+            rc[..., 1] < self.shape[1]
+        )
+
+    def is_free_xy(self, xy: np.ndarray) -> np.ndarray:
+        """Vectorised: is the cell under each world point free? (outside the grid -> False)."""
+        rc = self.world_to_cell(xy)
+        ok = self.in_bounds(rc)
+        out = np.zeros(ok.shape, dtype=bool)
+        out[ok] = self.free[rc[..., 0][ok], rc[..., 1][ok]]
+        return out
+
+    # --- states -----------------------------------------------------------------------------
+    @cached_property
+    def free_cells(self) -> np.ndarray:
+        """``(n_free, 2)`` (row, col) of the free cells, row-major: state ``i`` is row ``i``."""
+        return np.argwhere(self.free)
+
+    @cached_property
+    def state_index(self) -> np.ndarray:
+        """``(rows, cols)`` int array: state id of each free cell, -1 for walls."""
+        idx = np.full(self.shape, -1, dtype=np.int64)
+        idx[self.free] = np.arange(self.n_free)
+        return idx
+
+    def state_of_xy(self, xy: np.ndarray) -> np.ndarray:
+        """State id under each world point (-1 where not free)."""
+        rc = self.world_to_cell(xy)
+        ok = self.in_bounds(rc)
+        out = np.full(ok.shape, -1, dtype=np.int64)
+        out[ok] = self.state_index[rc[..., 0][ok], rc[..., 1][ok]]
+        return out
+
+    def xy_of_state(self, s: np.ndarray) -> np.ndarray:
+        """World centre of each state id."""
+        return self.cell_to_world(self.free_cells[np.asarray(s)])
+
+
+def rasterize(layout: Layout, cell_size: float = 1.0) -> GridMap:
+    """Rasterise ``layout`` (its free area: closed doors are walls) into a :class:`GridMap`.
+
+    The grid covers the plan's ``metadata["extent"]`` when given (ASCII maps: the whole drawing,
+    outer walls included) or else the walkable bounds; its origin is the world origin (or the
+    plan's lower-left snapped to the cell size if that lies below 0).
+    """
+    xmin, ymin, xmax, ymax = layout.walkable.bounds
+    if "extent" in layout.metadata:  # the plan's full drawn extent, outer walls included
+        ex = layout.metadata["extent"]
+        xmin, ymin, xmax, ymax = min(xmin, ex[0]), min(ymin, ex[1]), max(xmax, ex[2]), max(ymax, ex[3])
+    x0 = math.floor(xmin / cell_size) * cell_size
+    y0 = math.floor(ymin / cell_size) * cell_size
+    x0, y0 = min(x0, 0.0), min(y0, 0.0)
+    cols = int(math.ceil((xmax - x0) / cell_size - 1e-9))
+    rows = int(math.ceil((ymax - y0) / cell_size - 1e-9))
+    xs = x0 + (np.arange(cols) + 0.5) * cell_size
+    ys = y0 + (np.arange(rows) + 0.5) * cell_size
+    gx, gy = np.meshgrid(xs, ys)
+    area = layout.free_area
+    shapely.prepare(area)
+    free = shapely.contains_xy(area, gx, gy)
+    return GridMap(free, cell_size, (x0, y0), name=layout.name)
