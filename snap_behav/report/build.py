@@ -1,0 +1,90 @@
+"""Assemble a :class:`~snap_behav.report.content.Report` from an analysis output folder.
+
+The analysis (``snap_behav.analysis.run_analysis``) writes ``tables/*.csv`` and
+``figures/*.png``; this module gives them titles and adds what a reader must be told in words:
+that the human side is SYNTHETIC where it is, that a plan is a stand-in where the layout says
+``approximation``, the parameter values used and the caveats.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from snap_behav.layouts.model import Layout
+from snap_behav.report.content import (
+    STAND_IN_PLAN,
+    SYNTHETIC_HUMANS,
+    Report,
+    collect_figures,
+    collect_tables,
+)
+from snap_behav.report.html import write_html
+from snap_behav.report.manifest import Manifest
+from snap_behav.report.pdf import write_pdf
+
+#: Caveats every comparison report carries (paper section 5 and DESIGN "The paper's numbers").
+STANDARD_CAVEATS = (
+    "The paper's numbers are shown beside ours, never replaced by them; no parameter was fitted "
+    "to the paper's human columns.",
+    "The paper leaves gamma, tau, the reward-prediction-error threshold, the BVC parameters and "
+    "the walking speed unstated: the values used are listed under Methods (agent speed 1.0 m/s).",
+    "The paper's 64.28% human shortcut rate is 9/14, not a share of its 27 participants; it is "
+    "shown for reference only.",
+    "A* overlap counts the share of a path's length within the stated tolerance of the smoothed "
+    "A* path on the task's test-time layout; the paper does not state its tolerance.",
+)
+
+
+def synthetic_warnings(human_synthetic: bool, layouts: Iterable[Layout]) -> tuple[str, ...]:
+    """The warnings shown at the top of a report, in words.
+
+    Parameters
+    ----------
+    human_synthetic
+        True when any human trajectory carries ``synthetic = true``.
+    layouts
+        The layouts compared; each with ``approximation`` set gets a stand-in warning.
+    """
+    out = []
+    if human_synthetic:
+        out.append(SYNTHETIC_HUMANS)
+    for lay in layouts:
+        if lay.approximation:
+            out.append(STAND_IN_PLAN.format(name=lay.name.upper() if len(lay.name) <= 4
+                                            else lay.name))
+    return tuple(out)
+
+
+def build_report(
+    *,
+    title: str,
+    manifest: Manifest,
+    analysis_dir: str | Path,
+    layouts: Sequence[Layout],
+    human_synthetic: bool,
+    methods: Sequence[tuple[str, dict[str, Any]]] = (),
+    summary: Sequence[str] = (),
+    caveats: Sequence[str] = (),
+) -> Report:
+    """Collect the analysis's tables and figures under ``analysis_dir`` into a :class:`Report`."""
+    analysis_dir = Path(analysis_dir)
+    tables = collect_tables(analysis_dir / "tables")
+    figures = collect_figures(analysis_dir / "figures")
+    return Report(
+        title=title,
+        manifest=manifest,
+        summary=tuple(summary),
+        warnings=synthetic_warnings(human_synthetic, layouts),
+        methods=tuple(methods),
+        tables=tables,
+        figures=figures,
+        caveats=tuple(caveats) + STANDARD_CAVEATS,
+    )
+
+
+def write_report(report: Report, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``report.html`` and ``report.pdf`` into ``out_dir``; returns both paths."""
+    out_dir = Path(out_dir)
+    return write_html(report, out_dir / "report.html"), write_pdf(report, out_dir / "report.pdf")

@@ -1,0 +1,217 @@
+"""The PDF report: the same :class:`~snap_behav.report.content.Report` as the HTML, drawn with
+matplotlib's ``PdfPages`` (no system dependencies).
+
+Pages, in order: title page (warnings, summary, data provenance), methods, one or more pages per
+table, one page per figure, caveats. Text flows down A4 portrait pages and wraps; long tables
+continue on the next page with their header repeated. The PDF's ``CreationDate`` and ``ModDate`` are
+the manifest's fixed time, so the same inputs give the same bytes.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.image as mpimg  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
+
+from snap_behav import __version__  # noqa: E402
+from snap_behav.io.safe import atomic_path  # noqa: E402
+from snap_behav.report.content import Report, ReportTable, format_cell  # noqa: E402
+
+PAGE = (8.27, 11.69)          # A4 portrait, inches
+MARGIN = 0.6                  # inches
+WARN_COLOUR = "#d62728"
+
+
+class _PageFlow:
+    """Writes headings, paragraphs, tables and images down pages, opening new pages as needed."""
+
+    def __init__(self, pdf: PdfPages, footer: str) -> None:
+        self.pdf = pdf
+        self.footer = footer
+        self.fig = None
+        self.y = 0.0          # cursor, inches from the bottom
+        self.pages = 0
+
+    # -- page handling -------------------------------------------------------------------------
+    def new_page(self) -> None:
+        self.finish_page()
+        self.fig = plt.figure(figsize=PAGE)
+        self.pages += 1
+        self.y = PAGE[1] - MARGIN
+        self.fig.text(0.5, MARGIN / 2 / PAGE[1], f"{self.footer} · page {self.pages}",
+                      ha="center", va="center", fontsize=7, color="#666")
+
+    def finish_page(self) -> None:
+        if self.fig is not None:
+            self.pdf.savefig(self.fig)
+            plt.close(self.fig)
+            self.fig = None
+
+    def need(self, height: float) -> None:
+        """Open a new page unless ``height`` inches fit above the bottom margin."""
+        if self.fig is None or self.y - height < MARGIN:
+            self.new_page()
+
+    # -- content -------------------------------------------------------------------------------
+    def text(self, text: str, *, size: float = 9.0, bold: bool = False, colour: str = "#222",
+             indent: float = 0.0, gap: float = 0.06, box: str | None = None) -> None:
+        pad = 0.08 if box else 0.0
+        width_in = PAGE[0] - 2 * MARGIN - indent - 2 * pad
+        chars = max(20, int(width_in * 72 / (size * (0.62 if bold else 0.55))))
+        lines = []
+        for para in str(text).splitlines() or [""]:
+            lines.extend(textwrap.wrap(para, chars, break_long_words=True) or [""])
+        line_h = size * 1.45 / 72
+        if box:
+            block = len(lines) * line_h + 2 * pad
+            self.need(block)
+            self.fig.patches.append(plt.Rectangle(
+                ((MARGIN + indent) / PAGE[0], (self.y - block) / PAGE[1]),
+                (PAGE[0] - 2 * MARGIN - indent) / PAGE[0], block / PAGE[1],
+                transform=self.fig.transFigure, facecolor="#fff3cd", edgecolor=box, lw=1.2,
+                figure=self.fig))
+            self.y -= pad
+        for line in lines:
+            self.need(line_h)
+            self.fig.text((MARGIN + indent + pad) / PAGE[0], self.y / PAGE[1], line, fontsize=size,
+                          fontweight="bold" if bold else "normal", color=colour, va="top",
+                          ha="left")
+            self.y -= line_h
+        self.y -= gap + pad
+
+    def heading(self, text: str, level: int = 1) -> None:
+        size = {0: 17, 1: 13, 2: 10.5}[level]
+        self.need(size * 3.5 / 72)
+        self.y -= 0.08 if level else 0
+        self.text(text, size=size, bold=True, colour="#1f4e79" if level else "#111", gap=0.08)
+
+    def table(self, title: str, columns: Sequence[str], rows: Sequence[Sequence[str]],
+              caption: str = "", size: float = 7.0) -> None:
+        """A table drawn as text cells; continues on new pages with the header repeated."""
+        columns = [str(c) for c in columns]
+        rows = [[str(v) for v in r] for r in rows]
+        widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
+        widths = [min(w, 48) for w in widths]
+        avail = PAGE[0] - 2 * MARGIN
+        char_w = size * 0.6 / 72
+        scale = min(1.0, avail / max(sum(w + 2 for w in widths) * char_w, 1e-9))
+        size = size * scale if scale < 1 else size
+        char_w = size * 0.6 / 72
+        col_w = [(w + 2) * char_w for w in widths]
+        row_h = size * 1.7 / 72
+        self.heading(title, 2)
+        part = 0
+        i = 0
+        while i < len(rows) or (part == 0 and not rows):
+            self.need(row_h * 3)
+            if part:
+                self.text(f"{title} (continued)", size=8, colour="#555")
+            n_fit = max(1, int((self.y - MARGIN) / row_h) - 1)
+            chunk = rows[i:i + n_fit]
+            self._row(columns, col_w, row_h, size, header=True)
+            for r in chunk:
+                self._row(r, col_w, row_h, size)
+            i += len(chunk)
+            part += 1
+            if not rows:
+                break
+        if caption:
+            self.y -= 0.05
+            self.text(caption, size=7.5, colour="#444")
+        self.y -= 0.1
+
+    def _row(self, cells, col_w, row_h, size, header=False) -> None:
+        x = MARGIN
+        if header:
+            self.fig.patches.append(plt.Rectangle(
+                (MARGIN / PAGE[0], (self.y - row_h) / PAGE[1]), sum(col_w) / PAGE[0],
+                row_h / PAGE[1], transform=self.fig.transFigure, facecolor="#eef3f8",
+                edgecolor="none", figure=self.fig))
+        for c, w in zip(cells, col_w, strict=False):
+            limit = max(3, int(w / (size * 0.6 / 72)) - 1)
+            s = c if len(c) <= limit else c[: limit - 1] + "…"
+            self.fig.text((x + 0.04) / PAGE[0], (self.y - row_h / 2) / PAGE[1], s,
+                          fontsize=size, va="center", ha="left",
+                          fontweight="bold" if header else "normal", family="DejaVu Sans")
+            x += w
+        self.fig.lines.append(plt.Line2D(
+            [MARGIN / PAGE[0], x / PAGE[0]], [(self.y - row_h) / PAGE[1]] * 2,
+            transform=self.fig.transFigure, color="#ccc", lw=0.5, figure=self.fig))
+        self.y -= row_h
+
+    def image(self, path: Path, title: str, caption: str) -> None:
+        """One figure on its own page, scaled to fit below its title."""
+        self.new_page()
+        self.heading(title, 2)
+        img = mpimg.imread(str(path))
+        h_px, w_px = img.shape[:2]
+        avail_w = PAGE[0] - 2 * MARGIN
+        avail_h = self.y - MARGIN - 0.9
+        w = avail_w
+        h = w * h_px / w_px
+        if h > avail_h:
+            h = avail_h
+            w = h * w_px / h_px
+        left = MARGIN + (avail_w - w) / 2
+        ax = self.fig.add_axes((left / PAGE[0], (self.y - h) / PAGE[1], w / PAGE[0], h / PAGE[1]))
+        ax.imshow(img, interpolation="lanczos")
+        ax.set_axis_off()
+        self.y -= h + 0.15
+        if caption:
+            self.text(caption, size=8, colour="#333")
+
+
+def table_rows(table: ReportTable) -> list[list[str]]:
+    """The cells of a :class:`ReportTable` as text, as the HTML shows them."""
+    return [[format_cell(v) for v in row] for row in table.frame.itertuples(index=False)]
+
+
+def write_pdf(report: Report, path: str | Path) -> Path:
+    """Write ``report`` as a PDF (see module docstring) atomically; returns the path."""
+    manifest = report.manifest
+    meta = {"Title": report.title, "Creator": f"snap-behav {__version__}",
+            "CreationDate": manifest.created, "ModDate": manifest.created}
+    with atomic_path(path) as tmp, PdfPages(tmp, metadata=meta) as pdf:
+        flow = _PageFlow(pdf, f"{report.title} · snap-behav {manifest.version}")
+        flow.new_page()
+        flow.heading(report.title, 0)
+        flow.text(f"snap-behav {manifest.version} · report time {manifest.created.isoformat()} "
+                  f"(fixed) · command: {manifest.command}", size=8, colour="#555")
+        for w in report.warnings:
+            flow.text(w, size=9.5, bold=True, colour=WARN_COLOUR, box=WARN_COLOUR, gap=0.12)
+        for line in report.summary:
+            flow.text(f"• {line}", size=9, indent=0.1)
+        flow.heading("1. Data provenance")
+        flow.table("Inputs", ["role", "file", "sha256", "synthetic", "note"],
+                   [[r.role, r.path or "(generated)", (r.sha256 or "–")[:16],
+                     "SYNTHETIC" if r.synthetic else "no", r.note] for r in report.inputs],
+                   "Full hashes and every parameter: manifest.json beside this file.")
+        flow.heading("2. Methods")
+        for name, params in report.methods:
+            flow.table(name, ["parameter", "value"], [[k, str(v)] for k, v in params.items()])
+        flow.new_page()
+        flow.heading("3. Results")
+        for t in report.results_tables:
+            flow.table(t.title, list(t.frame.columns), table_rows(t), t.caption)
+        if not report.results_tables:
+            flow.text("No result tables were produced.")
+        flow.heading("4. Statistics")
+        for t in report.statistics_tables:
+            flow.table(t.title, list(t.frame.columns), table_rows(t), t.caption)
+        if not report.statistics_tables:
+            flow.text("No statistics were produced.")
+        for f in report.figures:
+            flow.image(f.path, f"5. Figure: {f.title}", f.caption)
+        flow.new_page()
+        flow.heading("6. Caveats")
+        for c in report.caveats:
+            flow.text(f"• {c}", size=9, indent=0.1)
+        flow.finish_page()
+    return Path(path)
