@@ -1,1 +1,141 @@
-"""CLI commands (being built; see the issue tracker)."""
+"""``snap-behav compare`` and ``snap-behav reproduce``: the comparisons users run.
+
+Both call :mod:`snap_behav.report.pipeline` (notebooks call the same functions) and print the
+output folder and the wall time at the end.
+"""
+
+from __future__ import annotations
+
+import logging
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+from snap_behav.cli.app import app
+from snap_behav.errors import UsageError
+
+COMPARE_HELP = (
+    "Compare humans with SNAP agents on one layout: tables, figures, HTML + PDF report.\n\n"
+    "Writes OUT/tables/, OUT/figures/, OUT/trials.parquet, OUT/report.html, OUT/report.pdf and "
+    "OUT/manifest.json; OUT appears only when everything is written (an interrupted run leaves "
+    "nothing)."
+)
+COMPARE_EPILOG = (
+    "Examples:\n\n"
+    "snap-behav compare --layout deepmind --humans people.parquet --out results/\n\n"
+    "snap-behav compare -l deepmind --humans people.parquet --agents agents.parquet "
+    "--tasks T1,T3 --out results/\n\n"
+    "snap-behav compare -l plans/mall/ --humans 'logs/*.csv' --mapping unity --n-agents 50 "
+    "--seed 7 --out results/"
+)
+REPRODUCE_HELP = (
+    "Reproduce the SNAP paper's behavioural study end to end (Tables 2-3, rates, figures).\n\n"
+    "The human side of --study paper is SYNTHETIC (the shipped cohorts) and the FEP plan a "
+    "stand-in; the report says so on its first page. --study magellan compares the real MAGELLAN "
+    "participants with SNAP agents started where each seek trip started, and with the shortest "
+    "street path. Prints its wall time at the end."
+)
+REPRODUCE_EPILOG = (
+    "Examples:\n\n"
+    "snap-behav reproduce --out out/demo\n\n"
+    "snap-behav reproduce --n-agents 20 --quiet --out out/quick\n\n"
+    "snap-behav reproduce --study magellan --out out/magellan"
+)
+
+
+def _command_line() -> str:
+    return "snap-behav " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _quiet_logging(quiet: bool) -> None:
+    logging.getLogger("snap_behav").setLevel(logging.WARNING if quiet else logging.INFO)
+
+
+def _expand(paths: list[str]) -> list[Path]:
+    """Expand shell-style globs the shell left alone (quoted ``'logs/*.csv'``)."""
+    out: list[Path] = []
+    for p in paths:
+        if any(c in p for c in "*?["):
+            matches = sorted(Path().glob(p)) if not Path(p).is_absolute() else sorted(
+                Path("/").glob(p.lstrip("/")))
+            if not matches:
+                raise UsageError(f"no file matches {p}")
+            out.extend(matches)
+        else:
+            out.append(Path(p))
+    return out
+
+
+@app.command("compare", help=COMPARE_HELP, epilog=COMPARE_EPILOG)
+def compare_command(
+    layout: str = typer.Option(..., "--layout", "-l",
+                               help="shipped layout name, layout file or folder"),
+    humans: list[str] = typer.Option(..., "--humans",
+                                     help="human trajectories table(s) (.parquet), or raw logs "
+                                          "with --mapping; repeat or quote a glob"),
+    out: Path = typer.Option(..., "--out", "-o", help="output folder (replaced when complete)"),
+    agents: list[str] | None = typer.Option(None, "--agents",
+                                            help="agent trajectories table(s); simulated when "
+                                                 "absent"),
+    n_agents: int = typer.Option(100, "--n-agents", min=1,
+                                 help="SNAP agents to simulate, each running every task once "
+                                      "(paper section 5: 100)"),
+    tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (default: "
+                                                            "all the layout's tasks)"),
+    seed: int = typer.Option(0, "--seed", help="seed of the agents and the bootstrap"),
+    mapping: str | None = typer.Option(None, "--mapping",
+                                       help="column mapping (file or preset, e.g. unity) to "
+                                            "import raw human logs"),
+    on_error: str = typer.Option("raise", "--on-error",
+                                 help="raw-log import: raise (stop at the first bad row) or "
+                                      "quarantine"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+) -> None:
+    """Compare humans with SNAP agents on one layout (see ``COMPARE_HELP``)."""
+    from snap_behav.report.pipeline import compare
+
+    _quiet_logging(quiet)
+    if on_error not in ("raise", "quarantine"):
+        raise UsageError(f"--on-error must be raise or quarantine, got {on_error!r}")
+    res = compare(layout, _expand(humans), out, agents=_expand(agents) if agents else None,
+                  n_agents=n_agents, tasks=tasks, seed=seed, mapping=mapping, on_error=on_error,
+                  quiet=quiet, command=_command_line())
+    typer.echo(f"wrote {res.out}/ ({len(res.files)} files): report.html, report.pdf, "
+               f"manifest.json, tables/, figures/")
+    typer.echo(f"wall time {res.seconds:.1f} s")
+
+
+@app.command("reproduce", help=REPRODUCE_HELP, epilog=REPRODUCE_EPILOG)
+def reproduce_command(
+    out: Path = typer.Option(Path("out/reproduce"), "--out", "-o", help="output folder"),
+    study: str = typer.Option("paper", "--study",
+                              help="paper: the behavioural study on deepmind + fep with the "
+                                   "shipped SYNTHETIC cohorts; magellan: the real MAGELLAN "
+                                   "participants"),
+    n_agents: int = typer.Option(100, "--n-agents", min=1,
+                                 help="SNAP agents per task (paper section 5: 100)"),
+    tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (default: "
+                                                            "T1-T5)"),
+    seed: int = typer.Option(0, "--seed", help="seed of the agents and the bootstrap"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+) -> None:
+    """Reproduce the paper's behavioural study (see ``REPRODUCE_HELP``)."""
+    from snap_behav.report import pipeline
+
+    _quiet_logging(quiet)
+    t0 = time.perf_counter()
+    if study == "paper":
+        res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
+                                 command=_command_line())
+        typer.echo("the human side is SYNTHETIC (shipped cohorts); the FEP plan is a stand-in")
+    elif study == "magellan":
+        res = pipeline.reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks,
+                                          quiet=quiet, command=_command_line())
+        typer.echo("the human side is the real MAGELLAN participants")
+    else:
+        raise UsageError(f"--study must be paper or magellan, got {study!r}")
+    typer.echo(f"wrote {res.out}/report.html, report.pdf, tables/, figures/, manifest.json")
+    typer.echo(f"wall time {time.perf_counter() - t0:.1f} s")

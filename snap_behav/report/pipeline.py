@@ -1,0 +1,508 @@
+"""``compare`` and ``reproduce``: humans + SNAP agents -> analysis -> tables, figures, report.
+
+This module sits above humans, analysis and agent (like the CLI), so it may import them all; the
+CLI commands ``snap-behav compare`` / ``reproduce`` and the notebooks call it. It orchestrates
+only: loading is the humans package's, simulation the agent package's, every metric, table and
+figure the analysis package's (:func:`snap_behav.analysis.run_analysis`, the same call
+``snap-behav analyze`` makes).
+
+Everything is written into a temporary folder beside ``out`` that is renamed onto ``out`` only
+when complete (:func:`snap_behav.io.safe.atomic_dir`): an interrupted run leaves no ``out``.
+
+Output layout::
+
+    out/tables/            Table 2, Table 3, rates, statistics (CSV, Markdown, LaTeX)
+    out/figures/           trajectory figures and distributions (PNG, SVG, PDF)
+    out/trials.parquet     per-trial metrics (the analysis's)
+    out/trajectories/      the agents' trajectories table when simulated here (and imported
+                           humans when raw logs were given)
+    out/report.html        self-contained report; out/report.pdf the same content
+    out/manifest.json      version, seeds, parameters, input sha256, synthetic flags, fixed time
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from snap_behav.catalog import Venue, load_venue
+from snap_behav.errors import InputError, UsageError
+from snap_behav.io.safe import atomic_dir
+from snap_behav.io.tables import read_trajectories, write_trajectories
+from snap_behav.layouts.tasks import Task
+from snap_behav.report.build import build_report, write_report
+from snap_behav.report.manifest import InputRecord, Manifest, sha256_file
+
+log = logging.getLogger(__name__)
+
+#: Agents per task in the paper's behavioural study (SNAP paper, section 5: 100 episodes per task).
+PAPER_N_AGENTS = 100
+#: The layouts of the paper's behavioural study (section 5).
+PAPER_LAYOUTS = ("deepmind", "fep")
+
+AnalysisFn = Callable[..., Any]
+SimulateFn = Callable[..., tuple[pd.DataFrame, pd.DataFrame | None]]
+
+
+@dataclass(frozen=True)
+class Side:
+    """One side of a comparison (humans or agents) as loaded: samples, trials, provenance."""
+
+    samples: pd.DataFrame
+    trials: pd.DataFrame | None
+    inputs: tuple[InputRecord, ...]
+    parameters: dict[str, Any] = field(default_factory=dict)
+    seeds: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """What a :func:`compare` / :func:`reproduce` run wrote."""
+
+    out: Path
+    files: tuple[Path, ...]
+    manifest: dict[str, Any]
+    seconds: float
+
+
+class _Progress:
+    """A tqdm bar over the named steps of a run (silent with ``quiet``)."""
+
+    def __init__(self, steps: Sequence[str], quiet: bool) -> None:
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=len(steps), disable=quiet, unit="step", leave=False,
+                        bar_format="{desc:<34} {bar} {n_fmt}/{total_fmt} [{elapsed}]")
+
+    def step(self, name: str) -> None:
+        self.bar.set_description_str(name)
+        log.info(name)
+
+    def done(self) -> None:
+        self.bar.update(1)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+# --------------------------------------------------------------------------------------------
+def read_side(paths: Sequence[str | Path], role: str) -> Side:
+    """Read one or more trajectories tables (``X.parquet`` with optional ``X.trials.parquet``)."""
+    if not paths:
+        raise UsageError(f"no {role} file given")
+    samples, trials, inputs, seeds = [], [], [], {}
+    for p in paths:
+        p = Path(p)
+        if not p.exists():
+            raise UsageError(f"{role} file not found: {p}")
+        if p.suffix.lower() != ".parquet":
+            raise InputError("expected a trajectories table (.parquet); for raw logs pass a "
+                             "column mapping with --mapping", source=p)
+        s, t, meta = read_trajectories(p)
+        samples.append(s)
+        if t is not None:
+            trials.append(t)
+        synthetic = bool(s["synthetic"].any()) if len(s) else False
+        note = f"{s[['subject']].drop_duplicates().shape[0]} subjects, {len(s)} samples"
+        if "seed" in meta:
+            seeds[f"{role}:{p.name}"] = int(meta["seed"])
+            note += f", generated with seed {meta['seed']}"
+        inputs.append(InputRecord.from_file(role, p, synthetic=synthetic, note=note))
+    return Side(pd.concat(samples, ignore_index=True),
+                pd.concat(trials, ignore_index=True) if trials else None,
+                tuple(inputs), seeds=seeds)
+
+
+def import_side(paths: Sequence[str | Path], venue: Venue, mapping: str | Path,
+                on_error: str = "raise") -> Side:
+    """Import raw logs through the humans importer (a column mapping) into a trajectories table."""
+    from snap_behav.humans import import_logs
+
+    result = import_logs([str(p) for p in paths], layout=venue, mapping=mapping,
+                         on_error=on_error)
+    samples, trials = _samples_trials(result)
+    inputs = [InputRecord.from_file("humans (raw log)", p, note=f"imported with mapping {mapping}")
+              for p in paths]
+    mp = Path(str(mapping))
+    if mp.exists():
+        inputs.append(InputRecord.from_file("column mapping", mp))
+    return Side(samples, trials, tuple(inputs), parameters={"mapping": str(mapping),
+                                                            "on_error": on_error})
+
+
+def _samples_trials(result: Any) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """Accept ``(samples, trials)``, an object with ``.samples``/``.trials``, or a DataFrame."""
+    if isinstance(result, pd.DataFrame):
+        return result, None
+    if isinstance(result, tuple):
+        return result[0], (result[1] if len(result) > 1 else None)
+    return result.samples, getattr(result, "trials", None)
+
+
+def _for_venue(side: Side, venue: Venue, tasks: Sequence[Task], role: str) -> Side:
+    """The part of ``side`` on ``venue``'s layout and the selected tasks; refuse an empty one."""
+    s = side.samples
+    layouts = sorted(s["layout"].unique().tolist())
+    keep = s["layout"] == venue.name
+    if not keep.any():
+        raise UsageError(f"the {role} table holds no trajectories on layout '{venue.name}'; "
+                         f"its layouts are {layouts}")
+    ids = [t.id for t in tasks]
+    keep &= s["task"].isin(ids)
+    if not keep.any():
+        raise UsageError(f"the {role} table holds no trajectories for tasks {ids} on layout "
+                         f"'{venue.name}'; its tasks are {sorted(s['task'].unique().tolist())}")
+    trials = side.trials
+    if trials is not None:
+        trials = trials[(trials["layout"] == venue.name) & trials["task"].isin(ids)]
+    return dataclasses.replace(side, samples=s[keep].reset_index(drop=True), trials=trials)
+
+
+# --------------------------------------------------------------------------------------------
+# Agents
+# --------------------------------------------------------------------------------------------
+def _default_simulate() -> SimulateFn:
+    try:
+        from snap_behav.agent import simulate_agents
+    except ImportError as exc:  # pragma: no cover - the agent package ships with snap-behav
+        raise UsageError(f"the SNAP agent is not available ({exc}); pass --agents FILE") from None
+    return simulate_agents
+
+
+def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int, out_dir: Path,
+                  simulate: SimulateFn | None = None, config: Any = None,
+                  like: pd.DataFrame | None = None) -> Side:
+    """Simulate ``n_agents`` SNAP agents on ``tasks`` and write their table into ``out_dir``."""
+    if n_agents < 1:
+        raise UsageError(f"--n-agents must be at least 1, got {n_agents}")
+    fn = simulate or _default_simulate()
+    kwargs: dict[str, Any] = {"config": config}
+    if like is not None:
+        kwargs["like"] = like
+    samples, trials = fn(venue, tuple(tasks), n_agents, seed, **kwargs)
+    path = out_dir / "trajectories" / f"agents-{venue.name}.parquet"
+    params = _config_dict(config) if config is not None else _config_dict(_default_config())
+    write_trajectories(samples, path, trials, metadata={"seed": seed, "n_agents": n_agents,
+                                                        "layout": venue.name})
+    rec = InputRecord(f"agents {venue.name}", f"trajectories/{path.name}", sha256_file(path),
+                      False, f"simulated here: {n_agents} SNAP agents x {len(tasks)} tasks, "
+                             f"seed {seed}")
+    return Side(samples, trials, (rec,), parameters=params, seeds={f"agents:{venue.name}": seed})
+
+
+def _default_config() -> Any:
+    try:
+        from snap_behav.agent import AgentConfig
+    except ImportError:
+        return None
+    return AgentConfig()
+
+
+def _config_dict(config: Any) -> dict[str, Any]:
+    if config is None:
+        return {}
+    if dataclasses.is_dataclass(config):
+        return {k: _plain(v) for k, v in dataclasses.asdict(config).items()}
+    if isinstance(config, dict):
+        return {k: _plain(v) for k, v in config.items()}
+    return {"config": repr(config)}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if hasattr(v, "item"):
+        return v.item()
+    if isinstance(v, str | int | float | bool) or v is None:
+        return v
+    return str(v)
+
+
+# --------------------------------------------------------------------------------------------
+# Analysis and report
+# --------------------------------------------------------------------------------------------
+def _default_analysis() -> AnalysisFn:
+    from snap_behav.analysis import run_analysis
+
+    return run_analysis
+
+
+def _analysis_parameters(result: Any) -> dict[str, Any]:
+    for name in ("parameters", "config"):
+        val = getattr(result, name, None)
+        if val is not None:
+            return _config_dict(val)
+    if isinstance(result, dict) and "parameters" in result:
+        return _config_dict(result["parameters"])
+    return {}
+
+
+def layout_inputs(spec: str | Path, venue: Venue) -> list[InputRecord]:
+    """Hash the files a venue was loaded from (a shipped name, a layout file or a folder)."""
+    from snap_behav.catalog import shipped_names
+    from snap_behav.resources import resource_dir
+
+    s = str(spec)
+    path = Path(s)
+    if s in shipped_names() and not path.exists():
+        path = resource_dir("layouts") / s
+    files = sorted(p for p in path.iterdir() if p.is_file()) if path.is_dir() else [path]
+    note = "stand-in plan (approximation)" if venue.layout.approximation else ""
+    return [InputRecord.from_file(f"layout {venue.name}", f, note=note,
+                                  shown_as=_display_path(f)) for f in files if f.exists()]
+
+
+def _display_path(path: str | Path) -> str:
+    """Show shipped files relative to the package data, user files as given."""
+    from snap_behav.resources import resource_dir
+
+    p = Path(path).resolve()
+    for kind in ("layouts", "magellan"):
+        try:
+            root = resource_dir(kind).resolve()
+        except FileNotFoundError:
+            continue
+        if root in p.parents:
+            return f"(shipped) {kind}/{p.relative_to(root)}"
+    return str(path)
+
+
+def _run(
+    *,
+    out: Path,
+    command: str,
+    title: str,
+    venues: Sequence[Venue],
+    layout_records: Sequence[InputRecord],
+    tasks: dict[str, tuple[Task, ...]],
+    humans: Side,
+    agents_for: Callable[[Venue, Path], Side],
+    seed: int,
+    parameters: dict[str, Any],
+    summary_extra: Sequence[str] = (),
+    caveats: Sequence[str] = (),
+    analysis: AnalysisFn | None = None,
+    quiet: bool = False,
+) -> ComparisonResult:
+    t0 = time.perf_counter()
+    steps = [f"agents on {v.name}" for v in venues] + ["analysis", "report", "manifest"]
+    bar = _Progress(steps, quiet)
+    analysis = analysis or _default_analysis()
+    try:
+        with atomic_dir(out) as tmp:
+            agent_sides = []
+            for v in venues:
+                bar.step(f"agents on {v.name}")
+                agent_sides.append(agents_for(v, tmp))
+                bar.done()
+            bar.step("analysis")
+            samples = pd.concat([humans.samples] + [a.samples for a in agent_sides],
+                                ignore_index=True)
+            result = analysis(samples, list(venues), tmp, seed=seed, quiet=True)
+            bar.done()
+
+            bar.step("report")
+            human_synthetic = bool(humans.samples["synthetic"].any())
+            agent_params: dict[str, Any] = {}
+            for a in agent_sides:
+                agent_params.update(a.parameters)
+            seeds = {"seed": seed, **humans.seeds}
+            for a in agent_sides:
+                seeds.update(a.seeds)
+            inputs = (*layout_records, *humans.inputs,
+                      *[r for a in agent_sides for r in a.inputs])
+            analysis_params = _analysis_parameters(result)
+            params = {"run": parameters, "agent": agent_params, "analysis": analysis_params,
+                      "humans": humans.parameters,
+                      "tasks": {k: [t.id for t in ts] for k, ts in tasks.items()}}
+            flags = {"human_synthetic": human_synthetic,
+                     "stand_in_layouts": [v.name for v in venues if v.layout.approximation]}
+            manifest = Manifest(command=command, seeds=seeds, parameters=params,
+                                inputs=tuple(inputs), flags=flags)
+            summary = [*_summary(humans.samples, [a.samples for a in agent_sides], venues),
+                       *summary_extra]
+            methods = [("Run", parameters)]
+            if agent_params:
+                methods.append(("SNAP agent (paper sections 3.1-3.5, 5)", agent_params))
+            if analysis_params:
+                methods.append(("Analysis (metrics and statistics)", analysis_params))
+            if humans.parameters:
+                methods.append(("Human data import", humans.parameters))
+            report = build_report(title=title, manifest=manifest, analysis_dir=tmp,
+                                  layouts=[v.layout for v in venues],
+                                  human_synthetic=human_synthetic, methods=methods,
+                                  summary=summary, caveats=caveats)
+            write_report(report, tmp)
+            bar.done()
+            bar.step("manifest")
+            manifest.write(tmp / "manifest.json")
+            bar.done()
+            files = tuple(sorted(p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file()))
+    finally:
+        bar.close()
+    return ComparisonResult(out, tuple(out / f for f in files), manifest.to_dict(),
+                            time.perf_counter() - t0)
+
+
+def _summary(humans: pd.DataFrame, agents: Sequence[pd.DataFrame],
+             venues: Sequence[Venue]) -> list[str]:
+    lines = []
+    for v in venues:
+        h = humans[humans["layout"] == v.name]
+        a = pd.concat([x[x["layout"] == v.name] for x in agents], ignore_index=True)
+        kind = "synthetic humans" if h["synthetic"].any() else "humans"
+        n_h = h.groupby(["task", "subject", "trial"]).ngroups if len(h) else 0
+        n_a = a.groupby(["task", "subject", "trial"]).ngroups if len(a) else 0
+        lines.append(
+            f"{v.name}: {h['subject'].nunique()} {kind} ({n_h} trials) and "
+            f"{a['subject'].nunique()} SNAP agents ({n_a} trials) on tasks "
+            f"{', '.join(sorted(h['task'].unique()))}"
+            + (" (stand-in plan)" if v.layout.approximation else ""))
+    return lines
+
+
+# --------------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------------
+def compare(
+    layout: str | Path,
+    humans: Sequence[str | Path],
+    out: str | Path,
+    *,
+    agents: Sequence[str | Path] | None = None,
+    n_agents: int = PAPER_N_AGENTS,
+    tasks: str | Sequence[str] | None = None,
+    seed: int = 0,
+    mapping: str | Path | None = None,
+    on_error: str = "raise",
+    agent_config: Any = None,
+    quiet: bool = False,
+    analysis: AnalysisFn | None = None,
+    simulate: SimulateFn | None = None,
+    command: str | None = None,
+) -> ComparisonResult:
+    """Compare humans with SNAP agents on one layout and write tables, figures and the report.
+
+    Parameters
+    ----------
+    layout
+        Shipped layout name, layout file or folder (:func:`snap_behav.catalog.load_venue`).
+    humans
+        Trajectories tables (``.parquet``), or raw logs when ``mapping`` is given.
+    out
+        Output folder (replaced atomically; see module docstring).
+    agents
+        Agent trajectories tables; when None, ``n_agents`` agents are simulated with ``seed``.
+    n_agents
+        Agent instances, each running every task once (paper section 5: 100).
+    tasks
+        Comma-separated task ids (or a list); all the layout's tasks when None.
+    seed
+        Seed of the agents' simulation and of the analysis's bootstrap.
+    mapping, on_error
+        Column mapping and error policy for raw logs (the humans importer's).
+    analysis, simulate
+        Replace :func:`snap_behav.analysis.run_analysis` / the agent's ``simulate_agents``
+        (for tests and experiments; the defaults are the package's).
+    """
+    out = Path(out)
+    venue = load_venue(str(layout))
+    selected = venue.select(list(tasks) if isinstance(tasks, list | tuple) else tasks)
+    if mapping is not None:
+        side = import_side(humans, venue, mapping, on_error)
+    else:
+        side = read_side(humans, "humans")
+    side = _for_venue(side, venue, selected, "humans")
+    if agents:
+        agent_side = _for_venue(read_side(agents, "agents"), venue, selected, "agents")
+
+        def agents_for(v: Venue, tmp: Path) -> Side:
+            return agent_side
+    else:
+        def agents_for(v: Venue, tmp: Path) -> Side:
+            return simulate_side(v, selected, n_agents, seed, tmp, simulate, agent_config)
+
+    params = {"layout": venue.name, "tasks": ",".join(t.id for t in selected), "seed": seed,
+              "n_agents": n_agents if not agents else "from file",
+              "agent speed (m/s)": 1.0}
+    return _run(out=out, command=command or "compare", title=f"Humans vs SNAP agents: {venue.name}",
+                venues=[venue], layout_records=layout_inputs(layout, venue),
+                tasks={venue.name: selected}, humans=side, agents_for=agents_for,
+                seed=seed, parameters=params, analysis=analysis, quiet=quiet)
+
+
+def shipped_cohort(layout: str) -> Path:
+    """Path of the shipped synthetic cohort of ``layout`` (``data/cohorts/synthetic-L.parquet``)."""
+    from snap_behav.resources import resource_dir
+
+    try:
+        root = resource_dir("cohorts")
+    except (KeyError, FileNotFoundError):
+        raise UsageError("the shipped synthetic cohorts (data/cohorts) are not installed") from None
+    path = root / f"synthetic-{layout}.parquet"
+    if not path.exists():
+        raise UsageError(f"no shipped synthetic cohort for layout '{layout}' ({path.name}); run "
+                         f"snap-behav synth-humans --layout {layout} --out FILE")
+    return path
+
+
+def reproduce(
+    out: str | Path,
+    *,
+    n_agents: int = PAPER_N_AGENTS,
+    seed: int = 0,
+    layouts: Sequence[str] = PAPER_LAYOUTS,
+    tasks: str | None = None,
+    quiet: bool = False,
+    analysis: AnalysisFn | None = None,
+    simulate: SimulateFn | None = None,
+    command: str | None = None,
+) -> ComparisonResult:
+    """The paper's behavioural study (section 5) on ``deepmind`` and ``fep``.
+
+    Humans are the shipped SYNTHETIC cohorts (27 participants x 5 tasks); agents are ``n_agents``
+    SNAP agents per task (100 in the paper). Tables 2-3 stand beside the paper's numbers.
+    """
+    venues = [load_venue(name) for name in layouts]
+    selected = {v.name: v.select(tasks) for v in venues}
+    cohort_sides = []
+    for v in venues:
+        side = read_side([shipped_cohort(v.name)], "humans")
+        side = dataclasses.replace(side, inputs=tuple(
+            dataclasses.replace(r, path=_display_path_cohort(r.path)) for r in side.inputs))
+        cohort_sides.append(_for_venue(side, v, selected[v.name], "humans"))
+    humans = Side(pd.concat([s.samples for s in cohort_sides], ignore_index=True),
+                  None, tuple(r for s in cohort_sides for r in s.inputs),
+                  seeds={k: val for s in cohort_sides for k, val in s.seeds.items()})
+
+    def agents_for(v: Venue, tmp: Path) -> Side:
+        return simulate_side(v, selected[v.name], n_agents, seed, tmp, simulate)
+
+    params = {"study": "paper (section 5)", "layouts": ",".join(layouts), "seed": seed,
+              "n_agents per task": n_agents, "agent speed (m/s)": 1.0}
+    summary = ["Reproduces the SNAP paper's behavioural study (section 5): Tables 2-3, the "
+               "detour and shortcut rates and the trajectory figures, beside the paper's numbers."]
+    return _run(out=Path(out), command=command or "reproduce",
+                title="SNAP behavioural study (paper section 5), reproduced",
+                venues=venues,
+                layout_records=[r for n, v in zip(layouts, venues, strict=True)
+                                for r in layout_inputs(n, v)],
+                tasks=selected, humans=humans, agents_for=agents_for, seed=seed,
+                parameters=params, summary_extra=summary, analysis=analysis, quiet=quiet)
+
+
+def _display_path_cohort(path: str | None) -> str | None:
+    if path is None:
+        return None
+    return f"(shipped) data/cohorts/{Path(path).name}"
