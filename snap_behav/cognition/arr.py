@@ -1,0 +1,238 @@
+"""Approximate Reward Representation (paper 3.1.1, Eq. 1-2).
+
+``D[s, s'] = exp(-lambda * d(s, s'))`` with ``d`` the shortest distance (m) seen between ``s`` and
+``s'`` in experience; ``D`` starts as the identity and only grows (Eq. 2). The "optimal" ARR uses
+the true geodesic distance (8-connected grid, metres). Distances come back as
+``d = -ln(D) / lambda`` (:func:`arr_distance`; reading recorded in docs/architecture.md: section
+3.5 writes ``d = D`` but ``D`` is a similarity).
+
+Two implementations share one query interface (``value``, ``distance``, ``sums``, ``n_states``):
+
+- :class:`ARR`, the incremental ARR learnt from replay buffers: a dense ``n x n`` array for small
+  grids, a sparse matrix of the pairs seen for large ones (pairs never seen are 0 = infinitely far);
+- :class:`OptimalARR`, computed lazily from Dijkstra distance fields (one per queried state,
+  cached), so that large grids never need ``n x n``. :func:`optimal_arr` gives the dense matrix.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from snap_behav.spatial.grid import GridMap
+from snap_behav.spatial.paths import grid_adjacency
+
+__all__ = [
+    "ARR",
+    "ARR_LAMBDA",
+    "OptimalARR",
+    "arr_distance",
+    "arr_mse",
+    "optimal_arr",
+]
+
+#: lambda of Eq. 1 (paper 3.1.1: "lambda is a constant (lambda = 0.1)"), per metre.
+ARR_LAMBDA = 0.1
+#: Largest state count kept as a dense ``n x n`` array by :class:`ARR` (about 290 MB of float64).
+ARR_DENSE_LIMIT = 6000
+
+
+def arr_distance(D: np.ndarray | float, lam: float = ARR_LAMBDA) -> np.ndarray:
+    """Distance (m) encoded by ARR values: ``d = -ln(D) / lambda`` (inverse of Eq. 1).
+
+    ``D = 0`` (never experienced) gives ``inf``; ``D = 1`` gives 0.
+    """
+    D = np.asarray(D, dtype=float)
+    with np.errstate(divide="ignore"):
+        return -np.log(D) / lam
+
+
+def arr_mse(D: np.ndarray, D_opt: np.ndarray) -> float:
+    """Mean squared difference between an ARR and the optimal ARR over all state pairs (Fig. 5)."""
+    D = np.asarray(D.toarray() if sp.issparse(D) else D, dtype=float)
+    D_opt = np.asarray(D_opt, dtype=float)
+    if D.shape != D_opt.shape:
+        raise ValueError(f"arr_mse: shapes differ, {D.shape} vs {D_opt.shape}")
+    return float(np.mean((D - D_opt) ** 2))
+
+
+def _as_states(s: int | Sequence[int] | np.ndarray) -> np.ndarray:
+    return np.atleast_1d(np.asarray(s, dtype=np.int64))
+
+
+class ARR:
+    """Incremental ARR learnt from replay buffers (Eq. 1-2; Algorithm 1, line 21).
+
+    Parameters
+    ----------
+    n_states
+        Number of states (free cells).
+    lam
+        lambda of Eq. 1 (0.1, paper 3.1.1).
+    dense
+        Keep a dense ``n x n`` array (default: when ``n_states <= ARR_DENSE_LIMIT``); otherwise a
+        sparse matrix of the pairs seen.
+    """
+
+    def __init__(self, n_states: int, lam: float = ARR_LAMBDA, dense: bool | None = None) -> None:
+        self.n_states = int(n_states)
+        self.lam = float(lam)
+        self.dense = self.n_states <= ARR_DENSE_LIMIT if dense is None else bool(dense)
+        if self.dense:
+            self._D = np.eye(self.n_states)
+        else:
+            self._D = sp.identity(self.n_states, format="csr")
+
+    @property
+    def D(self) -> np.ndarray | sp.csr_matrix:
+        """The ARR matrix (dense array or sparse CSR). Do not modify."""
+        return self._D
+
+    def update(self, states: Sequence[int] | np.ndarray, positions: np.ndarray | None = None, *,
+               step_length: float = 1.0) -> None:
+        """Eq. 2 for every pair of states in one replay buffer (one episode).
+
+        The distance seen between the buffer's ``i``-th and ``j``-th entries is the arc length of
+        the buffer between them: from ``positions`` (``(L, 2)`` metres, e.g. the agent's
+        positions or the states' cell centres) when given, else ``|i - j| * step_length`` (steps
+        of a fixed length, paper 3.1.1: "time-steps/distance"). Each pair keeps the shortest
+        distance seen so far, in both directions (moves are reversible); ``D`` never decreases.
+
+        Parameters
+        ----------
+        states
+            ``(L,)`` state ids in visiting order.
+        positions
+            Optional ``(L, 2)`` world positions matching ``states``.
+        step_length
+            Metres per buffer step when ``positions`` is not given.
+        """
+        s = _as_states(states)
+        if len(s) == 0:
+            return
+        if s.min() < 0 or s.max() >= self.n_states:
+            raise ValueError(f"ARR.update: states must lie in [0, {self.n_states})")
+        if positions is not None:
+            pos = np.asarray(positions, dtype=float)
+            if pos.shape != (len(s), 2):
+                raise ValueError(f"ARR.update: positions must be ({len(s)}, 2), got {pos.shape}")
+            arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pos, axis=0).T))])
+        else:
+            arc = np.arange(len(s), dtype=float) * float(step_length)
+        # shortest distance per unique pair: min over occurrences, by sorted groups (reduceat)
+        uniq, inv = np.unique(s, return_inverse=True)
+        order = np.argsort(inv, kind="stable")
+        starts = np.flatnonzero(np.r_[True, np.diff(inv[order]) != 0])
+        arc_sorted = arc[order]
+        best = np.empty((len(uniq), len(uniq)))
+        block = max(1, 2_000_000 // len(s))
+        for g0 in range(0, len(starts), block):
+            g1 = min(g0 + block, len(starts))
+            lo = starts[g0]
+            hi = starts[g1] if g1 < len(starts) else len(s)
+            d = np.abs(arc_sorted[lo:hi, None] - arc_sorted[None, :])
+            per_col = np.minimum.reduceat(d, starts, axis=1)
+            best[g0:g1] = np.minimum.reduceat(per_col, starts[g0:g1] - lo, axis=0)
+        best = np.minimum(best, best.T)
+        value = np.exp(-self.lam * best)
+        if self.dense:
+            sub = self._D[np.ix_(uniq, uniq)]
+            self._D[np.ix_(uniq, uniq)] = np.maximum(sub, value)
+        else:
+            r, c = np.nonzero(value > 0)
+            new = sp.csr_matrix((value[r, c], (uniq[r], uniq[c])), shape=self._D.shape)
+            self._D = self._D.maximum(new).tocsr()
+
+    def value(self, a: int | Sequence[int], b: int | Sequence[int]) -> np.ndarray:
+        """``D[a, b]``: ``(len(a), len(b))`` ARR values."""
+        a, b = _as_states(a), _as_states(b)
+        if self.dense:
+            return self._D[np.ix_(a, b)].copy()
+        return self._D[a][:, b].toarray()
+
+    def distance(self, a: int | Sequence[int], b: int | Sequence[int]) -> np.ndarray:
+        """ARR distance (m) ``-ln(D[a, b]) / lambda``; ``inf`` for pairs never experienced."""
+        return arr_distance(self.value(a, b), self.lam)
+
+    def sums(self, states: int | Sequence[int]) -> np.ndarray:
+        """ARR sums ``sum_j D[s, j]`` (paper 3.3: the fallback subgoal ordering)."""
+        s = _as_states(states)
+        return np.asarray(self._D[s].sum(axis=1)).ravel()
+
+    def toarray(self) -> np.ndarray:
+        """The dense ``n x n`` ARR."""
+        return self._D.copy() if self.dense else self._D.toarray()
+
+
+class OptimalARR:
+    """The optimal ARR ``exp(-lambda * geodesic)`` of a grid, computed lazily (paper 5).
+
+    Geodesic distances are 8-connected Dijkstra distances in metres between cell centres
+    (:func:`snap_behav.spatial.paths.grid_adjacency`). One distance field per queried state is
+    computed on demand and kept in a cache of ``cache`` fields, so queries between a few states
+    (subgoals, start, goal) and from any state to one target (the Eq. 8 shaping term) never build
+    the ``n x n`` matrix.
+
+    Parameters
+    ----------
+    grid
+        The grid (training layout for the behavioural study).
+    lam
+        lambda of Eq. 1.
+    cache
+        Number of distance fields to keep.
+    """
+
+    def __init__(self, grid: GridMap, lam: float = ARR_LAMBDA, cache: int = 256) -> None:
+        self.grid = grid
+        self.lam = float(lam)
+        self.n_states = grid.n_free
+        self._adj = grid_adjacency(grid)
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._cache_size = int(cache)
+
+    def _fields(self, states: np.ndarray) -> np.ndarray:
+        missing = [int(s) for s in dict.fromkeys(states.tolist()) if s not in self._cache]
+        if missing:
+            d = np.atleast_2d(csgraph.dijkstra(self._adj, directed=False, indices=missing))
+            for s, row in zip(missing, d, strict=True):
+                self._cache[s] = row
+        out = np.stack([self._cache[int(s)] for s in states])
+        for s in states.tolist():
+            self._cache.move_to_end(int(s))
+        while len(self._cache) > max(self._cache_size, len(states)):
+            self._cache.popitem(last=False)
+        return out
+
+    def distance(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:
+        """Geodesic distance (m) ``(len(a), len(b))``; ``b=None`` means all states."""
+        a = _as_states(a)
+        if len(a) == 0:
+            return np.zeros((0, self.n_states if b is None else len(_as_states(b))))
+        rows = self._fields(a)
+        return rows if b is None else rows[:, _as_states(b)]
+
+    def value(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:
+        """``D[a, b] = exp(-lambda * d)``."""
+        return np.exp(-self.lam * self.distance(a, b))
+
+    def sums(self, states: int | Sequence[int]) -> np.ndarray:
+        """ARR sums ``sum_j D[s, j]`` (paper 3.3)."""
+        return self.value(states).sum(axis=1)
+
+    def toarray(self) -> np.ndarray:
+        """The dense ``n x n`` optimal ARR (only for small grids)."""
+        return optimal_arr(self.grid, self.lam)
+
+
+def optimal_arr(grid: GridMap, lam: float = ARR_LAMBDA) -> np.ndarray:
+    """Dense optimal ARR ``D = exp(-lambda * geodesic)`` over all free cells (``n x n``).
+
+    Unreachable pairs get 0. For large grids use :class:`OptimalARR`.
+    """
+    d = csgraph.dijkstra(grid_adjacency(grid), directed=False)
+    return np.exp(-lam * d)
