@@ -1,0 +1,270 @@
+"""Boundary vector cells (Barry et al. 2006; paper 2.1 and 3.5), driven by rays cast to the walls.
+
+A BVC ``i`` prefers a boundary at distance ``d_i`` in the allocentric direction ``phi_i``. With
+``r(theta)`` the distance to the nearest wall along direction ``theta`` (rays cast on the layout's
+occupancy grid), its firing is the Barry et al. (2006) sum over the boundary seen in every
+direction::
+
+    f_i = sum_theta  G(r(theta); d_i, sigma_rad(d_i)) * G(theta; phi_i, sigma_ang) * dtheta
+    sigma_rad(d) = sigma_0 * (1 + d / beta)      (tuning width grows with preferred distance)
+
+with ``G`` a Gaussian (wrapped in angle). Each cell is divided by its response to an infinite
+straight wall at its preferred distance, perpendicular to its preferred direction, so that rates
+are ~1 at the preferred boundary. Rays longer than ``max_range`` count as no boundary.
+
+Barry et al. give sigma_0 = 122 mm, beta = 1830 mm, sigma_ang = 0.2 rad for a rat's 1-2 m box; the
+paper gives none for a building. Ours (docs/architecture.md): sigma_0 = 0.2 m, beta = 1.5 m,
+sigma_ang = 0.2 rad, distances 0.5-6 m, 12 directions (72 cells).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from snap_behav.spatial.grid import GridMap
+
+__all__ = ["BVCConfig", "BVCField", "BoundaryVectorCells", "grid_ray_distances"]
+
+
+def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
+                       max_range: float) -> np.ndarray:
+    """Exact distance (m) from points to the first wall cell along each ray (grid traversal).
+
+    Amanatides & Woo (1987) voxel traversal on the occupancy grid, vectorised over all
+    point x angle rays: exact for plans whose walls are grid cells (ASCII maps), and ~100x
+    faster than marching (:func:`snap_behav.spatial.paths.cast_rays` gives the same distances
+    up to its step). Cells outside the grid count as walls.
+
+    Returns
+    -------
+    ndarray
+        ``(n, k)`` distances, capped at ``max_range``.
+    """
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    ang = np.asarray(angles, dtype=float)
+    s = grid.cell_size
+    n, k = len(xy), len(ang)
+    dx = np.broadcast_to(np.cos(ang), (n, k)).ravel()
+    dy = np.broadcast_to(np.sin(ang), (n, k)).ravel()
+    px = np.repeat((xy[:, 0] - grid.origin[0]) / s, k)
+    py = np.repeat((xy[:, 1] - grid.origin[1]) / s, k)
+    col = np.floor(px).astype(np.int64)
+    row = np.floor(py).astype(np.int64)
+    step_c = np.where(dx > 0, 1, -1)
+    step_r = np.where(dy > 0, 1, -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tdx = np.where(np.abs(dx) > 1e-12, 1.0 / np.abs(dx), np.inf)
+        tdy = np.where(np.abs(dy) > 1e-12, 1.0 / np.abs(dy), np.inf)
+        tmx = np.where(dx > 0, (col + 1 - px), (px - col)) * tdx
+        tmy = np.where(dy > 0, (row + 1 - py), (py - row)) * tdy
+    tmx = np.nan_to_num(tmx, nan=np.inf)
+    tmy = np.nan_to_num(tmy, nan=np.inf)
+    rows, cols = grid.shape
+    free = grid.free
+    limit = max_range / s
+    out = np.full(n * k, limit)
+
+    def blocked(r: np.ndarray, c: np.ndarray) -> np.ndarray:
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        res = ~inside
+        res[inside] = ~free[r[inside], c[inside]]
+        return res
+
+    start_block = blocked(row, col)
+    out[start_block] = 0.0
+    active = np.flatnonzero(~start_block)
+    for _ in range(int(2 * math.ceil(limit)) + 4):
+        if len(active) == 0:
+            break
+        ax = tmx[active] < tmy[active]
+        t = np.where(ax, tmx[active], tmy[active])
+        col[active] += np.where(ax, step_c[active], 0)
+        row[active] += np.where(ax, 0, step_r[active])
+        tmx[active] += np.where(ax, tdx[active], 0.0)
+        tmy[active] += np.where(ax, 0.0, tdy[active])
+        far = t >= limit
+        hit = blocked(row[active], col[active]) & ~far
+        out[active[hit]] = t[hit]
+        active = active[~hit & ~far]
+    return np.minimum(out * s, max_range).reshape(n, k)
+
+
+@dataclass(frozen=True)
+class BVCConfig:
+    """BVC population parameters (Barry et al. 2006, scaled from a rat box to a building)."""
+
+    distances: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.5, 6.0)  # preferred distances (m)
+    n_directions: int = 12  # preferred allocentric directions, evenly spaced from east
+    sigma_0: float = 0.2  # radial width at zero distance (m); Barry: 0.122 m
+    beta: float = 1.5  # distance at which the radial width doubles (m); Barry: 1.83 m
+    sigma_ang: float = 0.2  # angular width (rad); Barry: 0.2 rad
+    n_rays: int = 72  # rays cast per point (every 5 degrees)
+    max_range: float = 9.0  # rays reaching this far see no boundary (m)
+
+
+class BoundaryVectorCells:
+    """A population of BVCs over the preferred distances x directions of :class:`BVCConfig`.
+
+    Cell ``j * n_directions + i`` prefers distance ``distances[j]`` and direction ``phi_i = 2 pi i /
+    n_directions``.
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> bvc = BoundaryVectorCells()
+    >>> grid = load_venue("fourroom").grid()
+    >>> bvc.rates(grid, [[2.5, 2.5]]).shape
+    (1, 72)
+    """
+
+    def __init__(self, config: BVCConfig | None = None) -> None:
+        self.config = config or BVCConfig()
+        c = self.config
+        self.directions = 2 * math.pi * np.arange(c.n_directions) / c.n_directions
+        self.ray_angles = 2 * math.pi * np.arange(c.n_rays) / c.n_rays
+        d, phi = np.meshgrid(np.asarray(c.distances, float), self.directions, indexing="ij")
+        self.pref_distance = d.ravel()  # (cells,)
+        self.pref_direction = phi.ravel()
+        self.sigma_rad = c.sigma_0 * (1.0 + self.pref_distance / c.beta)
+        dtheta = self.ray_angles[None, :] - self.pref_direction[:, None]
+        dtheta = (dtheta + math.pi) % (2 * math.pi) - math.pi
+        ang = np.exp(-0.5 * (dtheta / c.sigma_ang) ** 2) * (2 * math.pi / c.n_rays)
+        # keep, per cell, only the rays within 3.5 sigma_ang (the rest weigh < 0.3 %)
+        m = int(min(c.n_rays, 2 * math.ceil(3.5 * c.sigma_ang / (2 * math.pi / c.n_rays)) + 1))
+        self._ray_idx = np.argsort(-ang, axis=1, kind="stable")[:, :m]
+        self._ang = np.take_along_axis(ang, self._ray_idx, axis=1)
+        # normalisation: infinite wall at d_i perpendicular to phi_i
+        with np.errstate(divide="ignore"):
+            cosd = np.cos(dtheta)
+            r_wall = np.where(cosd > 1e-6, self.pref_distance[:, None] / np.maximum(cosd, 1e-6),
+                              np.inf)
+        self._norm = 1.0
+        r_wall = np.where(r_wall <= c.max_range, r_wall, np.inf)
+        # each cell's own response to its own wall
+        self._norm = np.array([self._response(r_wall[i])[i] for i in range(self.n_cells)])
+
+    @property
+    def n_cells(self) -> int:
+        return int(len(self.pref_distance))
+
+    def _response(self, r: np.ndarray) -> np.ndarray:
+        """Rates from ray distances ``r`` (..., n_rays); inf = no boundary."""
+        r = np.asarray(r, dtype=np.float32)
+        seen = r[..., self._ray_idx]  # (..., cells, m)
+        sig = self.sigma_rad[:, None].astype(np.float32)
+        z = (seen - self.pref_distance[:, None].astype(np.float32)) / sig
+        rad = np.exp(-0.5 * z**2) / (math.sqrt(2 * math.pi) * sig)
+        return (np.sum(rad * self._ang.astype(np.float32), axis=-1) / self._norm).astype(float)
+
+    def ray_distances(self, grid: GridMap, xy: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """Distance (m) to the nearest wall along each ray; ``inf`` beyond ``max_range``."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        c = self.config
+        out = np.empty((len(xy), c.n_rays))
+        for i in range(0, len(xy), chunk):
+            out[i:i + chunk] = grid_ray_distances(grid, xy[i:i + chunk], self.ray_angles,
+                                                  c.max_range)
+        return np.where(out >= c.max_range - 1e-9, np.inf, out)
+
+    def rates_from_rays(self, rays: np.ndarray) -> np.ndarray:
+        """Population activity ``(..., n_cells)`` from ray distances ``(..., n_rays)``."""
+        return self._response(rays)
+
+    def rates(self, grid: GridMap, xy: np.ndarray) -> np.ndarray:
+        """Population activity at each point ``(n, 2)`` -> ``(n, n_cells)``."""
+        return self.rates_from_rays(self.ray_distances(grid, xy))
+
+    def boundary_signal(self, rates: np.ndarray, heading: np.ndarray,
+                        within: float = 4.5) -> np.ndarray:
+        """Strength of "a boundary near in heading h" read from the population.
+
+        The activity of the cells whose preferred distance is at most ``within`` metres,
+        interpolated between the two preferred directions around ``heading`` and maximised over
+        distance.
+
+        Parameters
+        ----------
+        rates
+            ``(n, n_cells)`` activity.
+        heading
+            ``(n,)`` allocentric headings (rad).
+        within
+            Only cells preferring boundaries at most this far count.
+
+        Returns
+        -------
+        ndarray
+            ``(n,)`` signal, ~1 for a wall across the heading at a preferred distance, ~0 with
+            open space ahead.
+        """
+        c = self.config
+        rates = np.atleast_2d(rates)
+        nd = c.n_directions
+        grid = rates.reshape(len(rates), len(c.distances), nd)
+        keep = np.asarray(c.distances) <= within + 1e-9
+        pos = (np.asarray(heading, float) % (2 * math.pi)) / (2 * math.pi / nd)
+        i0 = np.floor(pos).astype(int) % nd
+        i1 = (i0 + 1) % nd
+        w = pos - np.floor(pos)
+        rows = np.arange(len(rates))
+        sig = (1 - w)[:, None] * grid[rows, :, i0] + w[:, None] * grid[rows, :, i1]
+        return sig[:, keep].max(axis=1)
+
+    def boundary_near(self, rates: np.ndarray, heading: np.ndarray, within: float = 4.5,
+                      threshold: float = 0.5) -> np.ndarray:
+        """True where :meth:`boundary_signal` exceeds ``threshold`` (the planner's switch, 3.5)."""
+        return self.boundary_signal(rates, heading, within) > threshold
+
+
+class BVCField:
+    """BVC activity precomputed on a lattice over a grid, for fast look-up in batched rollouts.
+
+    Parameters
+    ----------
+    bvc
+        The population.
+    grid
+        Occupancy grid the rays are cast on (a test-time layout's grid).
+    spacing
+        Lattice spacing (m); a query takes the nearest lattice point.
+    """
+
+    def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, spacing: float = 0.25) -> None:
+        self.bvc = bvc
+        self.grid = grid
+        self.spacing = spacing
+        rows, cols = grid.shape
+        h, w = rows * grid.cell_size, cols * grid.cell_size
+        self.origin = np.asarray(grid.origin, float)
+        self.nx = int(math.ceil(w / spacing))
+        self.ny = int(math.ceil(h / spacing))
+        xs = self.origin[0] + (np.arange(self.nx) + 0.5) * spacing
+        ys = self.origin[1] + (np.arange(self.ny) + 0.5) * spacing
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.stack([gx.ravel(), gy.ravel()], -1)
+        free = grid.is_free_xy(pts)
+        table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
+        rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
+        if free.any():
+            r = bvc.ray_distances(grid, pts[free])
+            rays[free] = np.minimum(r, bvc.config.max_range)
+            table[free] = bvc.rates_from_rays(r)
+        self.table = table
+        self.rays = rays  # capped at max_range
+
+    def _index(self, xy: np.ndarray) -> np.ndarray:
+        xy = np.atleast_2d(np.asarray(xy, float))
+        ix = np.clip(((xy[:, 0] - self.origin[0]) / self.spacing).astype(int), 0, self.nx - 1)
+        iy = np.clip(((xy[:, 1] - self.origin[1]) / self.spacing).astype(int), 0, self.ny - 1)
+        return iy * self.nx + ix
+
+    def rates(self, xy: np.ndarray) -> np.ndarray:
+        """``(n, n_cells)`` activity at the nearest lattice point of each query."""
+        return self.table[self._index(xy)]
+
+    def nearest_boundary(self, xy: np.ndarray) -> np.ndarray:
+        """Distance (m) to the nearest wall seen by any ray (capped at ``max_range``)."""
+        return self.rays[self._index(xy)].min(axis=1)

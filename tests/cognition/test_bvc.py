@@ -1,0 +1,77 @@
+"""Boundary vector cells (Barry et al. 2006): tuning to a wall's distance and direction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from snap_behav.cognition.bvc import BoundaryVectorCells, BVCField, grid_ray_distances
+from snap_behav.spatial.grid import GridMap
+from snap_behav.spatial.paths import cast_rays
+
+
+def _box(width=40, height=40):
+    free = np.zeros((height, width), dtype=bool)
+    free[1:-1, 1:-1] = True
+    return GridMap(free)
+
+
+@pytest.mark.parametrize("cell", [0, 3, 14, 27, 40, 55])
+def test_bvc_fires_most_with_a_wall_at_its_preferred_distance_and_direction(cell):
+    bvc = BoundaryVectorCells()
+    d, phi = bvc.pref_distance[cell], bvc.pref_direction[cell]
+    grid = _box()
+    centre = np.array([20.0, 20.0])
+    # the wall faced along phi: put the agent so that this wall is at distance d0
+    dists = np.linspace(0.3, 8.0, 78)
+    u = np.array([math.cos(phi), math.sin(phi)])
+    # distance from the centre to the box wall along u (inner wall surface at 1 m and 39 m)
+    rays = grid_ray_distances(grid, centre[None], np.array([phi]), 50.0)[0, 0]
+    pts = centre + (rays - dists)[:, None] * u
+    r = bvc.rates(grid, pts)[:, cell]
+    best = dists[np.argmax(r)]
+    assert abs(best - d) <= 0.25 * d + 0.15
+    # and most for the wall in its preferred direction: rotate the heading away
+    near = centre + (rays - d) * u
+    rate_here = bvc.rates(grid, near[None])[0, cell]
+    for other in (phi + math.pi / 2, phi + math.pi):
+        v = np.array([math.cos(other), math.sin(other)])
+        ro = grid_ray_distances(grid, centre[None], np.array([other]), 50.0)[0, 0]
+        p = centre + (ro - d) * v
+        assert bvc.rates(grid, p[None])[0, cell] < 0.5 * rate_here
+
+
+def test_rates_near_one_at_the_preferred_wall_and_zero_in_the_open():
+    bvc = BoundaryVectorCells()
+    grid = _box(60, 60)
+    cell = 3 * bvc.config.n_directions  # 3 m, east
+    r = bvc.rates(grid, np.array([[59.0 - 3.0, 30.0], [30.0, 30.0]]))[:, cell]
+    assert r[0] == pytest.approx(1.0, abs=0.1)
+    assert r[1] < 1e-3
+
+
+def test_grid_rays_match_marching():
+    free = np.ones((20, 20), dtype=bool)
+    free[[0, -1], :] = free[:, [0, -1]] = False
+    free[5:15, 10] = False
+    grid = GridMap(free)
+    rng = np.random.default_rng(0)
+    xy = grid.xy_of_state(rng.integers(0, grid.n_free, 100)) + rng.uniform(-0.4, 0.4, (100, 2))
+    ang = np.linspace(0, 2 * math.pi, 36, endpoint=False)
+    exact = grid_ray_distances(grid, xy, ang, 9.0)
+    marched = cast_rays(grid, xy, ang, 9.0, step=0.01)
+    assert np.median(np.abs(exact - marched)) < 0.02
+    assert np.quantile(np.abs(exact - marched), 0.99) < 0.05
+
+
+def test_boundary_signal_and_field_lookup():
+    bvc = BoundaryVectorCells()
+    grid = _box(30, 30)
+    p = np.array([[27.0, 15.0]])  # wall 2 m to the east, open to the west
+    r = bvc.rates(grid, p)
+    assert bvc.boundary_near(r, np.array([0.0]))[0]
+    assert not bvc.boundary_near(r, np.array([math.pi]))[0]
+    field = BVCField(bvc, grid, spacing=0.5)
+    q = p + 0.1  # the lattice point whose square holds p + 0.1 is p + 0.25
+    np.testing.assert_allclose(field.rates(q), bvc.rates(grid, p + 0.25), atol=1e-5)
+    assert field.nearest_boundary(p)[0] == pytest.approx(2.0, abs=0.3)
