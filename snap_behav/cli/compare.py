@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import shlex
-import sys
 import time
 from pathlib import Path
 
@@ -46,8 +45,22 @@ REPRODUCE_EPILOG = (
 )
 
 
-def _command_line() -> str:
-    return "snap-behav " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+def _command_line(name: str, **options: object) -> str:
+    """The command rebuilt from its parsed options (the output folder written ``OUT``, so two
+    runs into different folders record the same command)."""
+    parts = ["snap-behav", name]
+    for key, val in options.items():
+        flag = "--" + key.replace("_", "-")
+        if val is None or val is False:
+            continue
+        if val is True:
+            parts.append(flag)
+        elif isinstance(val, list | tuple):
+            for v in val:
+                parts += [flag, shlex.quote(str(v))]
+        else:
+            parts += [flag, shlex.quote(str(val))]
+    return " ".join(parts + ["--out", "OUT"])
 
 
 def _quiet_logging(quiet: bool) -> None:
@@ -102,7 +115,11 @@ def compare_command(
         raise UsageError(f"--on-error must be raise or quarantine, got {on_error!r}")
     res = compare(layout, _expand(humans), out, agents=_expand(agents) if agents else None,
                   n_agents=n_agents, tasks=tasks, seed=seed, mapping=mapping, on_error=on_error,
-                  quiet=quiet, command=_command_line())
+                  quiet=quiet,
+                  command=_command_line("compare", layout=layout, humans=humans, agents=agents,
+                                        n_agents=None if agents else n_agents, tasks=tasks,
+                                        seed=seed, mapping=mapping,
+                                        on_error=on_error if mapping else None))
     typer.echo(f"wrote {res.out}/ ({len(res.files)} files): report.html, report.pdf, "
                f"manifest.json, tables/, figures/")
     typer.echo(f"wall time {res.seconds:.1f} s")
@@ -127,13 +144,14 @@ def reproduce_command(
 
     _quiet_logging(quiet)
     t0 = time.perf_counter()
+    cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed)
     if study == "paper":
         res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
-                                 command=_command_line())
+                                 command=cmd)
         typer.echo("the human side is SYNTHETIC (shipped cohorts); the FEP plan is a stand-in")
     elif study == "magellan":
         res = pipeline.reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks,
-                                          quiet=quiet, command=_command_line())
+                                          quiet=quiet, command=cmd)
         typer.echo("the human side is the real MAGELLAN participants")
     else:
         raise UsageError(f"--study must be paper or magellan, got {study!r}")

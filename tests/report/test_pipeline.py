@@ -1,0 +1,92 @@
+"""The compare pipeline's orchestration: atomic output folder, inputs recorded, errors named.
+
+The analysis here is a small test double (``_counting_analysis``) so these tests exercise only
+the orchestration; the end-to-end run with the package's real analysis and agents is in
+``tests/test_cli_compare.py``.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from snap_behav.catalog import load_venue
+from snap_behav.errors import UsageError
+from snap_behav.io.tables import write_trajectories
+from snap_behav.report.pipeline import compare
+
+from .standins import noisy_astar_table
+
+
+def _counting_analysis(samples, venues, out_dir, **kwargs):
+    """Write one table of trial counts per (layout, task, source) and nothing else."""
+    (out_dir / "tables").mkdir(parents=True, exist_ok=True)
+    (out_dir / "figures").mkdir(parents=True, exist_ok=True)
+    counts = (samples.groupby(["layout", "task", "source"])["subject"].nunique()
+              .rename("subjects").reset_index())
+    counts.to_csv(out_dir / "tables" / "counts.csv", index=False)
+    return None
+
+
+@pytest.fixture
+def tables(tmp_path):
+    venue = load_venue("fourroom")
+    h = write_trajectories(noisy_astar_table(venue, ["p1", "p2"], source="human", seed=1),
+                           tmp_path / "humans.parquet")
+    a = write_trajectories(noisy_astar_table(venue, ["a0", "a1", "a2"], source="agent", seed=2,
+                                             noise=0.05), tmp_path / "agents.parquet")
+    return h, a
+
+
+def test_writes_report_manifest_and_tables(tables, tmp_path):
+    h, a = tables
+    res = compare("fourroom", [h], tmp_path / "out", agents=[a], quiet=True,
+                  analysis=_counting_analysis)
+    out = tmp_path / "out"
+    names = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    assert {"report.html", "report.pdf", "manifest.json", "tables/counts.csv"} <= names
+    man = json.loads((out / "manifest.json").read_text())
+    roles = [i["role"] for i in man["inputs"]]
+    assert "humans" in roles and "agents" in roles and "layout fourroom" in roles
+    assert man["flags"]["human_synthetic"] is True
+    assert set(res.manifest) == set(man)
+    assert "3" in (out / "tables" / "counts.csv").read_text()  # three agents reached analysis
+    assert not list(tmp_path.glob(".out.*"))
+
+
+def test_interrupted_run_leaves_no_folder(tables, tmp_path):
+    h, a = tables
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        compare("fourroom", [h], tmp_path / "out", agents=[a], quiet=True, analysis=interrupted)
+    assert not (tmp_path / "out").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["agents.parquet", "humans.parquet"]
+
+
+def test_failed_run_keeps_the_previous_folder(tables, tmp_path):
+    h, a = tables
+    compare("fourroom", [h], tmp_path / "out", agents=[a], quiet=True,
+            analysis=_counting_analysis)
+    before = (tmp_path / "out" / "manifest.json").read_bytes()
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("analysis crashed")
+
+    with pytest.raises(RuntimeError):
+        compare("fourroom", [h], tmp_path / "out", agents=[a], quiet=True, analysis=broken)
+    assert (tmp_path / "out" / "manifest.json").read_bytes() == before
+
+
+def test_wrong_layout_named_in_the_error(tables, tmp_path):
+    h, a = tables
+    with pytest.raises(UsageError, match=r"no trajectories on layout 'deepmind'.*'fourroom'"):
+        compare("deepmind", [h], tmp_path / "out", agents=[a], quiet=True,
+                analysis=_counting_analysis)
+    with pytest.raises(UsageError, match=r"no task 'T9'"):
+        compare("fourroom", [h], tmp_path / "out", agents=[a], tasks="T9", quiet=True,
+                analysis=_counting_analysis)
+    assert not (tmp_path / "out").exists()
