@@ -63,7 +63,8 @@ class Venue:
 def shipped_names() -> list[str]:
     """Names of the layouts shipped in ``layouts/``."""
     root = resource_dir("layouts")
-    return sorted(p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")))
+    return sorted(p.name for p in root.iterdir()
+                  if p.is_dir() and not p.name.startswith(("_", ".")))
 
 
 def load_layout_file(path: str | Path, **options) -> Layout:

@@ -8,7 +8,7 @@ metadata (cleaning steps, seeds, provenance) travels in the Parquet schema under
 from __future__ import annotations
 
 import json
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ KEY = ("study", "layout", "task", "source", "subject", "trial")
 META_KEY = b"snap_behav"
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_schema(name: str) -> dict[str, Any]:
     """Load ``data/schemas/{name}.schema.json``."""
     return json.loads((resource_dir("schemas") / f"{name}.schema.json").read_text())
@@ -139,7 +139,9 @@ def read_trajectories(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | No
     df, meta = read_table(path)
     df = check_table(df, "trajectories", source=str(path), sort=False)
     tp = trials_path(path)
-    trials = check_table(read_table(tp)[0], "trials", source=str(tp), sort=False) if tp.exists() else None
+    trials = None
+    if tp.exists():
+        trials = check_table(read_table(tp)[0], "trials", source=str(tp), sort=False)
     return df, trials, meta
 
 

@@ -52,7 +52,8 @@ def split_front_matter(text: str) -> tuple[dict[str, Any], list[str], int]:
         try:
             end = next(i for i in range(1, len(lines)) if lines[i].strip() == "---")
         except StopIteration:
-            raise LayoutError("front matter opened with '---' is never closed", item="line 1")
+            raise LayoutError("front matter opened with '---' is never closed",
+                              item="line 1") from None
         meta = yaml.safe_load("\n".join(lines[1:end])) or {}
         if not isinstance(meta, dict):
             raise LayoutError("front matter must be a YAML mapping", item="line 2")
@@ -132,9 +133,8 @@ def parse_ascii(text: str, source: str = "<ascii>", name: str | None = None) -> 
                                       for r, c in zip(rr, cc, strict=True)])
             doors.append(Door(nm, geom, bool(spec.get("open", True))))
         elif spec["role"] == "region":
-            regions[nm] = shapely.union_all(
-                [box(c * cs, r * cs, (c + 1) * cs, (r + 1) * cs) for r, c in zip(rr, cc, strict=True)]
-            )
+            regions[nm] = shapely.union_all([box(c * cs, r * cs, (c + 1) * cs, (r + 1) * cs)
+                                             for r, c in zip(rr, cc, strict=True)])
         else:
             if len(rr) != 1:
                 raise LayoutError(

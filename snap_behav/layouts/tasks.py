@@ -107,8 +107,8 @@ def parse_tasks(data: Any, layout: Layout, source: str = "<tasks>") -> tuple[Tas
         kind = str(merged.get("kind", "shortest"))
         if kind not in TASK_KINDS:
             raise LayoutError(
-                f"expected one of {TASK_KINDS}, got {kind!r}", source=source, item=item, field="kind"
-            )
+                f"expected one of {TASK_KINDS}, got {kind!r}", source=source, item=item,
+                field="kind")
         closed = tuple(merged.get("doors_closed", ()) or ())
         opened = tuple(merged.get("doors_opened", ()) or ())
         for fld, names in (("doors_closed", closed), ("doors_opened", opened)):

@@ -1,9 +1,15 @@
 """Occupancy grids: rasterising a layout, cell <-> world conversion, state indexing.
 
-Rasterising rule: a cell is free when its **centre** lies in the layout's free area (closed doors
-are walls); ``shapely.contains_xy`` tests all centres at once. Cells are ``cell_size`` metres square
-(default 1 m, DESIGN.md), indexed ``(row, col)`` with row 0 at the **bottom** (south); cell
-``(r, c)`` spans ``x in [x0 + c*s, x0 + (c+1)*s)``, ``y in [y0 + r*s, y0 + (r+1)*s)``.
+Rasterising rule (partial cells): a cell is free when its **centre** lies in the layout's free area
+(closed doors are walls); ``shapely.contains_xy`` tests all centres at once. Walls thinner than a
+cell (real plans, IMDF, meshes) could fall between two centres and leak, so a second pass keeps
+them: wherever the segment joining two free 8-neighbour centres leaves the free area, the one of
+the two cells whose centre is nearer the free area's boundary becomes a wall
+(:func:`seal_thin_walls`). Maps drawn on the grid (ASCII) are unchanged by it. An opening
+narrower than a cell that no centre-to-centre segment passes through stays closed. Cells are
+``cell_size`` metres square (default 1 m, DESIGN.md), indexed ``(row, col)`` with row 0 at the
+**bottom** (south); cell ``(r, c)`` spans ``x in [x0 + c*s, x0 + (c+1)*s)``,
+``y in [y0 + r*s, y0 + (r+1)*s)``.
 
 Free cells are also the agent's *states* (paper 3.1): state ``i`` is the ``i``-th free cell in
 row-major order (:attr:`GridMap.free_cells`).
@@ -108,17 +114,19 @@ class GridMap:
         return self.cell_to_world(self.free_cells[np.asarray(s)])
 
 
-def rasterize(layout: Layout, cell_size: float = 1.0) -> GridMap:
+def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True) -> GridMap:
     """Rasterise ``layout`` (its free area: closed doors are walls) into a :class:`GridMap`.
 
     The grid covers the plan's ``metadata["extent"]`` when given (ASCII maps: the whole drawing,
     outer walls included) or else the walkable bounds; its origin is the world origin (or the
-    plan's lower-left snapped to the cell size if that lies below 0).
+    plan's lower-left snapped to the cell size if that lies below 0). ``seal`` runs
+    :func:`seal_thin_walls` (default on; see the module docstring for the rule).
     """
     xmin, ymin, xmax, ymax = layout.walkable.bounds
     if "extent" in layout.metadata:  # the plan's full drawn extent, outer walls included
         ex = layout.metadata["extent"]
-        xmin, ymin, xmax, ymax = min(xmin, ex[0]), min(ymin, ex[1]), max(xmax, ex[2]), max(ymax, ex[3])
+        xmin, ymin = min(xmin, ex[0]), min(ymin, ex[1])
+        xmax, ymax = max(xmax, ex[2]), max(ymax, ex[3])
     x0 = math.floor(xmin / cell_size) * cell_size
     y0 = math.floor(ymin / cell_size) * cell_size
     x0, y0 = min(x0, 0.0), min(y0, 0.0)
@@ -130,4 +138,60 @@ def rasterize(layout: Layout, cell_size: float = 1.0) -> GridMap:
     area = layout.free_area
     shapely.prepare(area)
     free = shapely.contains_xy(area, gx, gy)
+    if seal:
+        free = seal_thin_walls(free, area, gx, gy)
     return GridMap(free, cell_size, (x0, y0), name=layout.name)
+
+
+_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
+
+
+def seal_thin_walls(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """Close leaks through walls thinner than a cell (second pass of :func:`rasterize`).
+
+    For every pair of free 8-neighbour cells whose centre-to-centre segment is not covered by
+    ``area``, the cell whose centre is nearer ``area``'s boundary is made a wall. Blocking only
+    removes moves, so one pass closes every leak.
+
+    Parameters
+    ----------
+    free
+        ``(rows, cols)`` centre-rule occupancy.
+    area
+        The free-area geometry (prepared).
+    gx, gy
+        ``(rows, cols)`` world coordinates of the cell centres.
+    """
+    free = free.copy()
+    rows, cols = free.shape
+    a_idx, b_idx = [], []
+    for dr, dc in _NEIGHBOURS:
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        if r1 <= r0 or c1 <= c0:
+            continue
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        rr, cc = rr.ravel(), cc.ravel()
+        ok = free[rr, cc] & free[rr + dr, cc + dc]
+        if dr and dc:  # a diagonal move exists only without corner cutting
+            ok &= free[rr + dr, cc] & free[rr, cc + dc]
+        a_idx.append(np.stack([rr[ok], cc[ok]], 1))
+        b_idx.append(np.stack([rr[ok] + dr, cc[ok] + dc], 1))
+    if not a_idx:
+        return free
+    a = np.concatenate(a_idx)
+    b = np.concatenate(b_idx)
+    if len(a) == 0:
+        return free
+    pa = np.stack([gx[a[:, 0], a[:, 1]], gy[a[:, 0], a[:, 1]]], 1)
+    pb = np.stack([gx[b[:, 0], b[:, 1]], gy[b[:, 0], b[:, 1]]], 1)
+    segs = shapely.linestrings(np.stack([pa, pb], 1))
+    leak = ~shapely.covers(area, segs)
+    if not leak.any():
+        return free
+    boundary = area.boundary
+    da = shapely.distance(shapely.points(pa[leak]), boundary)
+    db = shapely.distance(shapely.points(pb[leak]), boundary)
+    near = np.where((da <= db)[:, None], a[leak], b[leak])
+    free[near[:, 0], near[:, 1]] = False
+    return free
