@@ -1,1 +1,94 @@
-"""CLI commands (being built; see the issue tracker)."""
+"""``snap-behav import`` (human logs, MAGELLAN) and ``snap-behav synth-humans``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from snap_behav.cli.app import app
+from snap_behav.errors import UsageError
+
+
+@app.command("import")
+def import_command(
+    files: list[str] = typer.Argument(..., help="log files or glob patterns (quote globs)"),
+    layout: str | None = typer.Option(None, "--layout", help="shipped layout name, file or folder "
+                                      "(magellan: the towns folder; default the shipped towns)"),
+    mapping: str | None = typer.Option(None, "--mapping", help="column-mapping file (YAML/JSON) "
+                                       "or preset name (unity)"),
+    fmt: str = typer.Option("logs", "--format", help="logs (CSV/TSV/Parquet/JSONL) or magellan"),
+    on_error: str = typer.Option("quarantine", "--on-error", help="raise | quarantine"),
+    out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet)"),
+    max_speed: float | None = typer.Option(None, "--max-speed", help="teleport threshold, m/s"),
+    wall_tolerance: float | None = typer.Option(None, "--wall-tolerance", help="metres"),
+    resample_hz: float | None = typer.Option(None, "--resample-hz", help="clean: resample rate"),
+    smooth_s: float | None = typer.Option(None, "--smooth-s", help="clean: Savitzky-Golay "
+                                          "window, seconds"),
+    trim_at_goal: bool = typer.Option(False, "--trim-at-goal", help="clean: cut at goal arrival"),
+    block_m: float = typer.Option(100.0, "--block-m", help="magellan: metres per city block"),
+) -> None:
+    """Import human trajectory logs into a validated trajectories table plus a report.
+
+    Writes OUT.parquet, OUT.trials.parquet, OUT.report.json, OUT.report.txt and (if rows were
+    set aside) OUT.quarantine.csv. With --on-error raise the first problem is printed as one line
+    (file, row, column, expectation), the exit code is 1 and no output file is left.
+
+    Example: ``snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h.parquet``
+    """
+    from snap_behav.humans.clean import CleaningConfig
+    from snap_behav.humans.importer import summary_text, write_import
+    from snap_behav.humans.validate import ValidationConfig
+
+    if not out.name.endswith(".parquet"):
+        raise UsageError(f"--out must name a .parquet file, got '{out}'")
+    cleaning = CleaningConfig(resample_hz=resample_hz, smooth_window_s=smooth_s,
+                              trim_at_goal=trim_at_goal)
+    if fmt == "magellan":
+        from snap_behav.humans.magellan import import_magellan
+
+        result = import_magellan(files, towns=layout, block_m=block_m, on_error=on_error,
+                                 cleaning=cleaning, max_speed=max_speed,
+                                 wall_tolerance=wall_tolerance)
+    elif fmt == "logs":
+        from snap_behav.catalog import load_venue
+        from snap_behav.humans.importer import import_logs
+        from snap_behav.humans.mapping import load_mapping
+
+        if layout is None:
+            raise UsageError("--layout is required (a shipped name, a layout file or a folder)")
+        venue = load_venue(layout)
+        m = load_mapping(mapping)
+        cfg = ValidationConfig.from_mapping(m, max_speed=max_speed, wall_tolerance=wall_tolerance)
+        result = import_logs(files, venue, m, on_error=on_error, config=cfg, cleaning=cleaning)
+    else:
+        raise UsageError(f"--format must be 'logs' or 'magellan', got {fmt!r}")
+    paths = write_import(result, out)
+    sys.stdout.write(summary_text(result.report))
+    typer.echo(f"wrote {paths['samples']} and its trials, report and "
+               f"{'quarantine' if len(result.quarantine) else 'no quarantine'} files")
+
+
+@app.command("synth-humans")
+def synth_humans_command(
+    layout: str = typer.Option(..., "--layout", help="shipped layout name, file or folder"),
+    n: int = typer.Option(27, "--n", help="participants (the paper analysed 27)"),
+    seed: int = typer.Option(0, "--seed", help="random seed (same seed, same bytes)"),
+    tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (all)"),
+    rate_hz: float = typer.Option(10.0, "--rate-hz", help="logging rate of the synthetic VR log"),
+    out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet)"),
+) -> None:
+    """Generate a labelled SYNTHETIC cohort (human-like wayfinding model, not the SNAP agent).
+
+    Example: ``snap-behav synth-humans --layout deepmind --n 27 --seed 1 --out synth.parquet``
+    """
+    from snap_behav.catalog import load_venue
+    from snap_behav.humans.synthetic import SynthConfig, write_cohort
+
+    if n < 1:
+        raise UsageError(f"--n must be at least 1, got {n}")
+    venue = load_venue(layout)
+    cfg = SynthConfig(rate_hz=rate_hz)
+    path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout)
+    typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed})")

@@ -1,0 +1,199 @@
+"""Column-mapping files: how a user's log columns, units and axes map onto the trajectories table.
+
+A mapping file is YAML or JSON checked against ``data/schemas/mapping.schema.json`` (documented in
+``docs/humans.md``). :func:`load_mapping` accepts a path, a preset name (``unity``, shipped in
+``snap_behav/humans/presets/``) or an already parsed mapping.
+
+The transform into the layout frame is, in this order (all lengths in metres after ``unit``)::
+
+    world = offset + scale * R(rotation_deg) * M(mirror) * (ground_x, ground_y)
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+from snap_behav.errors import InputError
+from snap_behav.io.tables import load_schema
+
+LENGTH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
+TIME_UNITS = ("s", "ms", "iso", "frames")
+ID_FIELDS = ("subject", "task", "trial", "study")
+
+
+@dataclass(frozen=True)
+class ColumnMapping:
+    """A parsed, checked column mapping (see the module docstring and ``docs/humans.md``).
+
+    Defaults describe a plain log already in the layout frame: columns ``t, x, y, subject, task,
+    trial``, metres, seconds.
+    """
+
+    study: str = "imported"
+    format: str = "auto"
+    delimiter: str | None = None
+    columns: dict[str, str] = field(default_factory=lambda: {
+        "t": "t", "subject": "subject", "task": "task", "trial": "trial"})
+    position: dict[str, str] = field(default_factory=lambda: {"x": "x", "y": "y"})
+    ground: tuple[str, str] = ("x", "y")
+    up: str | None = None
+    length_unit: str = "m"
+    time_unit: str = "s"
+    frame_rate: float | None = None
+    time_zero: str = "trial"
+    heading_unit: str = "rad"
+    heading_zero: str = "east"
+    heading_direction: str = "ccw"
+    mirror: str = "none"
+    rotation_deg: float = 0.0
+    scale: float = 1.0
+    offset: tuple[float, float] = (0.0, 0.0)
+    filename_pattern: str | None = None
+    id_defaults: dict[str, Any] = field(default_factory=dict)
+    task_map: dict[str, str] = field(default_factory=dict)
+    max_speed: float | None = None
+    wall_tolerance: float | None = None
+    source: str = "<mapping>"
+
+    @property
+    def length_factor(self) -> float:
+        """Metres per file length unit."""
+        return LENGTH_UNITS[self.length_unit]
+
+    def column(self, ours: str) -> str | None:
+        """The file's column for one of our fields (t, subject, task, trial, event, heading)."""
+        return self.columns.get(ours)
+
+    def ground_columns(self) -> tuple[str, str]:
+        """The file columns that hold the ground-plane (east, north) coordinates."""
+        return (self.position[self.ground[0]], self.position[self.ground[1]])
+
+    def up_column(self) -> str | None:
+        return self.position[self.up] if self.up else None
+
+    def filename_regex(self) -> re.Pattern[str] | None:
+        return re.compile(self.filename_pattern) if self.filename_pattern else None
+
+
+def _preset_path(name: str) -> Path | None:
+    folder = Path(str(resources.files("snap_behav.humans") / "presets"))
+    for ext in (".yaml", ".yml", ".json"):
+        cand = folder / f"{name}{ext}"
+        if cand.is_file():
+            return cand
+    return None
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped mapping presets."""
+    folder = Path(str(resources.files("snap_behav.humans") / "presets"))
+    return sorted(p.stem for p in folder.iterdir() if p.suffix in {".yaml", ".yml", ".json"})
+
+
+def parse_mapping(data: Any, source: str = "<mapping>") -> ColumnMapping:
+    """Check a parsed mapping document against the schema and build a :class:`ColumnMapping`.
+
+    Raises
+    ------
+    InputError
+        Naming the file, the offending key path and what the schema expects.
+    """
+    if data is None:
+        data = {}
+    schema = load_schema("mapping")
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        err = errors[0]
+        where = "/".join(str(p) for p in err.absolute_path) or "(top level)"
+        raise InputError(f"does not match the mapping schema: {err.message}", source=source,
+                         field=where)
+    pos = data.get("position", {})
+    pcols = dict(pos.get("columns", {"x": "x", "y": "y"}))
+    ground = tuple(pos.get("ground", ["x", "y"]))
+    for axis in ground + ((pos["up"],) if pos.get("up") else ()):
+        if axis not in pcols:
+            raise InputError(f"axis '{axis}' is not among position.columns {sorted(pcols)}",
+                             source=source, field="position/ground")
+    if ground[0] == ground[1]:
+        raise InputError("the two ground axes must differ", source=source, field="position/ground")
+    time = data.get("time", {})
+    tunit = time.get("unit", "s")
+    if tunit == "frames" and "rate" not in time:
+        raise InputError("time.unit 'frames' needs time.rate (frames per second)", source=source,
+                         field="time/rate")
+    ids = data.get("ids", {})
+    pattern = ids.get("filename")
+    if pattern is not None:
+        try:
+            rx = re.compile(pattern)
+        except re.error as exc:
+            raise InputError(f"not a valid regular expression: {exc}", source=source,
+                             field="ids/filename") from None
+        unknown = set(rx.groupindex) - set(ID_FIELDS)
+        if unknown:
+            raise InputError(f"named groups {sorted(unknown)} are not among {list(ID_FIELDS)}",
+                             source=source, field="ids/filename")
+    cols = {"t": "t", "subject": "subject", "task": "task", "trial": "trial"}
+    if "columns" in data:
+        cols = dict(data["columns"])
+    head = data.get("heading", {})
+    tr = data.get("transform", {})
+    val = data.get("validation", {})
+    return ColumnMapping(
+        study=data.get("study", "imported"),
+        format=data.get("format", "auto"),
+        delimiter=data.get("delimiter"),
+        columns=cols,
+        position=pcols,
+        ground=ground,  # type: ignore[arg-type]
+        up=pos.get("up"),
+        length_unit=pos.get("unit", "m"),
+        time_unit=tunit,
+        frame_rate=time.get("rate"),
+        time_zero=time.get("zero", "trial"),
+        heading_unit=head.get("unit", "rad"),
+        heading_zero=head.get("zero", "east"),
+        heading_direction=head.get("direction", "ccw"),
+        mirror=tr.get("mirror", "none"),
+        rotation_deg=float(tr.get("rotation_deg", 0.0)),
+        scale=float(tr.get("scale", 1.0)),
+        offset=tuple(float(v) for v in tr.get("offset", (0.0, 0.0))),  # type: ignore[arg-type]
+        filename_pattern=pattern,
+        id_defaults=dict(ids.get("defaults", {})),
+        task_map={str(k): str(v) for k, v in ids.get("task_map", {}).items()},
+        max_speed=val.get("max_speed"),
+        wall_tolerance=val.get("wall_tolerance"),
+        source=source,
+    )
+
+
+def load_mapping(spec: str | Path | dict | ColumnMapping | None) -> ColumnMapping:
+    """Load a mapping: YAML/JSON file, preset name (``unity``), dict, or None (defaults)."""
+    if isinstance(spec, ColumnMapping):
+        return spec
+    if spec is None:
+        return parse_mapping({}, "<default mapping>")
+    if isinstance(spec, dict):
+        return parse_mapping(spec, "<mapping>")
+    path = Path(spec)
+    if not path.exists():
+        preset = _preset_path(str(spec))
+        if preset is None:
+            raise InputError(f"no such mapping file, and not a preset ({preset_names()})",
+                             source=spec)
+        path = preset
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+        raise InputError(f"not valid YAML/JSON: {exc}", source=path) from None
+    return parse_mapping(data, str(path))

@@ -1,0 +1,348 @@
+"""Validation of imported human logs: every row is kept or quarantined with one reason.
+
+Checks, applied in this order to the rows that passed the earlier ones (the first failing check is
+a row's reason; ``REASONS`` below):
+
+``missing_column``
+    a required column (time, the two ground axes, subject / task when no file-name pattern or
+    default gives them) is absent: every row of the file is unusable.
+``bad_value``
+    a value that is not of its type: a time or coordinate that is not a number (or an ISO
+    datetime when ``time.unit`` is ``iso``), an empty subject / task, a non-integer trial.
+``non_finite``
+    NaN or infinite time or coordinate.
+``unknown_task``
+    a task id the layout does not define.
+``trial_repeated``
+    a trial (subject, task, trial) already read from an earlier file.
+``duplicate``
+    the same trial, time and position as an earlier row.
+``time_not_increasing``
+    a time not after the latest earlier time of its trial (file order).
+``outside_layout`` / ``inside_wall``
+    a position beyond the plan's extent, or in a wall cell of the task's test-time layout, by more
+    than ``wall_tolerance`` metres: a raster lookup on a fine :class:`GridMap` whose walls within
+    the tolerance of free space count as free (a Euclidean distance transform), never a polygon
+    test per sample.
+``teleport``
+    the speed from the previous kept sample of the trial exceeds ``max_speed`` (m/s).
+``short_trial``
+    the trial keeps a single sample (a trial needs two to have a path). A trial that keeps none is
+    reported as *empty*.
+
+Row accounting is exact per file: ``read = kept + quarantined`` and every quarantined row has one
+reason. Messages for single rows (``raise`` mode, the quarantine file's ``detail``) are built only
+for rows that failed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import ndimage
+
+from snap_behav.catalog import Venue
+from snap_behav.humans.frame import Canonical
+from snap_behav.humans.mapping import ColumnMapping
+from snap_behav.spatial.grid import GridMap, rasterize
+
+REASONS = ("ok", "missing_column", "bad_value", "non_finite", "unknown_task", "trial_repeated",
+           "duplicate", "time_not_increasing", "outside_layout", "inside_wall", "teleport",
+           "short_trial")
+CODE = {name: i for i, name in enumerate(REASONS)}
+_EXPECT = {"t": "a number (time)", "x": "a number (position)", "y": "a number (position)",
+           "subject": "a participant id", "task": "a task id", "trial": "an integer trial number"}
+
+
+@dataclass(frozen=True)
+class ValidationConfig:
+    """Thresholds of the checks.
+
+    Parameters
+    ----------
+    max_speed
+        m/s above which a step is a teleport. 5 m/s is well above brisk walking (about 1.3 m/s,
+        Bohannon 1997) and jogging (about 3 m/s), below sprinting; VR joystick locomotion is
+        usually capped near 3 m/s. Raise it for driving or running studies.
+    wall_tolerance
+        metres a sample may lie inside a wall or outside the plan: about half a shoulder width
+        (0.25 m) plus tracking error.
+    raster_cell
+        cell edge (m) of the lookup raster; ``None`` picks ``min(0.1, tolerance / 2)``, coarsened
+        so that the raster has at most ``max_cells`` cells.
+    """
+
+    max_speed: float = 5.0
+    wall_tolerance: float = 0.3
+    raster_cell: float | None = None
+    max_cells: int = 4_000_000
+
+    @classmethod
+    def from_mapping(cls, m: ColumnMapping, **overrides: float | None) -> ValidationConfig:
+        vals: dict[str, float] = {}
+        if m.max_speed is not None:
+            vals["max_speed"] = float(m.max_speed)
+        if m.wall_tolerance is not None:
+            vals["wall_tolerance"] = float(m.wall_tolerance)
+        vals.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**vals)
+
+
+@dataclass(frozen=True)
+class WallRaster:
+    """Where samples may lie for one task: a fine grid, ``free`` widened by the tolerance."""
+
+    grid: GridMap
+    bounds: tuple[float, float, float, float]
+    layout: str
+    task: str
+
+
+class RasterCache:
+    """Builds and keeps one :class:`WallRaster` per (layout, task, tolerance)."""
+
+    def __init__(self) -> None:
+        self._store: dict[tuple, WallRaster] = {}
+
+    def get(self, venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
+        key = (venue.name, id(venue), task_id, cfg.wall_tolerance, cfg.raster_cell)
+        if key not in self._store:
+            self._store[key] = build_wall_raster(venue, task_id, cfg)
+        return self._store[key]
+
+
+def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
+    """Rasterise the task's test-time layout finely and widen its free cells by the tolerance."""
+    task = venue.task(task_id)
+    layout = task.test_layout(venue.layout)
+    tol = cfg.wall_tolerance
+    xmin, ymin, xmax, ymax = layout.walkable.bounds
+    if "extent" in layout.metadata:
+        ex = layout.metadata["extent"]
+        xmin, ymin = min(xmin, ex[0]), min(ymin, ex[1])
+        xmax, ymax = max(xmax, ex[2]), max(ymax, ex[3])
+    h = cfg.raster_cell or min(0.1, max(tol / 2, 1e-3))
+    area = max((xmax - xmin) * (ymax - ymin), 1e-9)
+    h = max(h, math.sqrt(area / cfg.max_cells))
+    grid = rasterize(layout, h)
+    free = grid.free
+    if tol > 0 and not free.all():
+        dist = ndimage.distance_transform_edt(~free) * h  # wall cell -> nearest free cell centre
+        free = free | (dist <= tol + 1e-9)
+    return WallRaster(GridMap(free, h, grid.origin, name=layout.name),
+                      (xmin - tol, ymin - tol, xmax + tol, ymax + tol), venue.name, task_id)
+
+
+@dataclass
+class FileCheck:
+    """Per-row outcome of validating one file."""
+
+    path: Path
+    code: np.ndarray                      # int8 reason code per row (0 = kept)
+    fields: dict[int, str] = field(default_factory=dict)  # reason code -> column at fault
+    bad_field: np.ndarray | None = None   # per-row column (bad_value / non_finite only)
+    extra: np.ndarray | None = None       # per-row number for messages (prev time, speed)
+    rasters: dict[str, WallRaster] = field(default_factory=dict)
+    colname: dict[str, str] = field(default_factory=dict)  # our field -> the file's column
+    time_unit: str = "s"
+
+    @property
+    def kept(self) -> np.ndarray:
+        return self.code == 0
+
+    def counts(self) -> dict[str, int]:
+        c = np.bincount(self.code, minlength=len(REASONS))
+        return {REASONS[i]: int(c[i]) for i in range(1, len(REASONS)) if c[i]}
+
+
+def _group_ids(frame: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
+    """Integer trial id per row of ``rows`` (subject, task, trial)."""
+    a = pd.factorize(frame["subject"].to_numpy()[rows])[0].astype(np.int64)
+    b = pd.factorize(frame["task"].to_numpy()[rows])[0].astype(np.int64)
+    c = pd.factorize(frame["trial"].to_numpy()[rows])[0].astype(np.int64)
+    combo = (a * (b.max(initial=0) + 1) + b) * (c.max(initial=0) + 1) + c
+    return pd.factorize(combo)[0]
+
+
+def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: ValidationConfig,
+               seen: dict[tuple, str], cache: RasterCache) -> FileCheck:
+    """Run every check on one converted file; see the module docstring for the order."""
+    f = can.frame
+    n = len(f)
+    code = np.zeros(n, dtype=np.int8)
+    chk = FileCheck(path, code)
+    gx, gy = m.ground_columns()
+    colname = {"t": m.column("t") or "t", "x": gx, "y": gy, "subject": m.column("subject"),
+               "task": m.column("task"), "trial": m.column("trial")}
+    chk.colname = {k: v for k, v in colname.items() if v}
+    chk.time_unit = m.time_unit
+    if can.missing:
+        code[:] = CODE["missing_column"]
+        chk.fields[CODE["missing_column"]] = can.missing[0]
+        return chk
+    chk.bad_field = np.empty(n, dtype=object)
+    for name in ("subject", "task", "trial", "t", "x", "y"):
+        mask = can.bad[name] & (code == 0)
+        code[mask] = CODE["bad_value"]
+        chk.bad_field[mask] = name
+    t = f["t"].to_numpy()
+    x = f["x"].to_numpy()
+    y = f["y"].to_numpy()
+    for name, arr in (("t", t), ("x", x), ("y", y)):
+        mask = ~np.isfinite(arr) & (code == 0)
+        code[mask] = CODE["non_finite"]
+        chk.bad_field[mask] = name
+    task = f["task"].to_numpy()
+    known = [tk.id for tk in venue.tasks]
+    mask = (code == 0) & ~pd.Series(task).isin(known).to_numpy()
+    code[mask] = CODE["unknown_task"]
+    chk.fields[CODE["unknown_task"]] = colname["task"] or "task"
+    chk.extra = np.full(n, np.nan)
+
+    rows = np.flatnonzero(code == 0)
+    if len(rows) == 0:
+        return chk
+    if seen:
+        keys = list(zip(f["subject"].to_numpy()[rows], task[rows], f["trial"].to_numpy()[rows],
+                        strict=True))
+        rep = np.fromiter((k in seen for k in keys), dtype=bool, count=len(keys))
+        code[rows[rep]] = CODE["trial_repeated"]
+        rows = rows[~rep]
+    # duplicates: same trial, time and position as an earlier row
+    sub = f.iloc[rows][["subject", "task", "trial", "t", "x", "y"]]
+    dup = sub.duplicated(keep="first").to_numpy()
+    code[rows[dup]] = CODE["duplicate"]
+    rows = rows[~dup]
+    gid = _group_ids(f, rows)
+    order = np.argsort(gid, kind="stable")  # rows sorted by trial, file order within a trial
+    rs, gs = rows[order], gid[order]
+    same = np.zeros(len(rs), dtype=bool)
+    same[1:] = gs[1:] == gs[:-1]
+    # time not increasing: t <= the latest earlier time of the trial
+    ts = t[rs]
+    cm = pd.Series(ts).groupby(gs).cummax().to_numpy()
+    prev = np.empty_like(cm)
+    prev[0] = -np.inf
+    prev[1:] = cm[:-1]
+    bad_t = same & (ts <= prev)
+    code[rs[bad_t]] = CODE["time_not_increasing"]
+    chk.extra[rs[bad_t]] = prev[bad_t]
+    keep = ~bad_t
+    rs, gs = rs[keep], gs[keep]
+    # outside the plan / inside walls, per task (raster lookup)
+    tks = task[rs]
+    wall_ok = np.ones(len(rs), dtype=bool)
+    outside = np.zeros(len(rs), dtype=bool)
+    for tid in pd.unique(tks):
+        sel = np.flatnonzero(tks == tid)
+        ras = cache.get(venue, str(tid), cfg)
+        chk.rasters[str(tid)] = ras
+        px, py = x[rs[sel]], y[rs[sel]]
+        b = ras.bounds
+        out = (px < b[0]) | (px > b[2]) | (py < b[1]) | (py > b[3])
+        outside[sel] = out
+        wall_ok[sel] = ras.grid.is_free_xy(np.stack([px, py], axis=-1)) | out
+    code[rs[outside]] = CODE["outside_layout"]
+    code[rs[~wall_ok]] = CODE["inside_wall"]
+    chk.fields[CODE["outside_layout"]] = chk.fields[CODE["inside_wall"]] = f"{gx},{gy}"
+    keep = wall_ok & ~outside
+    rs, gs = rs[keep], gs[keep]
+    _teleports(chk, rs, gs, t, x, y, cfg.max_speed)
+    # short trials: one kept sample
+    alive = code[rs] == 0
+    cnt = np.bincount(gs[alive], minlength=int(gs.max(initial=-1)) + 1)
+    short = alive & (cnt[gs] == 1)
+    code[rs[short]] = CODE["short_trial"]
+    chk.fields[CODE["teleport"]] = f"{gx},{gy}"
+    chk.fields[CODE["duplicate"]] = colname["t"]
+    chk.fields[CODE["time_not_increasing"]] = colname["t"]
+    chk.fields[CODE["trial_repeated"]] = colname["trial"] or "trial"
+    chk.fields[CODE["short_trial"]] = colname["trial"] or "trial"
+    return chk
+
+
+def _teleports(chk: FileCheck, rs: np.ndarray, gs: np.ndarray, t: np.ndarray, x: np.ndarray,
+               y: np.ndarray, vmax: float) -> None:
+    """Flag samples whose speed from the previous *kept* sample of the trial exceeds ``vmax``."""
+    if len(rs) < 2:
+        return
+    same = gs[1:] == gs[:-1]
+    dist = np.hypot(np.diff(x[rs]), np.diff(y[rs]))
+    speed = dist / np.diff(t[rs])
+    hit = np.flatnonzero(same & (speed > vmax)) + 1
+    if len(hit) == 0:
+        return
+    for g in np.unique(gs[hit]):  # exact rule, only on the (few) trials with a fast step
+        idx = rs[gs == g]
+        last = idx[0]
+        for r in idx[1:]:
+            v = math.hypot(x[r] - x[last], y[r] - y[last]) / (t[r] - t[last])
+            if v > vmax:
+                chk.code[r] = CODE["teleport"]
+                chk.extra[r] = v
+            else:
+                last = r
+
+
+def _fmt(val: object) -> str:
+    """A raw cell value for a message: text quoted, numbers plain."""
+    if isinstance(val, np.generic):
+        val = val.item()
+    return repr(val) if isinstance(val, str) else str(val)
+
+
+def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue: Venue,
+             cfg: ValidationConfig) -> tuple[str, str]:
+    """(column, message) for one failed row: what was found and what was expected."""
+    c = int(chk.code[row])
+    reason = REASONS[c]
+    f = can.frame
+    if reason == "missing_column":
+        col = chk.fields[c]
+        return col, (f"missing required column '{col}'; the file's columns are "
+                     f"{list(raw.columns)} (map it in the mapping file's columns / position)")
+    if reason in ("bad_value", "non_finite"):
+        ours = str(chk.bad_field[row])
+        col = chk.colname.get(ours) or ours
+        val = raw[col].iloc[row] if col in raw.columns else None
+        if reason == "non_finite":
+            return col, f"expected a finite number, got {_fmt(val)}"
+        if val is None or (isinstance(val, float) and math.isnan(val)):
+            return col, f"expected {_EXPECT[ours]}, found an empty cell"
+        expect = _EXPECT[ours]
+        if ours == "t" and chk.time_unit == "iso":
+            expect = "an ISO-8601 date-time"
+        return col, f"expected {expect}, got {_fmt(val)}"
+    if reason == "unknown_task":
+        return chk.fields[c], (f"task {f['task'].iloc[row]!r} is not a task of layout "
+                              f"'{venue.name}'; expected one of {[t.id for t in venue.tasks]}")
+    key = (f["subject"].iloc[row], f["task"].iloc[row], int(f["trial"].iloc[row]))
+    who = f"trial (subject {key[0]!r}, task {key[1]!r}, trial {key[2]})"
+    if reason == "trial_repeated":
+        return chk.fields[c], f"{who} was already read from an earlier file; expected each trial " \
+                             "in one file"
+    if reason == "duplicate":
+        return chk.fields[c], (f"duplicate sample of {who}: same time {f['t'].iloc[row]:.6g} s and "
+                              "position as an earlier row; expected each sample once")
+    if reason == "time_not_increasing":
+        return chk.fields[c], (f"time {f['t'].iloc[row]:.6g} s is not after the previous sample's "
+                              f"{chk.extra[row]:.6g} s in {who}; expected increasing time")
+    xy = f"({f['x'].iloc[row]:.3f}, {f['y'].iloc[row]:.3f}) m"
+    if reason == "outside_layout":
+        ras = chk.rasters[str(key[1])]
+        b = ras.bounds
+        return chk.fields[c], (f"position {xy} lies outside layout '{venue.name}' (x "
+                              f"{b[0]:.2f}..{b[2]:.2f}, y {b[1]:.2f}..{b[3]:.2f} m with the "
+                              f"{cfg.wall_tolerance} m tolerance); expected a point on the plan")
+    if reason == "inside_wall":
+        return chk.fields[c], (f"position {xy} lies inside a wall of layout '{venue.name}' "
+                              f"(task {key[1]}'s layout) by more than the {cfg.wall_tolerance} m "
+                              "tolerance; expected walkable ground")
+    if reason == "teleport":
+        return chk.fields[c], (f"speed {chk.extra[row]:.3g} m/s from the previous sample of {who} "
+                              f"exceeds the plausible maximum {cfg.max_speed} m/s (teleport)")
+    return chk.fields[c], f"{who} has only one valid sample; expected at least two"
