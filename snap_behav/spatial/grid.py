@@ -143,15 +143,14 @@ def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True) -> G
     return GridMap(free, cell_size, (x0, y0), name=layout.name)
 
 
-_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
-
-
 def seal_thin_walls(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
     """Close leaks through walls thinner than a cell (second pass of :func:`rasterize`).
 
-    For every pair of free 8-neighbour cells whose centre-to-centre segment is not covered by
-    ``area``, the cell whose centre is nearer ``area``'s boundary is made a wall. Blocking only
-    removes moves, so one pass closes every leak.
+    First for orthogonal, then for diagonal neighbours (a diagonal move exists only when both
+    orthogonal cells it passes are free, :mod:`snap_behav.spatial.paths`): for every pair of
+    free neighbour cells whose centre-to-centre segment is not covered by ``area``, the cell
+    whose centre is nearer ``area``'s boundary is made a wall (ties: the lower / left cell).
+    Blocking only removes moves, so the two passes close every leak.
 
     Parameters
     ----------
@@ -163,9 +162,16 @@ def seal_thin_walls(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray) -> n
         ``(rows, cols)`` world coordinates of the cell centres.
     """
     free = free.copy()
+    _seal(free, area, gx, gy, ((0, 1), (1, 0)))
+    _seal(free, area, gx, gy, ((1, 1), (1, -1)))
+    return free
+
+
+def _seal(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray,
+          moves: tuple[tuple[int, int], ...]) -> None:
     rows, cols = free.shape
     a_idx, b_idx = [], []
-    for dr, dc in _NEIGHBOURS:
+    for dr, dc in moves:
         r0, r1 = max(0, -dr), rows - max(0, dr)
         c0, c1 = max(0, -dc), cols - max(0, dc)
         if r1 <= r0 or c1 <= c0:
@@ -173,25 +179,23 @@ def seal_thin_walls(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray) -> n
         rr, cc = np.mgrid[r0:r1, c0:c1]
         rr, cc = rr.ravel(), cc.ravel()
         ok = free[rr, cc] & free[rr + dr, cc + dc]
-        if dr and dc:  # a diagonal move exists only without corner cutting
+        if dr and dc:
             ok &= free[rr + dr, cc] & free[rr, cc + dc]
         a_idx.append(np.stack([rr[ok], cc[ok]], 1))
         b_idx.append(np.stack([rr[ok] + dr, cc[ok] + dc], 1))
     if not a_idx:
-        return free
+        return
     a = np.concatenate(a_idx)
     b = np.concatenate(b_idx)
     if len(a) == 0:
-        return free
+        return
     pa = np.stack([gx[a[:, 0], a[:, 1]], gy[a[:, 0], a[:, 1]]], 1)
     pb = np.stack([gx[b[:, 0], b[:, 1]], gy[b[:, 0], b[:, 1]]], 1)
-    segs = shapely.linestrings(np.stack([pa, pb], 1))
-    leak = ~shapely.covers(area, segs)
+    leak = ~shapely.covers(area, shapely.linestrings(np.stack([pa, pb], 1)))
     if not leak.any():
-        return free
+        return
     boundary = area.boundary
     da = shapely.distance(shapely.points(pa[leak]), boundary)
     db = shapely.distance(shapely.points(pb[leak]), boundary)
-    near = np.where((da <= db)[:, None], a[leak], b[leak])
+    near = np.where((da <= db + 1e-9)[:, None], a[leak], b[leak])
     free[near[:, 0], near[:, 1]] = False
-    return free
