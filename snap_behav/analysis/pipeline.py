@@ -1,0 +1,190 @@
+"""One analysis run: per-trial metrics, Tables 2-3, rates, statistics and figures, written to a
+folder. ``snap-behav analyze`` and ``snap-behav compare`` both call :func:`run_analysis`.
+
+Output folder layout::
+
+    DIR/trials.parquet            per-trial metrics (+ similarity to A*)
+    DIR/tables/<name>.csv|md|tex  table2_path_length, table3_astar_overlap, rates,
+                                  stats_path_length, stats_overlap, mixed_model_<layout>,
+                                  similarity_sources
+    DIR/figures/<name>.png|svg|pdf
+
+Every file is written through a temporary file renamed on success.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from snap_behav.analysis import stats as st
+from snap_behav.analysis import tables as tb
+from snap_behav.analysis.metrics import (
+    METRIC_DEFINITIONS,
+    MetricsConfig,
+    reference_paths,
+    trial_metrics,
+)
+from snap_behav.analysis.similarity import similarity_to_astar, source_similarity
+from snap_behav.analysis.writers import write_result_table
+from snap_behav.catalog import Venue
+from snap_behav.io.tables import KEY, write_table
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class AnalysisConfig:
+    """Settings of one run (the CLI maps onto these one to one).
+
+    Attributes
+    ----------
+    metrics
+        :class:`~snap_behav.analysis.metrics.MetricsConfig`.
+    similarity
+        Compute Frechet / DTW / Hausdorff to A* per trial, and between sources.
+    similarity_step
+        Resampling step (m) of the similarity measures.
+    n_boot
+        Bootstrap resamples of the CI of the agent - human difference.
+    seed
+        Seed of the bootstrap, the pair sampling and the plot jitter.
+    figures
+        Draw figures.
+    formats
+        Figure formats.
+    """
+
+    metrics: MetricsConfig = MetricsConfig()
+    similarity: bool = True
+    similarity_step: float = 1.0
+    n_boot: int = 10_000
+    seed: int = 0
+    figures: bool = True
+    formats: tuple[str, ...] = ("png", "svg", "pdf")
+
+
+@dataclass
+class AnalysisResult:
+    """What :func:`run_analysis` computed and wrote.
+
+    ``tables`` maps a table name to its :class:`~snap_behav.analysis.tables.ResultTable`;
+    ``mixed`` maps a layout id to its :class:`~snap_behav.analysis.stats.MixedModelResult`;
+    ``files`` maps a name (``trials``, ``<table>.<fmt>``, ``<figure>.<fmt>``) to its path.
+    """
+
+    trials: pd.DataFrame
+    tables: dict[str, tb.ResultTable] = field(default_factory=dict)
+    mixed: dict[str, st.MixedModelResult] = field(default_factory=dict)
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def synthetic(self) -> bool:
+        return bool(self.trials["synthetic"].any())
+
+
+def analyse(samples: pd.DataFrame, venues: Mapping[str, Venue],
+            config: AnalysisConfig = AnalysisConfig()) -> AnalysisResult:
+    """Compute everything of :func:`run_analysis` without writing files."""
+    trials = trial_metrics(samples, venues, config.metrics)
+    if config.similarity:
+        sim = similarity_to_astar(samples, venues, config.metrics, step=config.similarity_step)
+        trials = trials.merge(sim, on=list(KEY), how="left", validate="one_to_one")
+    res = AnalysisResult(trials)
+    for table in (tb.table2(trials), tb.table3(trials), tb.rates(trials)):
+        res.tables[table.name] = table
+    sources = set(trials["source"])
+    if {"agent", "human"} <= sources:
+        for metric, name in (("path_length_m", "stats_path_length"),
+                             ("overlap_pct", "stats_overlap")):
+            df = st.compare_sources(trials, metric, n_boot=config.n_boot, seed=config.seed)
+            res.tables[name] = tb.ResultTable(name, df, tb._caption(
+                f"Agent vs human on {metric} per task: Welch t, Mann-Whitney U (Holm-corrected "
+                "across each layout's tasks), Cohen's d, bootstrap 95% CI of the difference "
+                f"(agent - human, {config.n_boot} resamples, seed {config.seed}).", df))
+        for layout in sorted(trials["layout"].unique()):
+            sub = trials[trials["layout"] == layout]
+            if sub["source"].nunique() < 2:
+                continue
+            mm = st.mixed_model(sub, "path_length_m", layout=layout)
+            res.mixed[layout] = mm
+            df = mm.terms.assign(layout=layout, method=mm.method, converged=mm.converged,
+                                 n_obs=mm.n_obs, n_groups=mm.n_groups,
+                                 synthetic=bool(sub["synthetic"].any()))
+            name = f"mixed_model_{layout}"
+            res.tables[name] = tb.ResultTable(name, df, tb._caption(
+                f"Linear mixed model {mm.formula} on {layout} (REML, statsmodels MixedLM); "
+                "human and task T1 are the baselines.", df))
+    if config.similarity and trials["source"].nunique() >= 1:
+        df = source_similarity(samples, step=config.similarity_step, max_pairs=200,
+                               seed=config.seed)
+        if len(df):
+            syn = trials.groupby(["layout", "task"])["synthetic"].any().rename("synthetic")
+            df = df.merge(syn.reset_index(), on=["layout", "task"], how="left")
+            res.tables["similarity_sources"] = tb.ResultTable("similarity_sources", df,
+                                                              tb._caption(
+                "Path similarity between trials of two sources per task (discrete Frechet, DTW, "
+                f"Hausdorff, m; paths resampled every {config.similarity_step} m; up to 200 "
+                f"pairs drawn with seed {config.seed}).", df))
+    return res
+
+
+def run_analysis(samples: pd.DataFrame, venues: Mapping[str, Venue], out_dir: str | Path,
+                 config: AnalysisConfig = AnalysisConfig(), *,
+                 provenance: Sequence[str] = ()) -> AnalysisResult:
+    """Analyse a trajectories table and write trials, tables and figures under ``out_dir``.
+
+    Parameters
+    ----------
+    samples
+        One trajectories table (humans, agents or both; concatenate several first).
+    venues
+        ``layout id -> Venue`` for every layout in ``samples``.
+    out_dir
+        Output folder (created).
+    config
+        :class:`AnalysisConfig`.
+    provenance
+        Input file names, stored in the trials table's metadata.
+    """
+    out = Path(out_dir)
+    res = analyse(samples, venues, config)
+    meta = {"definitions": METRIC_DEFINITIONS, "config": repr(config),
+            "inputs": list(provenance), "synthetic": res.synthetic}
+    res.files["trials"] = write_table(res.trials, out / "trials.parquet", meta)
+    for name, table in res.tables.items():
+        display = tb.wide(table) if name in ("table2_path_length", "table3_astar_overlap") else None
+        for fmt, path in write_result_table(table, out / "tables", display=display).items():
+            res.files[f"{name}.{fmt}"] = path
+    if config.figures:
+        _figures(samples, venues, res, out / "figures", config)
+    return res
+
+
+def _figures(samples: pd.DataFrame, venues: Mapping[str, Venue], res: AnalysisResult,
+             folder: Path, config: AnalysisConfig) -> None:
+    import matplotlib.pyplot as plt
+
+    from snap_behav.plots.base import save_figure
+    from snap_behav.plots.departures import departure_figure
+    from snap_behav.plots.distributions import distribution_figure
+    from snap_behav.plots.trajectories import trajectory_figure
+
+    refs = reference_paths(res.trials, venues, config.metrics)
+    for layout in sorted(res.trials["layout"].unique()):
+        venue = venues[layout]
+        figs = {f"trajectories_{layout}": trajectory_figure(samples, venue, references=refs),
+                f"distributions_{layout}": distribution_figure(res.trials, layout=layout,
+                                                               seed=config.seed)}
+        if (res.trials.loc[res.trials.layout == layout, "source"] == "human").any():
+            figs[f"departures_{layout}"] = departure_figure(res.trials, venue, references=refs)
+        for name, fig in figs.items():
+            try:
+                for fmt in config.formats:
+                    res.files[f"{name}.{fmt}"] = save_figure(fig, folder / f"{name}.{fmt}")
+            finally:
+                plt.close(fig)

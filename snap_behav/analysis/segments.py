@@ -1,0 +1,282 @@
+"""Vectorised operations on a whole trajectories table: trial boundaries, arc length, resampling.
+
+Every function here works on flat arrays of samples grouped by trial (contiguous, in time order)
+and on the trial ``starts`` offsets (``starts[i]`` = first sample of trial ``i``, plus a final
+``n_samples`` sentinel), with numpy segment operations (``reduceat``, ``cumsum``,
+``searchsorted``): no Python loop over samples or trials.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from snap_behav.errors import SchemaError
+from snap_behav.io.tables import KEY
+
+
+@dataclass(frozen=True)
+class TrialIndex:
+    """Trials of a samples table: ``order`` sorts the samples so trials are contiguous in time.
+
+    Attributes
+    ----------
+    order
+        ``(n_samples,)`` permutation (or None when the table is already grouped and in time order).
+    starts
+        ``(n_trials + 1,)`` offsets of each trial's first sample in the ordered samples.
+    keys
+        One row per trial: the :data:`~snap_behav.io.tables.KEY` columns.
+    """
+
+    order: np.ndarray | None
+    starts: np.ndarray
+    keys: pd.DataFrame
+
+    @property
+    def n_trials(self) -> int:
+        return len(self.starts) - 1
+
+    @property
+    def sizes(self) -> np.ndarray:
+        return np.diff(self.starts)
+
+    def trial_of_sample(self) -> np.ndarray:
+        """``(n_samples,)`` trial number of each (ordered) sample."""
+        return np.repeat(np.arange(self.n_trials), self.sizes)
+
+    def take(self, values: np.ndarray) -> np.ndarray:
+        """``values`` (one per sample, table order) in trial order."""
+        v = np.asarray(values)
+        return v if self.order is None else v[self.order]
+
+
+def index_trials(samples: pd.DataFrame, source: str = "<samples>") -> TrialIndex:
+    """Group ``samples`` into trials by :data:`KEY`, in time order within each trial.
+
+    Already-grouped, time-ordered tables (what :func:`snap_behav.io.tables.check_table` writes)
+    are used as they are; otherwise a stable sort by (trial, t) is applied.
+    """
+    missing = [c for c in (*KEY, "t", "x", "y") if c not in samples.columns]
+    if missing:
+        raise SchemaError(f"missing required column(s) {missing}", source=source, field=missing[0])
+    codes = np.zeros(len(samples), dtype=np.int64)
+    radix = 1
+    # one integer code per key combination (mixed radix over the factorised key columns)
+    for c in KEY:
+        f, uniq = pd.factorize(samples[c], sort=False)
+        n = max(len(uniq), 1)
+        if radix * n > 2**62:  # keep the code compact instead of overflowing
+            codes, u = pd.factorize(codes, sort=False)
+            radix = max(len(u), 1)
+        codes = codes * n + f
+        radix *= n
+    t = samples["t"].to_numpy(dtype=float)
+    change = np.empty(len(codes), dtype=bool)
+    if len(codes):
+        change[0] = True
+        np.not_equal(codes[1:], codes[:-1], out=change[1:])
+    run_starts = np.flatnonzero(change)
+    n_groups = len(np.unique(codes[run_starts])) if len(codes) else 0
+    order = None
+    back_in_time = len(t) > 1 and bool(np.any((np.diff(t) < 0) & ~change[1:]))
+    if n_groups != len(run_starts) or back_in_time:
+        order = np.lexsort((t, codes))
+        codes_o = codes[order]
+        change = np.empty(len(codes_o), dtype=bool)
+        change[0] = True
+        np.not_equal(codes_o[1:], codes_o[:-1], out=change[1:])
+        run_starts = np.flatnonzero(change)
+    first_rows = run_starts if order is None else order[run_starts]
+    keys = samples.iloc[first_rows][list(KEY)].reset_index(drop=True)
+    starts = np.append(run_starts, len(codes)).astype(np.int64)
+    return TrialIndex(order, starts, keys)
+
+
+def segment_lengths(x: np.ndarray, y: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Length (m) of the segment ending at each sample; 0 at every trial's first sample."""
+    seg = np.zeros(len(x))
+    if len(x) > 1:
+        seg[1:] = np.hypot(np.diff(x), np.diff(y))
+    seg[starts[:-1][starts[:-1] < len(x)]] = 0.0
+    return seg
+
+
+def per_trial_sum(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Sum of ``values`` within each trial (0 for empty trials)."""
+    n = len(starts) - 1
+    out = np.zeros(n)
+    nonempty = starts[:-1] < starts[1:]
+    if nonempty.any():
+        out[nonempty] = np.add.reduceat(values, starts[:-1][nonempty])
+    return out
+
+
+def first_in_group(mask: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
+    """Index of the first True of ``mask`` in each group (``group`` non-decreasing), -1 if none."""
+    out = np.full(n_groups, -1, dtype=np.int64)
+    hits = np.flatnonzero(mask)
+    if len(hits):
+        g, first = np.unique(group[hits], return_index=True)
+        out[g] = hits[first]
+    return out
+
+
+@dataclass(frozen=True)
+class Resampled:
+    """Points spaced evenly along each trial's arc (one arc interval per point).
+
+    Attributes
+    ----------
+    xy
+        ``(m, 2)`` points: the midpoint of each of the ``k_i`` equal arc intervals of trial ``i``.
+    trial
+        ``(m,)`` trial number of each point (non-decreasing).
+    s
+        ``(m,)`` arc position (m from the trial's start).
+    t
+        ``(m,)`` time at that arc position (linear in each segment).
+    weight
+        ``(m,)`` arc length each point stands for (``L_i / k_i``).
+    starts
+        ``(n_trials + 1,)`` offsets of each trial's points.
+    """
+
+    xy: np.ndarray
+    trial: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    weight: np.ndarray
+    starts: np.ndarray
+
+
+def resample_along_arc(x: np.ndarray, y: np.ndarray, t: np.ndarray, starts: np.ndarray,
+                       step: float, *, max_points: int | None = None) -> Resampled:
+    """Resample every trial evenly along its arc length.
+
+    Trial ``i`` of length ``L_i`` is cut into ``k_i = max(1, ceil(L_i / step))`` equal intervals
+    and represented by their midpoints; a zero-length trial gives one point at its start.
+    Each point carries the arc length it stands for, so a share of points is a share of length.
+
+    Parameters
+    ----------
+    x, y, t
+        Samples in trial order.
+    starts
+        Trial offsets (with the final sentinel).
+    step
+        Largest arc interval, metres.
+    max_points
+        Cap on ``k_i`` per trial (None: no cap).
+    """
+    if step <= 0:
+        raise ValueError("step must be > 0")
+    n_tr = len(starts) - 1
+    seg = segment_lengths(x, y, starts)
+    cum = np.cumsum(seg)  # global arc, flat across trial boundaries (seg = 0 there)
+    first = starts[:-1]
+    nonempty = first < starts[1:]
+    length = per_trial_sum(seg, starts)
+    k = np.where(length > 0, np.ceil(length / step), 1).astype(np.int64)
+    k = np.where(nonempty, k, 0)
+    if max_points is not None:
+        k = np.minimum(k, max_points)
+    pstarts = np.concatenate([[0], np.cumsum(k)])
+    trial = np.repeat(np.arange(n_tr), k)
+    j = np.arange(pstarts[-1]) - np.repeat(pstarts[:-1], k)
+    w = np.where(k > 0, length / np.maximum(k, 1), 0.0)
+    s_local = (j + 0.5) * w[trial]
+    base = np.where(nonempty, cum[np.minimum(first, max(len(cum) - 1, 0))], 0.0)
+    q = base[trial] + s_local
+    # segment (i-1, i) holding each query: cum[i-1] < q <= cum[i]
+    i = np.searchsorted(cum, q, side="left")
+    i = np.clip(i, 1, max(len(cum) - 1, 1))
+    zero = length[trial] <= 0
+    i = np.where(zero, first[trial], i)
+    i0 = np.where(zero, first[trial], i - 1)
+    span = cum[i] - cum[i0]
+    frac = np.where(span > 0, (q - cum[i0]) / np.where(span > 0, span, 1.0), 0.0)
+    frac = np.clip(frac, 0.0, 1.0)
+    px = x[i0] + frac * (x[i] - x[i0])
+    py = y[i0] + frac * (y[i] - y[i0])
+    pt = t[i0] + frac * (t[i] - t[i0])
+    return Resampled(np.column_stack([px, py]), trial, s_local, pt, w[trial], pstarts)
+
+
+def point_polyline_distance(pts: np.ndarray, seg_a: np.ndarray, seg_b: np.ndarray,
+                            seg_valid: np.ndarray, *, chunk: int = 250_000) -> np.ndarray:
+    """Distance from each point to its own polyline, all points at once.
+
+    Parameters
+    ----------
+    pts
+        ``(m, 2)`` points.
+    seg_a, seg_b
+        ``(m, n_seg, 2)`` -- or broadcastable ``(R, n_seg, 2)`` indexed through ``ref`` by the
+        caller -- segment end points of each point's polyline, padded to ``n_seg``.
+    seg_valid
+        ``(m, n_seg)`` bool, False on padding.
+
+    Returns
+    -------
+    ndarray
+        ``(m,)`` Euclidean distance (m) to the nearest valid segment.
+    """
+    out = np.empty(len(pts))
+    for lo in range(0, len(pts), chunk):
+        hi = min(lo + chunk, len(pts))
+        out[lo:hi] = _chunk_distance(pts[lo:hi], seg_a[lo:hi], seg_b[lo:hi], seg_valid[lo:hi])
+    return out
+
+
+def _chunk_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    ab = b - a
+    ap = p[:, None, :] - a
+    den = np.einsum("ijk,ijk->ij", ab, ab)
+    u = np.einsum("ijk,ijk->ij", ap, ab) / np.where(den > 0, den, 1.0)
+    u = np.clip(u, 0.0, 1.0)
+    dx = ap[..., 0] - u * ab[..., 0]
+    dy = ap[..., 1] - u * ab[..., 1]
+    d2 = dx * dx + dy * dy
+    d2 = np.where(valid, d2, np.inf)
+    return np.sqrt(d2.min(axis=1))
+
+
+def distance_to_references(pts: np.ndarray, ref_of_pt: np.ndarray, ref_a: np.ndarray,
+                           ref_b: np.ndarray, ref_valid: np.ndarray, *,
+                           chunk: int = 200_000) -> np.ndarray:
+    """Distance from each point to the polyline ``ref_of_pt`` among padded reference polylines.
+
+    ``ref_a``/``ref_b`` are ``(R, n_seg, 2)`` segment ends, ``ref_valid`` ``(R, n_seg)``.
+    Points with ``ref_of_pt < 0`` get ``nan``.
+    """
+    out = np.full(len(pts), np.nan)
+    ok = np.flatnonzero(ref_of_pt >= 0)
+    for lo in range(0, len(ok), chunk):
+        sel = ok[lo:lo + chunk]
+        r = ref_of_pt[sel]
+        out[sel] = _chunk_distance(pts[sel], ref_a[r], ref_b[r], ref_valid[r])
+    return out
+
+
+def pad_polylines(lines: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pad polylines (each ``(k_i, 2)``, ``k_i >= 1``) to segment arrays ``(R, n_seg, 2)``.
+
+    A one-point polyline becomes one zero-length segment (distance to a point).
+    """
+    n_seg = max([max(len(p) - 1, 1) for p in lines] or [1])
+    R = len(lines)
+    a = np.zeros((R, n_seg, 2))
+    b = np.zeros((R, n_seg, 2))
+    valid = np.zeros((R, n_seg), dtype=bool)
+    for r, p in enumerate(lines):  # one row per reference path, not per sample
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        if len(p) == 1:
+            p = np.vstack([p, p])
+        m = len(p) - 1
+        a[r, :m] = p[:-1]
+        b[r, :m] = p[1:]
+        valid[r, :m] = True
+    return a, b, valid

@@ -1,0 +1,196 @@
+"""Agent-versus-human statistics per task and a linear mixed model across tasks.
+
+- :func:`compare_sources`: per (layout, task), Welch's t-test, the Mann-Whitney U test, Cohen's d
+  and a seeded percentile-bootstrap 95 % CI of the difference of means, with Holm's correction
+  across the tasks of each layout (scipy, statsmodels).
+- :func:`mixed_model`: ``metric ~ source * task`` with a random intercept per subject
+  (statsmodels MixedLM, REML). Agents and humans normally have disjoint subject ids; the grouping
+  variable is ``source/subject``, so an agent instance and a participant that happen to share an
+  id are never merged.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from scipy import stats as sps
+from statsmodels.stats.multitest import multipletests
+
+log = logging.getLogger(__name__)
+
+
+def cohens_d(a: np.ndarray, b: np.ndarray) -> float:
+    """Cohen's d: ``(mean(a) - mean(b)) / s_pooled``, ``s_pooled`` from ddof-1 variances."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    na, nb = len(a), len(b)
+    if na < 2 or nb < 2:
+        return np.nan
+    sp = np.sqrt(((na - 1) * a.var(ddof=1) + (nb - 1) * b.var(ddof=1)) / (na + nb - 2))
+    return float((a.mean() - b.mean()) / sp) if sp > 0 else np.nan
+
+
+def bootstrap_diff_ci(a: np.ndarray, b: np.ndarray, *, n_boot: int = 10_000, level: float = 0.95,
+                      seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap CI of ``mean(a) - mean(b)``, resampling each group with replacement.
+
+    Vectorised: all ``n_boot`` resamples at once from one seeded ``numpy.random.Generator``.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if not len(a) or not len(b):
+        return (np.nan, np.nan)
+    rng = np.random.default_rng(seed)
+    ma = a[rng.integers(0, len(a), (n_boot, len(a)))].mean(axis=1)
+    mb = b[rng.integers(0, len(b), (n_boot, len(b)))].mean(axis=1)
+    q = (1 - level) / 2
+    lo, hi = np.quantile(ma - mb, [q, 1 - q])
+    return float(lo), float(hi)
+
+
+def compare_sources(trials: pd.DataFrame, metric: str = "path_length_m", *, a: str = "agent",
+                    b: str = "human", n_boot: int = 10_000, seed: int = 0) -> pd.DataFrame:
+    """Per (layout, task): ``a`` versus ``b`` on ``metric``; one tidy row each.
+
+    Columns: layout, task, metric, n_a, n_b, mean_a, mean_b, diff (a - b), ci_low, ci_high
+    (bootstrap 95 %), cohen_d, welch_t, welch_p, welch_p_holm, mwu_u, mwu_p, mwu_p_holm,
+    synthetic. Holm's step-down correction runs over the tasks of each layout. Tasks lacking
+    two values in either group get NaN statistics (and are left out of the correction).
+    """
+    rows = []
+    for (layout, task), g in trials.groupby(["layout", "task"], sort=True):
+        x = g.loc[g.source == a, metric].dropna().to_numpy(float)
+        y = g.loc[g.source == b, metric].dropna().to_numpy(float)
+        row = {"layout": layout, "task": task, "metric": metric, "n_a": len(x), "n_b": len(y),
+               "mean_a": x.mean() if len(x) else np.nan, "mean_b": y.mean() if len(y) else np.nan}
+        row["diff"] = row["mean_a"] - row["mean_b"]
+        ok = len(x) >= 2 and len(y) >= 2
+        if ok:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # constant groups -> NaN
+                t = sps.ttest_ind(x, y, equal_var=False)
+                u = sps.mannwhitneyu(x, y, alternative="two-sided")
+            ci = bootstrap_diff_ci(x, y, n_boot=n_boot, seed=seed)
+            row.update(ci_low=ci[0], ci_high=ci[1], cohen_d=cohens_d(x, y),
+                       welch_t=float(t.statistic), welch_p=float(t.pvalue),
+                       mwu_u=float(u.statistic), mwu_p=float(u.pvalue))
+        else:
+            row.update(ci_low=np.nan, ci_high=np.nan, cohen_d=np.nan, welch_t=np.nan,
+                       welch_p=np.nan, mwu_u=np.nan, mwu_p=np.nan)
+        row["synthetic"] = bool(g["synthetic"].any()) if "synthetic" in g else False
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    if not len(out):
+        return out
+    for col in ("welch_p", "mwu_p"):
+        out[f"{col}_holm"] = np.nan
+        for _, idx in out.groupby("layout").groups.items():
+            p = out.loc[idx, col]
+            ok = p.notna()
+            if ok.any():
+                out.loc[p[ok].index, f"{col}_holm"] = multipletests(p[ok], method="holm")[1]
+    cols = ["layout", "task", "metric", "n_a", "n_b", "mean_a", "mean_b", "diff", "ci_low",
+            "ci_high", "cohen_d", "welch_t", "welch_p", "welch_p_holm", "mwu_u", "mwu_p",
+            "mwu_p_holm", "synthetic"]
+    return out[cols]
+
+
+@dataclass(frozen=True)
+class MixedModelResult:
+    """A fitted mixed model in tidy form.
+
+    Attributes
+    ----------
+    terms
+        One row per fixed effect: term, estimate, se, z, p, ci_low, ci_high (95 %), and the
+        random-intercept variance as term ``subject variance`` (se and test left empty).
+    formula, method, converged, n_obs, n_groups, warnings
+        What was fitted and how it went (``method`` is ``mixedlm`` or, when that fails,
+        ``ols-cluster`` -- OLS with subject-clustered standard errors).
+    """
+
+    terms: pd.DataFrame
+    formula: str
+    method: str
+    converged: bool
+    n_obs: int
+    n_groups: int
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+    def effect(self, term: str) -> float:
+        """Estimate of one fixed-effect term."""
+        row = self.terms[self.terms["term"] == term]
+        if not len(row):
+            raise KeyError(f"no term {term!r}; terms are {list(self.terms['term'])}")
+        return float(row["estimate"].iloc[0])
+
+
+def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
+                reference_source: str = "human", layout: str | None = None) -> MixedModelResult:
+    """Linear mixed model ``metric ~ source * task`` with a random intercept per subject.
+
+    Parameters
+    ----------
+    trials
+        Per-trial metrics (:func:`snap_behav.analysis.metrics.trial_metrics`).
+    metric
+        Response column.
+    reference_source
+        Baseline level of ``source`` (treatment coding), so ``source[T.agent]`` is agent minus
+        human on the first task.
+    layout
+        Fit one layout only (None: all trials; then ``layout`` is not in the model -- fit one
+        layout at a time when tasks differ between layouts).
+    """
+    import statsmodels.formula.api as smf
+
+    df = trials if layout is None else trials[trials["layout"] == layout]
+    df = df[["source", "task", "subject", metric]].dropna().copy()
+    df = df.rename(columns={metric: "y"})
+    df["group"] = df["source"].astype(str) + "/" + df["subject"].astype(str)
+    levels = sorted(df["source"].unique())
+    ref = reference_source if reference_source in levels else (levels[0] if levels else "")
+    tasks = sorted(df["task"].unique())
+    src_term = f"C(source, Treatment('{ref}'))"
+    rhs = src_term if len(levels) > 1 else "1"
+    if len(tasks) > 1:
+        rhs = f"{rhs} * C(task)" if len(levels) > 1 else "C(task)"
+    formula = f"y ~ {rhs}"
+    caught: list[str] = []
+    method, converged = "mixedlm", False
+    try:
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            fit = smf.mixedlm(formula, df, groups=df["group"]).fit(reml=True)
+        caught = sorted({str(x.message).splitlines()[0] for x in w})
+        converged = bool(fit.converged)
+        params, bse = fit.fe_params, fit.bse_fe
+        z = params / bse
+        p = 2 * sps.norm.sf(np.abs(z))
+        group_var = float(fit.cov_re.iloc[0, 0])
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        log.warning("mixed model failed (%s); falling back to OLS with subject-clustered SEs", exc)
+        method = "ols-cluster"
+        codes = pd.factorize(df["group"])[0]
+        fit = smf.ols(formula, df).fit(cov_type="cluster", cov_kwds={"groups": codes})
+        params, bse, z, p = fit.params, fit.bse, fit.tvalues, fit.pvalues
+        converged, group_var = True, np.nan
+        caught = [str(exc)]
+    terms = pd.DataFrame({
+        "term": [_tidy_term(t, ref) for t in params.index], "estimate": params.to_numpy(),
+        "se": bse.to_numpy(), "z": np.asarray(z), "p": np.asarray(p),
+        "ci_low": params.to_numpy() - 1.959963984540054 * bse.to_numpy(),
+        "ci_high": params.to_numpy() + 1.959963984540054 * bse.to_numpy(),
+    })
+    terms = pd.concat([terms, pd.DataFrame([{"term": "subject variance",
+                                             "estimate": group_var}])], ignore_index=True)
+    return MixedModelResult(terms, f"{metric} ~ source * task + (1 | source/subject)", method,
+                            converged, int(len(df)), int(df["group"].nunique()), tuple(caught))
+
+
+def _tidy_term(term: str, ref: str) -> str:
+    """``C(source, Treatment('human'))[T.agent]:C(task)[T.T2]`` -> ``source[agent]:task[T2]``."""
+    t = term.replace(f"C(source, Treatment('{ref}'))[T.", "source[").replace("C(task)[T.", "task[")
+    return t

@@ -1,0 +1,169 @@
+"""The paper's Figures 1 and 10: one panel per task with human (red) and agent (blue) paths.
+
+Each panel draws the task's test-time layout (:func:`snap_behav.plots.base.draw_layout`), every
+trial's path with an alpha that falls with the number of paths, the A* path dashed, the start and
+goal, the blocked door crossed out and the opened door highlighted. Synthetic human data is
+labelled in the legend and in the figure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+
+from snap_behav.analysis.segments import index_trials
+from snap_behav.catalog import Venue
+from snap_behav.layouts.tasks import Task
+from snap_behav.plots.base import (
+    AGENT_COLOUR,
+    HUMAN_COLOUR,
+    OPEN_DOOR,
+    SYNTHETIC_NOTE,
+    draw_layout,
+    mark_point,
+    save_figure,
+)
+
+SOURCE_COLOURS = {"human": HUMAN_COLOUR, "agent": AGENT_COLOUR}
+OTHER_COLOURS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2")
+
+
+def path_alpha(n_paths: int, *, k: float = 2.0, lo: float = 0.06, hi: float = 0.9) -> float:
+    """Line alpha for ``n_paths`` overlaid paths: ``k / sqrt(n)`` clipped to ``[lo, hi]``."""
+    return float(np.clip(k / np.sqrt(max(n_paths, 1)), lo, hi))
+
+
+def source_colour(source: str, order: Sequence[str] = ()) -> str:
+    """Red for humans, blue for agents, other named baselines from a fixed cycle."""
+    if source in SOURCE_COLOURS:
+        return SOURCE_COLOURS[source]
+    others = [s for s in order if s not in SOURCE_COLOURS]
+    i = others.index(source) if source in others else 0
+    return OTHER_COLOURS[i % len(OTHER_COLOURS)]
+
+
+def mark_doors(ax: Axes, venue: Venue, task: Task) -> Axes:
+    """Cross out the task's blocked doors and outline its opened doors."""
+    for name in task.doors_closed:
+        x0, y0, x1, y1 = venue.layout.door(name).geometry.bounds
+        ax.plot([x0, x1], [y0, y1], color="black", lw=2.2, zorder=5, solid_capstyle="butt")
+        ax.plot([x0, x1], [y1, y0], color="black", lw=2.2, zorder=5, solid_capstyle="butt")
+    for name in task.doors_opened:
+        g = venue.layout.door(name).geometry
+        xs, ys = g.exterior.xy
+        ax.plot(xs, ys, color=OPEN_DOOR, lw=3.0, zorder=5)
+        ax.annotate("opened", g.exterior.coords[0], xytext=(3, -10), textcoords="offset points",
+                    fontsize=6, color=OPEN_DOOR, zorder=6, fontweight="bold")
+    return ax
+
+
+def _segments(samples: pd.DataFrame) -> list[np.ndarray]:
+    idx = index_trials(samples)
+    xy = np.column_stack([idx.take(samples["x"].to_numpy(float)),
+                          idx.take(samples["y"].to_numpy(float))])
+    return np.split(xy, idx.starts[1:-1])
+
+
+def plot_trajectories(venue: Venue, task: Task, samples: pd.DataFrame, ax: Axes | None = None, *,
+                      reference: np.ndarray | None = None, legend: bool = True) -> Axes:
+    """One task's panel of Figure 1/10.
+
+    Parameters
+    ----------
+    venue, task
+        The venue and the task (its test-time layout is drawn).
+    samples
+        Trajectory samples of this layout and task (any sources).
+    reference
+        The A* path to draw dashed (from the task's start).
+    """
+    layout = task.test_layout(venue.layout)
+    ax = draw_layout(layout, ax, labels=False)
+    mark_doors(ax, venue, task)
+    sources = sorted(samples["source"].unique()) if len(samples) else []
+    # humans under agents, as in the paper's figures
+    for src in sorted(sources, key=lambda s: (s != "human", s)):
+        sub = samples[samples["source"] == src]
+        paths = _segments(sub)
+        syn = bool(sub["synthetic"].any()) if "synthetic" in sub else False
+        label = f"{src} ({len(paths)})" + (" SYNTHETIC" if syn and src == "human" else "")
+        lc = LineCollection(paths, colors=source_colour(src, sources), linewidths=1.0,
+                            alpha=path_alpha(len(paths)), zorder=3, label=label)
+        ax.add_collection(lc)
+    if reference is not None:
+        ref = np.asarray(reference)
+        ax.plot(ref[:, 0], ref[:, 1], color="black", ls="--", lw=1.4, zorder=4, label="A* path")
+    mark_point(ax, task.start, "start")
+    mark_point(ax, task.goal, "goal")
+    ax.set_title(f"{task.id}: {task.kind}", fontsize=9)
+    if legend:
+        leg = ax.legend(loc="lower right", fontsize=6, framealpha=0.9)
+        for h in leg.legend_handles:
+            if h is not None and hasattr(h, "set_alpha"):
+                h.set_alpha(1.0)
+    return ax
+
+
+def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[str] | None = None,
+                      references: Mapping[tuple[str, str], np.ndarray] | None = None,
+                      ncols: int | None = None) -> Figure:
+    """Figure 1/10 of the paper for one layout: a panel per task."""
+    sel = samples[samples["layout"] == venue.name]
+    present = set(sel["task"].unique())
+    chosen = [t for t in venue.select(list(tasks) if tasks else None) if t.id in present] or \
+        list(venue.select(list(tasks) if tasks else None))
+    n = len(chosen)
+    ncols = ncols or min(n, 5)
+    nrows = int(np.ceil(n / ncols))
+    w, h = venue.layout.size
+    pw = 3.4
+    size = (pw * ncols, pw * h / max(w, 1e-9) * nrows + 0.9)
+    fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
+    for k, task in enumerate(chosen):
+        ax = axes[k // ncols][k % ncols]
+        ref = (references or {}).get((venue.name, task.id))
+        plot_trajectories(venue, task, sel[sel["task"] == task.id], ax, reference=ref,
+                          legend=False)
+        if k % ncols:
+            ax.set_ylabel("")
+    for k in range(n, nrows * ncols):
+        axes[k // ncols][k % ncols].set_axis_off()
+    title = f"{venue.name}: trajectories per task (humans red, agents blue, A* dashed)"
+    humans = sel[sel["source"] == "human"]
+    if "synthetic" in humans and humans["synthetic"].any():
+        title += "\n" + SYNTHETIC_NOTE
+    fig.suptitle(title, fontsize=10, color="black", y=0.995)
+    handles, labels = {}, {}
+    for ax in axes.flat:
+        for hd, lb in zip(*ax.get_legend_handles_labels(), strict=True):
+            key = lb.split(" (")[0]
+            handles.setdefault(key, hd)
+            labels.setdefault(key, lb)
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    if handles:
+        leg = fig.legend(list(handles.values()), list(labels.values()), loc="upper center",
+                         bbox_to_anchor=(0.5, 0.915), ncol=len(handles), fontsize=8,
+                         frameon=False)
+        for hd in leg.legend_handles:
+            if hd is not None and hasattr(hd, "set_alpha"):
+                hd.set_alpha(1.0)
+    return fig
+
+
+def save_trajectory_figure(samples: pd.DataFrame, venue: Venue, folder: str | Path, *,
+                           references=None, formats: Sequence[str] = ("png", "svg", "pdf"),
+                           stem: str | None = None) -> list[Path]:
+    """Draw :func:`trajectory_figure` and save it in each format; returns the paths."""
+    fig = trajectory_figure(samples, venue, references=references)
+    stem = stem or f"trajectories_{venue.name}"
+    try:
+        return [save_figure(fig, Path(folder) / f"{stem}.{fmt}") for fmt in formats]
+    finally:
+        plt.close(fig)
