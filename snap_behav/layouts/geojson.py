@@ -472,6 +472,7 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
             "level_id": level_id,
         },
         "wall_thickness": wall_thickness,
+        "extent": [0.0, 0.0, float(frame.bounds[2] - dx), float(frame.bounds[3] - dy)],
     }
     metadata.update(meta)
     lname = str(name or meta.get("name") or Path(source).stem)
