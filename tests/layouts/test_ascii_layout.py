@@ -92,7 +92,8 @@ def test_unclosed_front_matter_and_empty_map():
 def test_start_inside_wall_names_task_and_field():
     lay = parse_ascii(MAP, source="tiny.txt")
     doc = {"tasks": [{"id": "T1", "start": [0.5, 0.5], "goal": "goal"}]}
-    with pytest.raises(LayoutError, match=r"t.yaml: task T1: field 'start': start .* inside a wall"):
+    with pytest.raises(LayoutError,
+                       match=r"t.yaml: task T1: field 'start': start .* inside a wall"):
         parse_tasks(doc, lay, source="t.yaml")
 
 
