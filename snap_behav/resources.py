@@ -14,12 +14,14 @@ _IN_WHEEL = {
     "schemas": "schemas",
     "templates": "templates",
     "magellan": "magellan",
+    "cohorts": "cohorts",
 }
 _IN_REPO = {
     "layouts": Path("layouts"),
     "schemas": Path("data") / "schemas",
     "templates": Path("reports") / "templates",
     "magellan": Path("data") / "magellan",
+    "cohorts": Path("data") / "cohorts",
 }
 
 
