@@ -17,8 +17,11 @@ from snap_behav.report.content import (
     STAND_IN_PLAN,
     SYNTHETIC_HUMANS,
     Report,
+    ReportTable,
     collect_figures,
     collect_tables,
+    describe_table,
+    order_tables,
 )
 from snap_behav.report.html import write_html
 from snap_behav.report.manifest import Manifest
@@ -67,10 +70,15 @@ def build_report(
     methods: Sequence[tuple[str, dict[str, Any]]] = (),
     summary: Sequence[str] = (),
     caveats: Sequence[str] = (),
+    tables: Sequence[ReportTable] | None = None,
 ) -> Report:
-    """Collect the analysis's tables and figures under ``analysis_dir`` into a :class:`Report`."""
+    """Collect the analysis's tables and figures under ``analysis_dir`` into a :class:`Report`.
+
+    ``tables`` (e.g. from :func:`tables_from_analysis`) replaces reading ``tables/*.csv``.
+    """
     analysis_dir = Path(analysis_dir)
-    tables = collect_tables(analysis_dir / "tables")
+    tables = order_tables(list(tables)) if tables is not None else collect_tables(
+        analysis_dir / "tables")
     figures = collect_figures(analysis_dir / "figures")
     return Report(
         title=title,
@@ -82,6 +90,26 @@ def build_report(
         figures=figures,
         caveats=tuple(caveats) + STANDARD_CAVEATS,
     )
+
+
+#: Tables shown in the paper's wide layout (one row per task, ours beside the paper's).
+WIDE_TABLES = ("table2_path_length", "table3_astar_overlap")
+
+
+def tables_from_analysis(result: Any) -> list[ReportTable] | None:
+    """The :class:`ReportTable` s of an analysis result (``result.tables``: name -> table with
+    ``data`` and ``caption``); Tables 2-3 in the paper's wide layout. None when ``result`` has no
+    tables (the report then reads ``tables/*.csv``)."""
+    tables = getattr(result, "tables", None)
+    if not tables:
+        return None
+    from snap_behav.analysis.tables import wide
+
+    out = []
+    for name, table in tables.items():
+        frame = wide(table) if name in WIDE_TABLES else table.data
+        out.append(describe_table(name, frame, getattr(table, "caption", "")))
+    return out
 
 
 def write_report(report: Report, out_dir: str | Path) -> tuple[Path, Path]:

@@ -106,6 +106,14 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
      " humans 64.28% shortcut.", "results"),
     (r"mixed|lmm", "Linear mixed model: path length ~ source * task, random intercept per subject",
      "", "statistics"),
+    (r"similarity", "Path similarity between sources (Frechet, DTW, Hausdorff)", "",
+     "statistics"),
+    (r"stats?_path", "Agent vs human per task: path length",
+     "Welch t-test, Mann-Whitney U, Cohen's d and a bootstrap 95% CI of the difference; p-values "
+     "Holm-corrected across tasks.", "statistics"),
+    (r"stats?_overlap", "Agent vs human per task: A* overlap",
+     "Welch t-test, Mann-Whitney U, Cohen's d and a bootstrap 95% CI of the difference; p-values "
+     "Holm-corrected across tasks.", "statistics"),
     (r"stat|test|welch|mann", "Agent vs human per task",
      "Welch t-test, Mann-Whitney U, Cohen's d and a bootstrap 95% CI of the difference; p-values "
      "Holm-corrected across tasks.", "statistics"),
@@ -113,15 +121,17 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
      "results"),
 )
 _FIGURE_TITLES: tuple[tuple[str, str, str], ...] = (
-    (r"traj|figure_?(1|10)|paths", "Trajectories",
+    (r"traj|figure_?(1|10)|paths", "Trajectories per task (paper Figures 1 and 10)",
      "Humans red, agents blue, A* path dashed; start triangle, goal star; a blocked door is drawn "
-     "red and crossed out, an opened door highlighted."),
-    (r"overlap", "A* overlap per trial", ""),
-    (r"length", "Path length per trial", ""),
-    (r"heat|leave|depart", "Where humans leave the A* path", ""),
+     "red and crossed out, an opened door highlighted; line opacity falls with the number of "
+     "paths."),
+    (r"distribution|overlap|length", "Path length and A* overlap per trial",
+     "One box per task and source with the trials as points; black diamonds are the paper's "
+     "means."),
+    (r"heat|leave|depart", "Where humans first leave the A* path",
+     "Per task: the points where human paths first leave the A* corridor (the overlap "
+     "tolerance)."),
 )
-
-
 def humanise(stem: str) -> str:
     """``"table2_path_length"`` -> ``"Table2 path length"``."""
     words = re.sub(r"[_\-]+", " ", stem).strip()
@@ -136,38 +146,113 @@ def _describe(stem: str, rules) -> tuple[str, ...] | None:
     return None
 
 
+#: Columns the report shows of the analysis's wide statistics tables (the CSVs keep them all).
+DISPLAY_COLUMNS: dict[str, tuple[str, ...]] = {
+    "stats": ("layout", "task", "n_a", "n_b", "mean_a", "mean_b", "diff", "ci_low", "ci_high",
+              "cohen_d", "welch_p_holm", "mwu_p_holm", "synthetic"),
+    "similarity": ("layout", "task", "pair", "n_pairs", "frechet_m_mean", "dtw_m_mean",
+                   "hausdorff_m_mean", "synthetic"),
+}
+#: Descriptive columns folded into the caption when they hold one value in every row
+#: (never a result column: a constant p-value stays in its table).
+FOLDABLE = ("layout", "metric", "method", "converged", "n_obs", "n_groups", "n_a", "n_b",
+            "synthetic")
+
+
+def fold_constant_columns(frame: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """Move columns with one value in every row into a caption line (statistics tables), so a
+    table shows what varies: ``layout: deepmind; n_obs: 75``."""
+    if len(frame) < 2:
+        return frame, ""
+    const = [c for c in frame.columns if c in FOLDABLE and frame[c].nunique(dropna=False) == 1]
+    if not const or len(const) == len(frame.columns):
+        return frame, ""
+    note = "; ".join(f"{c}: {format_cell(frame[c].iloc[0])}" for c in const)
+    return frame.drop(columns=const), f"In every row: {note}."
+
+
+def display_frame(key: str, frame: pd.DataFrame) -> pd.DataFrame:
+    """The columns of ``frame`` the report shows (all of them unless :data:`DISPLAY_COLUMNS`
+    names a subset for tables whose key starts with one of its keys)."""
+    for prefix, cols in DISPLAY_COLUMNS.items():
+        if key.startswith(prefix):
+            keep = [c for c in cols if c in frame.columns]
+            if len(keep) >= 4:
+                return frame[keep]
+    return frame
+
+
+def describe_table(key: str, frame: pd.DataFrame, caption: str = "", *,
+                   max_rows: int = 60) -> ReportTable:
+    """A :class:`ReportTable` for a table named ``key``: reader-facing title, section, display
+    columns; ``caption`` (e.g. the analysis's) replaces the default caption when given."""
+    found = _describe(key, _TABLE_TITLES)
+    title, default_caption, kind = found if found else (humanise(key), "", "results")
+    caption = caption or default_caption
+    frame = display_frame(key, frame)
+    if kind == "statistics":
+        frame, note = fold_constant_columns(frame)
+        caption = f"{caption} {note}".strip()
+    if len(frame) > max_rows:
+        caption = (caption + " " if caption else "") + (
+            f"First {max_rows} of {len(frame)} rows; the full table is tables/{key}.csv.")
+        frame = frame.head(max_rows)
+    return ReportTable(key, title, frame.reset_index(drop=True), caption, kind)
+
+
+def order_tables(tables: list[ReportTable]) -> tuple[ReportTable, ...]:
+    """Results first in the order of :data:`_TABLE_TITLES`, then the rest by key."""
+    def rank(t: ReportTable) -> tuple[int, int, str]:
+        for i, rule in enumerate(_TABLE_TITLES):
+            if re.search(rule[0], t.key.lower()):
+                return (0 if t.kind == "results" else 1, i, t.key)
+        return (0 if t.kind == "results" else 1, len(_TABLE_TITLES), t.key)
+    return tuple(sorted(tables, key=rank))
+
+
 def collect_tables(folder: str | Path, *, max_rows: int = 60) -> tuple[ReportTable, ...]:
     """Read every ``*.csv`` in ``folder`` (sorted by name) as a :class:`ReportTable`.
 
     Tables longer than ``max_rows`` are cut, with the cut said in the caption (the CSV keeps all).
     """
     folder = Path(folder)
-    out = []
-    for path in sorted(folder.glob("*.csv")):
-        frame = pd.read_csv(path)
-        found = _describe(path.stem, _TABLE_TITLES)
-        title, caption, kind = found if found else (humanise(path.stem), "", "results")
-        if title.startswith("Table") and found is None:
-            kind = "results"
-        if len(frame) > max_rows:
-            caption = (caption + " " if caption else "") + (
-                f"First {max_rows} of {len(frame)} rows; the full table is tables/{path.name}.")
-            frame = frame.head(max_rows)
-        if found is not None and sum(1 for t in out if t.title == title):
-            title = f"{title} ({humanise(path.stem)})"
-        out.append(ReportTable(path.stem, title, frame, caption, kind))
-    return tuple(out)
+    return order_tables([describe_table(p.stem, pd.read_csv(p), max_rows=max_rows)
+                         for p in sorted(folder.glob("*.csv"))])
+
+
+def describe_figure(stem: str, path: Path) -> ReportFigure:
+    """A :class:`ReportFigure` with a reader-facing title: ``trajectories_deepmind`` ->
+    ``"Trajectories per task (paper Figures 1 and 10): deepmind"``."""
+    found = _describe(stem, _FIGURE_TITLES)
+    if found is None:
+        return ReportFigure(stem, humanise(stem), path, "")
+    title, caption = found
+    rest = stem.split("_", 1)[1] if "_" in stem else ""
+    return ReportFigure(stem, f"{title}: {rest}" if rest else title, path, caption)
 
 
 def collect_figures(folder: str | Path) -> tuple[ReportFigure, ...]:
-    """Every ``*.png`` in ``folder`` (sorted by name) as a :class:`ReportFigure`."""
+    """Every ``*.png`` in ``folder`` as a :class:`ReportFigure`, ordered as
+    :data:`_FIGURE_TITLES` (trajectories, distributions, departures), then by name."""
     folder = Path(folder)
-    out = []
-    for path in sorted(folder.glob("*.png")):
-        found = _describe(path.stem, _FIGURE_TITLES)
-        title, caption = found if found else (humanise(path.stem), "")
-        out.append(ReportFigure(path.stem, f"{title}: {humanise(path.stem)}", path, caption))
-    return tuple(out)
+    figs = [describe_figure(p.stem, p) for p in sorted(folder.glob("*.png"))]
+
+    def rank(f: ReportFigure) -> tuple[int, str]:
+        for i, rule in enumerate(_FIGURE_TITLES):
+            if re.search(rule[0], f.key.lower()):
+                return (i, f.key)
+        return (len(_FIGURE_TITLES), f.key)
+    return tuple(sorted(figs, key=rank))
+
+
+def is_number(value: Any) -> bool:
+    """Whether a cell holds a number (right-aligned in tables)."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, int | float | np.integer | np.floating):
+        return True
+    return isinstance(value, str) and bool(re.fullmatch(r"[-+]?[\d.]+(e[-+]?\d+)?( ± [\d.]+)?%?",
+                                                        value.strip()))
 
 
 def format_cell(value: Any) -> str:

@@ -14,7 +14,7 @@ from pathlib import Path
 from jinja2 import Environment, FileSystemLoader, StrictUndefined
 
 from snap_behav.io.safe import write_text_atomic
-from snap_behav.report.content import Report, format_cell
+from snap_behav.report.content import Report, format_cell, is_number
 from snap_behav.resources import resource_dir
 
 TEMPLATE = "report.html.j2"
@@ -31,6 +31,7 @@ def environment() -> Environment:
         keep_trailing_newline=True,
     )
     env.filters["cell"] = format_cell
+    env.tests["number_like"] = is_number
     return env
 
 

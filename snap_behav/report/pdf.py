@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import textwrap
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import matplotlib
@@ -18,7 +19,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.image as mpimg  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backends.backend_agg import RendererAgg  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
+from matplotlib.font_manager import FontProperties  # noqa: E402
 
 from snap_behav import __version__  # noqa: E402
 from snap_behav.io.safe import atomic_path  # noqa: E402
@@ -29,6 +32,19 @@ MARGIN = 0.6                  # inches
 WARN_COLOUR = "#d62728"
 
 
+@lru_cache(maxsize=1)
+def _renderer() -> RendererAgg:
+    return RendererAgg(10, 10, 72)
+
+
+@lru_cache(maxsize=20000)
+def text_width(text: str, size: float, bold: bool = False) -> float:
+    """Width (inches) of ``text`` set in DejaVu Sans at ``size`` points."""
+    prop = FontProperties(family="DejaVu Sans", size=size, weight="bold" if bold else "normal")
+    w, _, _ = _renderer().get_text_width_height_descent(text, prop, ismath=False)
+    return w / 72.0
+
+
 class _PageFlow:
     """Writes headings, paragraphs, tables and images down pages, opening new pages as needed."""
 
@@ -36,16 +52,18 @@ class _PageFlow:
         self.pdf = pdf
         self.footer = footer
         self.fig = None
+        self.page = PAGE
         self.y = 0.0          # cursor, inches from the bottom
         self.pages = 0
 
     # -- page handling -------------------------------------------------------------------------
-    def new_page(self) -> None:
+    def new_page(self, landscape: bool = False) -> None:
         self.finish_page()
-        self.fig = plt.figure(figsize=PAGE)
+        self.page = (PAGE[1], PAGE[0]) if landscape else PAGE
+        self.fig = plt.figure(figsize=self.page)
         self.pages += 1
-        self.y = PAGE[1] - MARGIN
-        self.fig.text(0.5, MARGIN / 2 / PAGE[1], f"{self.footer} · page {self.pages}",
+        self.y = self.page[1] - MARGIN
+        self.fig.text(0.5, MARGIN / 2 / self.page[1], f"{self.footer} · page {self.pages}",
                       ha="center", va="center", fontsize=7, color="#666")
 
     def finish_page(self) -> None:
@@ -63,7 +81,7 @@ class _PageFlow:
     def text(self, text: str, *, size: float = 9.0, bold: bool = False, colour: str = "#222",
              indent: float = 0.0, gap: float = 0.06, box: str | None = None) -> None:
         pad = 0.08 if box else 0.0
-        width_in = PAGE[0] - 2 * MARGIN - indent - 2 * pad
+        width_in = self.page[0] - 2 * MARGIN - indent - 2 * pad
         chars = max(20, int(width_in * 72 / (size * (0.62 if bold else 0.55))))
         lines = []
         for para in str(text).splitlines() or [""]:
@@ -73,14 +91,15 @@ class _PageFlow:
             block = len(lines) * line_h + 2 * pad
             self.need(block)
             self.fig.patches.append(plt.Rectangle(
-                ((MARGIN + indent) / PAGE[0], (self.y - block) / PAGE[1]),
-                (PAGE[0] - 2 * MARGIN - indent) / PAGE[0], block / PAGE[1],
+                ((MARGIN + indent) / self.page[0], (self.y - block) / self.page[1]),
+                (self.page[0] - 2 * MARGIN - indent) / self.page[0], block / self.page[1],
                 transform=self.fig.transFigure, facecolor="#fff3cd", edgecolor=box, lw=1.2,
                 figure=self.fig))
             self.y -= pad
         for line in lines:
             self.need(line_h)
-            self.fig.text((MARGIN + indent + pad) / PAGE[0], self.y / PAGE[1], line, fontsize=size,
+            self.fig.text((MARGIN + indent + pad) / self.page[0], self.y / self.page[1], line,
+                          fontsize=size,
                           fontweight="bold" if bold else "normal", color=colour, va="top",
                           ha="left")
             self.y -= line_h
@@ -96,15 +115,15 @@ class _PageFlow:
               caption: str = "", size: float = 7.0) -> None:
         """A table drawn as text cells; continues on new pages with the header repeated."""
         columns = [str(c) for c in columns]
-        rows = [[str(v) for v in r] for r in rows]
-        widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
-        widths = [min(w, 48) for w in widths]
-        avail = PAGE[0] - 2 * MARGIN
-        char_w = size * 0.6 / 72
-        scale = min(1.0, avail / max(sum(w + 2 for w in widths) * char_w, 1e-9))
-        size = size * scale if scale < 1 else size
-        char_w = size * 0.6 / 72
-        col_w = [(w + 2) * char_w for w in widths]
+        rows = [[str(v) if len(str(v)) <= 60 else str(v)[:59] + "…" for v in r] for r in rows]
+        pad = 0.12
+        col_w = [max([text_width(c, size, True)] + [text_width(r[i], size) for r in rows]) + pad
+                 for i, c in enumerate(columns)]
+        avail = self.page[0] - 2 * MARGIN
+        if sum(col_w) > avail:          # shrink the font until the table fits the page width
+            scale = avail / sum(col_w)
+            size *= scale
+            col_w = [w * scale for w in col_w]
         row_h = size * 1.7 / 72
         self.heading(title, 2)
         part = 0
@@ -131,28 +150,26 @@ class _PageFlow:
         x = MARGIN
         if header:
             self.fig.patches.append(plt.Rectangle(
-                (MARGIN / PAGE[0], (self.y - row_h) / PAGE[1]), sum(col_w) / PAGE[0],
-                row_h / PAGE[1], transform=self.fig.transFigure, facecolor="#eef3f8",
+                (MARGIN / self.page[0], (self.y - row_h) / self.page[1]), sum(col_w) / self.page[0],
+                row_h / self.page[1], transform=self.fig.transFigure, facecolor="#eef3f8",
                 edgecolor="none", figure=self.fig))
         for c, w in zip(cells, col_w, strict=False):
-            limit = max(3, int(w / (size * 0.6 / 72)) - 1)
-            s = c if len(c) <= limit else c[: limit - 1] + "…"
-            self.fig.text((x + 0.04) / PAGE[0], (self.y - row_h / 2) / PAGE[1], s,
+            self.fig.text((x + 0.05) / self.page[0], (self.y - row_h / 2) / self.page[1], c,
                           fontsize=size, va="center", ha="left",
                           fontweight="bold" if header else "normal", family="DejaVu Sans")
             x += w
         self.fig.lines.append(plt.Line2D(
-            [MARGIN / PAGE[0], x / PAGE[0]], [(self.y - row_h) / PAGE[1]] * 2,
+            [MARGIN / self.page[0], x / self.page[0]], [(self.y - row_h) / self.page[1]] * 2,
             transform=self.fig.transFigure, color="#ccc", lw=0.5, figure=self.fig))
         self.y -= row_h
 
     def image(self, path: Path, title: str, caption: str) -> None:
-        """One figure on its own page, scaled to fit below its title."""
-        self.new_page()
-        self.heading(title, 2)
+        """One figure on its own page (landscape for wide figures), scaled to fit."""
         img = mpimg.imread(str(path))
         h_px, w_px = img.shape[:2]
-        avail_w = PAGE[0] - 2 * MARGIN
+        self.new_page(landscape=w_px > 1.3 * h_px)
+        self.heading(title, 2)
+        avail_w = self.page[0] - 2 * MARGIN
         avail_h = self.y - MARGIN - 0.9
         w = avail_w
         h = w * h_px / w_px
@@ -160,7 +177,8 @@ class _PageFlow:
             h = avail_h
             w = h * w_px / h_px
         left = MARGIN + (avail_w - w) / 2
-        ax = self.fig.add_axes((left / PAGE[0], (self.y - h) / PAGE[1], w / PAGE[0], h / PAGE[1]))
+        pw, ph = self.page
+        ax = self.fig.add_axes((left / pw, (self.y - h) / ph, w / pw, h / ph))
         ax.imshow(img, interpolation="lanczos")
         ax.set_axis_off()
         self.y -= h + 0.15

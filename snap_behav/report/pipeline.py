@@ -37,7 +37,7 @@ from snap_behav.errors import InputError, UsageError
 from snap_behav.io.safe import atomic_dir
 from snap_behav.io.tables import read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
-from snap_behav.report.build import build_report, write_report
+from snap_behav.report.build import build_report, tables_from_analysis, write_report
 from snap_behav.report.manifest import InputRecord, Manifest, sha256_file
 
 log = logging.getLogger(__name__)
@@ -60,6 +60,7 @@ class Side:
     inputs: tuple[InputRecord, ...]
     parameters: dict[str, Any] = field(default_factory=dict)
     seeds: dict[str, int] = field(default_factory=dict)
+    import_result: Any = None   # humans.importer.ImportResult when raw logs were imported
 
 
 @dataclass(frozen=True)
@@ -124,28 +125,30 @@ def read_side(paths: Sequence[str | Path], role: str) -> Side:
 
 def import_side(paths: Sequence[str | Path], venue: Venue, mapping: str | Path,
                 on_error: str = "raise") -> Side:
-    """Import raw logs through the humans importer (a column mapping) into a trajectories table."""
-    from snap_behav.humans import import_logs
+    """Import raw logs through the humans importer (a column mapping) into a trajectories table.
 
-    result = import_logs([str(p) for p in paths], layout=venue, mapping=mapping,
-                         on_error=on_error)
-    samples, trials = _samples_trials(result)
-    inputs = [InputRecord.from_file("humans (raw log)", p, note=f"imported with mapping {mapping}")
-              for p in paths]
+    The imported table, its validation report and any quarantined rows are written into the
+    output folder's ``trajectories/`` by :func:`compare`.
+    """
+    from snap_behav.humans.importer import import_logs
+    from snap_behav.humans.readers import expand_files
+
+    result = import_logs([str(p) for p in paths], venue, mapping, on_error=on_error)
+    if not len(result.samples):
+        raise InputError("no valid samples were imported (every row was quarantined)",
+                         source=", ".join(str(p) for p in paths))
+    files = expand_files([str(p) for p in paths])
+    synthetic = bool(result.samples["synthetic"].any())
+    inputs = [InputRecord.from_file("humans (raw log)", p, synthetic=synthetic,
+                                    note=f"imported with mapping {mapping}") for p in files]
     mp = Path(str(mapping))
-    if mp.exists():
+    if mp.is_file():
         inputs.append(InputRecord.from_file("column mapping", mp))
-    return Side(samples, trials, tuple(inputs), parameters={"mapping": str(mapping),
-                                                            "on_error": on_error})
-
-
-def _samples_trials(result: Any) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """Accept ``(samples, trials)``, an object with ``.samples``/``.trials``, or a DataFrame."""
-    if isinstance(result, pd.DataFrame):
-        return result, None
-    if isinstance(result, tuple):
-        return result[0], (result[1] if len(result) > 1 else None)
-    return result.samples, getattr(result, "trials", None)
+    totals = result.report.get("totals", {})
+    params = {"mapping": str(mapping), "on_error": on_error,
+              **{f"rows {k}": v for k, v in totals.items() if isinstance(v, int | float)}}
+    return Side(result.samples, result.trials, tuple(inputs), parameters=params,
+                import_result=result)
 
 
 def _for_venue(side: Side, venue: Venue, tasks: Sequence[Task], role: str) -> Side:
@@ -217,6 +220,18 @@ def _config_dict(config: Any) -> dict[str, Any]:
     return {"config": repr(config)}
 
 
+def flatten(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"metrics": {"tol": 1}}`` -> ``{"metrics.tol": 1}`` (for the report's Methods tables)."""
+    out: dict[str, Any] = {}
+    for k, v in params.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, f"{key}."))
+        else:
+            out[key] = v
+    return out
+
+
 def _plain(v: Any) -> Any:
     if isinstance(v, dict):
         return {str(k): _plain(x) for k, x in v.items()}
@@ -233,19 +248,16 @@ def _plain(v: Any) -> Any:
 # Analysis and report
 # --------------------------------------------------------------------------------------------
 def _default_analysis() -> AnalysisFn:
-    from snap_behav.analysis import run_analysis
+    from snap_behav.analysis.pipeline import run_analysis
 
     return run_analysis
 
 
-def _analysis_parameters(result: Any) -> dict[str, Any]:
-    for name in ("parameters", "config"):
-        val = getattr(result, name, None)
-        if val is not None:
-            return _config_dict(val)
-    if isinstance(result, dict) and "parameters" in result:
-        return _config_dict(result["parameters"])
-    return {}
+def analysis_config(seed: int, **overrides: Any) -> Any:
+    """The analysis settings of a comparison: the analysis defaults with our ``seed``."""
+    from snap_behav.analysis.pipeline import AnalysisConfig
+
+    return AnalysisConfig(seed=seed, **overrides)
 
 
 def layout_inputs(spec: str | Path, venue: Venue) -> list[InputRecord]:
@@ -293,6 +305,7 @@ def _run(
     summary_extra: Sequence[str] = (),
     caveats: Sequence[str] = (),
     analysis: AnalysisFn | None = None,
+    analysis_overrides: dict[str, Any] | None = None,
     quiet: bool = False,
 ) -> ComparisonResult:
     t0 = time.perf_counter()
@@ -309,7 +322,13 @@ def _run(
             bar.step("analysis")
             samples = pd.concat([humans.samples] + [a.samples for a in agent_sides],
                                 ignore_index=True)
-            result = analysis(samples, list(venues), tmp, seed=seed, quiet=True)
+            if humans.import_result is not None:
+                from snap_behav.humans.importer import write_import
+
+                write_import(humans.import_result, tmp / "trajectories" / "humans.parquet")
+            cfg = analysis_config(seed, **(analysis_overrides or {}))
+            result = analysis(samples, {v.name: v for v in venues}, tmp, cfg,
+                              provenance=[r.path or r.role for r in humans.inputs])
             bar.done()
 
             bar.step("report")
@@ -322,7 +341,7 @@ def _run(
                 seeds.update(a.seeds)
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
-            analysis_params = _analysis_parameters(result)
+            analysis_params = _config_dict(cfg)
             params = {"run": parameters, "agent": agent_params, "analysis": analysis_params,
                       "humans": humans.parameters,
                       "tasks": {k: [t.id for t in ts] for k, ts in tasks.items()}}
@@ -334,25 +353,38 @@ def _run(
                        *summary_extra]
             methods = [("Run", parameters)]
             if agent_params:
-                methods.append(("SNAP agent (paper sections 3.1-3.5, 5)", agent_params))
+                methods.append(("SNAP agent (paper sections 3.1-3.5, 5)", flatten(agent_params)))
             if analysis_params:
-                methods.append(("Analysis (metrics and statistics)", analysis_params))
+                methods.append(("Analysis (metrics and statistics)", flatten(analysis_params)))
             if humans.parameters:
-                methods.append(("Human data import", humans.parameters))
+                methods.append(("Human data import", flatten(humans.parameters)))
             report = build_report(title=title, manifest=manifest, analysis_dir=tmp,
                                   layouts=[v.layout for v in venues],
                                   human_synthetic=human_synthetic, methods=methods,
-                                  summary=summary, caveats=caveats)
+                                  summary=summary, caveats=caveats,
+                                  tables=tables_from_analysis(result))
             write_report(report, tmp)
             bar.done()
             bar.step("manifest")
             manifest.write(tmp / "manifest.json")
             bar.done()
             files = tuple(sorted(p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file()))
+            _publish_modes(tmp)
     finally:
         bar.close()
     return ComparisonResult(out, tuple(out / f for f in files), manifest.to_dict(),
                             time.perf_counter() - t0)
+
+
+def _publish_modes(folder: Path) -> None:
+    """Give the output the permissions of a normally created folder (temporary files and
+    folders are created private, 0600 / 0700), honouring the user's umask."""
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    for p in [folder, *folder.rglob("*")]:
+        p.chmod((0o777 if p.is_dir() else 0o666) & ~umask)
 
 
 def _summary(humans: pd.DataFrame, agents: Sequence[pd.DataFrame],
@@ -389,6 +421,7 @@ def compare(
     agent_config: Any = None,
     quiet: bool = False,
     analysis: AnalysisFn | None = None,
+    analysis_overrides: dict[str, Any] | None = None,
     simulate: SimulateFn | None = None,
     command: str | None = None,
 ) -> ComparisonResult:
@@ -413,8 +446,11 @@ def compare(
     mapping, on_error
         Column mapping and error policy for raw logs (the humans importer's).
     analysis, simulate
-        Replace :func:`snap_behav.analysis.run_analysis` / the agent's ``simulate_agents``
-        (for tests and experiments; the defaults are the package's).
+        Replace :func:`snap_behav.analysis.pipeline.run_analysis` / the agent's
+        ``simulate_agents`` (for tests and experiments; the defaults are the package's).
+    analysis_overrides
+        Fields of :class:`snap_behav.analysis.pipeline.AnalysisConfig` to change (e.g.
+        ``{"n_boot": 1000}``); ``seed`` is always ``seed``.
     """
     out = Path(out)
     venue = load_venue(str(layout))
@@ -439,7 +475,8 @@ def compare(
     return _run(out=out, command=command or "compare", title=f"Humans vs SNAP agents: {venue.name}",
                 venues=[venue], layout_records=layout_inputs(layout, venue),
                 tasks={venue.name: selected}, humans=side, agents_for=agents_for,
-                seed=seed, parameters=params, analysis=analysis, quiet=quiet)
+                seed=seed, parameters=params, analysis=analysis,
+                analysis_overrides=analysis_overrides, quiet=quiet)
 
 
 def shipped_cohort(layout: str) -> Path:
@@ -466,6 +503,7 @@ def reproduce(
     tasks: str | None = None,
     quiet: bool = False,
     analysis: AnalysisFn | None = None,
+    analysis_overrides: dict[str, Any] | None = None,
     simulate: SimulateFn | None = None,
     command: str | None = None,
 ) -> ComparisonResult:
@@ -499,7 +537,8 @@ def reproduce(
                 layout_records=[r for n, v in zip(layouts, venues, strict=True)
                                 for r in layout_inputs(n, v)],
                 tasks=selected, humans=humans, agents_for=agents_for, seed=seed,
-                parameters=params, summary_extra=summary, analysis=analysis, quiet=quiet)
+                parameters=params, summary_extra=summary, analysis=analysis,
+                analysis_overrides=analysis_overrides, quiet=quiet)
 
 
 def _display_path_cohort(path: str | None) -> str | None:

@@ -19,7 +19,7 @@ from snap_behav.report.pipeline import compare
 from .standins import noisy_astar_table
 
 
-def _counting_analysis(samples, venues, out_dir, **kwargs):
+def _counting_analysis(samples, venues, out_dir, *args, **kwargs):
     """Write one table of trial counts per (layout, task, source) and nothing else."""
     (out_dir / "tables").mkdir(parents=True, exist_ok=True)
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)
