@@ -22,7 +22,7 @@ import pandas as pd
 
 from snap_behav.analysis.metrics import MetricsConfig, _task_arrays
 from snap_behav.analysis.reference import ReferenceCache, reattach
-from snap_behav.analysis.segments import index_trials, resample_along_arc
+from snap_behav.analysis.segments import index_trials
 from snap_behav.catalog import Venue
 
 MEASURES = ("frechet_m", "dtw_m", "hausdorff_m")
@@ -130,18 +130,11 @@ def hausdorff(p: np.ndarray, q: np.ndarray) -> float:
 
 
 def trial_curves(samples: pd.DataFrame, step: float) -> tuple[pd.DataFrame, list[np.ndarray]]:
-    """Each trial's path resampled every ``step`` m: (keys, curves), in key order."""
+    """Each trial's path resampled every ``step`` m (:func:`resample_curve`): (keys, curves)."""
     idx = index_trials(samples)
-    x = idx.take(samples["x"].to_numpy(dtype=float))
-    y = idx.take(samples["y"].to_numpy(dtype=float))
-    t = idx.take(samples["t"].to_numpy(dtype=float))
-    rs = resample_along_arc(x, y, t, idx.starts, step)
-    st = idx.starts
-    curves = []
-    for i in range(idx.n_trials):  # split the flat arrays into per-trial views (cheap)
-        mid = rs.xy[rs.starts[i]:rs.starts[i + 1]]
-        curves.append(np.vstack([[x[st[i]], y[st[i]]], mid, [x[st[i + 1] - 1], y[st[i + 1] - 1]]]))
-    return idx.keys, curves
+    xy = np.column_stack([idx.take(samples["x"].to_numpy(dtype=float)),
+                          idx.take(samples["y"].to_numpy(dtype=float))])
+    return idx.keys, [resample_curve(c, step) for c in np.split(xy, idx.starts[1:-1])]
 
 
 def similarity_to_astar(samples: pd.DataFrame, venues: Mapping[str, Venue],

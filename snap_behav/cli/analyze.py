@@ -1,1 +1,102 @@
-"""CLI commands (being built; see the issue tracker)."""
+"""``snap-behav analyze``: per-trial metrics, Tables 2-3, rates, statistics and figures."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import typer
+
+from snap_behav.cli.app import app
+
+log = logging.getLogger(__name__)
+
+
+def load_tables(files: list[Path]):
+    """Read and concatenate trajectories tables; refuse a trial present in two files."""
+    import pandas as pd
+
+    from snap_behav.errors import SchemaError
+    from snap_behav.io.tables import KEY, read_trajectories
+
+    parts, seen = [], {}
+    for f in files:
+        samples, _, _ = read_trajectories(f)
+        keys = samples[list(KEY)].drop_duplicates()
+        for k in keys.itertuples(index=False, name=None):
+            if k in seen:
+                raise SchemaError(f"trial {dict(zip(KEY, k, strict=True))} is also in {seen[k]}; "
+                                  "expected each trial in one file only", source=f, field="trial")
+            seen[k] = str(f)
+        parts.append(samples)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
+@app.command("analyze")
+def analyze(
+    files: list[Path] = typer.Argument(..., help="trajectories tables (.parquet), humans and/or "
+                                                 "agents", exists=True, dir_okay=False),
+    out: Path = typer.Option(..., "--out", help="output folder"),
+    layout: list[str] = typer.Option(
+        [], "--layout", help="layout (shipped name, file or folder) of the trials; repeat for "
+                             "several; default: the shipped layouts the tables name"),
+    tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (default "
+                                                            "all)"),
+    tolerance: float = typer.Option(1.0, "--tolerance", help="A* overlap tolerance (m)"),
+    step: float = typer.Option(0.25, "--step", help="arc resampling step of the overlap (m)"),
+    similarity: bool = typer.Option(True, "--similarity/--no-similarity",
+                                    help="Frechet / DTW / Hausdorff to A* and between sources"),
+    similarity_step: float = typer.Option(1.0, "--similarity-step",
+                                          help="resampling step of the similarity measures (m)"),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="draw figures"),
+    formats: str = typer.Option("png,svg,pdf", "--formats", help="figure formats"),
+    n_boot: int = typer.Option(10_000, "--n-boot", help="bootstrap resamples"),
+    seed: int = typer.Option(0, "--seed", help="seed of the bootstrap, pair sampling, jitter"),
+    quiet: bool = typer.Option(False, "--quiet", help="print nothing but errors"),
+) -> None:
+    """Analyse trajectories: DIR/trials.parquet, DIR/tables/ (csv, md, tex), DIR/figures/.
+
+    Example: ``snap-behav analyze --layout deepmind humans.parquet agents.parquet --out out/``
+    """
+    from snap_behav.analysis.metrics import MetricsConfig
+    from snap_behav.analysis.pipeline import AnalysisConfig, run_analysis
+    from snap_behav.catalog import load_venue, shipped_names
+    from snap_behav.errors import UsageError
+
+    fmts = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
+    bad = [f for f in fmts if f not in ("png", "svg", "pdf")]
+    if bad:
+        raise UsageError(f"--formats: expected png, svg or pdf, got {bad}")
+    for name, value in (("--tolerance", tolerance), ("--step", step),
+                        ("--similarity-step", similarity_step)):
+        if not value > 0:
+            raise UsageError(f"{name}: expected a positive number of metres, got {value}")
+    samples = load_tables(files)
+    venues = {}
+    for spec in layout:
+        v = load_venue(spec)
+        venues[v.name] = v
+    for name in sorted(samples["layout"].unique()):
+        if name not in venues and name in shipped_names():
+            venues[name] = load_venue(name)
+    missing = sorted(set(samples["layout"]) - set(venues))
+    if missing:
+        raise UsageError(f"the tables name layout(s) {missing}, which are neither shipped nor "
+                         f"given with --layout (given: {sorted(venues)})")
+    if tasks:
+        wanted = [t.strip() for t in tasks.split(",") if t.strip()]
+        samples = samples[samples["task"].isin(wanted)]
+        if not len(samples):
+            raise UsageError(f"--tasks {tasks}: no trials of those tasks in the tables")
+    config = AnalysisConfig(
+        metrics=MetricsConfig(overlap_tolerance=tolerance, resample_step=step),
+        similarity=similarity, similarity_step=similarity_step, n_boot=n_boot, seed=seed,
+        figures=figures, formats=fmts)
+    res = run_analysis(samples, venues, out, config, provenance=[str(f) for f in files])
+    if not quiet:
+        n = len(res.trials)
+        flag = " (SYNTHETIC data)" if res.synthetic else ""
+        typer.echo(f"{n} trials analysed{flag}; wrote {len(res.files)} files under {out}")
+        for key in ("table2_path_length.md", "table3_astar_overlap.md", "rates.md"):
+            if key in res.files:
+                typer.echo(f"  {res.files[key]}")
