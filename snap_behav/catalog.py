@@ -67,6 +67,18 @@ def shipped_names() -> list[str]:
                   if p.is_dir() and not p.name.startswith(("_", ".")))
 
 
+def _call(loader, path: Path, options: dict, kind: str) -> Layout:
+    """Call ``loader(path, **options)``, refusing options it does not take (typos)."""
+    import inspect
+
+    accepted = [n for n in inspect.signature(loader).parameters if n != "path"]
+    unknown = sorted(set(options) - set(accepted))
+    if unknown:
+        raise UsageError(f"unknown option(s) {unknown} for {kind} layouts; expected "
+                         f"{', '.join(accepted) or 'none'}")
+    return loader(path, **options)
+
+
 def load_layout_file(path: str | Path, **options) -> Layout:
     """Load one layout file by its extension (ASCII, GeoJSON/IMDF, mesh)."""
     path = Path(path)
@@ -74,15 +86,15 @@ def load_layout_file(path: str | Path, **options) -> Layout:
     if not path.exists():
         raise LayoutError("file not found", source=path)
     if ext in ASCII_EXT:
-        return load_ascii(path)
+        return _call(load_ascii, path, options, "ASCII")
     if ext in GEOJSON_EXT:
         from snap_behav.layouts.geojson import load_geojson
 
-        return load_geojson(path, **options)
+        return _call(load_geojson, path, options, "GeoJSON/IMDF")
     if ext in MESH_EXT:
         from snap_behav.layouts.mesh import load_mesh
 
-        return load_mesh(path, **options)
+        return _call(load_mesh, path, options, "mesh")
     raise LayoutError(f"unknown layout format '{ext}'; expected one of {sorted(LAYOUT_EXT)}",
                       source=path)
 

@@ -49,12 +49,16 @@ def main(argv: list[str] | None = None) -> int:
         typer.echo(f"error: {exc}", err=True)
         return 1
     except Exception as exc:  # click usage errors
-        import click
+        try:
+            import click
+        except ImportError:  # recent typer vendors click as typer._click
+            from typer import _click as click
 
         if isinstance(exc, click.ClickException):
             typer.echo(f"error: {exc.format_message()}", err=True)
             return 1
-        if isinstance(exc, click.exceptions.Exit):
+        exit_type = getattr(getattr(click, "exceptions", None), "Exit", None)
+        if exit_type is not None and isinstance(exc, exit_type):
             return exc.exit_code
         raise
     return 0

@@ -482,7 +482,8 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
 # --------------------------------------------------------------------------------------------
 # files
 # --------------------------------------------------------------------------------------------
-def load_geojson(path: str | Path, name: str | None = None, **options: Any) -> Layout:
+def load_geojson(path: str | Path, name: str | None = None, *, door_depth: float = 0.5,
+                 level: int | str | None = None, wall_thickness: float = 0.3) -> Layout:
     """Load a GeoJSON (local metres) or IMDF (lon/lat) floorplan file.
 
     Parameters
@@ -491,16 +492,16 @@ def load_geojson(path: str | Path, name: str | None = None, **options: Any) -> L
         ``.geojson`` / ``.json`` file holding one FeatureCollection.
     name
         Layout name; default the collection's ``name`` property or the file stem.
-    **options
-        ``door_depth`` (m, default 0.5), and for IMDF ``level`` (ordinal or id) and
-        ``wall_thickness`` (m, default 0.3); see :func:`parse_geojson`.
+    door_depth, level, wall_thickness
+        See :func:`parse_geojson`.
     """
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise LayoutError(f"not valid JSON: {exc}", source=path) from None
-    return parse_geojson(doc, source=str(path), name=name, **options)
+    return parse_geojson(doc, source=str(path), name=name, door_depth=door_depth, level=level,
+                         wall_thickness=wall_thickness)
 
 
 def layout_to_geojson(layout: Layout) -> dict[str, Any]:

@@ -113,7 +113,7 @@ def floor_footprint(vertices: np.ndarray, faces: np.ndarray, below: float) -> An
 
 
 def load_mesh(path: str | Path, height: float = 1.0, up: str = "z", name: str | None = None,
-              **metadata: Any) -> Layout:
+              metadata: dict[str, Any] | None = None) -> Layout:
     """Load a mesh floorplan: the cross-section ``height`` m above the floor.
 
     Parameters
@@ -126,7 +126,7 @@ def load_mesh(path: str | Path, height: float = 1.0, up: str = "z", name: str | 
         ``"z"`` or ``"y"`` (see the module docstring).
     name
         Layout name (default the file stem).
-    **metadata
+    metadata
         Extra metadata (provenance, licence, ...).
 
     Raises
@@ -179,5 +179,5 @@ def load_mesh(path: str | Path, height: float = 1.0, up: str = "z", name: str | 
         "up_axis": up,
         "mesh_offset": [float(dx), float(dy)],
     }
-    meta.update(metadata)
+    meta.update(metadata or {})
     return Layout(name or path.stem, walkable, (), {}, {}, meta)
