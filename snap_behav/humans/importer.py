@@ -219,11 +219,14 @@ def summary_text(report: dict[str, Any]) -> str:
              f"on-error {report['on_error']})"]
     for f in report["files"]:
         why = ", ".join(f"{k} {v}" for k, v in f["reasons"].items()) or "none"
+        other = f" + not seek (forage) {f['rows_not_seek']}" if "rows_not_seek" in f else ""
         lines.append(f"  {f['file']}: read {f['rows_read']} = kept {f['rows_kept']} + "
-                     f"quarantined {f['rows_quarantined']} ({why}); trials {f['trials_kept']}")
+                     f"quarantined {f['rows_quarantined']} ({why}){other}; trials "
+                     f"{f['trials_kept']}")
     tt = report["totals"]
+    other = f" + not seek (forage) {tt['rows_not_seek']}" if "rows_not_seek" in tt else ""
     lines.append(f"Total: read {tt['rows_read']} = kept {tt['rows_kept']} + quarantined "
-                 f"{tt['rows_quarantined']}")
+                 f"{tt['rows_quarantined']}{other}")
     lines.append(f"Trials kept: {report['trials']}; not reaching the goal (kept, flagged): "
                  f"{len(report['trials_not_reaching_goal'])}; empty (no valid sample): "
                  f"{len(report['empty_trials'])}")

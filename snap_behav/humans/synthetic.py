@@ -109,7 +109,8 @@ class SynthConfig:
     rate_hz, jitter_s, position_noise_m
         Logging rate of the stored log (Hz), timing jitter (s, SD) and tracker noise (m, SD):
         VR headsets track at 60-90 Hz with sub-centimetre precision (Niehorster, Li & Lappe 2017,
-        i-Perception 8:3); logs are commonly stored downsampled.
+        i-Perception 8:3); logs are commonly stored downsampled. Times are written to the
+        millisecond, positions to the millimetre.
     step_s
         Internal simulation step (s).
     heading
@@ -343,7 +344,7 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     tl[0] = 0.0
     tl = np.clip(tl, 0.0, t_end)
     tl = np.maximum.accumulate(tl)
-    tl = np.unique(np.round(np.append(tl, t_end), 4))
+    tl = np.unique(np.round(np.append(tl, t_end), 3))  # logged to the millisecond
     x = np.interp(tl, tr.t, tr.xy[:, 0])
     y = np.interp(tl, tr.t, tr.xy[:, 1])
     vx, vy = np.gradient(x, tl), np.gradient(y, tl)
@@ -359,7 +360,8 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     x, y = np.where(ok, wx, x), np.where(ok, wy, y)
     x = x + rng.normal(0.0, cfg.position_noise_m, len(tl))
     y = y + rng.normal(0.0, cfg.position_noise_m, len(tl))
-    out = {"t": tl, "x": x, "y": y}
+    # logged to the millimetre, as VR loggers commonly write (also keeps the files small)
+    out = {"t": tl, "x": np.round(x, 3), "y": np.round(y, 3)}
     if cfg.heading:
         h = np.arctan2(vy, vx)
         out["heading"] = np.where(moving, h, np.nan)

@@ -109,7 +109,10 @@ class RasterCache:
         self._store: dict[tuple, WallRaster] = {}
 
     def get(self, venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
-        key = (venue.name, id(venue), task_id, cfg.wall_tolerance, cfg.raster_cell)
+        """The raster of the task's test-time layout (shared by tasks with the same doors)."""
+        lay = venue.task(task_id).test_layout(venue.layout)
+        doors = tuple((d.name, d.is_open) for d in lay.doors)
+        key = (venue.name, id(venue.layout), doors, cfg.wall_tolerance, cfg.raster_cell)
         if key not in self._store:
             self._store[key] = build_wall_raster(venue, task_id, cfg)
         return self._store[key]
@@ -128,7 +131,7 @@ def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> Wall
     h = cfg.raster_cell or min(0.1, max(tol / 2, 1e-3))
     area = max((xmax - xmin) * (ymax - ymin), 1e-9)
     h = max(h, math.sqrt(area / cfg.max_cells))
-    grid = rasterize(layout, h)
+    grid = rasterize(layout, h, seal=False)  # the tolerance band makes sealing moot
     free = grid.free
     if tol > 0 and not free.all():
         dist = ndimage.distance_transform_edt(~free) * h  # wall cell -> nearest free cell centre
