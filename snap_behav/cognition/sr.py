@@ -168,10 +168,20 @@ def successor_representation(T: sp.spmatrix | np.ndarray, gamma: float = 0.95) -
 
 
 class SRSolver:
-    """Rows of the SR ``M = (I - gamma T)^-1`` on demand, from one sparse LU factorisation.
+    """Rows of the SR ``M = (I - gamma T)^-1`` on demand, from one sparse factorisation.
 
-    Row ``s`` of ``M`` solves ``(I - gamma T)^T m = e_s``; many rows are solved at once as a block
-    of right-hand sides, so only ``block x n`` numbers are held at a time.
+    Two routes, same rows:
+
+    - ``"lu"``: row ``s`` solves ``(I - gamma T)^T m = e_s`` with the sparse LU of
+      ``I - gamma T`` (any ``T``);
+    - ``"banded"``: for a reversible walk ``T = Deg^-1 A``, ``M = K^-1 Deg`` with
+      ``K = Deg - gamma A`` symmetric positive definite, so row ``s`` is ``(K^-1 e_s) * deg``,
+      solved by block-banded Cholesky with dense BLAS-3 products
+      (:class:`~snap_behav.cognition.banded.BandedCholesky`); much faster for many rows of a
+      grid.
+
+    Many rows are solved at once as a block of right-hand sides, so only ``block x n`` numbers
+    are held at a time.
 
     Parameters
     ----------
@@ -179,29 +189,70 @@ class SRSolver:
         ``(n, n)`` transition matrix (sparse or dense).
     gamma
         Discount factor (Eq. 4), ``0 <= gamma < 1``.
+    method
+        ``"auto"`` (banded for reversible ``T`` with more than 1,500 states, else LU), ``"lu"``
+        or ``"banded"``.
+    dtype
+        Precision of the banded route's products. ``float32`` halves time and memory; ``K`` is
+        well conditioned (eigenvalues of ``Deg^-1 K`` lie in ``[1 - gamma, 1 + gamma]``), so rows
+        keep about 6 significant digits. The LU route is always float64.
     """
 
-    def __init__(self, T: sp.spmatrix | np.ndarray, gamma: float = 0.95) -> None:
+    def __init__(self, T: sp.spmatrix | np.ndarray, gamma: float = 0.95,
+                 method: str = "auto", dtype: type = np.float64) -> None:
+        from snap_behav.cognition.banded import BandedCholesky
+
         self.gamma = _check_gamma(gamma)
         self.T = sp.csr_matrix(T, dtype=float)
         n = self.T.shape[0]
         if self.T.shape != (n, n):
             raise ValueError(f"T: expected a square matrix, got {self.T.shape}")
+        if method not in ("auto", "lu", "banded"):
+            raise ValueError(f"method: expected 'auto', 'lu' or 'banded', got {method!r}")
         self.n = n
-        system_t = (sp.identity(n, format="csr") - self.gamma * self.T).T.tocsc()
-        self._lu = spla.splu(system_t, permc_spec="MMD_AT_PLUS_A")
+        if method == "auto":
+            method = "banded" if n > 1500 and is_reversible(self.T) else "lu"
+        if method == "banded":
+            a = (self.T != 0).astype(float).tocsr()
+            if not is_reversible(self.T):
+                raise ValueError("SRSolver(method='banded') needs a reversible T "
+                                 "(a random walk on an undirected graph)")
+            self._deg = np.asarray(a.sum(axis=1)).ravel()
+            self._chol = BandedCholesky(sp.diags(self._deg) - self.gamma * a, dtype=dtype)
+            self.order = self._chol.perm
+        else:
+            system_t = (sp.identity(n, format="csr") - self.gamma * self.T).T.tocsc()
+            self._lu = spla.splu(system_t, permc_spec="MMD_AT_PLUS_A")
+            self.order = np.arange(n)
+        self.method = method
+
+    def columns(self, states: Sequence[int] | np.ndarray, dtype: type | None = None
+                ) -> np.ndarray:
+        """``(n, len(states))`` array ``M[states, :].T`` (C-contiguous; the solver's layout).
+
+        ``dtype=np.float64`` forces full precision on a float32 banded solver.
+        """
+        states = np.asarray(states, dtype=np.int64).ravel()
+        if self.method == "banded":
+            x = self._chol.solve_units(states, dtype=dtype)
+            x *= self._deg[:, None].astype(x.dtype)
+            return x
+        rhs = np.zeros((self.n, len(states)))
+        rhs[states, np.arange(len(states))] = 1.0
+        return self._lu.solve(rhs)
 
     def rows(self, states: Sequence[int] | np.ndarray) -> np.ndarray:
         """``(len(states), n)`` dense rows ``M[states, :]``."""
-        states = np.asarray(states, dtype=np.int64).ravel()
-        rhs = np.zeros((self.n, len(states)))
-        rhs[states, np.arange(len(states))] = 1.0
-        return np.ascontiguousarray(self._lu.solve(rhs).T)
+        return np.ascontiguousarray(self.columns(states).T)
 
     def blocks(self, states: Sequence[int] | np.ndarray | None = None, block: int = 512
                ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """Yield ``(states_block, M[states_block, :])`` for all (or the given) states."""
-        states = np.arange(self.n) if states is None else np.asarray(states, dtype=np.int64)
+        """Yield ``(states_block, M[states_block, :])`` for all (or the given) states.
+
+        With ``states=None`` the blocks follow the solver's band order (:attr:`order`), which
+        keeps each block's right-hand sides together (cheapest).
+        """
+        states = self.order if states is None else np.asarray(states, dtype=np.int64)
         for i in range(0, len(states), block):
             chunk = states[i:i + block]
             yield chunk, self.rows(chunk)
@@ -219,7 +270,7 @@ def is_reversible(T: sp.spmatrix) -> bool:
 
 
 def sr_embedding(T: sp.spmatrix, gamma: float = 0.95, dim: int = 32, *,
-                 tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+                 tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Spectral coordinates of the SR rows: the ``dim`` leading eigenvectors of ``M``.
 
     For a reversible walk ``T = Deg^-1 A``, ``M = V Theta V^T Deg`` with ``V`` the generalised
@@ -262,8 +313,10 @@ def sr_embedding(T: sp.spmatrix, gamma: float = 0.95, dim: int = 32, *,
         lam, vec = sla.eigh(k, np.diag(deg), subset_by_index=[0, want - 1])
     else:
         k = (sp.diags(deg) - gamma * a).tocsc()
-        lam, vec = spla.eigsh(k, k=want, M=sp.diags(deg).tocsc(), sigma=0.0, which="LM",
-                              tol=tol, v0=np.ones(n))
+        # shift just below the smallest eigenvalue (>= 1 - gamma for a stochastic T): the
+        # leading eigenvalues of M are close together, the shift spreads them apart
+        lam, vec = spla.eigsh(k, k=want, M=sp.diags(deg).tocsc(), sigma=0.9 * (1.0 - gamma),
+                              which="LM", tol=tol, v0=np.ones(n))
     order = np.argsort(lam)
     lam, vec = lam[order], vec[:, order]
     keep = min(dim, len(lam))

@@ -38,6 +38,9 @@ FULL_ROWS_LIMIT = 4000
 EMBEDDING_DIM = 32
 #: Entropies closer than this count as tied; ties go to the lowest state id (reproducibility).
 ENTROPY_TIE = 1e-9
+#: Large route: states within this margin (nats) of their cluster's best float32 entropy are
+#: recomputed in float64 before the argmax (float32 error is ~1e-6), so the pick is exact.
+REFINE_MARGIN = 1e-5
 
 
 def sr_entropy(M_rows: np.ndarray) -> np.ndarray:
@@ -46,30 +49,50 @@ def sr_entropy(M_rows: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     M_rows
-        ``(m, n)`` nonnegative SR rows.
+        ``(m, n)`` nonnegative SR rows (or one ``(n,)`` row).
 
     Returns
     -------
     ndarray
-        ``(m,)`` entropies ``-sum_j p_j ln p_j`` with ``p = row / row.sum()``.
+        ``(m,)`` entropies ``H = -sum_j p_j ln p_j`` with ``p = row / row.sum()``, computed as
+        ``ln S - (1/S) sum_j m_j ln m_j`` (``S`` the row sum; ``0 ln 0 = 0``).
     """
-    m = np.asarray(M_rows, dtype=float)
-    if m.ndim == 1:
-        m = m[None, :]
-    m = np.clip(m, 0.0, None)  # round-off can leave tiny negatives
-    total = m.sum(axis=1, keepdims=True)
-    p = m / np.where(total > 0, total, 1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        plogp = np.where(p > 0, p * np.log(p), 0.0)
-    return -plogp.sum(axis=1)
+    m = np.array(M_rows, dtype=np.result_type(np.asarray(M_rows).dtype, np.float32), ndmin=2)
+    return _entropy_inplace(m)
 
 
-def sr_entropy_all(T: sp.spmatrix, gamma: float = 0.95, block: int = 512) -> np.ndarray:
-    """SR entropy of every state, computed block by block (``block x n`` numbers at a time)."""
-    solver = SRSolver(T, gamma)
+def _entropy_inplace(m: np.ndarray, axis: int = 1) -> np.ndarray:
+    """:func:`sr_entropy` along ``axis`` that overwrites ``m`` (a scratch block) to save passes."""
+    tiny = np.finfo(m.dtype).tiny  # round-off can leave zeros or tiny negatives: tiny ln tiny ~ 0
+    np.maximum(m, tiny, out=m)
+    total = m.sum(axis=axis, dtype=np.float64)
+    spec = "ij,ij->i" if axis == 1 else "ij,ij->j"
+    mlogm = np.einsum(spec, m, np.log(m)).astype(np.float64)
+    return np.log(total) - mlogm / total
+
+
+def sr_entropy_all(T: sp.spmatrix, gamma: float = 0.95, block: int = 256,
+                   dtype: type = np.float64, solver: SRSolver | None = None) -> np.ndarray:
+    """SR entropy of every state, block by block (``block x n`` numbers at a time).
+
+    Parameters
+    ----------
+    T, gamma
+        Transition matrix and discount.
+    block
+        Rows solved per block.
+    dtype
+        Precision of the banded solve (see :class:`~snap_behav.cognition.sr.SRSolver`);
+        float32 entropies are within ~1e-6 nats of float64 ones.
+    solver
+        A ready solver (its ``dtype`` wins).
+    """
+    solver = solver or SRSolver(T, gamma, dtype=dtype)
     out = np.empty(solver.n)
-    for states, rows in solver.blocks(block=block):
-        out[states] = sr_entropy(rows)
+    order = solver.order
+    for i in range(0, solver.n, block):
+        states = order[i:i + block]
+        out[states] = _entropy_inplace(solver.columns(states), axis=0)
     return out
 
 
@@ -170,23 +193,41 @@ def discover_subgoals(grid: GridMap, k: int, method: str = "sr-entropy", gamma: 
         raise ValueError(f"k: expected 1 <= k <= {len(members)} (states to cluster), got {k}")
     use_rows = embedding_dim is None and n <= full_rows_limit
     if use_rows:
-        solver = SRSolver(T, gamma)
-        M = solver.rows(np.arange(n))
+        M = SRSolver(T, gamma).rows(np.arange(n))
         entropy = sr_entropy(M)
         features = M[members]
-    else:
-        coords, _ = sr_embedding(T, gamma, embedding_dim or EMBEDDING_DIM)
-        entropy = sr_entropy_all(T, gamma, block=block)
-        features = coords[members]
-    return _cluster(grid, features, members, entropy, k, method, seed, n_init)
+        return _cluster(grid, features, members, entropy, k, method, seed, n_init)
+    coords, _ = sr_embedding(T, gamma, embedding_dim or EMBEDDING_DIM)
+    fast = SRSolver(T, gamma, dtype=np.float32)
+    entropy = sr_entropy_all(T, gamma, block=block, solver=fast)
+    sub = _cluster(grid, coords[members], members, entropy, k, method, seed, n_init,
+                   refine=None if method != "sr-entropy" else (T, gamma, fast))
+    return sub
+
+
+def _refine(entropy: np.ndarray, members: np.ndarray, lab: np.ndarray, k: int, refine) -> None:
+    """Recompute, in float64, the entropies of each cluster's near-best states (in place)."""
+    T, gamma, fast = refine
+    cand = []
+    for c in range(k):
+        idx = members[lab == c]
+        if len(idx):
+            e = entropy[idx]
+            cand.append(idx[e >= e.max() - REFINE_MARGIN])
+    cand = np.unique(np.concatenate(cand)) if cand else np.zeros(0, dtype=np.int64)
+    for i in range(0, len(cand), 256):
+        chunk = cand[i:i + 256]
+        entropy[chunk] = _entropy_inplace(fast.columns(chunk, dtype=np.float64), axis=0)
 
 
 def _cluster(grid: GridMap, features: np.ndarray, members: np.ndarray, entropy: np.ndarray,
-             k: int, method: str, seed: int, n_init: int) -> Subgoals:
+             k: int, method: str, seed: int, n_init: int, refine=None) -> Subgoals:
     km = KMeans(n_clusters=k, init="k-means++", n_init=n_init, random_state=seed)
     lab = km.fit_predict(features)
     labels = np.full(grid.n_free, -1, dtype=np.int64)
     labels[members] = lab
+    if refine is not None:
+        _refine(entropy, members, lab, k, refine)
     chosen = []
     for c in range(k):
         idx = np.flatnonzero(lab == c)
