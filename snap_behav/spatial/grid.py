@@ -101,6 +101,17 @@ class GridMap:
         idx[self.free] = np.arange(self.n_free)
         return idx
 
+    @cached_property
+    def adjacency(self):
+        """The 8-connected free-cell graph (:func:`snap_behav.spatial.paths.grid_adjacency`),
+        built once per grid and reused by distance fields and state distances. Read-only."""
+        from snap_behav.spatial.paths import grid_adjacency
+
+        adj = grid_adjacency(self)
+        for a in (adj.data, adj.indices, adj.indptr):
+            a.setflags(write=False)
+        return adj
+
     def state_of_xy(self, xy: np.ndarray) -> np.ndarray:
         """State id under each world point (-1 where not free)."""
         rc = self.world_to_cell(xy)

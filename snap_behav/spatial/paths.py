@@ -22,33 +22,44 @@ _ORTHO = ((1, 0), (-1, 0), (0, 1), (0, -1))
 _DIAG = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
+# neighbour offsets in increasing state-id order (row-major), so CSR rows come out sorted
+_NEIGHBOUR_ORDER = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
 def grid_adjacency(grid: GridMap, diagonal: bool = True) -> sp.csr_matrix:
     """Sparse ``(n_free, n_free)`` adjacency of free cells, weights = step length in metres.
 
-    Symmetric; diagonal moves without corner cutting when ``diagonal``.
+    Symmetric; diagonal moves without corner cutting when ``diagonal``. Built directly in CSR
+    form: the eight neighbour offsets are visited in row-major order, so each row's column
+    indices are already sorted and no COO sort is needed.
     """
     free = grid.free
     rows, cols = free.shape
-    idx = grid.state_index
     pad = np.zeros((rows + 2, cols + 2), dtype=bool)
     pad[1:-1, 1:-1] = free
-    pidx = np.full((rows + 2, cols + 2), -1, dtype=np.int64)
-    pidx[1:-1, 1:-1] = idx
-    src, dst, w = [], [], []
-    r0, c0 = np.nonzero(free)
-    moves = list(_ORTHO) + (list(_DIAG) if diagonal else [])
-    for dr, dc in moves:
-        rr, cc = r0 + 1 + dr, c0 + 1 + dc
-        ok = pad[rr, cc]
-        if dr and dc:
-            ok &= pad[r0 + 1 + dr, c0 + 1] & pad[r0 + 1, c0 + 1 + dc]
-        src.append(idx[r0[ok], c0[ok]])
-        dst.append(pidx[rr[ok], cc[ok]])
-        w.append(np.full(int(ok.sum()), (SQRT2 if dr and dc else 1.0) * grid.cell_size))
+    itype = np.int32 if grid.n_free < 2**31 - 1 else np.int64
+    pidx = np.full((rows + 2, cols + 2), -1, dtype=itype)
+    pidx[1:-1, 1:-1] = grid.state_index
+
+    def window(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
+        return a[1 + dr: rows + 1 + dr, 1 + dc: cols + 1 + dc]
+
+    moves = [m for m in _NEIGHBOUR_ORDER if diagonal or not (m[0] and m[1])]
+    nbr = np.empty((grid.n_free, len(moves)), dtype=itype)
+    wts = np.empty(len(moves))
+    for k, (dr, dc) in enumerate(moves):
+        ids = window(pidx, dr, dc)
+        if dr and dc:  # no corner cutting: both orthogonal cells passed must be free
+            ok = window(pad, dr, 0) & window(pad, 0, dc)
+            ids = np.where(ok, ids, -1)
+        nbr[:, k] = ids[free]
+        wts[k] = (SQRT2 if dr and dc else 1.0) * grid.cell_size
+    valid = nbr >= 0
+    indptr = np.zeros(grid.n_free + 1, dtype=itype)
+    np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
+    data = np.broadcast_to(wts, nbr.shape)[valid]
     n = grid.n_free
-    return sp.csr_matrix(
-        (np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(n, n)
-    )
+    return sp.csr_matrix((data, nbr[valid], indptr), shape=(n, n))
 
 
 def distance_field(grid: GridMap, sources_xy: np.ndarray | Sequence, *, diagonal: bool = True,
@@ -63,8 +74,11 @@ def distance_field(grid: GridMap, sources_xy: np.ndarray | Sequence, *, diagonal
     out = np.full(grid.shape, np.inf)
     if len(src) == 0:
         return out
-    adj = adjacency if adjacency is not None else grid_adjacency(grid, diagonal)
-    d = csgraph.dijkstra(adj, directed=False, indices=np.unique(src), min_only=True)
+    # our adjacency is symmetric: directed=True skips csgraph's symmetrising copy
+    directed = adjacency is None
+    if adjacency is None:
+        adjacency = grid.adjacency if diagonal else grid_adjacency(grid, diagonal=False)
+    d = csgraph.dijkstra(adjacency, directed=directed, indices=np.unique(src), min_only=True)
     out[grid.free] = d
     return out
 
@@ -72,8 +86,9 @@ def distance_field(grid: GridMap, sources_xy: np.ndarray | Sequence, *, diagonal
 def state_distances(grid: GridMap, states: np.ndarray | None = None, *,
                     adjacency: sp.csr_matrix | None = None) -> np.ndarray:
     """Geodesic distances (m) between states: ``(len(states), n_free)`` (all states if None)."""
-    adj = adjacency if adjacency is not None else grid_adjacency(grid)
-    return csgraph.dijkstra(adj, directed=False, indices=states)
+    if adjacency is None:  # the grid's own symmetric graph, cached on the grid
+        return csgraph.dijkstra(grid.adjacency, directed=True, indices=states)
+    return csgraph.dijkstra(adjacency, directed=False, indices=states)
 
 
 def _flat(grid: GridMap) -> tuple[list[bool], int]:
