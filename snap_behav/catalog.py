@@ -9,7 +9,7 @@ test-time layout.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -33,6 +33,7 @@ class Venue:
 
     layout: Layout
     tasks: tuple[Task, ...] = ()
+    _grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     @property
     def name(self) -> str:
@@ -55,9 +56,16 @@ class Venue:
         return tuple(self.task(t.strip()) for t in ids if t.strip())
 
     def grid(self, task: Task | None = None, cell_size: float = 1.0) -> GridMap:
-        """Occupancy grid of the training layout, or of ``task``'s test-time layout."""
-        lay = task.test_layout(self.layout) if task else self.layout
-        return rasterize(lay, cell_size)
+        """Occupancy grid of the training layout, or of ``task``'s test-time layout.
+
+        Grids are read-only and cached per venue, (task, cell size): repeated calls return the
+        same :class:`GridMap` (and so reuse its cached adjacency graph).
+        """
+        key = (task, float(cell_size))
+        if key not in self._grids:
+            lay = task.test_layout(self.layout) if task else self.layout
+            self._grids[key] = rasterize(lay, cell_size)
+        return self._grids[key]
 
 
 def shipped_names() -> list[str]:

@@ -91,14 +91,19 @@ class GridMap:
     # --- states -----------------------------------------------------------------------------
     @cached_property
     def free_cells(self) -> np.ndarray:
-        """``(n_free, 2)`` (row, col) of the free cells, row-major: state ``i`` is row ``i``."""
-        return np.argwhere(self.free)
+        """``(n_free, 2)`` (row, col) of the free cells, row-major: state ``i`` is row ``i``.
+
+        Read-only (grids are shared); copy before modifying."""
+        cells = np.argwhere(self.free)
+        cells.setflags(write=False)
+        return cells
 
     @cached_property
     def state_index(self) -> np.ndarray:
         """``(rows, cols)`` int array: state id of each free cell, -1 for walls."""
         idx = np.full(self.shape, -1, dtype=np.int64)
         idx[self.free] = np.arange(self.n_free)
+        idx.setflags(write=False)
         return idx
 
     @cached_property
