@@ -41,7 +41,7 @@ def _numeric(col: pd.Series) -> tuple[np.ndarray, np.ndarray]:
     if pd.api.types.is_numeric_dtype(col):
         return col.to_numpy(dtype=float, na_value=np.nan), np.zeros(len(col), dtype=bool)
     vals = pd.to_numeric(col, errors="coerce")
-    arr = vals.to_numpy(dtype=float, na_value=np.nan)
+    arr = np.array(vals.to_numpy(dtype=float, na_value=np.nan), dtype=float)
     bad = np.isnan(arr) & col.notna().to_numpy()
     # text such as "nan"/"inf" is a number (non-finite), reported as such by validation
     if bad.any():
@@ -61,9 +61,9 @@ def _seconds(col: pd.Series, m: ColumnMapping) -> tuple[np.ndarray, np.ndarray]:
         else:
             ts = pd.to_datetime(col.astype("string"), errors="coerce", utc=True, format="ISO8601")
         ok = ts.notna().to_numpy()
-        out = np.full(len(col), np.nan)
-        ns = ts.astype("int64").to_numpy() if ok.all() else ts[ok].astype("int64").to_numpy()
-        out[ok] = ns / 1e9
+        # unit-safe (pandas may hold ns or us): a timedelta over one second
+        secs = (ts - pd.Timestamp("1970-01-01", tz="UTC")) / pd.Timedelta(1, "s")
+        out = np.array(secs.to_numpy(dtype=float, na_value=np.nan), dtype=float)
         return out, ~ok & col.notna().to_numpy()
     vals, bad = _numeric(col)
     factor = {"s": 1.0, "ms": 1e-3, "frames": 1.0 / float(m.frame_rate or 1.0)}[m.time_unit]
@@ -90,16 +90,17 @@ def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, out: dict, can
             series = pd.Series([None] * n, dtype=object)
         if name == "trial":
             vals, bad = _numeric(series)
-            nonint = ~np.isfinite(vals) | (vals != np.round(vals))
+            nonint = ~np.isfinite(vals) | (vals != np.round(vals)) | (np.abs(vals) >= 2.0**62)
             can.bad["trial"] = bad | (nonint & series.notna().to_numpy()) | series.isna().to_numpy()
-            out["trial"] = np.where(can.bad["trial"], -1, np.nan_to_num(vals, nan=-1)).astype(
-                np.int64)
+            safe = np.where(can.bad["trial"], -1.0, np.nan_to_num(vals, nan=-1.0))
+            out["trial"] = safe.astype(np.int64)
         else:
             missing = series.isna().to_numpy()
             text = series.astype(str)
             if pd.api.types.is_float_dtype(series):  # 3.0 -> "3"
-                ints = series.notna() & (series == series.round())
-                text = text.where(~ints, series[ints].astype("Int64").astype(str))
+                v = series.to_numpy(dtype=float, na_value=np.nan)
+                ints = np.isfinite(v) & (v == np.round(v)) & (np.abs(v) < 2.0**53)
+                text = text.where(~ints, series[ints].map(lambda f: str(int(f))))
             if name == "task" and m.task_map:
                 text = text.map(lambda s: m.task_map.get(s, s))
             can.bad[name] = missing

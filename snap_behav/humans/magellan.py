@@ -262,7 +262,7 @@ def seek_frame(df: pd.DataFrame, venues: dict[str, Venue], path: Path) -> pd.Dat
     """
     seek = df[df["mode"].astype(str) == "seek"].copy()
     seek["row"] = seek.index.to_numpy() + 1
-    seek["task"] = ["D%02d" % (int(d) + 1) for d in seek["delivery"].to_numpy()]
+    seek["task"] = [f"D{int(d) + 1:02d}" for d in seek["delivery"].to_numpy()]
     seek["trial"] = 1
     for (env, task), g in seek.groupby(["env", "task"], sort=True):
         venue = venues.get(f"magellan-{env}")

@@ -21,6 +21,8 @@ FORMATS = {
     ".parquet": "parquet", ".pq": "parquet", ".jsonl": "jsonl", ".ndjson": "jsonl",
 }
 
+_NAMES = {"csv": "CSV", "tsv": "TSV", "parquet": "Parquet", "jsonl": "JSON Lines"}
+
 
 def expand_files(specs: list[str | Path]) -> list[Path]:
     """Expand file names and glob patterns (``logs/*.csv``, ``logs/**/P*.tsv``) in order given.
@@ -81,13 +83,13 @@ def read_log(path: Path, fmt: str = "auto", delimiter: str | None = None) -> pd.
         if fmt == "jsonl":
             if path.stat().st_size == 0:
                 return pd.DataFrame()
-            return pd.read_json(path, lines=True, dtype=False, convert_dates=False)
+            return pd.read_json(path, lines=True, dtype=False)
     except InputError:
         raise
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OSError, TypeError,
             OverflowError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"cannot be read as {fmt.upper()}: {msg}", source=path) from None
+        raise InputError(f"cannot be read as {_NAMES[fmt]}: {msg}", source=path) from None
     except Exception as exc:  # pyarrow raises its own types for corrupt Parquet files
         if type(exc).__module__.startswith("pyarrow"):
             raise InputError(f"cannot be read as Parquet: {exc}", source=path) from None

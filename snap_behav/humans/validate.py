@@ -134,7 +134,8 @@ def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> Wall
     grid = rasterize(layout, h, seal=False)  # the tolerance band makes sealing moot
     free = grid.free
     if tol > 0 and not free.all():
-        dist = ndimage.distance_transform_edt(~free) * h  # wall cell -> nearest free cell centre
+        # wall cell centre -> nearest free cell's edge (centre distance less half a cell)
+        dist = ndimage.distance_transform_edt(~free) * h - h / 2
         free = free | (dist <= tol + 1e-9)
     return WallRaster(GridMap(free, h, grid.origin, name=layout.name),
                       (xmin - tol, ymin - tol, xmax + tol, ymax + tol), venue.name, task_id)
@@ -182,6 +183,12 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
     colname = {"t": m.column("t") or "t", "x": gx, "y": gy, "subject": m.column("subject"),
                "task": m.column("task"), "trial": m.column("trial")}
     chk.colname = {k: v for k, v in colname.items() if v}
+    chk.fields.update({CODE["unknown_task"]: colname["task"] or "task",
+                       CODE["trial_repeated"]: colname["trial"] or "trial",
+                       CODE["duplicate"]: colname["t"], CODE["time_not_increasing"]: colname["t"],
+                       CODE["outside_layout"]: f"{gx},{gy}", CODE["inside_wall"]: f"{gx},{gy}",
+                       CODE["teleport"]: f"{gx},{gy}", CODE["short_trial"]: colname["trial"] or
+                       "trial"})
     chk.time_unit = m.time_unit
     if can.missing:
         code[:] = CODE["missing_column"]
@@ -203,7 +210,6 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
     known = [tk.id for tk in venue.tasks]
     mask = (code == 0) & ~pd.Series(task).isin(known).to_numpy()
     code[mask] = CODE["unknown_task"]
-    chk.fields[CODE["unknown_task"]] = colname["task"] or "task"
     chk.extra = np.full(n, np.nan)
 
     rows = np.flatnonzero(code == 0)
@@ -220,6 +226,8 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
     dup = sub.duplicated(keep="first").to_numpy()
     code[rows[dup]] = CODE["duplicate"]
     rows = rows[~dup]
+    if len(rows) == 0:
+        return chk
     gid = _group_ids(f, rows)
     order = np.argsort(gid, kind="stable")  # rows sorted by trial, file order within a trial
     rs, gs = rows[order], gid[order]
@@ -251,7 +259,6 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
         wall_ok[sel] = ras.grid.is_free_xy(np.stack([px, py], axis=-1)) | out
     code[rs[outside]] = CODE["outside_layout"]
     code[rs[~wall_ok]] = CODE["inside_wall"]
-    chk.fields[CODE["outside_layout"]] = chk.fields[CODE["inside_wall"]] = f"{gx},{gy}"
     keep = wall_ok & ~outside
     rs, gs = rs[keep], gs[keep]
     _teleports(chk, rs, gs, t, x, y, cfg.max_speed)
@@ -260,11 +267,6 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
     cnt = np.bincount(gs[alive], minlength=int(gs.max(initial=-1)) + 1)
     short = alive & (cnt[gs] == 1)
     code[rs[short]] = CODE["short_trial"]
-    chk.fields[CODE["teleport"]] = f"{gx},{gy}"
-    chk.fields[CODE["duplicate"]] = colname["t"]
-    chk.fields[CODE["time_not_increasing"]] = colname["t"]
-    chk.fields[CODE["trial_repeated"]] = colname["trial"] or "trial"
-    chk.fields[CODE["short_trial"]] = colname["trial"] or "trial"
     return chk
 
 
@@ -275,7 +277,8 @@ def _teleports(chk: FileCheck, rs: np.ndarray, gs: np.ndarray, t: np.ndarray, x:
         return
     same = gs[1:] == gs[:-1]
     dist = np.hypot(np.diff(x[rs]), np.diff(y[rs]))
-    speed = dist / np.diff(t[rs])
+    with np.errstate(divide="ignore", invalid="ignore"):  # dt across trials is not used
+        speed = dist / np.diff(t[rs])
     hit = np.flatnonzero(same & (speed > vmax)) + 1
     if len(hit) == 0:
         return
