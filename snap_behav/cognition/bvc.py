@@ -178,7 +178,7 @@ class BoundaryVectorCells:
         return self.rates_from_rays(self.ray_distances(grid, xy))
 
     def boundary_signal(self, rates: np.ndarray, heading: np.ndarray,
-                        within: float = 4.5) -> np.ndarray:
+                        within: float | np.ndarray = 4.5) -> np.ndarray:
         """Strength of "a boundary near in heading h" read from the population.
 
         The activity of the cells whose preferred distance is at most ``within`` metres,
@@ -192,7 +192,8 @@ class BoundaryVectorCells:
         heading
             ``(n,)`` allocentric headings (rad).
         within
-            Only cells preferring boundaries at most this far count.
+            Only cells preferring boundaries at most this far count (scalar or ``(n,)``); a
+            point with no such cell gets 0.
 
         Returns
         -------
@@ -204,14 +205,15 @@ class BoundaryVectorCells:
         rates = np.atleast_2d(rates)
         nd = c.n_directions
         grid = rates.reshape(len(rates), len(c.distances), nd)
-        keep = np.asarray(c.distances) <= within + 1e-9
+        within = np.broadcast_to(np.asarray(within, float), (len(rates),))
+        keep = np.asarray(c.distances)[None, :] <= within[:, None] + 1e-9  # (n, distances)
         pos = (np.asarray(heading, float) % (2 * math.pi)) / (2 * math.pi / nd)
         i0 = np.floor(pos).astype(int) % nd
         i1 = (i0 + 1) % nd
         w = pos - np.floor(pos)
         rows = np.arange(len(rates))
         sig = (1 - w)[:, None] * grid[rows, :, i0] + w[:, None] * grid[rows, :, i1]
-        return sig[:, keep].max(axis=1)
+        return np.where(keep, sig, 0.0).max(axis=1)
 
     def boundary_near(self, rates: np.ndarray, heading: np.ndarray, within: float = 4.5,
                       threshold: float = 0.5) -> np.ndarray:

@@ -1,0 +1,359 @@
+"""The low-level goal-conditioned controller (paper 3.3): PPO, exported weights, batched forward.
+
+Training (:func:`train_controller`) runs stable-baselines3 PPO on the batched vector environment
+(:class:`~.vecenv.BatchedNavVecEnv`) over several layouts at once, with local targets within tau
+(mostly in line of sight, some behind a corner). Before PPO, the actor is warm-started by behaviour
+cloning: its mean heading is fitted to a teacher's heading (straight at a visible target, the first
+leg of the any-angle shortest path to a hidden one) on sampled (location, target) pairs. The
+teacher is used in training only; the policy sees only its observation (grid code, location,
+BVCs). Without the warm start, PPO needs far more than the ~15 CPU-minutes budget to learn to read
+a direction out of the grid code (docs/architecture.md).
+
+Saving never pickles: the actor's weights go to a ``safetensors`` file with a JSON header
+(:meth:`Controller.save`), checkpoints are ``torch.save`` of plain tensor dicts read back with
+``weights_only=True``. :class:`Controller` runs the actor in numpy for any number of agents in
+one batched forward and samples each agent's action from its own ``numpy.random.Generator``
+through the policy's Gaussian (never torch's global RNG).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from snap_behav.agent.targets import TargetConfig
+from snap_behav.agent.world import EnvConfig, NavWorld
+from snap_behav.errors import InputError
+
+__all__ = ["Controller", "TrainConfig", "train_controller", "DEFAULT_CONTROLLER",
+           "default_controller"]
+
+log = logging.getLogger(__name__)
+
+#: The shipped controller.
+DEFAULT_CONTROLLER = Path(__file__).parent / "models" / "default_controller.safetensors"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """PPO training of the controller. The paper defers its hyper-parameters to a supplement we do
+    not have; these are SB3's PPO defaults except where stated.
+
+    Attributes
+    ----------
+    layouts
+        Layouts trained on at once (generalisation across plans).
+    timesteps
+        PPO environment steps (all agents together).
+    n_per_world
+        Parallel agents per layout in the vector environment.
+    seed
+        Seeds numpy (targets), torch (PPO init) and the warm start.
+    bc_samples, bc_epochs
+        Behaviour-cloning warm start: (location, target) pairs and passes over them (0: off).
+    train_max_steps
+        Truncation of a training episode (steps). Local targets lie within tau = 12 m (<= ~30
+        steps); 200 steps stops a stuck agent from filling the buffer.
+    n_steps, batch_size, n_epochs, learning_rate, gamma, gae_lambda, ent_coef, clip_range
+        PPO settings.
+    net_arch
+        Hidden layers of actor and critic (tanh).
+    log_std_init
+        Initial log standard deviation of the Gaussian over the 2-D direction action.
+    targets
+        Local-target draw (tau, line-of-sight share).
+    """
+
+    layouts: tuple[str, ...] = ("deepmind", "fourroom", "antmaze", "fep")
+    timesteps: int = 2_000_000
+    n_per_world: int = 16
+    seed: int = 0
+    bc_samples: int = 60_000
+    bc_epochs: int = 30
+    train_max_steps: int = 200
+    n_steps: int = 64
+    batch_size: int = 1024
+    n_epochs: int = 5
+    learning_rate: float = 3e-4
+    gamma: float = 0.98
+    gae_lambda: float = 0.95
+    ent_coef: float = 0.0
+    clip_range: float = 0.2
+    net_arch: tuple[int, ...] = (128, 128)
+    log_std_init: float = -1.0
+    targets: TargetConfig = field(default_factory=lambda: TargetConfig(tau=16.0))
+
+
+class Controller:
+    """The trained actor as numpy arrays: batched mean heading and per-agent sampling.
+
+    Parameters
+    ----------
+    layers
+        ``[(W, b), ...]`` of the actor MLP (tanh between layers), the last one the action head.
+    log_std
+        ``(2,)`` log standard deviation of the Gaussian.
+    meta
+        JSON-able facts (obs_dim, env config, training command).
+    """
+
+    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray]], log_std: np.ndarray,
+                 meta: dict[str, Any] | None = None) -> None:
+        self.layers = [(np.asarray(w, np.float64), np.asarray(b, np.float64)) for w, b in layers]
+        self.log_std = np.asarray(log_std, np.float64)
+        self.std = np.exp(self.log_std)
+        self.meta = dict(meta or {})
+
+    @property
+    def obs_dim(self) -> int:
+        return int(self.layers[0][0].shape[1])
+
+    # --- forward -----------------------------------------------------------------------------
+    def mean(self, obs: np.ndarray) -> np.ndarray:
+        """Mean action ``(n, 2)`` for observations ``(n, obs_dim)``: one batched forward."""
+        h = np.asarray(obs, np.float64)
+        for w, b in self.layers[:-1]:
+            h = np.tanh(h @ w.T + b)
+        w, b = self.layers[-1]
+        return h @ w.T + b
+
+    def sample(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
+               deterministic: bool = False) -> np.ndarray:
+        """Actions ``(n, 2)``: mean + std * N(0, 1), the noise of agent ``i`` from ``rngs[i]``,
+        clipped to the action box like SB3 does."""
+        mu = self.mean(obs)
+        if deterministic or rngs is None:
+            return np.clip(mu, -1.0, 1.0)
+        noise = np.stack([g.standard_normal(2) for g in rngs])
+        return np.clip(mu + self.std * noise, -1.0, 1.0)
+
+    def heading(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
+                deterministic: bool = False) -> np.ndarray:
+        a = self.sample(obs, rngs, deterministic)
+        return np.arctan2(a[:, 1], a[:, 0])
+
+    # --- io ----------------------------------------------------------------------------------
+    def tensors(self) -> dict[str, np.ndarray]:
+        out = {}
+        for i, (w, b) in enumerate(self.layers):
+            out[f"layer{i}.weight"] = w.astype(np.float32)
+            out[f"layer{i}.bias"] = b.astype(np.float32)
+        out["log_std"] = self.log_std.astype(np.float32)
+        return out
+
+    def save(self, path: str | Path) -> Path:
+        """Write the weights as safetensors (no pickle) with ``meta`` in the JSON header."""
+        from safetensors.numpy import save_file
+
+        from snap_behav.io.safe import atomic_path
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            save_file(self.tensors(), str(tmp), metadata={"snap_behav": json.dumps(
+                self.meta, sort_keys=True, default=str)})
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Controller:
+        """Read a controller saved by :meth:`save` (safetensors: never unpickles)."""
+        from safetensors import safe_open
+
+        path = Path(path)
+        if not path.exists():
+            raise InputError("controller file not found", source=path)
+        try:
+            with safe_open(str(path), framework="numpy") as f:
+                meta = json.loads((f.metadata() or {}).get("snap_behav", "{}"))
+                t = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118
+        except Exception as exc:  # safetensors raises its own error types
+            raise InputError(f"not a safetensors controller file: {exc}", source=path) from None
+        n = sum(1 for k in t if k.endswith(".weight"))
+        if n == 0 or "log_std" not in t:
+            raise InputError("expected tensors layer<i>.weight/bias and log_std", source=path,
+                             field="tensors")
+        layers = [(t[f"layer{i}.weight"], t[f"layer{i}.bias"]) for i in range(n)]
+        return cls(layers, t["log_std"], meta)
+
+    @classmethod
+    def from_policy(cls, policy, meta: dict[str, Any] | None = None) -> Controller:
+        """Copy the actor of an SB3 ``ActorCriticPolicy`` (MLP extractor, tanh)."""
+        import torch
+
+        lin = [m for m in policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+        lin.append(policy.action_net)
+        layers = [(m.weight.detach().cpu().numpy(), m.bias.detach().cpu().numpy()) for m in lin]
+        return cls(layers, policy.log_std.detach().cpu().numpy(), meta)
+
+
+def default_controller() -> Controller:
+    """The shipped controller (``snap_behav/agent/models/``)."""
+    if not DEFAULT_CONTROLLER.exists():
+        raise InputError("the shipped controller is missing; train one with `snap-behav train`",
+                         source=DEFAULT_CONTROLLER)
+    return Controller.load(DEFAULT_CONTROLLER)
+
+
+# --- training ------------------------------------------------------------------------------
+def _teacher_pairs(worlds: list[NavWorld], cfg: TrainConfig, rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Observations and teacher headings (cos, sin) for the behaviour-cloning warm start."""
+    from snap_behav.agent.targets import LocalTargets
+    from snap_behav.spatial.paths import shortest_path
+
+    obs, lab = [], []
+    per = max(1, cfg.bc_samples // len(worlds))
+    for w in worlds:
+        samp = LocalTargets(w, cfg.targets)
+        starts, targets = [], []
+        for _ in range(per):
+            s, t, vis = samp.sample(rng)
+            if vis:
+                d = t - s
+            else:
+                res = shortest_path(w.grid, s, t)
+                d = (res[0][1] - res[0][0]) if res is not None and len(res[0]) > 1 else t - s
+            n = float(np.hypot(*d))
+            if n < 1e-9:
+                continue
+            starts.append(s)
+            targets.append(t)
+            lab.append(d / n)
+        obs.append(w.observe(np.asarray(starts), np.asarray(targets)))
+    return np.vstack(obs), np.asarray(lab, dtype=np.float32)
+
+
+def _warm_start(model, obs: np.ndarray, lab: np.ndarray, cfg: TrainConfig) -> float:
+    import torch
+
+    pol = model.policy
+    params = list(pol.mlp_extractor.policy_net.parameters()) + list(pol.action_net.parameters())
+    opt = torch.optim.Adam(params, lr=1e-3)
+    x = torch.as_tensor(obs)
+    y = torch.as_tensor(lab)
+    g = torch.Generator().manual_seed(cfg.seed)
+    loss = torch.tensor(0.0)
+    for _ in range(cfg.bc_epochs):
+        perm = torch.randperm(len(x), generator=g)
+        for i in range(0, len(x), 256):
+            b = perm[i:i + 256]
+            mu = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(x[b])))
+            loss = ((mu - y[b]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    return float(loss.detach())
+
+
+def _checkpoint(model, folder: Path) -> Path:
+    import torch
+
+    from snap_behav.io.safe import atomic_path
+
+    path = folder / "checkpoint.pt"
+    state = {f"policy.{k}": v for k, v in model.policy.state_dict().items()}
+    opt = model.policy.optimizer.state_dict()
+    with atomic_path(path) as tmp:
+        torch.save({"policy": model.policy.state_dict(), "optimizer": opt,
+                    "num_timesteps": torch.tensor(model.num_timesteps)}, tmp)
+    del state
+    return path
+
+
+def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
+                     progress: bool = True, checkpoint_every: int = 50_000,
+                     command: str = "") -> Controller:
+    """Train the controller with PPO and write ``controller.safetensors`` in ``out``.
+
+    Parameters
+    ----------
+    cfg
+        :class:`TrainConfig`.
+    out
+        Output folder: ``controller.safetensors``, ``checkpoint.pt`` (every
+        ``checkpoint_every`` steps; ``resume=True`` continues from it), ``train_log.json``.
+    command
+        The command line recorded in the weights' metadata.
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from snap_behav.agent.vecenv import BatchedNavVecEnv
+    from snap_behav.catalog import load_layout
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(1)  # small MLP: one thread is ~15x faster than two on a busy box
+    env_cfg = EnvConfig()
+    worlds = [NavWorld(load_layout(name), env_cfg) for name in cfg.layouts]
+    venv = BatchedNavVecEnv(worlds, cfg.n_per_world, cfg.targets, seed=cfg.seed,
+                            max_steps=cfg.train_max_steps)
+    model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size,
+                n_epochs=cfg.n_epochs, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
+                gae_lambda=cfg.gae_lambda, ent_coef=cfg.ent_coef, clip_range=cfg.clip_range,
+                policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
+                                   activation_fn=torch.nn.Tanh, log_std_init=cfg.log_std_init),
+                seed=cfg.seed, device="cpu", verbose=0)
+    ckpt = out / "checkpoint.pt"
+    log_rows: list[dict[str, Any]] = []
+    if resume and ckpt.exists():
+        state = torch.load(ckpt, weights_only=True)
+        model.policy.load_state_dict(state["policy"])
+        model.policy.optimizer.load_state_dict(state["optimizer"])
+        model.num_timesteps = int(state["num_timesteps"])
+        log.info("resumed from %s at %d steps", ckpt, model.num_timesteps)
+    elif cfg.bc_samples > 0:
+        obs, lab = _teacher_pairs(worlds, cfg, np.random.default_rng(cfg.seed))
+        loss = _warm_start(model, obs, lab, cfg)
+        log_rows.append({"phase": "warm_start", "pairs": len(obs), "mse": loss})
+
+    class _Log(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.last_ckpt = model.num_timesteps
+            self.succ: list[float] = []
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                if "episode" in info:
+                    self.succ.append(float(info.get("is_success", False)))
+            if self.num_timesteps - self.last_ckpt >= checkpoint_every:
+                _checkpoint(model, out)
+                self.last_ckpt = self.num_timesteps
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.succ:
+                log_rows.append({"phase": "ppo", "timesteps": int(self.num_timesteps),
+                                 "success": float(np.mean(self.succ[-500:]))})
+
+    remaining = max(0, cfg.timesteps - model.num_timesteps)
+    if remaining:
+        model.learn(remaining, callback=_Log(), progress_bar=progress,
+                    reset_num_timesteps=not resume)
+    _checkpoint(model, out)
+    meta = {"train_config": _jsonable(asdict(cfg)), "env_config": asdict(env_cfg),
+            "obs_dim": worlds[0].obs_dim, "timesteps": int(model.num_timesteps),
+            "command": command, "activation": "tanh", "action": "direction vector (2,)"}
+    ctrl = Controller.from_policy(model.policy, meta)
+    ctrl.save(out / "controller.safetensors")
+    (out / "train_log.json").write_text(json.dumps(log_rows, indent=1))
+    return ctrl
+
+
+def _jsonable(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _jsonable(v) for k, v in d.items()}
+    if isinstance(d, tuple | list):
+        return [_jsonable(v) for v in d]
+    if isinstance(d, float) and not math.isfinite(d):
+        return str(d)
+    return d

@@ -1,0 +1,126 @@
+"""Batched rollouts: n SNAP agents on one task, one policy forward for all of them per step.
+
+Each step: BVC activity of every agent (table look-up), each agent's planner picks its target
+(:class:`~.planner.AdaptivePlanner`), the observation of all agents is built at once, the
+controller's actor runs once on the whole batch, each agent draws its action noise from its own
+``numpy.random.Generator``, and all agents move together (:meth:`NavWorld.move`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from snap_behav.agent.controller import Controller
+from snap_behav.agent.planner import AdaptivePlanner
+from snap_behav.agent.world import NavWorld
+
+__all__ = ["Rollout", "run_agents"]
+
+
+@dataclass
+class Rollout:
+    """What n agents did on one task.
+
+    Attributes
+    ----------
+    xy
+        ``(steps + 1, n, 2)`` positions (rows after an agent finished repeat its last position).
+    heading
+        ``(steps, n)`` headings taken (NaN after finishing).
+    mode
+        ``(steps, n)`` 0 vector, 1 topological, -1 finished.
+    n_steps
+        ``(n,)`` steps each agent took.
+    reached
+        ``(n,)`` reached the goal within the step limit.
+    policy_steps
+        ``(n,)`` steps whose heading came from the PPO policy.
+    planners
+        The agents' planners (statistics: replans, edges removed, ...).
+    """
+
+    xy: np.ndarray
+    heading: np.ndarray
+    mode: np.ndarray
+    n_steps: np.ndarray
+    reached: np.ndarray
+    policy_steps: np.ndarray
+    planners: list[AdaptivePlanner]
+
+
+def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
+               goal_xy, goal_radius: float, max_steps: int, controller: Controller,
+               rngs: list[np.random.Generator], deterministic: bool = False) -> Rollout:
+    """Roll out ``len(planners)`` agents in ``world`` (the task's test-time layout).
+
+    Parameters
+    ----------
+    world
+        The test-time world (collision and BVCs); planners hold the training-layout knowledge.
+    planners
+        One per agent.
+    starts
+        ``(n, 2)`` start positions.
+    goal_xy, goal_radius
+        The task's goal; an agent finishes within ``goal_radius`` of it.
+    max_steps
+        Step limit (the task's time limit / dt).
+    controller
+        The PPO actor.
+    rngs
+        One generator per agent (action noise).
+    """
+    n = len(planners)
+    goal = np.asarray(goal_xy, dtype=float)
+    xy = np.asarray(starts, dtype=float).copy()
+    traj = np.empty((max_steps + 1, n, 2))
+    traj[0] = xy
+    heading = np.full((max_steps, n), np.nan)
+    mode = np.full((max_steps, n), -1, dtype=np.int8)
+    done = np.hypot(*(xy - goal).T) <= goal_radius
+    n_steps = np.zeros(n, dtype=np.int64)
+    policy_steps = np.zeros(n, dtype=np.int64)
+    prev_target = np.broadcast_to(goal, (n, 2)).copy()
+    bvc = world.bvc
+    within = planners[0].config.bvc_within if planners else 4.5
+    last = 0
+    for t in range(max_steps):
+        idx = np.flatnonzero(~done)
+        if len(idx) == 0:
+            break
+        last = t + 1
+        p = xy[idx]
+        rates = world.bvc_rates(p)
+        dg = goal - p
+        dist_g = np.hypot(*dg.T)
+        sig_g = bvc.boundary_signal(rates, np.arctan2(dg[:, 1], dg[:, 0]),
+                                    np.minimum(within, dist_g - 1.0))
+        dt_ = prev_target[idx] - p
+        sig_t = bvc.boundary_signal(rates, np.arctan2(dt_[:, 1], dt_[:, 0]),
+                                    np.minimum(within, np.hypot(*dt_.T) - 0.5))
+        targets = np.empty((len(idx), 2))
+        for k, i in enumerate(idx):
+            targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t)
+            mode[t, i] = 0 if planners[i].mode == "vector" else 1
+        prev_target[idx] = targets
+        obs = world.observe(p, targets)
+        h = controller.heading(obs, [rngs[i] for i in idx], deterministic)
+        policy_steps[idx] += 1
+        heading[t, idx] = h
+        new, _ = world.move(p, h)
+        xy[idx] = new
+        n_steps[idx] += 1
+        done[idx] = np.hypot(*(new - goal).T) <= goal_radius
+        traj[t + 1] = xy
+    traj = traj[: last + 1]
+    reached = np.hypot(*(xy - goal).T) <= goal_radius
+    return Rollout(traj, heading[:last], mode[:last], n_steps, reached, policy_steps,
+                   list(planners))
+
+
+def max_steps_for(time_limit: float, dt: float) -> int:
+    """Steps allowed by a task's time limit."""
+    return int(math.floor(time_limit / dt + 1e-9))

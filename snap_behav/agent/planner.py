@@ -1,0 +1,300 @@
+"""Adaptive navigation (paper 3.5): vector vs. topological navigation, RPE, edge removal, fallback.
+
+One :class:`AdaptivePlanner` per agent and trial. It knows only the agent's cognitive map of the
+*training* layout (subgoals, ARR, graph: :class:`~snap_behav.cognition.cogmap.CognitiveMap`) and
+what the BVCs sense now; it never plans on the test-time layout. It chooses the controller's target
+each step; the heading always comes from the PPO policy.
+
+- **Vector navigation**: while the BVCs report no boundary near in the heading of the goal (within
+  the goal's distance), the target is the goal itself.
+- **Topological navigation**: otherwise the target is the first node of a Dijkstra route through
+  the subgoal graph (:class:`~snap_behav.cognition.topograph.TopologicalGraph`'s nodes, edges and
+  edge rule). Reaching a subgoal triggers a replan from it.
+- **Reward-prediction error**: on a leg towards a target the ARR predicts one step of progress
+  (``step_length`` metres of ARR distance) per step. When the BVCs report a boundary in the target's
+  heading and the step made less than half the predicted progress, the shortfall is added to the
+  leg's RPE; past ``rpe_threshold`` metres (or after ``leg_step_factor`` x the predicted steps),
+  the edge towards the current target is removed and the route replanned.
+- **Fallback** (3.3): with no path, subgoals in descending ARR-sum order, then the goal.
+
+Edges between the temporary start / goal nodes and subgoals are removed per trial in the same way
+(a ban list), since the graph only stores subgoal-subgoal edges.
+"""
+
+from __future__ import annotations
+
+import copy
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from snap_behav.cognition.cogmap import CognitiveMap
+from snap_behav.cognition.topograph import TopologicalGraph
+
+__all__ = ["PlannerConfig", "AdaptivePlanner", "VECTOR", "TOPOLOGICAL"]
+
+VECTOR = "vector"
+TOPOLOGICAL = "topological"
+_GOAL = -2
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
+
+    Attributes
+    ----------
+    vector_navigation
+        Allow vector navigation (3.5); False = topological only (the ablation of the tests).
+    bvc_within
+        Only BVCs preferring boundaries at most this far (m) gate vector navigation.
+    switch_on, switch_off
+        Hysteresis of the BVC boundary signal: switch to topological navigation above
+        ``switch_on``, back to vector navigation below ``switch_off``.
+    rpe_threshold
+        Cumulative RPE (m of missing ARR progress) that removes an edge.
+    leg_step_factor, leg_step_slack
+        A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
+        removed (a stuck controller is an RPE too).
+    subgoal_radius
+        A subgoal counts as reached within this distance (m).
+    """
+
+    vector_navigation: bool = True
+    bvc_within: float = 4.5
+    switch_on: float = 0.5
+    switch_off: float = 0.3
+    rpe_threshold: float = 3.0
+    leg_step_factor: float = 3.0
+    leg_step_slack: int = 20
+    subgoal_radius: float = 0.75
+
+
+def copy_graph(graph: TopologicalGraph) -> TopologicalGraph:
+    """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR)."""
+    g = copy.copy(graph)
+    g._adj = {i: dict(nb) for i, nb in graph._adj.items()}  # noqa: SLF001 - per-trial edges
+    return g
+
+
+class AdaptivePlanner:
+    """The high-level planner of one agent in one trial.
+
+    Parameters
+    ----------
+    cmap
+        The agent's cognitive map, built from the TRAINING layout.
+    goal_xy
+        The task's goal.
+    config
+        :class:`PlannerConfig`.
+    step_length
+        Metres per step (the ARR's predicted progress per step).
+    """
+
+    def __init__(self, cmap: CognitiveMap, goal_xy, config: PlannerConfig | None = None,
+                 step_length: float = 0.5) -> None:
+        self.cmap = cmap
+        self.graph = copy_graph(cmap.graph)
+        self.arr = cmap.arr
+        self.grid = cmap.grid
+        self.config = config or PlannerConfig()
+        self.L = float(step_length)
+        self.goal = np.asarray(goal_xy, dtype=float)
+        self.goal_state = int(self.grid.state_of_xy(self.goal[None])[0])
+        self.mode: str | None = None
+        self.origin = -1  # last subgoal reached on the current route (-1: a free position)
+        self.leg_bans: set[int] = set()  # next hops banned from the current free position
+        self.goal_bans: set[int] = set()  # subgoals whose edge to the goal was removed
+        self.route: list[int] = []  # remaining nodes (subgoal ids, _GOAL last)
+        self.fallback = False
+        self.visited: set[int] = set()
+        self.target_node = _GOAL
+        self.target = self.goal.copy()
+        self._target_row: np.ndarray | None = None
+        self._prev_d = math.inf
+        self.rpe = 0.0
+        self.leg_steps = 0
+        self.leg_budget = math.inf
+        # trial statistics
+        self.mode_switches = 0
+        self.replans = 0
+        self.plans = 0
+        self.edges_removed = 0
+        self.first_replan_step: int | None = None
+        self.first_removal_step: int | None = None
+        self.vector_steps = 0
+        self.topological_steps = 0
+
+    # --- knowledge lookups (training ARR) ----------------------------------------------------
+    def _state(self, xy: np.ndarray) -> int:
+        s = int(self.grid.state_of_xy(np.asarray(xy, float)[None])[0])
+        if s < 0:  # a test-time door cell unknown to the training map: nearest known state
+            d = np.hypot(*(self.grid.xy_of_state(np.arange(self.grid.n_free)) - xy).T)
+            s = int(np.argmin(d))
+        return s
+
+    def _arr_row(self, state: int) -> np.ndarray:
+        return np.asarray(self.arr.distance([state])).ravel()
+
+    # --- planning ----------------------------------------------------------------------------
+    def _plan(self, xy: np.ndarray, step: int, replan: bool) -> None:
+        g = self.graph
+        k = g.k
+        adj: dict[int, dict[int, float]] = {}
+        S = -1
+        if self.origin >= 0:
+            src = self.origin
+        else:
+            src = S
+            s = self._state(xy)
+            d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
+            adj[S] = {i: float(d[i]) for i in range(k)
+                      if i not in self.leg_bans and g.edge_rule(xy, g.xy[i], d[i])}
+            dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
+            if _GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg):
+                adj[S][_GOAL] = dg
+        dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel() if k else []
+        goal_edges = {i: float(dgoal[i]) for i in range(k)
+                      if i not in self.goal_bans and g.edge_rule(self.goal, g.xy[i], dgoal[i])}
+        dist = {src: 0.0}
+        prev: dict[int, int] = {}
+        heap = [(0.0, src)]
+        done: set[int] = set()
+        while heap:
+            du, u = heapq.heappop(heap)
+            if u in done:
+                continue
+            done.add(u)
+            if u == _GOAL:
+                break
+            if u == S:
+                nbrs = adj[S]
+            else:
+                nbrs = g.neighbours(u)
+                if u in goal_edges:
+                    nbrs = {**nbrs, _GOAL: goal_edges[u]}
+            for v, w in nbrs.items():
+                nd = du + w
+                if nd < dist.get(v, math.inf):
+                    dist[v] = nd
+                    prev[v] = u
+                    heapq.heappush(heap, (nd, v))
+        self.plans += 1
+        if replan or self.plans > 1:
+            self.replans += 1
+            if self.first_replan_step is None:
+                self.first_replan_step = step
+        if _GOAL in dist:
+            path = [_GOAL]
+            while path[-1] != src:
+                path.append(prev[path[-1]])
+            self.route = path[::-1][1:]
+            self.fallback = False
+        else:  # 3.3: subgoals in descending ARR sum, then the goal
+            sums = np.asarray(self.arr.sums(g.states), dtype=float) if k else np.zeros(0)
+            order = [int(i) for i in np.argsort(-sums, kind="stable")
+                     if int(i) not in self.visited and int(i) != self.origin]
+            self.route = order + [_GOAL]
+            self.fallback = True
+        self._set_target(self.route[0], xy)
+
+    def _set_target(self, node: int, xy: np.ndarray) -> None:
+        self.target_node = node
+        self.target = self.goal.copy() if node == _GOAL else self.graph.xy[node].copy()
+        ts = self.goal_state if node == _GOAL else int(self.graph.states[node])
+        self._target_row = self._arr_row(ts)
+        d0 = float(self._target_row[self._state(xy)])
+        self._prev_d = d0
+        self.rpe = 0.0
+        self.leg_steps = 0
+        self.leg_budget = (self.config.leg_step_factor * d0 / self.L
+                           + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
+
+    def _remove_current_edge(self, step: int) -> None:
+        node = self.target_node
+        if self.origin >= 0 and node >= 0:
+            self.graph.remove_edge(self.origin, node)
+        elif self.origin >= 0 and node == _GOAL:
+            self.goal_bans.add(self.origin)
+        else:
+            self.leg_bans.add(node)
+        if self.fallback and node >= 0:
+            self.visited.add(node)  # give up on this fallback subgoal
+        self.edges_removed += 1
+        if self.first_removal_step is None:
+            self.first_removal_step = step
+
+    # --- the step ----------------------------------------------------------------------------
+    def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int
+             ) -> np.ndarray:
+        """Choose this step's target for the controller.
+
+        Parameters
+        ----------
+        xy
+            The agent's position now.
+        goal_signal
+            BVC boundary signal in the heading of the goal (within the goal's distance).
+        target_signal
+            BVC boundary signal in the heading of the previous step's target.
+        step
+            Step index in the trial.
+
+        Returns
+        -------
+        ndarray
+            ``(2,)`` target the controller is conditioned on (through the grid code).
+        """
+        c = self.config
+        xy = np.asarray(xy, dtype=float)
+        # 1. mode: vector navigation while the BVCs see no boundary towards the goal
+        want_vector = c.vector_navigation and (
+            goal_signal < (c.switch_off if self.mode != VECTOR else c.switch_on))
+        if want_vector:
+            if self.mode != VECTOR:
+                if self.mode is not None:
+                    self.mode_switches += 1
+                self.mode = VECTOR
+                self.target_node = _GOAL
+                self.target = self.goal.copy()
+            self.vector_steps += 1
+            return self.target
+        if self.mode != TOPOLOGICAL:
+            if self.mode is not None:
+                self.mode_switches += 1
+            self.mode = TOPOLOGICAL
+            self.origin = -1
+            self.leg_bans = set()
+            self._plan(xy, step, replan=False)
+        else:
+            # 2. reached the current subgoal: replan from it (3.5)
+            if self.target_node >= 0 and np.hypot(*(xy - self.target)) <= c.subgoal_radius:
+                self.origin = self.target_node
+                self.visited.add(self.target_node)
+                self.leg_bans = set()
+                self._plan(xy, step, replan=True)
+            else:
+                # 3. reward-prediction error on the current leg
+                d = float(self._target_row[self._state(xy)])
+                progress = self._prev_d - d
+                self._prev_d = d
+                self.leg_steps += 1
+                if target_signal > c.switch_on and progress < self.L / 2:
+                    self.rpe += self.L - progress
+                if self.rpe > c.rpe_threshold or self.leg_steps > self.leg_budget:
+                    self._remove_current_edge(step)
+                    self._plan(xy, step, replan=True)
+        # a route whose first node is where we stand: that subgoal is reached
+        guard = 0
+        while (self.target_node >= 0 and np.hypot(*(xy - self.target)) <= c.subgoal_radius
+               and guard < 4):
+            self.origin = self.target_node
+            self.visited.add(self.target_node)
+            self.leg_bans = set()
+            self._plan(xy, step, replan=True)
+            guard += 1
+        self.topological_steps += 1
+        return self.target

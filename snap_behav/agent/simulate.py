@@ -1,0 +1,246 @@
+"""The optimal SR/ARR agent of the behavioural study (paper 5): n agents x every task.
+
+Each agent's knowledge is the cognitive map of the TRAINING layout (``venue.layout``: shortcut door
+closed, detour door open): the SR of the random walk on its whole free grid, the optimal ARR from
+its geodesic distances, SR-entropy subgoals and the graph
+(:func:`~snap_behav.cognition.cogmap.build_cognitive_map`). On each task it walks the task's
+test-time layout (:meth:`Task.test_layout`), sensing it only through its BVCs.
+
+Where agents differ (our reading of "100 episodes per task", paper 5):
+
+- **policy sampling**: every heading is drawn from the controller's Gaussian with the agent's own
+  generator, seeded by ``(seed, agent, crc32(task id))``;
+- **subgoal discovery**: agent ``i`` uses the map built with K-means++ seed
+  ``seed * 1000 + i % n_maps`` (``n_maps`` distinct maps per layout, default 5: building one
+  per agent would dominate the run time, see docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import logging
+import zlib
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pandas as pd
+
+from snap_behav.agent.controller import Controller, default_controller
+from snap_behav.agent.navigator import max_steps_for, run_agents
+from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.world import EnvConfig, NavWorld
+from snap_behav.catalog import Venue
+from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig, build_cognitive_map
+from snap_behav.errors import InputError
+from snap_behav.layouts.tasks import Task
+
+__all__ = ["SimConfig", "simulate_agents", "agent_maps", "subgoal_count"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Settings of the simulated study.
+
+    Attributes
+    ----------
+    study
+        ``study`` column of the tables.
+    source
+        ``source`` column (``agent``).
+    n_maps
+        Distinct subgoal-discovery seeds per layout (agent ``i`` uses ``i % n_maps``).
+    k
+        Subgoals; None = :func:`subgoal_count` (16 on DeepMind, the paper's value).
+    tau
+        Graph edge threshold (m): 16 (docs/architecture.md: 12 leaves DeepMind's start and goal
+        unconnected for most seeds at k = 16).
+    gamma
+        SR discount.
+    planner, env
+        :class:`PlannerConfig`, :class:`EnvConfig`.
+    deterministic
+        Take the policy's mean heading (no sampling).
+    """
+
+    study: str = "snap-agent"
+    source: str = "agent"
+    n_maps: int = 5
+    k: int | None = None
+    tau: float | str = 16.0
+    gamma: float = 0.95
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    deterministic: bool = False
+
+
+def subgoal_count(n_free: int) -> int:
+    """Subgoals for a grid: one per ~40 free cells, at least 16 (DeepMind: 599 cells -> 16, the
+    paper's k; FEP stand-in: 1964 -> 49)."""
+    return max(16, int(round(n_free / 40)))
+
+
+_MAPS: dict[tuple, CognitiveMap] = {}
+_WORLDS: dict[tuple, NavWorld] = {}
+
+
+def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
+    """The ``n_maps`` cognitive maps of the TRAINING layout (cached in-process)."""
+    from threadpoolctl import threadpool_limits
+
+    grid = venue.grid()  # training layout
+    k = config.k or subgoal_count(grid.n_free)
+    out = []
+    for j in range(config.n_maps):
+        s = seed * 1000 + j
+        key = (venue.name, _door_key(venue.layout), k, config.tau, config.gamma, s)
+        if key not in _MAPS:
+            with threadpool_limits(1):  # small BLAS calls: threads only contend
+                _MAPS[key] = build_cognitive_map(grid, CognitiveMapConfig(
+                    k=k, gamma=config.gamma, tau=config.tau, seed=s))
+        out.append(_MAPS[key])
+    return out
+
+
+def _door_key(layout) -> tuple:
+    return tuple(sorted((d.name, d.is_open) for d in layout.doors))
+
+
+def _world(layout, env: EnvConfig) -> NavWorld:
+    key = (layout.name, _door_key(layout), env)
+    if key not in _WORLDS:
+        _WORLDS[key] = NavWorld(layout, env)
+    return _WORLDS[key]
+
+
+def _task_seed(task_id: str) -> int:
+    return zlib.crc32(task_id.encode())
+
+
+def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = None,
+                    n: int = 100, seed: int = 0, config: SimConfig | None = None,
+                    controller: Controller | None = None,
+                    starts: dict[str, list[tuple[float, float, str, int]]] | None = None,
+                    progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Run ``n`` agent instances on every task once; the trajectories and trials tables.
+
+    Parameters
+    ----------
+    venue
+        Layout (training) and tasks.
+    tasks
+        Tasks to run (default all of the venue's).
+    n
+        Agent instances; ``subject`` = ``agent000`` ...
+    seed
+        Fixes every trajectory (same seed -> identical tables).
+    config
+        :class:`SimConfig`.
+    controller
+        PPO actor (default: the shipped one).
+    starts
+        Per task id, a list of ``(x, y, like_subject, like_trial)``: agent ``i`` starts at
+        entry ``i % len`` (``simulate --like``: the human trials' starts).
+
+    Returns
+    -------
+    samples, trials
+        DESIGN.md trajectories table (``source = "agent"``, ``synthetic = False``) and its trials
+        table (reached_goal, timed_out, seed, steps, duration, policy_step_share, mode_switches,
+        edges_removed, replans, time_to_first_replan, time_to_first_edge_removal, vector_share,
+        subgoal_seed, path_length).
+    """
+    config = config or SimConfig()
+    controller = controller or default_controller()
+    tasks = list(tasks if tasks is not None else venue.tasks)
+    if n < 1:
+        raise InputError(f"expected n >= 1 agents, got {n}", field="n")
+    maps = agent_maps(venue, config, seed)
+    env = config.env
+    sample_frames, trial_rows = [], []
+    it = tasks
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(tasks, desc=f"simulate {venue.name}", unit="task")
+    for task in it:
+        world = _world(task.test_layout(venue.layout), env)
+        ts = _task_seed(task.id)
+        like = (starts or {}).get(task.id)
+        st = np.empty((n, 2))
+        like_cols = []
+        for i in range(n):
+            if like:
+                x, y, subj, trial = like[i % len(like)]
+                st[i] = (x, y)
+                like_cols.append((subj, trial))
+            else:
+                st[i] = task.start
+        planners = [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
+                                    env.step_length) for i in range(n)]
+        rngs = [np.random.default_rng([seed, i, ts]) for i in range(n)]
+        roll = run_agents(world, planners, st, task.goal, task.goal_radius,
+                          max_steps_for(task.time_limit, env.dt), controller, rngs,
+                          config.deterministic)
+        for i in range(n):
+            m = int(roll.n_steps[i])
+            xy = roll.xy[: m + 1, i]
+            head = np.append(roll.heading[:m, i], np.nan)
+            modes = np.where(roll.mode[:m, i] == 0, "vector", "topological").tolist() + ["end"]
+            subject = f"agent{i:03d}"
+            sample_frames.append(pd.DataFrame({
+                "study": config.study, "layout": venue.name, "task": task.id,
+                "source": config.source, "subject": subject, "trial": 0,
+                "t": np.arange(m + 1) * env.dt, "x": xy[:, 0], "y": xy[:, 1],
+                "synthetic": False, "heading": head, "event": modes}))
+            pl = roll.planners[i]
+            row = {"study": config.study, "layout": venue.name, "task": task.id,
+                   "source": config.source, "subject": subject, "trial": 0, "synthetic": False,
+                   "reached_goal": bool(roll.reached[i]), "timed_out": not bool(roll.reached[i]),
+                   "seed": int(seed), "steps": m, "duration": m * env.dt,
+                   "policy_step_share": float(roll.policy_steps[i]) / max(m, 1),
+                   "mode_switches": pl.mode_switches, "edges_removed": pl.edges_removed,
+                   "replans": pl.replans,
+                   "time_to_first_replan": (np.nan if pl.first_replan_step is None
+                                            else pl.first_replan_step * env.dt),
+                   "time_to_first_edge_removal": (np.nan if pl.first_removal_step is None
+                                                  else pl.first_removal_step * env.dt),
+                   "vector_share": pl.vector_steps / max(m, 1),
+                   "subgoal_seed": seed * 1000 + i % len(maps),
+                   "path_length": float(np.hypot(*np.diff(xy, axis=0).T).sum())}
+            if like:
+                row["like_subject"], row["like_trial"] = like_cols[i]
+            trial_rows.append(row)
+    samples = pd.concat(sample_frames, ignore_index=True)
+    trials = pd.DataFrame(trial_rows)
+    return samples, trials
+
+
+def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>"
+                ) -> dict[str, list[tuple[float, float, str, int]]]:
+    """Per task, the first sample of every trial of ``venue``'s layout in a trajectories table."""
+    rows = table[table["layout"] == venue.name]
+    if rows.empty:
+        raise InputError(f"has no rows for layout '{venue.name}' (layouts present: "
+                         f"{sorted(table['layout'].unique())})", source=source, field="layout")
+    known = {t.id for t in venue.tasks}
+    out: dict[str, list[tuple[float, float, str, int]]] = {}
+    first = rows.sort_values(["task", "subject", "trial", "t"], kind="mergesort").groupby(
+        ["task", "subject", "trial"], sort=True).head(1)
+    grid = venue.grid()
+    for rec in first.itertuples(index=False):
+        if rec.task not in known:
+            raise InputError(f"names task '{rec.task}', but layout '{venue.name}' has tasks "
+                             f"{sorted(known)}", source=source, item=f"subject {rec.subject}",
+                             field="task")
+        if grid.state_of_xy(np.array([[rec.x, rec.y]]))[0] < 0:
+            raise InputError(f"starts at ({rec.x:.2f}, {rec.y:.2f}), which is not on the free "
+                             "area of the training layout", source=source,
+                             item=f"subject {rec.subject} trial {rec.trial}", field="x, y")
+        out.setdefault(rec.task, []).append((float(rec.x), float(rec.y), str(rec.subject),
+                                             int(rec.trial)))
+    return out
+
+
+def with_study(config: SimConfig, study: str | None) -> SimConfig:
+    return replace(config, study=study) if study else config

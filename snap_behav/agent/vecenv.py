@@ -1,0 +1,153 @@
+"""A batched stable-baselines3 vector environment: many :class:`SnapNavEnv` agents in numpy.
+
+Same dynamics, observation and reward as :class:`~snap_behav.agent.env.SnapNavEnv` (both call
+:class:`~snap_behav.agent.world.NavWorld`), but all agents of a world step in one vectorised call,
+so PPO collects experience without one Python ``step`` per agent. Agents can live in several
+layouts at once (training across layouts).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from snap_behav.agent.targets import LocalTargets, TargetConfig
+from snap_behav.agent.world import NavWorld
+from snap_behav.cognition.arr import OptimalARR
+
+__all__ = ["BatchedNavVecEnv"]
+
+
+class BatchedNavVecEnv(VecEnv):
+    """``n_per_world`` agents in each world, auto-reset, SB3 ``VecEnv`` API.
+
+    Parameters
+    ----------
+    worlds
+        The worlds (layouts) to train in.
+    n_per_world
+        Agents per world.
+    targets
+        Local-target draw.
+    seed
+        Seed of the starts/targets (numpy Generator).
+    max_steps
+        Truncation (epsilon); default the worlds' ``EnvConfig.max_steps``.
+    """
+
+    def __init__(self, worlds: Sequence[NavWorld], n_per_world: int = 4,
+                 targets: TargetConfig | None = None, seed: int = 0,
+                 max_steps: int | None = None) -> None:
+        self.worlds = list(worlds)
+        self.samplers = []
+        self.arrs = []
+        for w in self.worlds:
+            arr = OptimalARR(w.grid, lam=w.config.arr_lambda, cache=4096)
+            self.arrs.append(arr)
+            self.samplers.append(LocalTargets(w, targets, arr=arr))
+        n = len(self.worlds) * n_per_world
+        self.world_of = np.repeat(np.arange(len(self.worlds)), n_per_world)
+        lo, hi = self.worlds[0].observation_bounds()
+        obs_space = spaces.Box(lo, hi, dtype=np.float32)
+        act_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        super().__init__(n, obs_space, act_space)
+        self.rng = np.random.default_rng(seed)
+        self.max_steps = int(max_steps or self.worlds[0].config.max_steps)
+        self.xy = np.zeros((n, 2))
+        self.target = np.zeros((n, 2))
+        self.rows: list[np.ndarray] = [np.zeros(0)] * n  # geodesic row to each agent's target
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.phi = np.zeros(n)
+        self.ep_return = np.zeros(n)
+        self.los = np.zeros(n, dtype=bool)
+        self._actions = np.zeros((n, 2))
+
+    # --- internals ---------------------------------------------------------------------------
+    def _reset_agent(self, i: int) -> None:
+        w = self.world_of[i]
+        start, target, vis = self.samplers[w].sample(self.rng)
+        self.xy[i], self.target[i], self.los[i] = start, target, vis
+        ts = int(self.worlds[w].grid.state_of_xy(target[None])[0])
+        self.rows[i] = self.arrs[w].distance([ts])[0]
+        self.steps[i] = 0
+        self.ep_return[i] = 0.0
+        self.phi[i] = self._potential(np.array([i]))[0]
+
+    def _potential(self, idx: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(idx))
+        for k, i in enumerate(idx):
+            w = self.worlds[self.world_of[i]]
+            s = int(w.grid.state_of_xy(self.xy[i][None])[0])
+            if s >= 0:
+                out[k] = math.exp(-w.config.arr_lambda * self.rows[i][s])
+        return out
+
+    def _observe(self) -> np.ndarray:
+        obs = np.zeros((self.num_envs, self.observation_space.shape[0]), dtype=np.float32)
+        for w, world in enumerate(self.worlds):
+            m = self.world_of == w
+            obs[m] = world.observe(self.xy[m], self.target[m])
+        return obs
+
+    # --- VecEnv API --------------------------------------------------------------------------
+    def reset(self):
+        for i in range(self.num_envs):
+            self._reset_agent(i)
+        return self._observe()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions, dtype=float)
+
+    def step_wait(self):
+        a = self._actions
+        heading = np.arctan2(a[:, 1], a[:, 0])
+        reward = np.zeros(self.num_envs)
+        near = np.zeros(self.num_envs, dtype=bool)
+        for w, world in enumerate(self.worlds):
+            m = self.world_of == w
+            self.xy[m], _ = world.move(self.xy[m], heading[m])
+            near[m] = world.near_obstacle(self.xy[m])
+        c = self.worlds[0].config
+        self.steps += 1
+        phi = self._potential(np.arange(self.num_envs))
+        reward = -1.0 / c.max_steps + (phi - self.phi) - c.obstacle_penalty * near
+        self.phi = phi
+        reached = np.hypot(*(self.xy - self.target).T) <= c.target_radius
+        reward = reward + reached
+        truncated = ~reached & (self.steps >= self.max_steps)
+        done = reached | truncated
+        self.ep_return += reward
+        obs = self._observe()
+        infos = [{"is_success": bool(reached[i])} for i in range(self.num_envs)]
+        for i in np.flatnonzero(done):
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i])
+            infos[i]["episode"] = {"r": float(self.ep_return[i]), "l": int(self.steps[i]),
+                                   "t": 0.0}
+            self._reset_agent(i)
+        if done.any():
+            obs = self._observe()
+        return obs, reward.astype(np.float32), done, infos
+
+    def close(self) -> None:
+        return None
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self, attr_name, None) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name, value, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        return [None for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
+
+    def seed(self, seed: int | None = None):
+        self.rng = np.random.default_rng(seed)
+        return [seed] * self.num_envs

@@ -1,0 +1,209 @@
+"""The agent's world, batched: motion with collision, the observation, the step reward.
+
+One :class:`NavWorld` per (test-time) layout holds everything a step needs as numpy arrays, and
+works on ``n`` agents at once. The gymnasium environment (:mod:`.env`, one agent), the training
+vector environment (:mod:`.vecenv`, many) and the batched rollouts (:mod:`.simulate`) share it, so
+the agent is the same object in all three.
+
+Motion (paper 3.1: constant speed, any heading): each step moves ``step_length`` metres along the
+heading (default 0.5 m per step of ``dt`` = 0.5 s: 1 m/s, the speed the shipped tasks' time limits
+assume). A move is accepted only if the whole segment stays inside the free area shrunk by the
+agent's radius, tested on a fine raster of that shrunk area (collision against the layout geometry,
+not the 1 m grid); a blocked move slides along the wall (its larger axis component, then the
+other) or, failing both, stays put. Walls are therefore never crossed.
+
+Observation (3.3): ``[grid-cell code (Eq. 7), location, BVC activity]`` and nothing else:
+
+- ``GC(agent) - GC(target)`` of the nested grid-cell population, scaled to ``[-1, 1]``;
+- the location ``xy / LOCATION_SCALE - 1`` with one fixed scale (25 m) for every layout, so
+  the grid phase a location implies is the same in every layout (a per-layout normalisation would
+  tie the policy to one plan's size);
+- the BVC population's activity (Barry et al. 2006).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from snap_behav.cognition.bvc import BoundaryVectorCells, BVCConfig, BVCField
+from snap_behav.cognition.gridcells import GridCellConfig, GridCells
+from snap_behav.layouts.model import Layout
+from snap_behav.spatial.grid import GridMap, rasterize
+
+__all__ = ["EnvConfig", "NavWorld", "LOCATION_SCALE"]
+
+#: Metres per unit of the location input (one scale for every layout).
+LOCATION_SCALE = 25.0
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Parameters of the navigation environment (paper 3.1, 3.3; values the paper leaves open are
+    chosen in docs/architecture.md).
+
+    Attributes
+    ----------
+    step_length
+        Metres moved per step.
+    dt
+        Seconds per step (speed = step_length / dt = 1 m/s).
+    max_steps
+        epsilon, steps before truncation (3.3: 3000).
+    target_radius
+        A subgoal / local target counts as reached within this distance (m); the task's goal
+        uses the task's own ``goal_radius``.
+    agent_radius
+        The agent's body radius (m): the free area is shrunk by it for collisions.
+    obstacle_distance
+        "Close to obstacles" (3.1): nearest boundary seen by the BVC rays closer than this (m).
+    obstacle_penalty
+        Reward when close to an obstacle (3.1: -0.01).
+    arr_lambda
+        lambda of Eq. 1 for the shaping potential (3.1.1: 0.1 per metre).
+    collision_resolution
+        Cell size (m) of the collision raster and spacing of the segment test.
+    """
+
+    step_length: float = 0.5
+    dt: float = 0.5
+    max_steps: int = 3000
+    target_radius: float = 0.75
+    agent_radius: float = 0.15
+    obstacle_distance: float = 0.5
+    obstacle_penalty: float = 0.01
+    arr_lambda: float = 0.1
+    collision_resolution: float = 0.05
+
+    @property
+    def speed(self) -> float:
+        """Metres per second."""
+        return self.step_length / self.dt
+
+
+class NavWorld:
+    """A layout as the agent meets it: collision raster, BVC field, grid cells.
+
+    Parameters
+    ----------
+    layout
+        The layout the agent moves in (a task's *test-time* layout in rollouts).
+    config, gc_config, bvc_config
+        Parameters.
+    """
+
+    def __init__(self, layout: Layout, config: EnvConfig | None = None,
+                 gc_config: GridCellConfig | None = None,
+                 bvc_config: BVCConfig | None = None) -> None:
+        self.layout = layout
+        self.config = config or EnvConfig()
+        self.gc = GridCells(gc_config)
+        self.bvc = BoundaryVectorCells(bvc_config)
+        self.grid: GridMap = rasterize(layout, 1.0)
+        shrunk = layout.free_area.buffer(-self.config.agent_radius, join_style="mitre")
+        self.body_area = shrunk
+        shapely.prepare(shrunk)
+        self.collision: GridMap = _raster(shrunk, self.grid, self.config.collision_resolution)
+        self.bvc_field = BVCField(self.bvc, self.grid)
+        self.obs_dim = self.gc.n_cells + 2 + self.bvc.n_cells
+
+    # --- motion ------------------------------------------------------------------------------
+    def segment_free(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``(n,)``: does the straight segment from each ``p`` to ``q`` stay in the body area?"""
+        c = self.config
+        length = np.linalg.norm(q - p, axis=-1)
+        longest = float(length.max(initial=0.0))
+        k = max(2, int(math.ceil(longest / (c.collision_resolution / 2))) + 1)
+        t = np.linspace(0.0, 1.0, k)
+        pts = p[:, None, :] + (q - p)[:, None, :] * t[None, :, None]
+        return self.collision.is_free_xy(pts).all(axis=1)
+
+    def move(self, xy: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One step of ``step_length`` along ``heading`` for every agent, with wall sliding.
+
+        Returns
+        -------
+        new_xy, blocked
+            ``(n, 2)`` positions and ``(n,)`` True where the full move was refused.
+        """
+        xy = np.asarray(xy, dtype=float)
+        L = self.config.step_length
+        d = L * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
+        q = xy + d
+        ok = self.segment_free(xy, q)
+        out = np.where(ok[:, None], q, xy)
+        blocked = ~ok
+        if blocked.any():
+            b = np.flatnonzero(blocked)
+            p, db = xy[b], d[b]
+            first_x = np.abs(db[:, 0]) >= np.abs(db[:, 1])
+            ax1 = np.where(first_x[:, None], db * [1.0, 0.0], db * [0.0, 1.0])
+            ax2 = db - ax1
+            done = np.zeros(len(b), dtype=bool)
+            for cand in (ax1, ax2):
+                qq = p + cand
+                free = self.segment_free(p, qq) & ~done & (np.linalg.norm(cand, axis=1) > 1e-9)
+                out[b[free]] = qq[free]
+                done |= free
+        return out, blocked
+
+    def inside(self, xy: np.ndarray) -> np.ndarray:
+        """Whether points lie in the body area (free area shrunk by the agent radius)."""
+        return self.collision.is_free_xy(np.asarray(xy, float))
+
+    # --- senses ------------------------------------------------------------------------------
+    def location_input(self, xy: np.ndarray) -> np.ndarray:
+        return np.asarray(xy, float) / LOCATION_SCALE - 1.0
+
+    def observe(self, xy: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+        """``(n, obs_dim)`` float32: [GC(agent) - GC(target) (Eq. 7), location, BVC activity]."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        target_xy = np.broadcast_to(np.asarray(target_xy, float), xy.shape)
+        code = self.gc.direction_code(xy, target_xy)
+        loc = np.clip(self.location_input(xy), -2.0, 2.0)
+        bvc = np.clip(self.bvc_field.rates(xy), 0.0, 5.0)
+        return np.hstack([code, loc, bvc]).astype(np.float32)
+
+    def bvc_rates(self, xy: np.ndarray) -> np.ndarray:
+        return self.bvc_field.rates(np.atleast_2d(xy))
+
+    def near_obstacle(self, xy: np.ndarray) -> np.ndarray:
+        """3.1: "close to obstacles (computed using BVC input)": nearest ray hit < threshold."""
+        return self.bvc_field.nearest_boundary(np.atleast_2d(xy)) < self.config.obstacle_distance
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.concatenate([-np.ones(self.gc.n_cells), -2 * np.ones(2),
+                             np.zeros(self.bvc.n_cells)]).astype(np.float32)
+        hi = np.concatenate([np.ones(self.gc.n_cells), 2 * np.ones(2),
+                             5 * np.ones(self.bvc.n_cells)]).astype(np.float32)
+        return lo, hi
+
+    # --- sampling ----------------------------------------------------------------------------
+    def random_free_points(self, rng: np.random.Generator, states: np.ndarray) -> np.ndarray:
+        """A random point of the body area inside each given 1 m cell (its centre as fallback)."""
+        states = np.asarray(states, dtype=np.int64)
+        centre = self.grid.xy_of_state(states)
+        half = self.grid.cell_size / 2
+        out = centre.copy()
+        todo = np.ones(len(states), dtype=bool)
+        for _ in range(8):
+            if not todo.any():
+                break
+            cand = centre + rng.uniform(-half, half, (len(states), 2))
+            ok = todo & self.inside(cand)
+            out[ok] = cand[ok]
+            todo &= ~ok
+        return out
+
+
+def _raster(area, grid: GridMap, res: float) -> GridMap:
+    rows, cols = grid.shape
+    nr = int(round(rows * grid.cell_size / res))
+    nc = int(round(cols * grid.cell_size / res))
+    xs = grid.origin[0] + (np.arange(nc) + 0.5) * res
+    ys = grid.origin[1] + (np.arange(nr) + 0.5) * res
+    gx, gy = np.meshgrid(xs, ys)
+    return GridMap(shapely.contains_xy(area, gx, gy), res, grid.origin)
