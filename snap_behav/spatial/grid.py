@@ -48,6 +48,8 @@ class GridMap:
 
     def __post_init__(self) -> None:
         arr = np.ascontiguousarray(self.free, dtype=bool)
+        if arr is self.free or np.shares_memory(arr, self.free):
+            arr = arr.copy()  # never freeze the caller's array
         arr.setflags(write=False)
         object.__setattr__(self, "free", arr)
 

@@ -97,3 +97,14 @@ def test_closed_door_cells_are_walls(name):
     door = v.layout.door(t5.doors_opened[0])
     assert not v.grid().is_free_xy([door.centre])[0]
     assert v.grid(t5).is_free_xy([door.centre])[0]
+
+
+def test_gridmap_is_read_only_but_leaves_the_callers_array_alone():
+    free = np.ones((3, 3), bool)
+    grid = GridMap(free)
+    free[1, 1] = False  # the caller can still change its own array ...
+    assert grid.free[1, 1]  # ... without changing the grid
+    with pytest.raises(ValueError):
+        grid.free[0, 0] = False
+    with pytest.raises(ValueError):
+        grid.free_cells[0, 0] = 5
