@@ -101,3 +101,11 @@ def test_antmaze_goal_distances():
         task = venue.task(f"D{target}")
         assert task.kind == "distance" and task.start == (sx, sy)
         assert length(venue.layout, task.start, task.goal) == pytest.approx(target, abs=1.0)
+
+
+def test_venue_grids_are_cached_per_task():
+    venue = load_venue("fep")
+    t5 = venue.task("T5")
+    assert venue.grid(t5) is venue.grid(t5)
+    assert venue.grid() is not venue.grid(t5)
+    assert venue.grid(t5).n_free == venue.grid().n_free + 2  # the opened 2-cell shortcut door
