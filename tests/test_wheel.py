@@ -52,20 +52,17 @@ def clean_env():
     return env
 
 
-def test_wheel_ships_layouts_and_schemas(installed):
+def test_wheel_installs_and_lists_layouts_from_another_folder(installed, tmp_path):
+    """One test (one wheel build per run): contents of the wheel, then the installed command."""
     import zipfile
 
-    _, wheel = installed
+    venv, wheel = installed
     names = set(zipfile.ZipFile(wheel).namelist())
     for layout in ("fourroom", "antmaze", "deepmind", "fep"):
         assert f"snap_behav/_data/layouts/{layout}/layout.txt" in names
         assert f"snap_behav/_data/layouts/{layout}/tasks.yaml" in names
     for schema in ("trajectories", "trials", "ascii-layout", "geojson-layout", "tasks"):
         assert f"snap_behav/_data/schemas/{schema}.schema.json" in names
-
-
-def test_layouts_list_from_another_folder(installed, tmp_path):
-    venv, _ = installed
     where = run([venv / "bin" / "python", "-c",
                  "import snap_behav, snap_behav.resources as r; print(snap_behav.__file__); "
                  "print(r.resource_dir('layouts'))"], cwd=tmp_path, env=clean_env())
