@@ -24,7 +24,8 @@ from snap_behav.spatial.paths import shortest_path
 ASCII_EXT = {".txt", ".map", ".ascii"}
 GEOJSON_EXT = {".geojson", ".json"}
 MESH_EXT = {".obj", ".glb", ".gltf", ".stl", ".ply"}
-LAYOUT_EXT = ASCII_EXT | GEOJSON_EXT | MESH_EXT
+IMDF_EXT = {".zip", ".imdf"}
+LAYOUT_EXT = ASCII_EXT | GEOJSON_EXT | MESH_EXT | IMDF_EXT
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,13 @@ def load_layout_file(path: str | Path, **options) -> Layout:
         from snap_behav.layouts.mesh import load_mesh
 
         return _call(load_mesh, path, options, "mesh")
+    if ext in IMDF_EXT:
+        from snap_behav.layouts.geojson import is_imdf_archive, load_imdf_archive
+
+        if is_imdf_archive(path):
+            return _call(load_imdf_archive, path, options, "IMDF")
+        raise LayoutError("expected an IMDF archive holding unit.geojson / level.geojson",
+                          source=path)
     raise LayoutError(f"unknown layout format '{ext}'; expected one of {sorted(LAYOUT_EXT)}",
                       source=path)
 
@@ -124,13 +132,18 @@ def check_tasks_reachable(layout: Layout, tasks: tuple[Task, ...], source: str) 
 
 
 def _load_folder(folder: Path, **options) -> Venue:
-    files = sorted(p for p in folder.iterdir()
-                   if p.suffix.lower() in LAYOUT_EXT and not p.name.startswith("tasks"))
-    if len(files) != 1:
-        raise LayoutError(
-            f"expected exactly one layout file ({sorted(LAYOUT_EXT)}) in the folder, found "
-            f"{[p.name for p in files]}", source=folder)
-    layout = load_layout_file(files[0], **options)
+    from snap_behav.layouts.geojson import is_imdf_archive, load_imdf_archive
+
+    if is_imdf_archive(folder):  # an unpacked IMDF archive (+ optional tasks.yaml)
+        layout = _call(load_imdf_archive, folder, options, "IMDF")
+    else:
+        files = sorted(p for p in folder.iterdir()
+                       if p.suffix.lower() in LAYOUT_EXT and not p.name.startswith("tasks"))
+        if len(files) != 1:
+            raise LayoutError(
+                f"expected exactly one layout file ({sorted(LAYOUT_EXT)}) in the folder, found "
+                f"{[p.name for p in files]}", source=folder)
+        layout = load_layout_file(files[0], **options)
     tasks: tuple[Task, ...] = ()
     for cand in ("tasks.yaml", "tasks.yml", "tasks.json"):
         if (folder / cand).exists():

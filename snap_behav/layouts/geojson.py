@@ -504,6 +504,70 @@ def load_geojson(path: str | Path, name: str | None = None, *, door_depth: float
                          wall_thickness=wall_thickness)
 
 
+IMDF_FILES = ("level", "unit", "opening", "venue", "building", "footprint", "section",
+              "amenity", "anchor", "fixture", "kiosk", "occupant", "detail", "geofence",
+              "relationship", "address")
+
+
+def is_imdf_archive(path: str | Path) -> bool:
+    """Whether ``path`` is an IMDF archive: a folder or ``.zip``/``.imdf`` with ``unit.geojson``."""
+    import zipfile
+
+    path = Path(path)
+    if path.is_dir():
+        return (path / "unit.geojson").is_file() or (path / "level.geojson").is_file()
+    if path.suffix.lower() in (".zip", ".imdf") and zipfile.is_zipfile(path):
+        with zipfile.ZipFile(path) as z:
+            return any(Path(n).name in ("unit.geojson", "level.geojson") for n in z.namelist())
+    return False
+
+
+def load_imdf_archive(path: str | Path, name: str | None = None, *, door_depth: float = 0.5,
+                      level: int | str | None = None, wall_thickness: float = 0.3) -> Layout:
+    """Load an IMDF archive (one ``<feature_type>.geojson`` per type, as Apple ships it).
+
+    ``path`` is the unpacked folder or the ``.zip`` / ``.imdf`` file. The files listed in
+    :data:`IMDF_FILES` are merged into one collection and read by :func:`parse_geojson`;
+    features without ``feature_type`` get it from their file name. A ``snap.geojson`` file may add
+    role-tagged starts and goals (lon/lat).
+    """
+    import zipfile
+
+    path = Path(path)
+    texts: dict[str, str] = {}
+    if path.is_dir():
+        for p in sorted(path.glob("*.geojson")):
+            texts[p.name] = p.read_text(encoding="utf-8")
+    else:
+        with zipfile.ZipFile(path) as z:
+            for n in sorted(z.namelist()):
+                if n.endswith(".geojson"):
+                    texts[Path(n).name] = z.read(n).decode("utf-8")
+    features: list[Any] = []
+    for fname, text in texts.items():
+        stem = fname[: -len(".geojson")]
+        if stem not in IMDF_FILES and stem != "snap":
+            continue
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise LayoutError(f"not valid JSON: {exc}", source=f"{path}/{fname}") from None
+        feats = doc.get("features") if isinstance(doc, Mapping) else None
+        if not isinstance(feats, list):
+            raise LayoutError("expected a FeatureCollection with a 'features' array",
+                              source=f"{path}/{fname}", field="features")
+        for f in feats:
+            if isinstance(f, Mapping) and stem in IMDF_FILES and "feature_type" not in f:
+                f = {**f, "feature_type": stem}
+            features.append(f)
+    if not features:
+        raise LayoutError("no IMDF features found; expected unit.geojson, opening.geojson and "
+                          "level.geojson", source=path)
+    merged = {"type": "FeatureCollection", "features": features}
+    return parse_geojson(merged, source=str(path), name=name or path.stem, door_depth=door_depth,
+                         level=level, wall_thickness=wall_thickness)
+
+
 def layout_to_geojson(layout: Layout) -> dict[str, Any]:
     """The layout as a local-metre GeoJSON FeatureCollection (inverse of :func:`parse_geojson`).
 

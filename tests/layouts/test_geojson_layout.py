@@ -234,3 +234,39 @@ def test_layout_to_geojson_is_plain_json():
     assert {f["properties"]["role"] for f in doc["features"]} == {
         "walkable", "door", "start", "goal", "region"}
     assert box(*load_venue("fep").layout.bounds).area > 0
+
+
+def split_archive(folder):
+    """Write imdf_sample() as an IMDF archive: one file per feature type, starts in snap.geojson."""
+    folder.mkdir()
+    by_type: dict[str, list] = {}
+    for f in imdf_sample()["features"]:
+        ft = f.get("feature_type", "snap")
+        g = {k: v for k, v in f.items() if k != "feature_type"}
+        by_type.setdefault(ft, []).append(g)
+    for ft, feats in by_type.items():
+        (folder / f"{ft}.geojson").write_text(
+            json.dumps({"type": "FeatureCollection", "features": feats}))
+    return folder
+
+
+def test_imdf_archive_folder_and_zip(tmp_path):
+    import zipfile
+
+    single = parse_geojson(imdf_sample(), source="venue.geojson")
+    folder = split_archive(tmp_path / "venue")
+    (folder / "tasks.yaml").write_text("tasks:\n  - {id: T1, start: S1, goal: goal}\n")
+    venue = load_venue(folder)
+    assert venue.layout.walkable.symmetric_difference(single.walkable).area < 1e-9
+    assert venue.task("T1").start == pytest.approx(single.point("S1"))
+    zpath = tmp_path / "venue.zip"
+    with zipfile.ZipFile(zpath, "w") as z:
+        for p in folder.glob("*.geojson"):
+            z.write(p, f"venue/{p.name}")
+    zipped = load_layout_file(zpath, wall_thickness=0.3)
+    assert zipped.walkable.symmetric_difference(single.walkable).area < 1e-9
+    bad = tmp_path / "other.zip"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("readme.txt", "no plan here")
+    with pytest.raises(LayoutError, match="other.zip: expected an IMDF archive"):
+        load_layout_file(bad)
