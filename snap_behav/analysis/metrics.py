@@ -256,7 +256,9 @@ def trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue],
         task = cache.task(layout, task_id)
         if task.kind not in ("detour", "shortcut"):
             continue
-        sel = np.isin(trial, rows)  # samples of this (layout, task)
+        in_pair = np.zeros(n, dtype=bool)
+        in_pair[rows] = True
+        sel = in_pair[trial]  # samples of this (layout, task)
         sx, sy, str_ = x[sel], y[sel], trial[sel]
         test = task.test_layout(cache.venue(layout).layout)
         if task.kind == "detour":

@@ -181,13 +181,18 @@ def source_similarity(samples: pd.DataFrame, *, step: float = 0.5, max_pairs: in
             for b in names[ai:]:
                 ia, ib = by_src[a], by_src[b]
                 if a == b:
-                    pairs = np.array([(u, v) for k, u in enumerate(ia) for v in ia[k + 1:]])
+                    u, v = np.triu_indices(len(ia), 1)
+                    n_all = len(u)
                 else:
-                    pairs = np.array([(u, v) for u in ia for v in ib])
-                if not len(pairs):
+                    n_all = len(ia) * len(ib)
+                if not n_all:
                     continue
-                if len(pairs) > max_pairs:
-                    pairs = pairs[np.sort(rng.choice(len(pairs), max_pairs, replace=False))]
+                flat = (np.arange(n_all) if n_all <= max_pairs
+                        else np.sort(rng.choice(n_all, max_pairs, replace=False)))
+                if a == b:
+                    pairs = np.column_stack([ia[u[flat]], ia[v[flat]]])
+                else:
+                    pairs = np.column_stack([ia[flat // len(ib)], ib[flat % len(ib)]])
                 vals = similarity([curves[u] for u in pairs[:, 0]],
                                   [curves[v] for v in pairs[:, 1]])
                 row = {"layout": layout, "task": task, "pair": f"{a}-{b}", "n_pairs": len(pairs)}

@@ -170,7 +170,7 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
         z = params / bse
         p = 2 * sps.norm.sf(np.abs(z))
         group_var = float(fit.cov_re.iloc[0, 0])
-    except (np.linalg.LinAlgError, ValueError) as exc:
+    except Exception as exc:  # any MixedLM failure falls back to OLS, and says so
         log.warning("mixed model failed (%s); falling back to OLS with subject-clustered SEs", exc)
         method = "ols-cluster"
         codes = pd.factorize(df["group"])[0]

@@ -165,7 +165,10 @@ def wide(table: ResultTable, *, decimals: int = 2) -> pd.DataFrame:
                                          else _pm(r.paper_mean, r.paper_sd, 2))
         row["synthetic"] = "yes" if sub["synthetic"].any() else "no"
         rows.append(row)
-    return pd.DataFrame(rows).fillna("")
+    out = pd.DataFrame(rows).fillna("")
+    # a layout the paper did not study (a user's plan, a MAGELLAN town) has no paper column
+    empty = [c for c in out.columns if c.endswith("(paper)") and not out[c].astype(bool).any()]
+    return out.drop(columns=empty)
 
 
 def _pm(mean: float, sd: float, decimals: int) -> str:
