@@ -21,7 +21,7 @@ def plot_task(venue: Venue, task: Task | None = None, ax: Axes | None = None) ->
     if task is None:
         for name, xy in layout.points.items():
             mark_point(ax, xy, "goal" if name.startswith("goal") else "start", name)
-        ax.set_title(f"{layout.name}" + (" (stand-in plan)" if layout.approximation else ""))
+        ax.set_title(f"{layout.name}" + (" [stand-in plan]" if layout.approximation else ""))
         return ax
     res = shortest_path(rasterize(layout), task.start, task.goal)
     if res is not None:
@@ -30,7 +30,8 @@ def plot_task(venue: Venue, task: Task | None = None, ax: Axes | None = None) ->
         ax.legend(loc="upper right", fontsize=7)
     mark_point(ax, task.start, "start", "start")
     mark_point(ax, task.goal, "goal", "goal")
-    ax.set_title(f"{layout.name} {task.id}: {task.description}", fontsize=9)
+    tag = " [stand-in plan]" if layout.approximation else ""
+    ax.set_title(f"{layout.name}{tag} {task.id}: {task.description}", fontsize=9)
     return ax
 
 
