@@ -35,7 +35,7 @@ import pandas as pd
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.errors import InputError, UsageError
 from snap_behav.io.safe import atomic_dir
-from snap_behav.io.tables import read_trajectories, write_trajectories
+from snap_behav.io.tables import KEY, read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
 from snap_behav.report.build import build_report, tables_from_analysis, write_report
 from snap_behav.report.manifest import InputRecord, Manifest, sha256_file
@@ -173,41 +173,40 @@ def _for_venue(side: Side, venue: Venue, tasks: Sequence[Task], role: str) -> Si
 # --------------------------------------------------------------------------------------------
 # Agents
 # --------------------------------------------------------------------------------------------
-def _default_simulate() -> SimulateFn:
-    try:
-        from snap_behav.agent import simulate_agents
-    except ImportError as exc:  # pragma: no cover - the agent package ships with snap-behav
-        raise UsageError(f"the SNAP agent is not available ({exc}); pass --agents FILE") from None
-    return simulate_agents
+def _default_simulate(quiet: bool = True) -> SimulateFn:
+    """The agent package's ``simulate_agents`` (the optimal SR/ARR agent of paper section 5)."""
+    from snap_behav.agent.simulate import simulate_agents
+
+    def run(venue: Venue, tasks: Sequence[Task], n: int, seed: int, *, config: Any = None,
+            starts: Any = None) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+        return simulate_agents(venue, tuple(tasks), n=n, seed=seed, config=config,
+                               starts=starts, progress=not quiet)
+    return run
+
+
+def _default_config() -> Any:
+    from snap_behav.agent.simulate import SimConfig
+
+    return SimConfig()
 
 
 def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int, out_dir: Path,
                   simulate: SimulateFn | None = None, config: Any = None,
-                  like: pd.DataFrame | None = None) -> Side:
+                  quiet: bool = True) -> Side:
     """Simulate ``n_agents`` SNAP agents on ``tasks`` and write their table into ``out_dir``."""
     if n_agents < 1:
         raise UsageError(f"--n-agents must be at least 1, got {n_agents}")
-    fn = simulate or _default_simulate()
-    kwargs: dict[str, Any] = {"config": config}
-    if like is not None:
-        kwargs["like"] = like
-    samples, trials = fn(venue, tuple(tasks), n_agents, seed, **kwargs)
+    fn = simulate or _default_simulate(quiet)
+    config = config if config is not None else (_default_config() if simulate is None else None)
+    samples, trials = fn(venue, tuple(tasks), n_agents, seed, config=config)
     path = out_dir / "trajectories" / f"agents-{venue.name}.parquet"
-    params = _config_dict(config) if config is not None else _config_dict(_default_config())
     write_trajectories(samples, path, trials, metadata={"seed": seed, "n_agents": n_agents,
                                                         "layout": venue.name})
     rec = InputRecord(f"agents {venue.name}", f"trajectories/{path.name}", sha256_file(path),
                       False, f"simulated here: {n_agents} SNAP agents x {len(tasks)} tasks, "
                              f"seed {seed}")
-    return Side(samples, trials, (rec,), parameters=params, seeds={f"agents:{venue.name}": seed})
-
-
-def _default_config() -> Any:
-    try:
-        from snap_behav.agent import AgentConfig
-    except ImportError:
-        return None
-    return AgentConfig()
+    return Side(samples, trials, (rec,), parameters=_config_dict(config),
+                seeds={f"agents:{venue.name}": seed})
 
 
 def _config_dict(config: Any) -> dict[str, Any]:
@@ -477,7 +476,8 @@ def compare(
             return agent_side
     else:
         def agents_for(v: Venue, tmp: Path) -> Side:
-            return simulate_side(v, selected, n_agents, seed, tmp, simulate, agent_config)
+            return simulate_side(v, selected, n_agents, seed, tmp, simulate, agent_config,
+                                 quiet)
 
     params = {"layout": venue.name, "tasks": ",".join(t.id for t in selected), "seed": seed,
               "n_agents": n_agents if not agents else "from file",
@@ -535,7 +535,7 @@ def reproduce(
                   seeds={k: val for s in cohort_sides for k, val in s.seeds.items()})
 
     def agents_for(v: Venue, tmp: Path) -> Side:
-        return simulate_side(v, selected[v.name], n_agents, seed, tmp, simulate)
+        return simulate_side(v, selected[v.name], n_agents, seed, tmp, simulate, quiet=quiet)
 
     params = {"study": "paper (section 5)", "layouts": ",".join(layouts), "seed": seed,
               "n_agents per task": n_agents, "agent speed (m/s)": 1.0}
@@ -568,12 +568,16 @@ MAGELLAN_N_AGENTS = 5
 START_MATCH_M = 0.5
 
 
-def _default_simulate_like() -> Callable[..., tuple[pd.DataFrame, pd.DataFrame | None]]:
-    try:
-        from snap_behav.agent import simulate_like
-    except ImportError as exc:  # pragma: no cover - the agent package ships with snap-behav
-        raise UsageError(f"the SNAP agent is not available ({exc})") from None
-    return simulate_like
+def simulate_like_trips(venue: Venue, humans: pd.DataFrame, per_trip: int, seed: int, *,
+                        quiet: bool = True) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
+    ``per_trip`` agents per human trial of each task."""
+    from snap_behav.agent.simulate import simulate_agents, starts_like
+
+    starts = starts_like(humans, venue, source="MAGELLAN seek trips")
+    tasks = tuple(t for t in venue.tasks if t.id in starts)
+    n = per_trip * max(len(v) for v in starts.values())
+    return simulate_agents(venue, tasks, n=n, seed=seed, starts=starts, progress=not quiet)
 
 
 def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -581,8 +585,10 @@ def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFra
 
     Built from the analysis's per-trial metrics (``path_length_m``, ``shortest_length_m``,
     ``start_x``/``start_y``): each human trip is paired with the agent trials of the same town and
-    task that started within :data:`START_MATCH_M` of the trip's start (the agents were started
-    there). Ratios (path / shortest) are scale-free; metres follow the stated ``block_m``.
+    task that were started at it: by ``like_subject``/``like_trial`` when the agent trials carry
+    them (the agent's ``like`` mode), else those whose first sample lies within
+    :data:`START_MATCH_M` of the trip's. Ratios (path / shortest) are scale-free; metres
+    follow the stated ``block_m``.
 
     Returns
     -------
@@ -596,7 +602,10 @@ def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFra
     rows = []
     for r in hum.itertuples(index=False):
         a = ag[(ag["layout"] == r.layout) & (ag["task"] == r.task)]
-        if len(a):
+        if "like_subject" in a.columns and a["like_subject"].notna().any():
+            a = a[(a["like_subject"].astype(str) == str(r.subject))
+                  & (a["like_trial"].astype("Int64") == int(r.trial))]
+        elif len(a):
             d = np.hypot(a["start_x"].to_numpy() - r.start_x, a["start_y"].to_numpy() - r.start_y)
             a = a[d <= START_MATCH_M]
         rows.append({
@@ -669,12 +678,16 @@ def reproduce_magellan(
     humans = Side(samples, None, tuple(InputRecord.from_file(
         "humans (MAGELLAN, real)", p, note="real participant, seek trips",
         shown_as=_display_path(p)) for p in files), parameters={"block_m (stated scale)": block_m})
-    like = _default_simulate_like() if simulate_like is None else simulate_like
+    like = simulate_like or (lambda v, h, k, sd: simulate_like_trips(v, h, k, sd, quiet=quiet))
     selected = {v.name: v.select(tasks) for v in venues}
+
+    agent_trials: list[pd.DataFrame] = []
 
     def agents_for(v: Venue, tmp: Path) -> Side:
         h = samples[samples["layout"] == v.name]
         s, t = like(v, h, n, seed)
+        if t is not None and "like_subject" in t.columns:
+            agent_trials.append(t[[*KEY, "like_subject", "like_trial"]])
         path = tmp / "trajectories" / f"agents-{v.name}.parquet"
         write_trajectories(s, path, t, metadata={"seed": seed, "n_agents_per_trip": n,
                                                  "layout": v.name, "like": "MAGELLAN seek trips"})
@@ -684,7 +697,11 @@ def reproduce_magellan(
                     seeds={f"agents:{v.name}": seed})
 
     def extra(tmp: Path, result: Any) -> list:
-        trips, towns = street_path_tables(result.trials, block_m)
+        trials = result.trials
+        if agent_trials:
+            trials = trials.merge(pd.concat(agent_trials, ignore_index=True), on=list(KEY),
+                                  how="left")
+        trips, towns = street_path_tables(trials, block_m)
         cap = (f"MAGELLAN seek trips: human vs SNAP agent vs shortest street path (medians). "
                f"Real participants (Manning et al. 2014). Metres at the stated scale of "
                f"{block_m:g} m per block; the ratios are scale-free.")
