@@ -81,7 +81,10 @@ class BandedCholesky:
                np.ascontiguousarray(sub.transpose(0, 2, 1)))
         self._factors = {np.dtype(np.float64): f64}
         if self.dtype != np.float64:
-            self._factors[self.dtype] = tuple(f.astype(self.dtype) for f in f64)
+            low = tuple(f.astype(self.dtype) for f in f64)
+            for f in low:  # no subnormal factors either
+                np.copyto(f, 0.0, where=np.abs(f) < 1e-18)
+            self._factors[self.dtype] = low
         del self._dinv, self._g
         self._size = size
         self._inv_perm = np.empty(n, dtype=np.int64)
@@ -104,6 +107,9 @@ class BandedCholesky:
         pos = self._inv_perm[states]
         first = int(pos.min() // w) if m else nb
         y = np.zeros((nb, w, m), dtype=dt)
+        # float32: flush values whose products would be subnormal (slow arithmetic); they are
+        # < 1e-18 of the unit right-hand side and do not change an SR row's entropy
+        cut = 1e-18 if dt == np.float32 else 0.0
         cols = np.arange(m)
         blk = pos // w
         # forward: Y_k = Dinv_k E_k - G_k Y_{k-1}; E_k has a one at (pos % w, col) in block pos//w
@@ -114,6 +120,8 @@ class BandedCholesky:
             here = blk == k
             if here.any():
                 y[k][:, cols[here]] += dinv[k][:, pos[here] % w]
+            if cut:
+                np.copyto(y[k], 0.0, where=np.abs(y[k]) < cut)
         # backward: X_k = Dinv_k^T (Y_k - S_{k+1}^T X_{k+1}), in place over Y
         x = y
         tmp = np.empty((w, m), dtype=dt)
@@ -123,5 +131,7 @@ class BandedCholesky:
             np.matmul(sub_t[k + 1], x[k + 1], out=tmp)
             np.subtract(y[k], tmp, out=tmp)
             np.matmul(dinv_t[k], tmp, out=x[k])
+            if cut:
+                np.copyto(x[k], 0.0, where=np.abs(x[k]) < cut)
         flat = x.reshape(self._size, m)[: self.n]
         return flat if self._natural else flat[self._inv_perm]

@@ -16,7 +16,7 @@ import numpy as np
 
 from snap_behav.cognition.arr import ARR, ARR_LAMBDA, OptimalARR
 from snap_behav.cognition.subgoals import Subgoals, discover_subgoals
-from snap_behav.cognition.topograph import DEFAULT_TAU, Route, TopologicalGraph
+from snap_behav.cognition.topograph import Route, TopologicalGraph
 from snap_behav.spatial.grid import GridMap
 
 __all__ = ["CognitiveMap", "CognitiveMapConfig", "build_cognitive_map"]
@@ -36,8 +36,10 @@ class CognitiveMapConfig:
     lam
         ARR lambda of Eq. 1, per metre (3.1.1: lambda = 0.1).
     tau
-        Graph edge threshold in metres, or ``"auto"`` (3.5; the paper does not state tau, see
-        :data:`~snap_behav.cognition.topograph.DEFAULT_TAU`).
+        Graph edge rule (3.5): a threshold in metres (the paper's rule; it does not state the
+        value, :data:`~snap_behav.cognition.topograph.DEFAULT_TAU` = 16 m suits DeepMind),
+        ``"auto"`` (default: relative neighbourhood graph in ARR distance, no parameter) or
+        ``"los"`` (line of sight and a near-straight ARR route).
     method
         ``"sr-entropy"`` (3.4, the paper's) or ``"sr-options"`` (Ramesh et al. 2019).
     seed
@@ -50,7 +52,7 @@ class CognitiveMapConfig:
     k: int = 16
     gamma: float = 0.95
     lam: float = ARR_LAMBDA
-    tau: float | Literal["auto"] = DEFAULT_TAU
+    tau: float | Literal["auto", "los"] = "auto"
     method: str = "sr-entropy"
     seed: int = 0
     embedding_dim: int | None = None

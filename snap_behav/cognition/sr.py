@@ -270,7 +270,7 @@ def is_reversible(T: sp.spmatrix) -> bool:
 
 
 def sr_embedding(T: sp.spmatrix, gamma: float = 0.95, dim: int = 32, *,
-                 tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+                 tol: float = 1e-9, dense_limit: int = 2000) -> tuple[np.ndarray, np.ndarray]:
     """Spectral coordinates of the SR rows: the ``dim`` leading eigenvectors of ``M``.
 
     For a reversible walk ``T = Deg^-1 A``, ``M = V Theta V^T Deg`` with ``V`` the generalised
@@ -290,6 +290,11 @@ def sr_embedding(T: sp.spmatrix, gamma: float = 0.95, dim: int = 32, *,
         Discount factor.
     dim
         Number of leading eigenvectors (at least; see above).
+    tol
+        Eigensolver tolerance (sparse route).
+    dense_limit
+        Up to this many states, a dense generalised eigensolver; beyond, sparse shift-invert
+        Lanczos (``eigsh``) on the factorised ``K``.
 
     Returns
     -------
@@ -305,8 +310,8 @@ def sr_embedding(T: sp.spmatrix, gamma: float = 0.95, dim: int = 32, *,
     n = T.shape[0]
     a = (T != 0).astype(float).tocsr()
     deg = np.asarray(a.sum(axis=1)).ravel()
-    want = min(dim + 6, n - 1)
-    if n <= 2000:
+    want = min(dim + 6, n if n <= dense_limit else n - 1)
+    if n <= dense_limit:
         import scipy.linalg as sla
 
         k = (sp.diags(deg) - gamma * a).toarray()

@@ -38,9 +38,6 @@ FULL_ROWS_LIMIT = 4000
 EMBEDDING_DIM = 32
 #: Entropies closer than this count as tied; ties go to the lowest state id (reproducibility).
 ENTROPY_TIE = 1e-9
-#: Large route: states within this margin (nats) of their cluster's best float32 entropy are
-#: recomputed in float64 before the argmax (float32 error is ~1e-6), so the pick is exact.
-REFINE_MARGIN = 1e-5
 
 
 def sr_entropy(M_rows: np.ndarray) -> np.ndarray:
@@ -67,7 +64,7 @@ def _entropy_inplace(m: np.ndarray, axis: int = 1) -> np.ndarray:
     np.maximum(m, tiny, out=m)
     total = m.sum(axis=axis, dtype=np.float64)
     spec = "ij,ij->i" if axis == 1 else "ij,ij->j"
-    mlogm = np.einsum(spec, m, np.log(m)).astype(np.float64)
+    mlogm = np.einsum(spec, m, np.log(m), dtype=np.float64)  # float64 sum: ~1e-7 from float32
     return np.log(total) - mlogm / total
 
 
@@ -83,7 +80,7 @@ def sr_entropy_all(T: sp.spmatrix, gamma: float = 0.95, block: int = 256,
         Rows solved per block.
     dtype
         Precision of the banded solve (see :class:`~snap_behav.cognition.sr.SRSolver`);
-        float32 entropies are within ~1e-6 nats of float64 ones.
+        float32 entropies are within ~1e-6 nats of float64 ones (default float64: exact picks).
     solver
         A ready solver (its ``dtype`` wins).
     """
@@ -198,36 +195,16 @@ def discover_subgoals(grid: GridMap, k: int, method: str = "sr-entropy", gamma: 
         features = M[members]
         return _cluster(grid, features, members, entropy, k, method, seed, n_init)
     coords, _ = sr_embedding(T, gamma, embedding_dim or EMBEDDING_DIM)
-    fast = SRSolver(T, gamma, dtype=np.float32)
-    entropy = sr_entropy_all(T, gamma, block=block, solver=fast)
-    sub = _cluster(grid, coords[members], members, entropy, k, method, seed, n_init,
-                   refine=None if method != "sr-entropy" else (T, gamma, fast))
-    return sub
-
-
-def _refine(entropy: np.ndarray, members: np.ndarray, lab: np.ndarray, k: int, refine) -> None:
-    """Recompute, in float64, the entropies of each cluster's near-best states (in place)."""
-    T, gamma, fast = refine
-    cand = []
-    for c in range(k):
-        idx = members[lab == c]
-        if len(idx):
-            e = entropy[idx]
-            cand.append(idx[e >= e.max() - REFINE_MARGIN])
-    cand = np.unique(np.concatenate(cand)) if cand else np.zeros(0, dtype=np.int64)
-    for i in range(0, len(cand), 256):
-        chunk = cand[i:i + 256]
-        entropy[chunk] = _entropy_inplace(fast.columns(chunk, dtype=np.float64), axis=0)
+    entropy = sr_entropy_all(T, gamma, block=block)
+    return _cluster(grid, coords[members], members, entropy, k, method, seed, n_init)
 
 
 def _cluster(grid: GridMap, features: np.ndarray, members: np.ndarray, entropy: np.ndarray,
-             k: int, method: str, seed: int, n_init: int, refine=None) -> Subgoals:
+             k: int, method: str, seed: int, n_init: int) -> Subgoals:
     km = KMeans(n_clusters=k, init="k-means++", n_init=n_init, random_state=seed)
     lab = km.fit_predict(features)
     labels = np.full(grid.n_free, -1, dtype=np.int64)
     labels[members] = lab
-    if refine is not None:
-        _refine(entropy, members, lab, k, refine)
     chosen = []
     for c in range(k):
         idx = np.flatnonzero(lab == c)

@@ -4,12 +4,18 @@ Nodes are the subgoals. An undirected edge joins subgoals ``i`` and ``j`` with w
 ``d(i, j) = -ln(D[i, j]) / lambda`` (the ARR distance, m) when the edge rule holds:
 
 - numeric ``tau`` (the paper's rule): ``d(i, j) <= tau``;
-- ``tau="auto"`` (ours, no tuning): the straight segment between the two cells is free (line of
-  sight) and ``d(i, j) <= AUTO_FACTOR * |x_i - x_j|``, i.e. the experienced route between them is
-  nearly straight. ``AUTO_FACTOR = 1.1`` covers the 8-connected grid metric, which overestimates a
-  straight line by up to 8.2 %.
+- ``tau="auto"`` (ours, no parameter): the *relative neighbourhood graph* in ARR distance: ``i``
+  and ``j`` are joined unless some third node ``m`` is nearer to both,
+  ``max(d(i, m), d(j, m)) < d(i, j)``. Edges stay local (a subgoal lying between two others,
+  e.g. at the doorway on their route, replaces their long edge by two short ones) and the graph
+  contains the minimum spanning tree, so it is connected wherever the ARR distances are finite.
+- ``tau="los"`` (the rule suggested in the issue, kept for comparison): the straight segment
+  between the two cells is free (line of sight) and ``d(i, j) <= AUTO_FACTOR * |x_i - x_j|``,
+  i.e. the experienced route is nearly straight. ``AUTO_FACTOR = 1.1`` covers the 8-connected
+  grid metric, which overestimates a straight line by up to 8.2 %.
 
-Planning joins the start and the goal as temporary nodes under the same rule and runs Dijkstra.
+Planning joins the start and the goal as temporary nodes under the same rule (for ``"auto"``
+the neighbourhood graph is recomputed over subgoals, start and goal) and runs Dijkstra.
 When no path exists, the route is the subgoals in descending ARR-sum order, then the goal (3.3).
 Edges can be removed (a blocked edge, reward-prediction error past its threshold) and the route
 replanned.
@@ -28,12 +34,18 @@ import numpy as np
 from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import line_of_sight
 
-__all__ = ["AUTO_FACTOR", "DEFAULT_TAU", "ARRLike", "Route", "TopologicalGraph"]
+__all__ = ["AUTO_FACTOR", "DEFAULT_TAU", "TAU_RULES", "ARRLike", "Route", "TopologicalGraph",
+           "relative_neighbourhood"]
 
-#: Default numeric tau (m). The paper does not state it; see docs/architecture.md for how it was
-#: chosen (the connectivity sweep of benchmarks/ and the report).
-DEFAULT_TAU = 12.0
-#: Detour factor allowed by the ``auto`` rule.
+#: The named edge rules besides a numeric tau.
+TAU_RULES = ("auto", "los")
+
+#: Numeric tau (m) to use where a number is wanted. The paper does not state tau; 16 m is the
+#: smallest of 8/12/16/20/24 m that connects start and goal of all five DeepMind tasks with
+#: k = 16 (docs/architecture.md). It does not carry over to FEP or Ant Maze: the default rule of
+#: the graph is therefore ``"auto"``.
+DEFAULT_TAU = 16.0
+#: Detour factor allowed by the ``los`` rule.
 AUTO_FACTOR = 1.1
 
 
@@ -82,13 +94,15 @@ class TopologicalGraph:
     arr
         ARR to read distances from.
     tau
-        Edge threshold in metres, or ``"auto"``.
+        Edge threshold in metres, ``"auto"`` (relative neighbourhood graph) or ``"los"``.
     """
 
     def __init__(self, grid: GridMap, states: Sequence[int] | np.ndarray, arr: ARRLike,
-                 tau: float | str = DEFAULT_TAU) -> None:
-        if not (tau == "auto" or (isinstance(tau, (int, float)) and tau > 0)):
-            raise ValueError(f"tau: expected a positive distance in metres or 'auto', got {tau!r}")
+                 tau: float | str = "auto") -> None:
+        if not (tau in TAU_RULES or (isinstance(tau, (int, float)) and not isinstance(tau, bool)
+                                     and tau > 0)):
+            raise ValueError(f"tau: expected a positive distance in metres, 'auto' or 'los', "
+                             f"got {tau!r}")
         self.grid = grid
         self.states = np.asarray(states, dtype=np.int64)
         self.xy = grid.xy_of_state(self.states) if len(self.states) else np.zeros((0, 2))
@@ -97,20 +111,31 @@ class TopologicalGraph:
         k = len(self.states)
         self._dist = np.asarray(arr.distance(self.states, self.states), dtype=float) if k else \
             np.zeros((0, 0))
+        self._removed: set[tuple[int, int]] = set()
         self._adj: dict[int, dict[int, float]] = {i: {} for i in range(k)}
-        for i in range(k):
-            for j in range(i + 1, k):
-                w = self._dist[i, j]
-                if self.edge_rule(self.xy[i], self.xy[j], w):
-                    self._adj[i][j] = self._adj[j][i] = float(w)
+        if tau == "auto":
+            for i, j in relative_neighbourhood(self._dist):
+                self._adj[i][j] = self._adj[j][i] = float(self._dist[i, j])
+        else:
+            for i in range(k):
+                for j in range(i + 1, k):
+                    w = self._dist[i, j]
+                    if self.edge_rule(self.xy[i], self.xy[j], w):
+                        self._adj[i][j] = self._adj[j][i] = float(w)
         self._sums = np.asarray(arr.sums(self.states), dtype=float) if k else np.zeros(0)
 
     # --- the edge rule -----------------------------------------------------------------------
     def edge_rule(self, a_xy: np.ndarray, b_xy: np.ndarray, d: float) -> bool:
-        """Whether two points ``d`` metres apart in ARR distance are joined by an edge."""
+        """Whether two points ``d`` metres apart in ARR distance are joined by an edge.
+
+        For ``tau="auto"`` the rule depends on the other nodes (:func:`relative_neighbourhood`);
+        this pairwise test then only checks that ``d`` is finite.
+        """
         if not math.isfinite(d):
             return False
         if self.tau == "auto":
+            return True
+        if self.tau == "los":
             straight = float(np.hypot(*(np.asarray(b_xy) - np.asarray(a_xy))))
             return d <= AUTO_FACTOR * straight + 1e-9 and line_of_sight(self.grid, a_xy, b_xy)
         return d <= float(self.tau)
@@ -134,6 +159,7 @@ class TopologicalGraph:
         had = b in self._adj.get(a, {})
         self._adj.get(a, {}).pop(b, None)
         self._adj.get(b, {}).pop(a, None)
+        self._removed.add((min(a, b), max(a, b)))
         return had
 
     # --- planning ----------------------------------------------------------------------------
@@ -161,19 +187,22 @@ class TopologicalGraph:
         if s_state < 0 or g_state < 0:
             raise ValueError(f"plan: start {start_xy.tolist()} or goal {goal_xy.tolist()} "
                              "is not on a free cell")
-        start_edges = self._terminal_edges(start_xy, s_state)
-        goal_edges = self._terminal_edges(goal_xy, g_state)
-        direct = float(np.asarray(self.arr.distance([s_state], [g_state])).ravel()[0])
         S, G = -1, -2
-        adj = {i: dict(nb) for i, nb in self._adj.items()}
-        adj[S] = dict(start_edges)
-        adj[G] = dict(goal_edges)
-        for i, w in start_edges.items():
-            adj[i][S] = w
-        for i, w in goal_edges.items():
-            adj[i][G] = w
-        if self.edge_rule(start_xy, goal_xy, direct):
-            adj[S][G] = adj[G][S] = direct
+        if self.tau == "auto":
+            adj = self._auto_adjacency(s_state, g_state)
+        else:
+            start_edges = self._terminal_edges(start_xy, s_state)
+            goal_edges = self._terminal_edges(goal_xy, g_state)
+            direct = float(np.asarray(self.arr.distance([s_state], [g_state])).ravel()[0])
+            adj = {i: dict(nb) for i, nb in self._adj.items()}
+            adj[S] = dict(start_edges)
+            adj[G] = dict(goal_edges)
+            for i, w in start_edges.items():
+                adj[i][S] = w
+            for i, w in goal_edges.items():
+                adj[i][G] = w
+            if self.edge_rule(start_xy, goal_xy, direct):
+                adj[S][G] = adj[G][S] = direct
         dist = {S: 0.0}
         prev: dict[int, int] = {}
         heap = [(0.0, S)]
@@ -203,6 +232,45 @@ class TopologicalGraph:
         wp = np.vstack([self.xy[order].reshape(-1, 2), goal_xy[None, :]])
         return Route(("start", *order, "goal"), wp, math.inf, False)
 
+    def _auto_adjacency(self, s_state: int, g_state: int) -> dict[int, dict[int, float]]:
+        """Relative neighbourhood graph over subgoals + start (-1) + goal (-2), minus removals."""
+        k = self.k
+        ids = np.r_[self.states, s_state, g_state]
+        d = np.empty((k + 2, k + 2))
+        d[:k, :k] = self._dist
+        ends = np.asarray(self.arr.distance([s_state, g_state], ids), dtype=float)
+        d[k:, :] = ends
+        d[:, k:] = ends.T
+        label = list(range(k)) + [-1, -2]
+        adj: dict[int, dict[int, float]] = {n: {} for n in label}
+        for i, j in relative_neighbourhood(d):
+            a, b = label[i], label[j]
+            if a >= 0 and b >= 0 and (min(a, b), max(a, b)) in self._removed:
+                continue
+            adj[a][b] = adj[b][a] = float(d[i, j])
+        return adj
+
     def connects(self, start_xy: Sequence[float], goal_xy: Sequence[float]) -> bool:
         """Whether a path exists from start to goal through the graph."""
         return self.plan(start_xy, goal_xy).connected
+
+
+def relative_neighbourhood(d: np.ndarray) -> list[tuple[int, int]]:
+    """Edges ``(i, j)``, ``i < j``, of the relative neighbourhood graph of distance matrix ``d``.
+
+    ``i`` and ``j`` are joined when ``d[i, j]`` is finite and no third node ``m`` has
+    ``max(d[i, m], d[j, m]) < d[i, j]`` (Toussaint 1980). Contains the minimum spanning tree.
+    """
+    d = np.asarray(d, dtype=float)
+    n = len(d)
+    out = []
+    for i in range(n):
+        for j in range(i + 1, n):
+            dij = d[i, j]
+            if not math.isfinite(dij):
+                continue
+            other = np.maximum(d[i], d[j])
+            other[[i, j]] = np.inf
+            if not (other < dij).any():
+                out.append((i, j))
+    return out
