@@ -53,6 +53,10 @@ class PlannerConfig:
     switch_on, switch_off
         Hysteresis of the BVC boundary signal: switch to topological navigation above
         ``switch_on``, back to vector navigation below ``switch_off``.
+    retry_margin
+        After vector navigation met a boundary at straight distance ``r`` from the goal, it is
+        tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
+        between walking at a wall and backing off along the graph.
     rpe_threshold
         Cumulative RPE (m of missing ARR progress) that removes an edge.
     leg_step_factor, leg_step_slack
@@ -60,22 +64,41 @@ class PlannerConfig:
         removed (a stuck controller is an RPE too).
     subgoal_radius
         A subgoal counts as reached within this distance (m).
+    max_detour
+        On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
+        times their straight distance: a leg may bend around a corner but never goes around a
+        wall (3.5: "otherwise there is a risk that an obstacle exists between subgoals"). None:
+        the tau rule alone.
     """
 
     vector_navigation: bool = True
     bvc_within: float = 4.5
-    switch_on: float = 0.5
-    switch_off: float = 0.3
+    switch_on: float = 0.6
+    switch_off: float = 0.45
+    retry_margin: float = 1.0
     rpe_threshold: float = 3.0
     leg_step_factor: float = 3.0
     leg_step_slack: int = 20
     subgoal_radius: float = 0.75
+    max_detour: float | None = 1.5
 
 
-def copy_graph(graph: TopologicalGraph) -> TopologicalGraph:
-    """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR)."""
+def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
+    if max_detour is None:
+        return True
+    return d <= max_detour * float(np.hypot(*(np.asarray(b_xy) - np.asarray(a_xy)))) + 1e-9
+
+
+def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> TopologicalGraph:
+    """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR).
+
+    With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out.
+    """
     g = copy.copy(graph)
     g._adj = {i: dict(nb) for i, nb in graph._adj.items()}  # noqa: SLF001 - per-trial edges
+    for i, j, w in graph.edges:
+        if not _straight_enough(graph.xy[i], graph.xy[j], w, max_detour):
+            g.remove_edge(i, j)
     return g
 
 
@@ -97,10 +120,11 @@ class AdaptivePlanner:
     def __init__(self, cmap: CognitiveMap, goal_xy, config: PlannerConfig | None = None,
                  step_length: float = 0.5) -> None:
         self.cmap = cmap
-        self.graph = copy_graph(cmap.graph)
+        self.config = config or PlannerConfig()
+        self.graph = copy_graph(cmap.graph, self.config.max_detour)
         self.arr = cmap.arr
         self.grid = cmap.grid
-        self.config = config or PlannerConfig()
+        self._goal_edges: dict[int, float] | None = None
         self.L = float(step_length)
         self.goal = np.asarray(goal_xy, dtype=float)
         self.goal_state = int(self.grid.state_of_xy(self.goal[None])[0])
@@ -118,6 +142,7 @@ class AdaptivePlanner:
         self.rpe = 0.0
         self.leg_steps = 0
         self.leg_budget = math.inf
+        self.vector_fail_distance = math.inf
         # trial statistics
         self.mode_switches = 0
         self.replans = 0
@@ -151,14 +176,21 @@ class AdaptivePlanner:
             src = S
             s = self._state(xy)
             d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
+            md = self.config.max_detour
             adj[S] = {i: float(d[i]) for i in range(k)
-                      if i not in self.leg_bans and g.edge_rule(xy, g.xy[i], d[i])}
+                      if i not in self.leg_bans and g.edge_rule(xy, g.xy[i], d[i])
+                      and _straight_enough(xy, g.xy[i], d[i], md)}
             dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
-            if _GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg):
+            if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
+                    and _straight_enough(xy, self.goal, dg, md)):
                 adj[S][_GOAL] = dg
-        dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel() if k else []
-        goal_edges = {i: float(dgoal[i]) for i in range(k)
-                      if i not in self.goal_bans and g.edge_rule(self.goal, g.xy[i], dgoal[i])}
+        if self._goal_edges is None:
+            dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel()
+            self._goal_edges = {
+                i: float(dgoal[i]) for i in range(k)
+                if g.edge_rule(self.goal, g.xy[i], dgoal[i])
+                and _straight_enough(self.goal, g.xy[i], dgoal[i], self.config.max_detour)}
+        goal_edges = {i: w for i, w in self._goal_edges.items() if i not in self.goal_bans}
         dist = {src: 0.0}
         prev: dict[int, int] = {}
         heap = [(0.0, src)]
@@ -251,8 +283,14 @@ class AdaptivePlanner:
         c = self.config
         xy = np.asarray(xy, dtype=float)
         # 1. mode: vector navigation while the BVCs see no boundary towards the goal
-        want_vector = c.vector_navigation and (
-            goal_signal < (c.switch_off if self.mode != VECTOR else c.switch_on))
+        r_goal = float(np.hypot(*(self.goal - xy)))
+        if self.mode == VECTOR:
+            want_vector = goal_signal < c.switch_on
+            if not want_vector:
+                self.vector_fail_distance = r_goal
+        else:
+            want_vector = (c.vector_navigation and goal_signal < c.switch_off
+                           and r_goal < self.vector_fail_distance - c.retry_margin)
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:

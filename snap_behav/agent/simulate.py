@@ -33,7 +33,8 @@ from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig, build_
 from snap_behav.errors import InputError
 from snap_behav.layouts.tasks import Task
 
-__all__ = ["SimConfig", "simulate_agents", "agent_maps", "subgoal_count"]
+__all__ = ["SimConfig", "simulate_agents", "agent_maps", "make_planners", "starts_like",
+           "subgoal_count"]
 
 log = logging.getLogger(__name__)
 
@@ -113,6 +114,13 @@ def _world(layout, env: EnvConfig) -> NavWorld:
     return _WORLDS[key]
 
 
+def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig
+                  ) -> list[AdaptivePlanner]:
+    """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout)."""
+    return [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
+                            config.env.step_length) for i in range(n)]
+
+
 def _task_seed(task_id: str) -> int:
     return zlib.crc32(task_id.encode())
 
@@ -176,8 +184,7 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
                 like_cols.append((subj, trial))
             else:
                 st[i] = task.start
-        planners = [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
-                                    env.step_length) for i in range(n)]
+        planners = make_planners(maps, task, n, config)
         rngs = [np.random.default_rng([seed, i, ts]) for i in range(n)]
         roll = run_agents(world, planners, st, task.goal, task.goal_radius,
                           max_steps_for(task.time_limit, env.dt), controller, rngs,

@@ -9,8 +9,9 @@ Motion (paper 3.1: constant speed, any heading): each step moves ``step_length``
 heading (default 0.5 m per step of ``dt`` = 0.5 s: 1 m/s, the speed the shipped tasks' time limits
 assume). A move is accepted only if the whole segment stays inside the free area shrunk by the
 agent's radius, tested on a fine raster of that shrunk area (collision against the layout geometry,
-not the 1 m grid); a blocked move slides along the wall (its larger axis component, then the
-other) or, failing both, stays put. Walls are therefore never crossed.
+not the 1 m grid); a blocked move slides: the nearest of the headings +-15, 30, ..., 75 degrees
+whose move (the step's projection on it) is free, or, failing all, the agent stays put. Walls
+are therefore never crossed.
 
 Observation (3.3): ``[grid-cell code (Eq. 7), location, BVC activity]`` and nothing else:
 
@@ -38,6 +39,9 @@ __all__ = ["EnvConfig", "NavWorld", "LOCATION_SCALE"]
 
 #: Metres per unit of the location input (one scale for every layout).
 LOCATION_SCALE = 25.0
+#: Slide directions tried when a move is blocked (offsets from the heading, nearest first); the
+#: slide covers the step's projection on that direction (step * cos(offset)).
+_SLIDE_OFFSETS = tuple(s * math.radians(a) for a in (15, 30, 45, 60, 75) for s in (1, -1))
 
 
 @dataclass(frozen=True)
@@ -72,7 +76,7 @@ class EnvConfig:
     dt: float = 0.5
     max_steps: int = 3000
     target_radius: float = 0.75
-    agent_radius: float = 0.15
+    agent_radius: float = 0.1
     obstacle_distance: float = 0.5
     obstacle_penalty: float = 0.01
     arr_lambda: float = 0.1
@@ -138,16 +142,18 @@ class NavWorld:
         blocked = ~ok
         if blocked.any():
             b = np.flatnonzero(blocked)
-            p, db = xy[b], d[b]
-            first_x = np.abs(db[:, 0]) >= np.abs(db[:, 1])
-            ax1 = np.where(first_x[:, None], db * [1.0, 0.0], db * [0.0, 1.0])
-            ax2 = db - ax1
+            p, hb = xy[b], np.asarray(heading, float)[b]
             done = np.zeros(len(b), dtype=bool)
-            for cand in (ax1, ax2):
-                qq = p + cand
-                free = self.segment_free(p, qq) & ~done & (np.linalg.norm(cand, axis=1) > 1e-9)
-                out[b[free]] = qq[free]
-                done |= free
+            for delta in _SLIDE_OFFSETS:
+                if done.all():
+                    break
+                h2 = hb + delta
+                qq = p + (L * math.cos(delta)) * np.stack([np.cos(h2), np.sin(h2)], axis=-1)
+                todo = np.flatnonzero(~done)
+                free = self.segment_free(p[todo], qq[todo])
+                ok_i = todo[free]
+                out[b[ok_i]] = qq[ok_i]
+                done[ok_i] = True
         return out, blocked
 
     def inside(self, xy: np.ndarray) -> np.ndarray:

@@ -1,0 +1,42 @@
+"""Shared fixtures of the agent tests: small runs with the shipped controller."""
+
+import pytest
+
+from snap_behav.agent.controller import default_controller
+from snap_behav.catalog import Venue, load_venue
+from snap_behav.layouts.ascii import parse_ascii
+from snap_behav.layouts.tasks import Task
+
+OPEN_ROOM = """---
+name: openroom
+cell_size: 1.0
+legend:
+  P: {role: start, name: start}
+  G: {role: goal, name: goal}
+---
+##################
+#................#
+#................#
+#..P.............#
+#................#
+#............G...#
+#................#
+##################
+"""
+
+
+@pytest.fixture(scope="session")
+def controller():
+    return default_controller()
+
+
+@pytest.fixture(scope="session")
+def deepmind():
+    return load_venue("deepmind")
+
+
+@pytest.fixture(scope="session")
+def open_room():
+    layout = parse_ascii(OPEN_ROOM, source="<open room>")
+    task = Task("V1", layout.point("start"), layout.point("goal"), time_limit=30.0)
+    return Venue(layout, (task,))
