@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from conftest import trial_frame, walk
+from tests.analysis.conftest import trial_frame, walk
 
 from snap_behav.analysis.metrics import trial_metrics
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import trial_frame, walk
+from tests.analysis.conftest import trial_frame, walk
 
 from snap_behav.analysis.metrics import METRIC_COLUMNS, MetricsConfig, trial_metrics
 from snap_behav.errors import SchemaError, UsageError

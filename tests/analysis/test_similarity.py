@@ -60,7 +60,7 @@ def test_resample_curve_keeps_ends_and_spacing():
 
 
 def test_similarity_to_astar_is_zero_for_the_astar_walk(room):
-    from conftest import trial_frame, walk
+    from tests.analysis.conftest import trial_frame, walk
 
     xy, t = walk([(2.5, 5.5), (17.5, 5.5)])
     off_xy, off_t = walk([(2.5, 5.5), (10.0, 8.5), (17.5, 5.5)])
