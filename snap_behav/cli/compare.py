@@ -64,7 +64,8 @@ def _command_line(name: str, **options: object) -> str:
 
 
 def _quiet_logging(quiet: bool) -> None:
-    logging.getLogger("snap_behav").setLevel(logging.WARNING if quiet else logging.INFO)
+    """``--quiet``: errors only (no progress bars, no warnings); otherwise warnings and bars."""
+    logging.getLogger("snap_behav").setLevel(logging.ERROR if quiet else logging.WARNING)
 
 
 def _expand(paths: list[str]) -> list[Path]:

@@ -112,6 +112,22 @@ def tables_from_analysis(result: Any) -> list[ReportTable] | None:
     return out
 
 
+def headline_lines(result: Any) -> list[str]:
+    """One line per pooled rate of the analysis's ``rates`` table, ours beside the paper's:
+    ``"agent detour success (all detour tasks): 30.2% (paper 99.0%), n = 400"``."""
+    tables = getattr(result, "tables", None) or {}
+    rates = tables.get("rates")
+    if rates is None or not len(rates.data):
+        return []
+    lines = []
+    for r in rates.data[rates.data["layout"] == "all"].itertuples(index=False):
+        name = str(r.rate).replace("_", " ")
+        paper = "" if r.paper_pct != r.paper_pct else f" (paper {r.paper_pct:g}%)"
+        lines.append(f"{r.source} {name} ({r.task} tasks): {r.rate_pct:.1f}%{paper}, "
+                     f"n = {r.n}")
+    return lines
+
+
 def write_report(report: Report, out_dir: str | Path) -> tuple[Path, Path]:
     """Write ``report.html`` and ``report.pdf`` into ``out_dir``; returns both paths."""
     out_dir = Path(out_dir)

@@ -37,7 +37,12 @@ from snap_behav.errors import InputError, UsageError
 from snap_behav.io.safe import atomic_dir
 from snap_behav.io.tables import KEY, read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
-from snap_behav.report.build import build_report, tables_from_analysis, write_report
+from snap_behav.report.build import (
+    build_report,
+    headline_lines,
+    tables_from_analysis,
+    write_report,
+)
 from snap_behav.report.manifest import InputRecord, Manifest, sha256_file
 
 log = logging.getLogger(__name__)
@@ -351,7 +356,7 @@ def _run(
             manifest = Manifest(command=command, seeds=seeds, parameters=params,
                                 inputs=tuple(inputs), flags=flags)
             summary = [*_summary(humans.samples, [a.samples for a in agent_sides], venues),
-                       *summary_extra]
+                       *summary_extra, *headline_lines(result)]
             methods = [("Run", parameters)]
             if agent_params:
                 methods.append(("SNAP agent (paper sections 3.1-3.5, 5)", flatten(agent_params)))
