@@ -126,12 +126,127 @@ def subgoals_learning() -> nbformat.NotebookNode:
             "SR-entropy picks, in each cluster, the state whose SR row is most spread out: "
             "states near doorways and corridor junctions, from which many states are reachable. "
             "SR-options picks the cluster's centre, which tends to sit inside rooms."),
+        new_markdown_cell(
+            "## Figure 5: incremental ARR vs the optimal ARR\n"
+            "Algorithm 1 (the agent package's `incremental_log`): episodes of subgoal-directed "
+            "exploration update the SR, the subgoals and the ARR; after each episode the MSE "
+            "between the learnt ARR and the optimal one (true geodesic distances) is logged. "
+            "Small settings run a few short episodes only."),
+        new_code_cell(
+            "from snap_behav.agent.incremental import IncrementalConfig, incremental_log\n"
+            "from snap_behav.plots.agent import plot_arr_mse\n\n"
+            "EPISODES, STEPS = (3, 300) if SMALL else (20, 3000)   # paper 3.3: 3000 steps\n"
+            "logs = []\n"
+            "for method in (\"sr-entropy\", \"sr-options\"):\n"
+            "    cfg = IncrementalConfig(episodes=EPISODES, max_steps=STEPS, k=10, "
+            "method=method, seed=0)\n"
+            "    logs.append(incremental_log(\"fourroom\", cfg).assign(run=method))\n"
+            "log = pd.concat(logs, ignore_index=True)\n"
+            "display(log.groupby(\"run\")[[\"arr_mse\", \"success\", \"length\"]].agg("
+            "[\"first\", \"last\"]))\n"
+            "ax = plot_arr_mse(log)\n"
+            "ax.set_title(\"Figure 5 (ours): Four Room\")\n"
+            "display(ax.figure)\n"
+            "plt.close(ax.figure)"),
+    ])
+
+
+def bring_your_own() -> nbformat.NotebookNode:
+    return _nb("02_bring_your_own_study", [
+        new_markdown_cell(
+            "# Bring your own study: import logs, then compare with SNAP agents\n\n"
+            "Your experiment wrote one CSV per session (Unity-style: centimetres, milliseconds, "
+            "y up). A column mapping says how its columns map onto ours; `import_logs` converts "
+            "and validates them (every row accounted for), and `compare` simulates SNAP agents "
+            "on the same tasks and writes tables, figures and the report.\n\n"
+            "**Stand-in logs:** this notebook has no real logs to ship, so it writes the "
+            "shipped SYNTHETIC cohort out as Unity-style CSVs first. Because those rows are "
+            "generated, they are marked `synthetic = true` after the import; real logs stay "
+            "`false`."),
+        new_code_cell(SETUP.format(name="byo")),
+        new_code_cell(
+            "from snap_behav.catalog import load_venue\n"
+            "from snap_behav.humans.synthetic import synth_cohort\n\n"
+            "venue = load_venue(\"deepmind\")\n"
+            "N_PEOPLE = 4 if SMALL else 27\n"
+            "TASKS = \"T1,T3\" if SMALL else None\n"
+            "cohort, _ = synth_cohort(venue, n=N_PEOPLE, seed=7, tasks=TASKS)\n"
+            "logs = OUT / \"logs\"\n"
+            "logs.mkdir(parents=True, exist_ok=True)\n"
+            "for subject, g in cohort.groupby(\"subject\"):\n"
+            "    pd.DataFrame({\"participant\": g.subject, \"task\": g.task, \"trial\": g.trial,\n"
+            "                  \"time_ms\": (g.t * 1000).round(1),\n"
+            "                  \"pos_x\": (g.x * 100).round(2), \"pos_y\": 170.0,\n"
+            "                  \"pos_z\": (g.y * 100).round(2)}\n"
+            "                 ).to_csv(logs / f\"{subject}.csv\", index=False)\n"
+            "print(sorted(p.name for p in logs.iterdir()))\n"
+            "print((logs / \"P01.csv\").read_text().splitlines()[:3])"),
+        new_markdown_cell("## Import with the `unity` mapping preset\nCopy "
+                          "`snap_behav/humans/presets/unity.yaml` and change column names or "
+                          "units to match your logger."),
+        new_code_cell(
+            "from snap_behav.humans.importer import import_logs, write_import\n\n"
+            "imported = import_logs([str(logs / \"*.csv\")], venue, \"unity\", "
+            "on_error=\"quarantine\")\n"
+            "print(imported.report[\"totals\"])\n"
+            "samples = imported.samples.assign(synthetic=True)      # stand-in logs: generated\n"
+            "trials = imported.trials.assign(synthetic=True)\n"
+            "imported.samples, imported.trials = samples, trials\n"
+            "paths = write_import(imported, OUT / \"humans.parquet\")\n"
+            "samples.head()"),
+        new_markdown_cell("## Compare with SNAP agents\nThe same call as `snap-behav compare "
+                          "--layout deepmind --humans humans.parquet --out results/`."),
+        new_code_cell(
+            "from snap_behav.report.pipeline import compare\n\n"
+            "result = compare(\"deepmind\", [OUT / \"humans.parquet\"], OUT / \"results\",\n"
+            "                 n_agents=3 if SMALL else 100, tasks=TASKS, seed=0, quiet=True)\n"
+            "print(f\"{len(result.files)} files, {result.seconds:.1f} s\")\n"
+            "display(pd.read_csv(result.out / \"tables\" / \"table2_path_length.csv\"))"),
+        new_code_cell(
+            "png = result.out / \"figures\" / \"trajectories_deepmind.png\"\n"
+            "display(Image(filename=str(png), width=800))\n"
+            "print(\"report:\", result.out / \"report.html\")"),
+    ])
+
+
+def magellan() -> nbformat.NotebookNode:
+    return _nb("04_magellan_real_humans", [
+        new_markdown_cell(
+            "# MAGELLAN: real people, real trajectories\n\n"
+            "Manning et al. (2014) had participants drive a taxi through virtual towns and "
+            "deliver passengers to named stores. Four participants and all eight towns ship "
+            "with snap-behav (MIT licence, `data/magellan/`). Each town is a layout, each "
+            "delivery a task and each seek trip a trial; the SNAP agent starts where each trip "
+            "started. These humans are **real**, not synthetic. The metres-per-block scale is "
+            "not given: metres use a stated 100 m per block; the ratios are scale-free."),
+        new_code_cell(SETUP.format(name="magellan")),
+        new_code_cell(
+            "from snap_behav.humans.magellan import load_magellan\n\n"
+            "venues, samples = load_magellan()\n"
+            "trips = samples.groupby([\"subject\", \"layout\", \"task\"]).ngroups\n"
+            "print(f\"{samples.subject.nunique()} participants, {trips} seek trips, \"\n"
+            "      f\"{len(venues)} towns; synthetic: {bool(samples.synthetic.any())}\")\n"
+            "samples.groupby(\"subject\").agg(samples=(\"t\", \"size\"), "
+            "towns=(\"layout\", \"nunique\"))"),
+        new_markdown_cell("## Humans vs SNAP agents vs the shortest street path\nSmall "
+                          "settings: one town, two deliveries, one agent per trip."),
+        new_code_cell(
+            "from snap_behav.report.pipeline import reproduce_magellan\n\n"
+            "kw = dict(towns=\"A\", tasks=\"D01,D02\", n_agents=1) if SMALL else {}\n"
+            "result = reproduce_magellan(OUT / \"report\", seed=0, quiet=True, **kw)\n"
+            "print(f\"{len(result.files)} files, {result.seconds:.1f} s\")\n"
+            "display(pd.read_csv(result.out / \"tables\" / \"magellan_street_paths.csv\"))"),
+        new_code_cell(
+            "trips = pd.read_csv(result.out / \"tables\" / \"magellan_trips.csv\")\n"
+            "trips.head(10)"),
     ])
 
 
 NOTEBOOKS = {
     "01_reproduce_tables.ipynb": reproduce_tables,
+    "02_bring_your_own_study.ipynb": bring_your_own,
     "03_sr_subgoals_arr_learning.ipynb": subgoals_learning,
+    "04_magellan_real_humans.ipynb": magellan,
 }
 
 

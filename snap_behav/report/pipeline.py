@@ -653,6 +653,7 @@ def reproduce_magellan(
     tasks: str | None = None,
     block_m: float = 100.0,
     participants: Sequence[str | Path] | None = None,
+    towns: str | Sequence[str] | None = None,
     quiet: bool = False,
     analysis: AnalysisFn | None = None,
     analysis_overrides: dict[str, Any] | None = None,
@@ -664,6 +665,7 @@ def reproduce_magellan(
     Each town is a layout, each (town, delivery) a task and each seek trip a trial; agents start
     where each trip started (the agent's ``like`` mode), ``n_agents`` per trip (default
     :data:`MAGELLAN_N_AGENTS`). The report adds human vs agent vs shortest street path per trip.
+    ``towns`` (letters, e.g. ``"A,C"``) and ``tasks`` (``D01`` .. ``D15``) select a subset.
     """
     from snap_behav.analysis.tables import ResultTable
     from snap_behav.analysis.writers import write_result_table
@@ -678,6 +680,14 @@ def reproduce_magellan(
         if unknown:
             raise UsageError(f"MAGELLAN tasks are D01..D15; unknown: {sorted(unknown)}")
         samples = samples[samples["task"].isin(wanted)].reset_index(drop=True)
+    if towns:
+        letters = [t.strip().upper() for t in (towns.split(",") if isinstance(towns, str)
+                                                else towns) if t.strip()]
+        names = {f"magellan-{t}" for t in letters}
+        unknown = names - set(venues_map)
+        if unknown:
+            raise UsageError(f"MAGELLAN towns are A..H; unknown: {sorted(unknown)}")
+        samples = samples[samples["layout"].isin(names)].reset_index(drop=True)
     layouts = sorted(samples["layout"].unique())
     venues = [venues_map[name] for name in layouts]
     humans = Side(samples, None, tuple(InputRecord.from_file(
