@@ -12,7 +12,8 @@ subprocess (so its peak resident memory is its own):
   so the two routes differ only in how M and its entropies are obtained. Skipped where the dense
   ``M`` and its inverse workspace would not fit in memory (40,000 cells: ~26 GB).
 
-Prints problem size, wall time, peak RSS and the time ratio, and at every size where both ran
+Prints problem size, wall time, CPU time of the work (process time: the fair measure on a shared
+machine), peak RSS and the time ratios, and at every size where both ran
 the accuracy: the largest entropy difference over all states and whether the subgoals are the
 same. At 40,000 cells, ours is checked against exact float64 LU rows on a sample of states.
 
@@ -57,6 +58,7 @@ def _worker(route: str, n_cells: int, out: str, threads: int) -> None:
     grid = _grid(n_cells)
     with threadpool_limits(threads):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         T = transition_matrix(grid)
         if route == "ours":
             res = sg.discover_subgoals(grid, K, gamma=GAMMA, seed=SEED, T=T, embedding_dim=DIM)
@@ -77,15 +79,14 @@ def _worker(route: str, n_cells: int, out: str, threads: int) -> None:
             states = res.states
             parts = {"inv_s": t_inv, "entropy_s": t_ent, "shared_s": time.perf_counter() - t}
         wall = time.perf_counter() - t0
-        check = {}
+        cpu = time.process_time() - c0
+        check = {"cpu_s": cpu}
         if route == "ours" and grid.n_free > 20000:  # no dense reference: exact rows on a sample
             rng = np.random.default_rng(SEED)
             sample = np.sort(rng.choice(grid.n_free, 128, replace=False))
             exact = sg.sr_entropy(SRSolver(T, GAMMA, method="lu").rows(sample))
-            check = {"sample_max_abs_entropy_err": float(np.abs(exact - entropy[sample]).max())}
-    usage = resource.getrusage(resource.RUSAGE_SELF)
-    peak_mb = usage.ru_maxrss / 1024.0
-    check["cpu_s"] = usage.ru_utime + usage.ru_stime
+            check["sample_max_abs_entropy_err"] = float(np.abs(exact - entropy[sample]).max())
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     np.save(out + ".entropy.npy", entropy)
     np.save(out + ".states.npy", np.asarray(states))
     print(json.dumps({"wall_s": wall, "peak_mb": peak_mb, **parts, **check}))
