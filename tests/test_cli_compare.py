@@ -154,3 +154,42 @@ def test_tasks_subset_and_errors_exit_1(fixture, capsys):
     assert main(["compare", "--layout", "nowhere", "--humans", "x.parquet", "--out",
                  str(root / "bad2")]) == 1
     assert not (root / "bad2").exists()
+
+
+def _commands() -> list[list[str]]:
+    from snap_behav.cli import _register
+    from snap_behav.cli.app import app
+
+    _register()
+    import typer.main
+
+    group = typer.main.get_command(app)
+    out = []
+    for name, cmd in sorted(group.commands.items()):
+        subs = getattr(cmd, "commands", None)
+        if subs:
+            out.extend([name, sub] for sub in sorted(subs))
+        else:
+            out.append([name])
+    return out
+
+
+@pytest.mark.parametrize("cmd", _commands(), ids=lambda c: " ".join(c))
+def test_every_command_has_help_with_an_example(cmd, capsys):
+    assert main([*cmd, "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "Example" in text and f"snap-behav {' '.join(cmd)}" in text, text[-600:]
+
+
+@pytest.mark.parametrize("args", [
+    ["compare", "--layout", "deepmind", "--humans", "/nonexistent.parquet", "--out", "OUTDIR"],
+    ["reproduce", "--study", "nope", "--out", "OUTDIR"],
+    ["compare", "--layout", "deepmind", "--out", "OUTDIR"],
+    ["reproduce", "--n-agents", "0", "--out", "OUTDIR"],
+])
+def test_usage_errors_exit_1_with_one_line(args, tmp_path, capsys):
+    args = [str(tmp_path / "o") if a == "OUTDIR" else a for a in args]
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "Traceback" not in err[0]
+    assert not (tmp_path / "o").exists()
