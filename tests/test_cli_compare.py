@@ -193,3 +193,26 @@ def test_usage_errors_exit_1_with_one_line(args, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "Traceback" not in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_raw_logs_imported_through_a_mapping(fixture, tmp_path):
+    import pandas as pd
+
+    root, plan, humans, agents = fixture
+    s, _, _ = read_trajectories(humans)
+    s = s[s["subject"] == "P01"]
+    log = pd.DataFrame({"participant": s.subject, "task": s.task, "trial": s.trial,
+                        "time_ms": s.t * 1000, "pos_x": s.x * 100, "pos_y": 170.0,
+                        "pos_z": s.y * 100})
+    csv = tmp_path / "P01.csv"
+    log.to_csv(csv, index=False)
+    out = tmp_path / "out"
+    assert main(["compare", "--layout", str(plan), "--humans", str(csv), "--mapping", "unity",
+                 "--agents", str(agents), "--quiet", "--out", str(out)]) == 0
+    imported, _, _ = read_trajectories(out / "trajectories" / "humans.parquet")
+    assert len(imported) == len(s)
+    assert abs(imported["x"].to_numpy() - s["x"].to_numpy()).max() < 1e-6
+    man = json.loads((out / "manifest.json").read_text())
+    assert any(i["role"] == "humans (raw log)" for i in man["inputs"])
+    assert man["flags"]["human_synthetic"] is False      # real logs are never synthetic
+    assert "SYNTHETIC" not in (out / "report.html").read_text().split("<h2>1.")[0]
