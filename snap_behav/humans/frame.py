@@ -26,12 +26,15 @@ class Canonical:
     """A log in our units, row-aligned with the raw file (row ``i`` = data row ``i + 1``).
 
     ``missing`` lists required columns the file lacks (then every row is unusable);
-    ``bad`` maps a field name to a bool mask of rows whose value could not be converted.
+    ``bad`` maps a field name to a bool mask of rows whose value could not be converted;
+    ``codes`` / ``uniques`` give subject and task as integer codes and their texts.
     """
 
     frame: pd.DataFrame
     missing: list[str] = field(default_factory=list)
     bad: dict[str, np.ndarray] = field(default_factory=dict)
+    codes: dict[str, np.ndarray] = field(default_factory=dict)    # subject, task -> int codes
+    uniques: dict[str, np.ndarray] = field(default_factory=dict)  # their texts
 
 
 def _numeric(col: pd.Series) -> tuple[np.ndarray, np.ndarray]:
@@ -80,9 +83,10 @@ def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, out: dict, can
         if col is not None and col in raw.columns:
             series = raw[col]
         elif name in from_name:
-            series = pd.Series([from_name[name]] * n, dtype=object)
+            series = _constant(from_name[name], n)
         elif name in m.id_defaults:
-            series = pd.Series([m.id_defaults[name]] * n, dtype=object)
+            series = _constant(m.id_defaults[name], n) if name != "trial" else pd.Series(
+                np.full(n, m.id_defaults[name]))
         elif name == "trial":
             series = pd.Series(np.ones(n, dtype=np.int64))
         else:
@@ -95,20 +99,52 @@ def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, out: dict, can
             safe = np.where(can.bad["trial"], -1.0, np.nan_to_num(vals, nan=-1.0))
             out["trial"] = safe.astype(np.int64)
         else:
-            missing = series.isna().to_numpy()
-            text = series.astype(str)
-            if pd.api.types.is_float_dtype(series):  # 3.0 -> "3"
-                v = series.to_numpy(dtype=float, na_value=np.nan)
-                ints = np.isfinite(v) & (v == np.round(v)) & (np.abs(v) < 2.0**53)
-                text = text.where(~ints, series[ints].map(lambda f: str(int(f))))
-            if name == "task" and m.task_map:
-                text = text.map(lambda s: m.task_map.get(s, s))
-            can.bad[name] = missing
-            out[name] = text.to_numpy(dtype=object)
-    out["study"] = from_name.get("study", m.study)
+            text, codes, uniques = _text_ids(series, m.task_map if name == "task" else None)
+            can.bad[name] = codes < 0
+            can.codes[name] = codes
+            can.uniques[name] = uniques
+            out[name] = text
+    out["study"] = _constant(from_name.get("study", m.study), n)
+
+
+def _constant(value: str, n: int) -> pd.Series:
+    """A text column holding one value (an Arrow take: cheap for a million rows)."""
+    return pd.Series([str(value)], dtype="str").take(np.zeros(n, dtype=np.intp)).reset_index(
+        drop=True)
+
+
+def _id_text(v: object) -> str:
+    if isinstance(v, float | np.floating) and np.isfinite(v) and v == round(v) and abs(v) < 2**53:
+        return str(int(v))  # 3.0 -> "3"
+    return str(v)
+
+
+def _text_ids(series: pd.Series, task_map: dict[str, str] | None,
+              ) -> tuple[pd.Series, np.ndarray, np.ndarray]:
+    """An id column as text, its integer codes (-1 where missing) and the code's texts.
+
+    Work is done on the distinct values only; the text column is the file's own when it is
+    already text (no copy), else built by one take.
+    """
+    codes, uniques = pd.factorize(series, use_na_sentinel=True)
+    codes = np.asarray(codes, dtype=np.int64)
+    is_text = isinstance(series.dtype, pd.StringDtype)
+    texts = [_id_text(u) for u in np.asarray(uniques, dtype=object)]
+    if task_map:
+        texts = [task_map.get(t, t) for t in texts]
+    if is_text and not task_map:
+        return series.reset_index(drop=True), codes, np.asarray(texts, dtype=object)
+    c2, u2 = pd.factorize(np.asarray(texts, dtype=object))
+    c2 = np.append(np.asarray(c2, dtype=np.int64), -1)  # code -1 (missing) stays -1
+    codes = c2[np.where(codes >= 0, codes, len(c2) - 1)]
+    pool = pd.Series(np.asarray(u2, dtype=object).tolist() or [""], dtype="str")
+    text = pool.take(np.maximum(codes, 0)).reset_index(drop=True)
+    return text, codes, np.asarray(u2, dtype=object)
 
 
 def _rotate(x: np.ndarray, y: np.ndarray, m: ColumnMapping) -> tuple[np.ndarray, np.ndarray]:
+    if m.mirror == "none" and not m.rotation_deg and m.scale == 1.0 and m.offset == (0.0, 0.0):
+        return x, y
     if m.mirror == "x":
         x = -x
     elif m.mirror == "y":
@@ -157,7 +193,7 @@ def to_canonical(raw: pd.DataFrame, m: ColumnMapping, path: Path) -> Canonical:
     yr, ybad = _numeric(raw[gy]) if gy in raw.columns else (nan, np.zeros(n, bool))
     can.bad.update(t=tbad, x=xbad, y=ybad)
     f = m.length_factor
-    x, y = _rotate(xr * f, yr * f, m)
+    x, y = _rotate(xr * f, yr * f, m) if f != 1.0 else _rotate(xr, yr, m)
     out.update(t=t, x=x, y=y)
     up = m.up_column()
     if up is not None and up in raw.columns:
@@ -169,7 +205,7 @@ def to_canonical(raw: pd.DataFrame, m: ColumnMapping, path: Path) -> Canonical:
         out["heading"] = heading_to_ours(h, m)
     ecol = m.column("event")
     if ecol is not None and ecol in raw.columns:
-        out["event"] = raw[ecol].fillna("").astype(str).to_numpy(dtype=object)
-    can.frame = pd.DataFrame(out, index=pd.RangeIndex(n))
+        out["event"] = raw[ecol].fillna("").astype(str).reset_index(drop=True)
+    can.frame = pd.DataFrame(out, index=pd.RangeIndex(n), copy=False)  # no block copies
     can.missing = list(dict.fromkeys(can.missing))
     return can

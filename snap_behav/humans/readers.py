@@ -8,7 +8,6 @@ naming the file.
 
 from __future__ import annotations
 
-import csv
 import glob
 from pathlib import Path
 
@@ -74,8 +73,7 @@ def read_log(path: Path, fmt: str = "auto", delimiter: str | None = None) -> pd.
         if fmt in ("csv", "tsv"):
             sep = delimiter or ("\t" if fmt == "tsv" else ",")
             try:
-                return pd.read_csv(path, sep=sep, engine="c", low_memory=False,
-                                   skip_blank_lines=True, quoting=csv.QUOTE_MINIMAL)
+                return pd.read_csv(path, sep=sep)
             except pd.errors.EmptyDataError:
                 return pd.DataFrame()
         if fmt == "parquet":

@@ -154,6 +154,28 @@ class _TrialLog:
     noticed_opened: bool | None
 
 
+_RASTERS: dict[tuple, GridMap] = {}
+
+
+def _raster(layout: Layout) -> GridMap:
+    """The 1 m grid of a layout with its door states, cached (rasterising seals thin walls,
+    which is the slow part, and every trial of a cohort reuses a handful of door states)."""
+    key = (layout.name, id(layout.walkable), tuple((d.name, d.is_open) for d in layout.doors))
+    if key not in _RASTERS:
+        if len(_RASTERS) > 64:
+            _RASTERS.clear()
+        _RASTERS[key] = rasterize(layout)
+    return _RASTERS[key]
+
+
+def _free_at(grid: GridMap, p: np.ndarray) -> bool:
+    """Scalar ``grid.is_free_xy`` for one point (the walking loop's hot path)."""
+    c = math.floor((p[0] - grid.origin[0]) / grid.cell_size)
+    r = math.floor((p[1] - grid.origin[1]) / grid.cell_size)
+    rows, cols = grid.shape
+    return 0 <= r < rows and 0 <= c < cols and bool(grid.free[r, c])
+
+
 class _Planner:
     """Noisy-cost Dijkstra routes on the believed layout (one instance per trial)."""
 
@@ -167,7 +189,7 @@ class _Planner:
 
     def _tree(self, doors: tuple) -> tuple[GridMap, np.ndarray]:
         if doors not in self._cache:
-            grid = rasterize(self.layout.with_doors(**dict(doors)))
+            grid = _raster(self.layout.with_doors(**dict(doors)))
             adj = grid_adjacency(grid).tocoo()
             cells = grid.free_cells
             fac = self.noise[cells[:, 0], cells[:, 1]]
@@ -223,9 +245,9 @@ def simulate_trial(venue: Venue, task: Task, speed: float, cfg: SynthConfig,
     """Walk one trial with the model of the module docstring; times at ``cfg.step_s``."""
     train = venue.layout
     real_layout = task.test_layout(train)
-    real = rasterize(real_layout)
+    real = _raster(real_layout)
     changed = [d.name for d in train.doors if d.is_open != real_layout.door(d.name).is_open]
-    see_grid = rasterize(train.with_doors(**{n: True for n in changed})) if changed else real
+    see_grid = _raster(train.with_doors(**{n: True for n in changed})) if changed else real
     belief = {d.name: d.is_open for d in train.doors}
     planner = _Planner(train, task.goal, _noise_field(real.shape, real.cell_size, cfg, rng), cfg)
     goal = np.asarray(task.goal, dtype=float)
@@ -260,7 +282,7 @@ def simulate_trial(venue: Venue, task: Task, speed: float, cfg: SynthConfig,
                     break
                 step = min(leg_speed * cfg.step_s, d)
                 nxt = pos + (target - pos) / d * step
-                if not real.is_free_xy(nxt[None])[0]:  # bumped into a closed door
+                if not _free_at(real, nxt):  # bumped into a closed door
                     for n in changed:
                         if not real_layout.door(n).is_open and belief[n]:
                             belief[n] = False
@@ -326,7 +348,7 @@ def _wrong_turn(real: GridMap, a, b, c, pos, t, speed, cfg, rng, ts, xs):
     n = max(1, int(math.ceil(dist / (speed * cfg.step_s))))
     for _ in range(n):
         nxt = pos + direction * (dist / n)
-        if not real.is_free_xy(nxt[None])[0]:
+        if not _free_at(real, nxt):
             break
         pos = nxt
         t += dist / n / speed
@@ -411,7 +433,7 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
     cfg = config or SynthConfig()
     chosen = venue.select(tasks)
     rows, facts = [], []
-    grids = {t.id: rasterize(t.test_layout(venue.layout)) for t in chosen}
+    grids = {t.id: _raster(t.test_layout(venue.layout)) for t in chosen}
     for p in range(n):
         prng = np.random.default_rng(np.random.SeedSequence([seed, p, 10_000]))
         speed = float(np.clip(prng.normal(cfg.speed_mean, cfg.speed_sd), cfg.speed_min,

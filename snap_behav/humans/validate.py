@@ -103,10 +103,14 @@ class WallRaster:
 
 
 class RasterCache:
-    """Builds and keeps one :class:`WallRaster` per (layout, task, tolerance)."""
+    """Builds and keeps one :class:`WallRaster` per (layout, door states, tolerance).
 
-    def __init__(self) -> None:
+    Layouts are immutable, so one process-wide cache (:data:`RASTERS`) serves every import.
+    """
+
+    def __init__(self, max_items: int = 32) -> None:
         self._store: dict[tuple, WallRaster] = {}
+        self.max_items = max_items
 
     def get(self, venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
         """The raster of the task's test-time layout (shared by tasks with the same doors)."""
@@ -114,8 +118,13 @@ class RasterCache:
         doors = tuple((d.name, d.is_open) for d in lay.doors)
         key = (venue.name, id(venue.layout), doors, cfg.wall_tolerance, cfg.raster_cell)
         if key not in self._store:
-            self._store[key] = build_wall_raster(venue, task_id, cfg)
-        return self._store[key]
+            if len(self._store) >= self.max_items:
+                self._store.clear()
+            self._store[key] = (build_wall_raster(venue, task_id, cfg), venue.layout)
+        return self._store[key][0]  # the layout is kept so that its id stays unique
+
+
+RASTERS = RasterCache()
 
 
 def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
@@ -143,7 +152,12 @@ def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> Wall
 
 @dataclass
 class FileCheck:
-    """Per-row outcome of validating one file."""
+    """Per-row outcome of validating one file.
+
+    ``order`` lists the rows that reached the per-trial checks, sorted by trial and then file
+    order; ``group`` is their trial number within the file (``0..n_groups-1``), and
+    ``group_rows`` the first such row of each trial. The importer builds its output from them.
+    """
 
     path: Path
     code: np.ndarray                      # int8 reason code per row (0 = kept)
@@ -153,6 +167,10 @@ class FileCheck:
     rasters: dict[str, WallRaster] = field(default_factory=dict)
     colname: dict[str, str] = field(default_factory=dict)  # our field -> the file's column
     time_unit: str = "s"
+    order: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    group: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    group_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    gid_all: np.ndarray | None = None     # trial id of every row with usable ids (-1 else)
 
     @property
     def kept(self) -> np.ndarray:
@@ -163,18 +181,37 @@ class FileCheck:
         return {REASONS[i]: int(c[i]) for i in range(1, len(REASONS)) if c[i]}
 
 
-def _group_ids(frame: pd.DataFrame, rows: np.ndarray) -> np.ndarray:
-    """Integer trial id per row of ``rows`` (subject, task, trial)."""
-    a = pd.factorize(frame["subject"].to_numpy()[rows])[0].astype(np.int64)
-    b = pd.factorize(frame["task"].to_numpy()[rows])[0].astype(np.int64)
-    c = pd.factorize(frame["trial"].to_numpy()[rows])[0].astype(np.int64)
+def _group_ids(can: Canonical, trial: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Trial number (0..k-1) of each row of ``rows`` from the subject / task codes and trial."""
+    a = can.codes["subject"][rows]
+    b = can.codes["task"][rows]
+    tr = trial[rows]
+    lo, hi = (int(tr.min()), int(tr.max())) if len(tr) else (0, 0)
+    if hi - lo < 1_000_000:
+        c = tr - lo
+    else:
+        c = pd.factorize(tr)[0].astype(np.int64)
     combo = (a * (b.max(initial=0) + 1) + b) * (c.max(initial=0) + 1) + c
-    return pd.factorize(combo)[0]
+    if len(combo) == 0:
+        return combo
+    # logs usually hold each trial in one block: then the block number is the trial id
+    change = np.empty(len(combo), dtype=bool)
+    change[0] = True
+    np.not_equal(combo[1:], combo[:-1], out=change[1:])
+    heads = combo[change]
+    if len(np.unique(heads)) == len(heads):
+        return np.cumsum(change) - 1
+    return pd.factorize(combo)[0].astype(np.int64)
 
 
 def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: ValidationConfig,
                seen: dict[tuple, str], cache: RasterCache) -> FileCheck:
-    """Run every check on one converted file; see the module docstring for the order."""
+    """Run every check on one converted file; see the module docstring for the order.
+
+    Vectorised over rows: ids work on integer codes, per-trial checks on rows sorted by trial
+    (a stable argsort keeps file order), walls on a raster; only trials with a too-fast step
+    are walked sample by sample (the teleport rule needs the previous *kept* sample).
+    """
     f = can.frame
     n = len(f)
     code = np.zeros(n, dtype=np.int8)
@@ -183,91 +220,153 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
     colname = {"t": m.column("t") or "t", "x": gx, "y": gy, "subject": m.column("subject"),
                "task": m.column("task"), "trial": m.column("trial")}
     chk.colname = {k: v for k, v in colname.items() if v}
+    chk.time_unit = m.time_unit
     chk.fields.update({CODE["unknown_task"]: colname["task"] or "task",
                        CODE["trial_repeated"]: colname["trial"] or "trial",
                        CODE["duplicate"]: colname["t"], CODE["time_not_increasing"]: colname["t"],
                        CODE["outside_layout"]: f"{gx},{gy}", CODE["inside_wall"]: f"{gx},{gy}",
                        CODE["teleport"]: f"{gx},{gy}", CODE["short_trial"]: colname["trial"] or
                        "trial"})
-    chk.time_unit = m.time_unit
     if can.missing:
         code[:] = CODE["missing_column"]
         chk.fields[CODE["missing_column"]] = can.missing[0]
         return chk
     chk.bad_field = np.empty(n, dtype=object)
-    for name in ("subject", "task", "trial", "t", "x", "y"):
-        mask = can.bad[name] & (code == 0)
-        code[mask] = CODE["bad_value"]
-        chk.bad_field[mask] = name
+    # row checks run on the (few) failing rows only: one combined mask per family of checks
+    id_bad = can.bad["subject"] | can.bad["task"] | can.bad["trial"]
+    any_bad = id_bad | can.bad["t"] | can.bad["x"] | can.bad["y"]
+    if any_bad.any():
+        for name in ("subject", "task", "trial", "t", "x", "y"):
+            mask = can.bad[name] & (code == 0)
+            code[mask] = CODE["bad_value"]
+            chk.bad_field[mask] = name
     t = f["t"].to_numpy()
     x = f["x"].to_numpy()
     y = f["y"].to_numpy()
-    for name, arr in (("t", t), ("x", x), ("y", y)):
-        mask = ~np.isfinite(arr) & (code == 0)
-        code[mask] = CODE["non_finite"]
-        chk.bad_field[mask] = name
-    task = f["task"].to_numpy()
-    known = [tk.id for tk in venue.tasks]
-    mask = (code == 0) & ~pd.Series(task).isin(known).to_numpy()
-    code[mask] = CODE["unknown_task"]
+    finite = np.isfinite(t + x + y)  # NaN/inf in any of the three
+    if not finite.all():
+        for name, arr in (("t", t), ("x", x), ("y", y)):
+            mask = ~np.isfinite(arr) & (code == 0)
+            code[mask] = CODE["non_finite"]
+            chk.bad_field[mask] = name
+    known = {tk.id for tk in venue.tasks}
+    known_u = np.array([u in known for u in can.uniques["task"]] + [False], dtype=bool)
+    tcode = can.codes["task"]
+    if not known_u[:-1].all() or (tcode < 0).any():
+        mask = (code == 0) & ~known_u[tcode]  # code -1 (missing) indexes the trailing False
+        code[mask] = CODE["unknown_task"]
     chk.extra = np.full(n, np.nan)
 
-    rows = np.flatnonzero(code == 0)
+    trial = f["trial"].to_numpy()
+    idrows = np.flatnonzero(~id_bad) if id_bad.any() else np.arange(n)
+    chk.gid_all = np.full(n, -1, dtype=np.int64)
+    if len(idrows):
+        chk.gid_all[idrows] = _group_ids(can, trial, idrows)
+    flagged = code != 0
+    rows = np.flatnonzero(~flagged) if flagged.any() else np.arange(n)
     if len(rows) == 0:
         return chk
+    gid = chk.gid_all[rows]
+    first = np.full(int(chk.gid_all.max()) + 1, -1, dtype=np.int64)
+    first[gid[::-1]] = rows[::-1]  # first row of each trial (-1: no row left)
     if seen:
-        keys = list(zip(f["subject"].to_numpy()[rows], task[rows], f["trial"].to_numpy()[rows],
-                        strict=True))
-        rep = np.fromiter((k in seen for k in keys), dtype=bool, count=len(keys))
-        code[rows[rep]] = CODE["trial_repeated"]
-        rows = rows[~rep]
-    # duplicates: same trial, time and position as an earlier row
-    sub = f.iloc[rows][["subject", "task", "trial", "t", "x", "y"]]
-    dup = sub.duplicated(keep="first").to_numpy()
-    code[rows[dup]] = CODE["duplicate"]
-    rows = rows[~dup]
-    if len(rows) == 0:
-        return chk
-    gid = _group_ids(f, rows)
-    order = np.argsort(gid, kind="stable")  # rows sorted by trial, file order within a trial
-    rs, gs = rows[order], gid[order]
+        subj_u, task_u = can.uniques["subject"], can.uniques["task"]
+        rep = np.array([r >= 0 and (subj_u[can.codes["subject"][r]], task_u[tcode[r]],
+                                    int(trial[r])) in seen for r in first], dtype=bool)
+        if rep.any():
+            hit = rep[gid]
+            code[rows[hit]] = CODE["trial_repeated"]
+            rows, gid = rows[~hit], gid[~hit]
+    if (gid[1:] >= gid[:-1]).all():  # trials already contiguous (logs usually are)
+        rs, gs = rows, gid
+    else:  # rows sorted by trial, file order within a trial
+        order = np.argsort(gid, kind="stable")
+        rs, gs = rows[order], gid[order]
+    chk.order, chk.group, chk.group_rows = rs, gs, first
     same = np.zeros(len(rs), dtype=bool)
     same[1:] = gs[1:] == gs[:-1]
-    # time not increasing: t <= the latest earlier time of the trial
+    # time: t <= the latest earlier time of its trial. Such a row is a duplicate when an
+    # earlier row of the trial has the same time and position (every duplicate is among them).
     ts = t[rs]
-    cm = pd.Series(ts).groupby(gs).cummax().to_numpy()
-    prev = np.empty_like(cm)
-    prev[0] = -np.inf
-    prev[1:] = cm[:-1]
-    bad_t = same & (ts <= prev)
-    code[rs[bad_t]] = CODE["time_not_increasing"]
-    chk.extra[rs[bad_t]] = prev[bad_t]
-    keep = ~bad_t
-    rs, gs = rs[keep], gs[keep]
+    if (same[1:] & (ts[1:] <= ts[:-1])).any():  # else every trial's time increases
+        cm = pd.Series(ts).groupby(gs, sort=False).cummax().to_numpy()
+        prev = np.full(len(cm), -np.inf)
+        prev[1:] = cm[:-1]
+        late = np.flatnonzero(same & (ts <= prev))
+        _time_or_duplicate(chk, rs, gs, late, prev, t, x, y)
+    alive = code[rs] == 0
+    rs, gs = rs[alive], gs[alive]
     # outside the plan / inside walls, per task (raster lookup)
-    tks = task[rs]
-    wall_ok = np.ones(len(rs), dtype=bool)
-    outside = np.zeros(len(rs), dtype=bool)
-    for tid in pd.unique(tks):
-        sel = np.flatnonzero(tks == tid)
-        ras = cache.get(venue, str(tid), cfg)
-        chk.rasters[str(tid)] = ras
-        px, py = x[rs[sel]], y[rs[sel]]
-        b = ras.bounds
-        out = (px < b[0]) | (px > b[2]) | (py < b[1]) | (py > b[3])
-        outside[sel] = out
-        wall_ok[sel] = ras.grid.is_free_xy(np.stack([px, py], axis=-1)) | out
-    code[rs[outside]] = CODE["outside_layout"]
-    code[rs[~wall_ok]] = CODE["inside_wall"]
-    keep = wall_ok & ~outside
-    rs, gs = rs[keep], gs[keep]
+    outside, wall_ok = _wall_lookup(chk, can, venue, cfg, cache, tcode[rs], x[rs], y[rs])
+    bad = outside | ~wall_ok
+    if bad.any():
+        code[rs[outside]] = CODE["outside_layout"]
+        code[rs[~wall_ok]] = CODE["inside_wall"]
+        rs, gs = rs[~bad], gs[~bad]
     _teleports(chk, rs, gs, t, x, y, cfg.max_speed)
     # short trials: one kept sample
     alive = code[rs] == 0
-    cnt = np.bincount(gs[alive], minlength=int(gs.max(initial=-1)) + 1)
+    cnt = np.bincount(gs[alive], minlength=len(first))
     short = alive & (cnt[gs] == 1)
     code[rs[short]] = CODE["short_trial"]
     return chk
+
+
+def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationConfig,
+                 cache: RasterCache, tks: np.ndarray, px: np.ndarray, py: np.ndarray,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(outside the plan, on free ground) per sample: one raster lookup per distinct raster.
+
+    Tasks with the same door states share a raster; all rasters of a venue share the grid
+    geometry, so the cell index of every sample is computed once.
+    """
+    if len(tks) == 0:
+        return np.zeros(0, dtype=bool), np.ones(0, dtype=bool)
+    present = np.flatnonzero(np.bincount(tks, minlength=1))
+    rasters = []
+    for tc in present:
+        tid = str(can.uniques["task"][tc])
+        chk.rasters[tid] = cache.get(venue, tid, cfg)
+        rasters.append(chk.rasters[tid])
+    g0 = rasters[0].grid
+    b = rasters[0].bounds
+    outside = (px < b[0]) | (px > b[2]) | (py < b[1]) | (py > b[3])
+    rows, cols = g0.shape
+    fx = (px - g0.origin[0]) / g0.cell_size
+    fy = (py - g0.origin[1]) / g0.cell_size
+    inside = (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
+    flat = fy.astype(np.intp) * cols + fx.astype(np.intp)  # truncation = floor where inside
+    flat[~inside] = 0
+    distinct = list({id(ras): ras for ras in rasters}.values())
+    if len(distinct) == 1:
+        free = g0.free.ravel()[flat]
+    else:
+        stack = np.stack([ras.grid.free.ravel() for ras in distinct])
+        which = np.zeros(int(present.max()) + 1, dtype=np.intp)
+        for tc, ras in zip(present, rasters, strict=True):
+            which[tc] = next(i for i, d in enumerate(distinct) if d is ras)
+        free = stack[which[tks], flat]
+    return outside, (free & inside) | outside
+
+
+def _time_or_duplicate(chk: FileCheck, rs, gs, late, prev, t, x, y) -> None:
+    """Classify rows whose time is not after their trial's latest earlier time: a duplicate
+    when an earlier row of the trial has the same time and position, else time not increasing.
+    """
+    firsts: dict[int, dict] = {}
+    for i in late:
+        g = int(gs[i])
+        if g not in firsts:
+            first: dict = {}
+            for r in rs[gs == g]:  # file order
+                first.setdefault((t[r], x[r], y[r]), int(r))
+            firsts[g] = first
+        r = int(rs[i])
+        if firsts[g][(t[r], x[r], y[r])] < r:
+            chk.code[r] = CODE["duplicate"]
+        else:
+            chk.code[r] = CODE["time_not_increasing"]
+            chk.extra[r] = prev[i]
 
 
 def _teleports(chk: FileCheck, rs: np.ndarray, gs: np.ndarray, t: np.ndarray, x: np.ndarray,

@@ -1,0 +1,79 @@
+"""The synthetic cohort: labelled, human-like, reproducible byte for byte (shipped files too)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from snap_behav.cli import main
+from snap_behav.humans.synthetic import SynthConfig, simulate_trial, synth_cohort
+from snap_behav.io.tables import read_trajectories
+from snap_behav.resources import resource_dir
+
+
+def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
+    args = ["synth-humans", "--layout", "deepmind", "--n", "3", "--tasks", "T1,T5"]
+    for name, seed in (("a", 4), ("b", 4), ("c", 5)):
+        assert main([*args, "--seed", str(seed), "--out", str(tmp_path / f"{name}.parquet")]) == 0
+    a, b, c = ((tmp_path / f"{n}.parquet").read_bytes() for n in "abc")
+    assert a == b and a != c
+    assert (tmp_path / "a.trials.parquet").read_bytes() == (tmp_path / "b.trials.parquet"
+                                                            ).read_bytes()
+
+
+def test_cohort_is_labelled_synthetic_human(deepmind):
+    samples, trials = synth_cohort(deepmind, n=2, seed=0, tasks="T2")
+    assert samples["synthetic"].all() and trials["synthetic"].all()
+    assert set(samples["source"]) == {"human"} and set(samples["study"]) == {"synthetic-cohort"}
+    assert set(trials["subject"]) == {"P01", "P02"} and trials["seed"].notna().all()
+    assert trials["reached_goal"].all()
+
+
+def test_walking_speed_and_sampling_look_like_a_vr_log(deepmind):
+    samples, trials = synth_cohort(deepmind, n=6, seed=3, tasks="T1,T2")
+    assert trials["speed_m_s"].between(0.9, 1.7).all()
+    for _, g in samples.groupby(["subject", "task"]):
+        dt = np.diff(g["t"].to_numpy())
+        assert (dt > 0).all() and abs(np.median(dt) - 0.1) < 0.01
+        v = np.hypot(np.diff(g["x"]), np.diff(g["y"])) / dt
+        assert 0.8 < np.median(v[v > 0.3]) < 1.9
+
+
+def test_blocked_door_is_seen_then_detoured(deepmind):
+    task = deepmind.task("T3")
+    grid = deepmind.grid(task)
+    for seed in range(3):
+        tr = simulate_trial(deepmind, task, 1.3, SynthConfig(), np.random.default_rng(seed))
+        assert tr.reached and tr.saw_blocked and tr.replans >= 1
+        assert grid.is_free_xy(tr.xy).all()  # never walks through the closed door
+
+
+def test_opened_door_noticed_with_its_probability(deepmind):
+    task = deepmind.task("T5")
+    never = SynthConfig(p_notice_opened=0.0, p_wrong_turn=0.0)
+    always = SynthConfig(p_notice_opened=1.0, p_wrong_turn=0.0)
+    door = np.asarray(deepmind.layout.door("shortcut_door").centre)
+
+    def through(cfg, seed):
+        tr = simulate_trial(deepmind, task, 1.3, cfg, np.random.default_rng(seed))
+        return tr, bool((np.hypot(*(tr.xy - door).T) < 0.7).any())
+
+    for seed in range(3):
+        tr, used = through(never, seed)
+        assert not used and tr.noticed_opened is False
+        tr, used = through(always, seed)
+        assert tr.noticed_opened and used
+
+
+@pytest.mark.parametrize("layout", ["deepmind", "fep"])
+def test_shipped_cohort_regenerates_from_its_recorded_command(layout, tmp_path):
+    shipped = resource_dir("cohorts") / f"synthetic-{layout}.parquet"
+    _, trials, meta = read_trajectories(shipped)
+    assert meta["synthetic"] is True and meta["n"] == 27 and len(trials) == 27 * 5
+    out = tmp_path / "again.parquet"
+    argv = meta["command"].split()[1:] + ["--out", str(out)]
+    assert main(argv) == 0
+    assert out.read_bytes() == shipped.read_bytes()
+    assert (tmp_path / "again.trials.parquet").read_bytes() == shipped.with_name(
+        f"synthetic-{layout}.trials.parquet").read_bytes()
+    assert shipped.stat().st_size < 700_000
