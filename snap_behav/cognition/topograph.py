@@ -23,6 +23,7 @@ replanned.
 
 from __future__ import annotations
 
+import copy
 import heapq
 import math
 from collections.abc import Sequence
@@ -159,8 +160,16 @@ class TopologicalGraph:
         had = b in self._adj.get(a, {})
         self._adj.get(a, {}).pop(b, None)
         self._adj.get(b, {}).pop(a, None)
-        self._removed.add((min(a, b), max(a, b)))
+        # rebind (not mutate): a shallow copy of the graph keeps its own removals
+        self._removed = self._removed | {(min(a, b), max(a, b))}
         return had
+
+    def copy(self) -> TopologicalGraph:
+        """A copy whose edges can be removed independently (shares grid, ARR and distances)."""
+        g = copy.copy(self)
+        g._adj = {i: dict(nb) for i, nb in self._adj.items()}
+        g._removed = set(self._removed)
+        return g
 
     # --- planning ----------------------------------------------------------------------------
     def _terminal_edges(self, xy: np.ndarray, state: int) -> dict[int, float]:

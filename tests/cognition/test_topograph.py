@@ -83,15 +83,18 @@ def test_plan_walks_graph_edges_from_start_to_goal(deepmind):
     assert math.isfinite(route.length) and route.length > 0
 
 
-def test_removing_an_edge_replans_around_it(deepmind):
+@pytest.mark.parametrize("tau", [16.0, "auto"])
+def test_removing_an_edge_replans_around_it(deepmind, tau):
     venue, grid = deepmind
-    cmap = build_cognitive_map(grid, CognitiveMapConfig(k=16, tau=16.0))
+    cmap = build_cognitive_map(grid, CognitiveMapConfig(k=16, tau=tau))
     routes = [(t, cmap.plan(t.start, t.goal)) for t in venue.tasks]
     task, first = next((t, r) for t, r in routes if r.connected and len(r.nodes) >= 4)
     start, goal = task.start, task.goal
     inner = first.nodes[1:-1]
     a, b = inner[0], inner[1]
+    spare = cmap.graph.copy()
     assert cmap.graph.remove_edge(a, b)
+    assert b in spare.neighbours(a)  # a copy keeps its own edges
     assert not cmap.graph.remove_edge(a, b)
     again = cmap.plan(start, goal)
     pairs = set(zip(again.nodes[1:-1], again.nodes[2:-1], strict=False))
