@@ -133,3 +133,28 @@ def test_arr_value_is_the_eq8_potential(deepmind):
     assert phi[0] == pytest.approx(1.0)
     assert phi[1] == pytest.approx(math.exp(-0.1 * 3.0))
     assert cmap.arr_distance(goal, (goal[0] - 3.0, goal[1])) == pytest.approx(3.0)
+
+
+def test_map_from_a_replay_buffer_uses_only_experience():
+    venue = load_venue("fourroom")
+    grid = venue.grid()
+    rng = np.random.default_rng(0)
+    # a random walk confined to the top-left room's cells
+    room = [s for s in range(grid.n_free) if grid.xy_of_state(s)[0] < 6 and
+            grid.xy_of_state(s)[1] > 7]
+    cells = set(room)
+    walk = [room[0]]
+    adj = {s: [t for t in room if t != s and np.abs(grid.free_cells[t] - grid.free_cells[s]).max()
+               == 1] for s in room}
+    for _ in range(400):
+        walk.append(adj[walk[-1]][rng.integers(len(adj[walk[-1]]))])
+    arr = ARR(grid.n_free)
+    arr.update(walk, grid.xy_of_state(np.array(walk)))
+    pairs = np.c_[walk[:-1], walk[1:]]
+    cmap = build_cognitive_map(grid, CognitiveMapConfig(k=4, tau="auto"), transitions=pairs,
+                               arr=arr)
+    assert set(cmap.subgoals.states.tolist()) <= cells
+    assert (cmap.subgoals.labels[[s for s in range(grid.n_free) if s not in cells]] == -1).all()
+    inside = grid.xy_of_state(room[-1])
+    assert cmap.plan(grid.xy_of_state(room[0]), inside).connected
+    assert not cmap.plan(grid.xy_of_state(room[0]), venue.layout.point("goal")).connected
