@@ -334,7 +334,7 @@ def _empty_trials(can, chk, path) -> list[dict]:
     trial = can.frame["trial"].to_numpy()
     gid = chk.gid_all[rows]
     kept = np.bincount(gid, weights=chk.kept[rows], minlength=int(gid.max()) + 1)
-    empty = np.flatnonzero(kept == 0)
+    empty = lost[kept[lost] == 0]
     if len(empty) == 0:
         return []
     first = np.full(len(kept), -1, dtype=np.int64)

@@ -95,3 +95,19 @@ def test_wrong_target_is_our_error(tmp_path):
     df.to_parquet(bad)
     with pytest.raises(InputError, match=r"MAG003.parquet: row \d+: field 'target': target"):
         import_magellan([bad], shortest=False)
+
+
+def test_cli_import_magellan(tmp_path):
+    from snap_behav.cli import main
+    from snap_behav.io.tables import read_trajectories
+
+    src = [p for p in shipped_participants() if p.stem == "MAG099"][0]
+    out = tmp_path / "mag.parquet"
+    assert main(["import", str(src), "--format", "magellan", "--out", str(out)]) == 0
+    samples, trials, meta = read_trajectories(out)
+    assert len(trials) == 120 and set(samples["subject"]) == {"MAG099"}
+    assert sorted(set(samples["layout"])) == [f"magellan-{c}" for c in "ABCDEFGH"]
+    assert meta["report"]["totals"]["rows_quarantined"] == 28  # its NaN samples
+    text = (tmp_path / "mag.report.txt").read_text()
+    assert "read 16548 = kept 4412 + quarantined 28 (non_finite 28) + not seek (forage) 12108" \
+        in text

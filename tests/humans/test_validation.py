@@ -80,7 +80,8 @@ def test_unknown_task(clean_log, deepmind, tmp_path):
                    "'deepmind'; expected one of ['T1', 'T2', 'T3', 'T4', 'T5']")
     res = _quarantine(df, tmp_path, deepmind)
     assert res.report["files"][0]["reasons"] == {"unknown_task": int((df["task"] == "T9").sum())}
-    assert {e["task"] for e in res.report["empty_trials"]} == {"T9"}
+    assert [(e["subject"], e["task"]) for e in res.report["empty_trials"]] == [
+        ("P1", "T9"), ("P2", "T9")]
 
 
 def test_duplicate_sample(clean_log, deepmind, tmp_path):
