@@ -34,12 +34,12 @@ class SnapNavEnv(gym.Env):
     ``atan2(a[1], a[0])`` (counter-clockwise from east) and its length is ignored.
 
     ## Observation Space
-    ``Box(float32, (36 + 2 + 72,))``, exactly three parts and nothing else (3.3):
+    ``Box(float32, (36 + 2 + 84,))``, exactly three parts and nothing else (3.3):
 
     - ``[0:36]`` grid-cell direction code ``(GC(agent) - GC(target)) / 8`` (Eq. 6-7; 4 modules of
       9 phases);
     - ``[36:38]`` the location ``xy / 25 m - 1``;
-    - ``[38:110]`` BVC activity (6 preferred distances x 12 directions).
+    - ``[38:122]`` BVC activity (7 preferred distances x 12 directions).
 
     No goal vector, no decoded angle, no distance.
 

@@ -64,3 +64,52 @@ def success_table(df: pd.DataFrame, bands=(0, 3, 6, 9, 12, 20)) -> pd.DataFrame:
     """Success rate by distance band x line of sight."""
     band = pd.cut(df["distance"], list(bands))
     return df.groupby([band, "los"], observed=True)["reached"].agg(["mean", "size"]).reset_index()
+
+
+def baseline_trajectories(venue, tasks, n: int = 100, seed: int = 0, policy: str = "straight",
+                          env=None) -> pd.DataFrame:
+    """Trajectories of a baseline walker on whole tasks (same motion model as the agent).
+
+    ``straight`` heads at the goal every step (the true goal vector, no planner); ``random`` draws
+    a uniform heading every step. ``source`` is ``baseline-<policy>``.
+    """
+    import zlib
+
+    from snap_behav.agent.navigator import max_steps_for
+    from snap_behav.agent.world import EnvConfig
+
+    env = env or EnvConfig()
+    frames = []
+    for task in tasks:
+        world = NavWorld(task.test_layout(venue.layout), env)
+        goal = np.asarray(task.goal, float)
+        steps = max_steps_for(task.time_limit, env.dt)
+        rngs = [np.random.default_rng([seed, i, zlib.crc32(task.id.encode())]) for i in range(n)]
+        xy = np.tile(np.asarray(task.start, float), (n, 1))
+        traj = [xy.copy()]
+        done = np.zeros(n, dtype=bool)
+        for _ in range(steps):
+            if done.all():
+                break
+            idx = np.flatnonzero(~done)
+            if policy == "straight":
+                d = goal - xy[idx]
+                h = np.arctan2(d[:, 1], d[:, 0])
+            elif policy == "random":
+                h = np.array([rngs[i].uniform(-np.pi, np.pi) for i in idx])
+            else:
+                raise ValueError(f"policy: expected 'straight' or 'random', got {policy!r}")
+            xy[idx], _ = world.move(xy[idx], h)
+            done[idx] = np.hypot(*(xy[idx] - goal).T) <= task.goal_radius
+            traj.append(xy.copy())
+        arr = np.stack(traj)
+        for i in range(n):
+            # an agent's samples end at its first arrival
+            hit = np.flatnonzero(np.hypot(*(arr[:, i] - goal).T) <= task.goal_radius)
+            m = int(hit[0]) if len(hit) else len(arr) - 1
+            frames.append(pd.DataFrame({
+                "study": "baselines", "layout": venue.name, "task": task.id,
+                "source": f"baseline-{policy}", "subject": f"{policy}{i:03d}", "trial": 0,
+                "t": np.arange(m + 1) * env.dt, "x": arr[: m + 1, i, 0],
+                "y": arr[: m + 1, i, 1], "synthetic": False}))
+    return pd.concat(frames, ignore_index=True)

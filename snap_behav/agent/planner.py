@@ -10,11 +10,11 @@ each step; the heading always comes from the PPO policy.
 - **Topological navigation**: otherwise the target is the first node of a Dijkstra route through
   the subgoal graph (:class:`~snap_behav.cognition.topograph.TopologicalGraph`'s nodes, edges and
   edge rule). Reaching a subgoal triggers a replan from it.
-- **Reward-prediction error**: on a leg towards a target the ARR predicts one step of progress
-  (``step_length`` metres of ARR distance) per step. When the BVCs report a boundary in the target's
-  heading and the step made less than half the predicted progress, the shortfall is added to the
-  leg's RPE; past ``rpe_threshold`` metres (or after ``leg_step_factor`` x the predicted steps),
-  the edge towards the current target is removed and the route replanned.
+- **Reward-prediction error**: on a leg towards a target the ARR predicts progress (its distance
+  to the target shrinking by ``rpe_efficiency * step_length`` per step); the RPE is the predicted
+  minus the actual cumulative progress. Past ``rpe_threshold`` metres while the BVCs report a
+  boundary in the target's heading (or after ``leg_step_factor`` x the predicted steps), the edge
+  towards the current target is removed and the route replanned from where the agent stands.
 - **Fallback** (3.3): with no path, subgoals in descending ARR-sum order, then the goal.
 
 Edges between the temporary start / goal nodes and subgoals are removed per trial in the same way
@@ -57,8 +57,18 @@ class PlannerConfig:
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
         between walking at a wall and backing off along the graph.
+    rpe_signal
+        An edge is removed for its RPE only while the BVC boundary signal towards the target
+        exceeds this (the RPE is "sent via BVCs", 3.5).
+    rpe_efficiency
+        The ARR predicts ``rpe_efficiency * step_length`` metres of progress per step (0.5: a
+        controller rounding corners makes ~0.35-0.5 m, a blocked one ~0).
     rpe_threshold
-        Cumulative RPE (m of missing ARR progress) that removes an edge.
+        Cumulative RPE, predicted minus actual ARR progress on the leg (m), that removes an
+        edge.
+    blocked_cone
+        After a removal, hops from the agent's position whose heading lies within this angle
+        (rad) of the blocked heading are not planned (the BVCs sensed the boundary there).
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -76,9 +86,12 @@ class PlannerConfig:
     switch_on: float = 0.6
     switch_off: float = 0.45
     retry_margin: float = 1.0
-    rpe_threshold: float = 3.0
+    rpe_signal: float = 0.5
+    rpe_efficiency: float = 0.5
+    rpe_threshold: float = 2.0
+    blocked_cone: float = math.radians(35)
     leg_step_factor: float = 3.0
-    leg_step_slack: int = 20
+    leg_step_slack: int = 10
     subgoal_radius: float = 0.75
     max_detour: float | None = 1.5
 
@@ -125,6 +138,7 @@ class AdaptivePlanner:
         self.arr = cmap.arr
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
+        self._all = np.arange(self.grid.n_free)
         self.L = float(step_length)
         self.goal = np.asarray(goal_xy, dtype=float)
         self.goal_state = int(self.grid.state_of_xy(self.goal[None])[0])
@@ -143,6 +157,8 @@ class AdaptivePlanner:
         self.leg_steps = 0
         self.leg_budget = math.inf
         self.vector_fail_distance = math.inf
+        self.blocked_headings: list[float] = []
+        self._heading_to_target = 0.0
         # trial statistics
         self.mode_switches = 0
         self.replans = 0
@@ -162,7 +178,7 @@ class AdaptivePlanner:
         return s
 
     def _arr_row(self, state: int) -> np.ndarray:
-        return np.asarray(self.arr.distance([state])).ravel()
+        return np.asarray(self.arr.distance([state], self._all)).ravel()
 
     # --- planning ----------------------------------------------------------------------------
     def _plan(self, xy: np.ndarray, step: int, replan: bool) -> None:
@@ -179,10 +195,12 @@ class AdaptivePlanner:
             md = self.config.max_detour
             adj[S] = {i: float(d[i]) for i in range(k)
                       if i not in self.leg_bans and g.edge_rule(xy, g.xy[i], d[i])
-                      and _straight_enough(xy, g.xy[i], d[i], md)}
+                      and _straight_enough(xy, g.xy[i], d[i], md)
+                      and not self._towards_blocked(xy, g.xy[i])}
             dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
-                    and _straight_enough(xy, self.goal, dg, md)):
+                    and _straight_enough(xy, self.goal, dg, md)
+                    and not self._towards_blocked(xy, self.goal)):
                 adj[S][_GOAL] = dg
         if self._goal_edges is None:
             dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel()
@@ -240,10 +258,19 @@ class AdaptivePlanner:
         self._target_row = self._arr_row(ts)
         d0 = float(self._target_row[self._state(xy)])
         self._prev_d = d0
+        self._leg_d0 = d0 if math.isfinite(d0) else 0.0
         self.rpe = 0.0
         self.leg_steps = 0
         self.leg_budget = (self.config.leg_step_factor * d0 / self.L
                            + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
+
+    def _towards_blocked(self, xy: np.ndarray, to_xy: np.ndarray) -> bool:
+        if not self.blocked_headings:
+            return False
+        d = np.asarray(to_xy) - xy
+        h = math.atan2(d[1], d[0])
+        diff = (np.asarray(self.blocked_headings) - h + math.pi) % (2 * math.pi) - math.pi
+        return bool(np.any(np.abs(diff) < self.config.blocked_cone))
 
     def _remove_current_edge(self, step: int) -> None:
         node = self.target_node
@@ -251,8 +278,13 @@ class AdaptivePlanner:
             self.graph.remove_edge(self.origin, node)
         elif self.origin >= 0 and node == _GOAL:
             self.goal_bans.add(self.origin)
-        else:
-            self.leg_bans.add(node)
+        # replan from where the agent stands, without the blocked hop; the BVCs located the
+        # boundary: hops from here in (about) the same heading are blocked too
+        self.leg_bans = ({node} | self.leg_bans) if self.origin < 0 else {node}
+        if self.origin >= 0:
+            self.blocked_headings = []
+        self.blocked_headings.append(self._heading_to_target)
+        self.origin = -1
         if self.fallback and node >= 0:
             self.visited.add(node)  # give up on this fallback subgoal
         self.edges_removed += 1
@@ -260,8 +292,8 @@ class AdaptivePlanner:
             self.first_removal_step = step
 
     # --- the step ----------------------------------------------------------------------------
-    def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int
-             ) -> np.ndarray:
+    def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int,
+             target_clear: bool = True) -> np.ndarray:
         """Choose this step's target for the controller.
 
         Parameters
@@ -274,6 +306,9 @@ class AdaptivePlanner:
             BVC boundary signal in the heading of the previous step's target.
         step
             Step index in the trial.
+        target_clear
+            The BVC ray towards the previous target reaches it (no wall in between): a subgoal
+            counts as reached only then (not through a closed door).
 
         Returns
         -------
@@ -309,29 +344,34 @@ class AdaptivePlanner:
             self._plan(xy, step, replan=False)
         else:
             # 2. reached the current subgoal: replan from it (3.5)
-            if self.target_node >= 0 and np.hypot(*(xy - self.target)) <= c.subgoal_radius:
+            if (self.target_node >= 0 and target_clear
+                    and np.hypot(*(xy - self.target)) <= c.subgoal_radius):
                 self.origin = self.target_node
                 self.visited.add(self.target_node)
                 self.leg_bans = set()
+                self.blocked_headings = []
                 self._plan(xy, step, replan=True)
             else:
                 # 3. reward-prediction error on the current leg
                 d = float(self._target_row[self._state(xy)])
-                progress = self._prev_d - d
-                self._prev_d = d
                 self.leg_steps += 1
-                if target_signal > c.switch_on and progress < self.L / 2:
-                    self.rpe += self.L - progress
-                if self.rpe > c.rpe_threshold or self.leg_steps > self.leg_budget:
+                dt = self.target - xy
+                self._heading_to_target = math.atan2(dt[1], dt[0])
+                # predicted minus actual progress along the leg (ARR distance, m)
+                self.rpe = c.rpe_efficiency * self.L * self.leg_steps - (self._leg_d0 - d)
+                blocked = self.rpe > c.rpe_threshold and target_signal > c.rpe_signal
+                if blocked or self.leg_steps > self.leg_budget:
                     self._remove_current_edge(step)
                     self._plan(xy, step, replan=True)
         # a route whose first node is where we stand: that subgoal is reached
         guard = 0
-        while (self.target_node >= 0 and np.hypot(*(xy - self.target)) <= c.subgoal_radius
+        # (within half a cell of a subgoal's cell centre nothing can stand in between)
+        while (self.target_node >= 0 and np.hypot(*(xy - self.target)) <= 0.5
                and guard < 4):
             self.origin = self.target_node
             self.visited.add(self.target_node)
             self.leg_bans = set()
+            self.blocked_headings = []
             self._plan(xy, step, replan=True)
             guard += 1
         self.topological_steps += 1

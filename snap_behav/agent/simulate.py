@@ -78,7 +78,7 @@ class SimConfig:
 def subgoal_count(n_free: int) -> int:
     """Subgoals for a grid: one per ~40 free cells, at least 16 (DeepMind: 599 cells -> 16, the
     paper's k; FEP stand-in: 1964 -> 49)."""
-    return max(16, int(round(n_free / 40)))
+    return max(32, int(round(n_free / 40)))
 
 
 _MAPS: dict[tuple, CognitiveMap] = {}

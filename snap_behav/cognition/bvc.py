@@ -14,7 +14,7 @@ are ~1 at the preferred boundary. Rays longer than ``max_range`` count as no bou
 
 Barry et al. give sigma_0 = 122 mm, beta = 1830 mm, sigma_ang = 0.2 rad for a rat's 1-2 m box; the
 paper gives none for a building. Ours (docs/architecture.md): sigma_0 = 0.2 m, beta = 1.5 m,
-sigma_ang = 0.2 rad, distances 0.5-6 m, 12 directions (72 cells).
+sigma_ang = 0.2 rad, distances 0.25-6 m, 12 directions (84 cells).
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
 class BVCConfig:
     """BVC population parameters (Barry et al. 2006, scaled from a rat box to a building)."""
 
-    distances: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.5, 6.0)  # preferred distances (m)
+    distances: tuple[float, ...] = (0.25, 0.5, 1.0, 2.0, 3.0, 4.5, 6.0)  # preferred distances (m)
     n_directions: int = 12  # preferred allocentric directions, evenly spaced from east
     sigma_0: float = 0.2  # radial width at zero distance (m); Barry: 0.122 m
     beta: float = 1.5  # distance at which the radial width doubles (m); Barry: 1.83 m
@@ -117,7 +117,7 @@ class BoundaryVectorCells:
     >>> bvc = BoundaryVectorCells()
     >>> grid = load_venue("fourroom").grid()
     >>> bvc.rates(grid, [[2.5, 2.5]]).shape
-    (1, 72)
+    (1, 84)
     """
 
     def __init__(self, config: BVCConfig | None = None) -> None:
@@ -266,6 +266,12 @@ class BVCField:
     def rates(self, xy: np.ndarray) -> np.ndarray:
         """``(n, n_cells)`` activity at the nearest lattice point of each query."""
         return self.table[self._index(xy)]
+
+    def ray_toward(self, xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """Distance (m) to the wall along the cast ray nearest each heading (capped)."""
+        n_rays = self.rays.shape[1]
+        k = np.rint((np.asarray(heading, float) % (2 * math.pi)) / (2 * math.pi / n_rays))
+        return self.rays[self._index(xy), k.astype(int) % n_rays]
 
     def nearest_boundary(self, xy: np.ndarray) -> np.ndarray:
         """Distance (m) to the nearest wall seen by any ray (capped at ``max_range``)."""

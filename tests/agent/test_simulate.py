@@ -32,7 +32,8 @@ def test_tables_follow_the_schema_and_policy_share_is_one(dm_runs, tmp_path):
     # every trial starts at its task's start, time steps of 0.5 s
     first = s2.groupby(["task", "subject"]).head(1)
     assert np.allclose(first["t"], 0.0)
-    assert np.allclose(np.diff(s2[s2.subject == "agent000"][s2.task == "T3"]["t"]), 0.5)
+    one = s2[(s2.subject == "agent000") & (s2.task == "T3")]
+    assert np.allclose(np.diff(one["t"]), 0.5)
 
 
 def test_same_seed_identical_bytes(deepmind, controller, tmp_path):

@@ -44,7 +44,7 @@ def test_bvc_fires_most_with_a_wall_at_its_preferred_distance_and_direction(cell
 def test_rates_near_one_at_the_preferred_wall_and_zero_in_the_open():
     bvc = BoundaryVectorCells()
     grid = _box(60, 60)
-    cell = 3 * bvc.config.n_directions  # 3 m, east
+    cell = bvc.config.distances.index(3.0) * bvc.config.n_directions  # 3 m, east
     r = bvc.rates(grid, np.array([[59.0 - 3.0, 30.0], [30.0, 30.0]]))[:, cell]
     assert r[0] == pytest.approx(1.0, abs=0.1)
     assert r[1] < 1e-3

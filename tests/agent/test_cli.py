@@ -1,0 +1,57 @@
+"""`snap-behav simulate` and `snap-behav train` end to end (tiny runs)."""
+
+import numpy as np
+import pandas as pd
+
+from snap_behav.cli import main
+from snap_behav.io.tables import read_trajectories, write_trajectories
+
+
+def test_simulate_writes_both_tables(tmp_path):
+    out = tmp_path / "agents.parquet"
+    assert main(["simulate", "--layout", "deepmind", "--tasks", "T2", "--n", "3", "--seed", "1",
+                 "--out", str(out), "--quiet"]) == 0
+    s, t, meta = read_trajectories(out)
+    assert set(s["task"]) == {"T2"} and len(t) == 3 and meta["seed"] == 1
+
+
+def test_simulate_like_uses_the_tables_starts(tmp_path):
+    human = pd.DataFrame({
+        "study": "s", "layout": "deepmind", "task": ["T1"] * 2 + ["T2"] * 2, "source": "human",
+        "subject": ["p1", "p1", "p2", "p2"], "trial": 0, "t": [0.0, 1.0, 0.0, 1.0],
+        "x": [8.5, 8.6, 3.5, 3.6], "y": [20.5, 20.4, 2.5, 2.6], "synthetic": True})
+    hp = write_trajectories(human, tmp_path / "h.parquet")
+    out = tmp_path / "a.parquet"
+    assert main(["simulate", "--layout", "deepmind", "--like", str(hp), "--n", "2",
+                 "--out", str(out), "--quiet"]) == 0
+    s, t, _ = read_trajectories(out)
+    assert sorted(set(s["task"])) == ["T1", "T2"]
+    first = s.sort_values("t").groupby("task").head(1).set_index("task")
+    assert np.allclose(first.loc["T2", ["x", "y"]].to_numpy(float), [3.5, 2.5])
+    assert set(t["like_subject"]) == {"p1", "p2"}
+
+
+def test_simulate_bad_input_is_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "h.parquet"
+    human = pd.DataFrame({"study": "s", "layout": "deepmind", "task": "T9", "source": "human",
+                          "subject": "p1", "trial": 0, "t": [0.0], "x": [8.5], "y": [20.5],
+                          "synthetic": True})
+    write_trajectories(human, bad)
+    assert main(["simulate", "--layout", "deepmind", "--like", str(bad), "--out",
+                 str(tmp_path / "a.parquet"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "T9" in err and "task" in err
+    assert main(["simulate", "--layout", "deepmind", "--out", str(tmp_path / "a.csv")]) == 1
+
+
+def test_train_tiny_run_resumes_and_exports(tmp_path):
+    out = tmp_path / "run"
+    args = ["train", "--layout", "fourroom", "--timesteps", "512", "--bc-samples", "200",
+            "--n-per-world", "4", "--seed", "0", "--out", str(out), "--quiet"]
+    assert main(args) == 0
+    assert (out / "controller.safetensors").exists() and (out / "checkpoint.pt").exists()
+    assert main([*args[:4], "1024", *args[5:], "--resume"]) == 0
+    from snap_behav.agent.controller import Controller
+
+    c = Controller.load(out / "controller.safetensors")
+    assert c.meta["timesteps"] >= 1024
