@@ -375,7 +375,6 @@ def _run(
             manifest.write(tmp / "manifest.json")
             bar.done()
             files = tuple(sorted(p.relative_to(tmp) for p in tmp.rglob("*") if p.is_file()))
-            _publish_modes(tmp)
     finally:
         bar.close()
     return ComparisonResult(out, tuple(out / f for f in files), manifest.to_dict(),
@@ -388,17 +387,6 @@ def _with_extra(tables: list | None, extra: list) -> list | None:
     from snap_behav.report.content import describe_table
 
     return [*(tables or []), *(describe_table(t.name, t.data, t.caption) for t in extra)]
-
-
-def _publish_modes(folder: Path) -> None:
-    """Give the output the permissions of a normally created folder (temporary files and
-    folders are created private, 0600 / 0700), honouring the user's umask."""
-    import os
-
-    umask = os.umask(0)
-    os.umask(umask)
-    for p in [folder, *folder.rglob("*")]:
-        p.chmod((0o777 if p.is_dir() else 0o666) & ~umask)
 
 
 def _summary(humans: pd.DataFrame, agents: Sequence[pd.DataFrame],
