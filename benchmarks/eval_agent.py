@@ -49,6 +49,32 @@ def task_summary(samples: pd.DataFrame, venue) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def neuron_figures(folder: str) -> None:
+    """Figure 3 (grid modules), BVC firing maps on deepmind, and the linear-readout error of the
+    grid code vs. distance (per module and nested), printed and drawn."""
+    from pathlib import Path
+
+    from snap_behav.cognition.gridcells import GridCells, direction_readout_error
+    from snap_behav.plots.base import save_figure
+    from snap_behav.plots.neurons import plot_bvc_maps, plot_direction_readout, plot_grid_modules
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    gc = GridCells()
+    save_figure(plot_grid_modules(gc), out / "fig3_grid_modules.png")
+    v = load_venue("deepmind")
+    save_figure(plot_bvc_maps(v.layout, v.grid()), out / "bvc_maps_deepmind.png")
+    d = np.array([1, 2, 4, 6, 8, 12, 16, 24], dtype=float)
+    errs = {"nested (4 modules)": direction_readout_error(gc, (0, 0, 30, 30), d)}
+    for m, s in enumerate(gc.config.scales):
+        errs[f"{s:g} m module"] = direction_readout_error(gc, (0, 0, 30, 30), d, modules=(m,))
+    print("linear readout of the direction from GC(agent) - GC(target): mean angular error (deg)")
+    print("distance (m): " + "  ".join(f"{x:5.0f}" for x in d))
+    for k, e in errs.items():
+        print(f"{k:20s} " + "  ".join(f"{x:5.1f}" for x in np.degrees(e)))
+    save_figure(plot_direction_readout(d, errs).figure, out / "gridcode_readout.png")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100)
@@ -56,7 +82,12 @@ def main() -> None:
     ap.add_argument("--local", type=int, default=400, help="local-target episodes per layout")
     ap.add_argument("--layouts", default="deepmind,fep")
     ap.add_argument("--quick", action="store_true", help="n=20, 100 local episodes")
+    ap.add_argument("--figures", default=None,
+                    help="folder: write Figure 3, BVC maps, the grid-code readout curve and stop")
     args = ap.parse_args()
+    if args.figures:
+        neuron_figures(args.figures)
+        return
     if args.quick:
         args.n, args.local = 20, 100
     ctrl = default_controller()
