@@ -12,6 +12,7 @@ from pathlib import Path
 
 from snap_behav.errors import UnsafePathError
 
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

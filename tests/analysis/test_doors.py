@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from tests.analysis.conftest import trial_frame, walk
 
 from snap_behav.analysis.metrics import trial_metrics
+from tests.analysis.conftest import trial_frame, walk
 
 
 def _run(deepmind, task, paths):

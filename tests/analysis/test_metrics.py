@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from tests.analysis.conftest import trial_frame, walk
 
 from snap_behav.analysis.metrics import METRIC_COLUMNS, MetricsConfig, trial_metrics
 from snap_behav.errors import SchemaError, UsageError
 from snap_behav.io.tables import KEY
+from tests.analysis.conftest import trial_frame, walk
 
 
 def test_straight_walk_on_empty_layout_overlaps_astar_fully(room):
