@@ -57,6 +57,10 @@ class PlannerConfig:
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
         between walking at a wall and backing off along the graph.
+    vector_lookahead
+        In vector navigation the controller is conditioned on the point this far (m) along the
+        straight line to the goal (the goal itself when nearer): the grid code is trained on
+        targets within tau and aliases beyond the small modules' scales (3.2).
     rpe_signal
         An edge is removed for its RPE only while the BVC boundary signal towards the target
         exceeds this (the RPE is "sent via BVCs", 3.5).
@@ -86,6 +90,7 @@ class PlannerConfig:
     switch_on: float = 0.6
     switch_off: float = 0.45
     retry_margin: float = 1.0
+    vector_lookahead: float = 8.0
     rpe_signal: float = 0.5
     rpe_efficiency: float = 0.5
     rpe_threshold: float = 2.0
@@ -332,8 +337,11 @@ class AdaptivePlanner:
                     self.mode_switches += 1
                 self.mode = VECTOR
                 self.target_node = _GOAL
-                self.target = self.goal.copy()
             self.vector_steps += 1
+            if r_goal > c.vector_lookahead:
+                self.target = xy + (self.goal - xy) * (c.vector_lookahead / r_goal)
+            else:
+                self.target = self.goal.copy()
             return self.target
         if self.mode != TOPOLOGICAL:
             if self.mode is not None:
