@@ -55,9 +55,11 @@ def reproduce_tables() -> nbformat.NotebookNode:
         new_code_cell(SETUP.format(name="reproduce")),
         new_code_cell(
             "from snap_behav.report.pipeline import reproduce\n\n"
-            "N_AGENTS = 3 if SMALL else 100          # paper section 5: 100 agents per task\n"
+            "N_AGENTS = 2 if SMALL else 100          # paper section 5: 100 agents per task\n"
             "TASKS = \"T1,T5\" if SMALL else None      # all five tasks at full settings\n"
-            "result = reproduce(OUT, n_agents=N_AGENTS, tasks=TASKS, seed=0, quiet=True)\n"
+            "FAST = {\"n_boot\": 200, \"formats\": (\"png\",)} if SMALL else None\n"
+            "result = reproduce(OUT, n_agents=N_AGENTS, tasks=TASKS, seed=0, quiet=True,\n"
+            "                   analysis_overrides=FAST)\n"
             "print(f\"{len(result.files)} files in {result.out}, {result.seconds:.1f} s\")"),
         new_markdown_cell("## Tables\nEvery table the analysis wrote, with the paper's values "
                           "in their own columns."),
@@ -199,7 +201,8 @@ def bring_your_own() -> nbformat.NotebookNode:
         new_code_cell(
             "from snap_behav.report.pipeline import compare\n\n"
             "result = compare(\"deepmind\", [OUT / \"humans.parquet\"], OUT / \"results\",\n"
-            "                 n_agents=3 if SMALL else 100, tasks=TASKS, seed=0, quiet=True)\n"
+            "                 n_agents=3 if SMALL else 100, tasks=TASKS, seed=0, quiet=True,\n"
+            "                 analysis_overrides={\"n_boot\": 200} if SMALL else None)\n"
             "print(f\"{len(result.files)} files, {result.seconds:.1f} s\")\n"
             "display(pd.read_csv(result.out / \"tables\" / \"table2_path_length.csv\"))"),
         new_code_cell(
@@ -218,21 +221,25 @@ def magellan() -> nbformat.NotebookNode:
             "with snap-behav (MIT licence, `data/magellan/`). Each town is a layout, each "
             "delivery a task and each seek trip a trial; the SNAP agent starts where each trip "
             "started. These humans are **real**, not synthetic. The metres-per-block scale is "
-            "not given: metres use a stated 100 m per block; the ratios are scale-free."),
+            "not given: the comparison states 10 m per block (so the agent's 1 m state grid "
+            "stays the size of the paper's layouts); the ratios are scale-free."),
         new_code_cell(SETUP.format(name="magellan")),
         new_code_cell(
-            "from snap_behav.humans.magellan import load_magellan\n\n"
-            "venues, samples = load_magellan()\n"
+            "from snap_behav.humans.magellan import load_magellan\n"
+            "from snap_behav.report.pipeline import MAGELLAN_BLOCK_M\n\n"
+            "venues, samples = load_magellan(block_m=MAGELLAN_BLOCK_M)\n"
             "trips = samples.groupby([\"subject\", \"layout\", \"task\"]).ngroups\n"
             "print(f\"{samples.subject.nunique()} participants, {trips} seek trips, \"\n"
             "      f\"{len(venues)} towns; synthetic: {bool(samples.synthetic.any())}\")\n"
             "samples.groupby(\"subject\").agg(samples=(\"t\", \"size\"), "
             "towns=(\"layout\", \"nunique\"))"),
         new_markdown_cell("## Humans vs SNAP agents vs the shortest street path\nSmall "
-                          "settings: one town, two deliveries, one agent per trip."),
+                          "settings: one town, two deliveries, one agent per trip (the full "
+                          "run: 8 towns, 15 deliveries, 5 agents per trip)."),
         new_code_cell(
             "from snap_behav.report.pipeline import reproduce_magellan\n\n"
-            "kw = dict(towns=\"A\", tasks=\"D01,D02\", n_agents=1) if SMALL else {}\n"
+            "kw = dict(towns=\"A\", tasks=\"D02,D03\", n_agents=1,\n"
+            "          analysis_overrides={\"n_boot\": 200}) if SMALL else {}\n"
             "result = reproduce_magellan(OUT / \"report\", seed=0, quiet=True, **kw)\n"
             "print(f\"{len(result.files)} files, {result.seconds:.1f} s\")\n"
             "display(pd.read_csv(result.out / \"tables\" / \"magellan_street_paths.csv\"))"),

@@ -556,6 +556,11 @@ def _display_path_cohort(path: str | None) -> str | None:
 #: Agents per human seek trip in ``reproduce --study magellan`` when not given (each agent starts
 #: where that trip started; 4 participants x 120 trips make 480 starts).
 MAGELLAN_N_AGENTS = 5
+#: Metres per MAGELLAN block in the agent comparison (a stated scale; the data give none). The
+#: SNAP agent's states are 1 m cells (paper 3.1): at the humans package's 100 m per block a town
+#: has ~470,000 free cells, far beyond an SR; at 10 m it has ~4,700, the size of the paper's
+#: layouts. Path / shortest ratios do not depend on the scale.
+MAGELLAN_BLOCK_M = 10.0
 #: Agents started at a human trip's start belong to that trip when their first sample lies
 #: within this distance (m) of the trip's first sample.
 START_MATCH_M = 0.5
@@ -639,7 +644,7 @@ def reproduce_magellan(
     n_agents: int | None = None,
     seed: int = 0,
     tasks: str | None = None,
-    block_m: float = 100.0,
+    block_m: float = MAGELLAN_BLOCK_M,
     participants: Sequence[str | Path] | None = None,
     towns: str | Sequence[str] | None = None,
     quiet: bool = False,
@@ -722,7 +727,8 @@ def reproduce_magellan(
                f"{samples.groupby(['layout', 'task', 'subject']).ngroups} seek trips in "
                f"{len(layouts)} towns; agents start where each trip started."]
     caveats = [f"MAGELLAN gives no metres-per-block scale: metres use a stated {block_m:g} m "
-               "per block; compare the scale-free ratios.",
+               "per block (small enough for the SNAP agent's 1 m state grid to stay the size of "
+               "the paper's layouts); compare the scale-free ratios.",
                "MAGELLAN drivers drove a taxi on streets; the SNAP agent walks the same street "
                "network at 1.0 m/s, so times are not comparable, lengths are."]
     overrides = {"formats": ("png",), **(analysis_overrides or {})}
