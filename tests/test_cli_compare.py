@@ -216,3 +216,23 @@ def test_raw_logs_imported_through_a_mapping(fixture, tmp_path):
     assert any(i["role"] == "humans (raw log)" for i in man["inputs"])
     assert man["flags"]["human_synthetic"] is False      # real logs are never synthetic
     assert "SYNTHETIC" not in (out / "report.html").read_text().split("<h2>1.")[0]
+
+
+def test_simulated_agents_same_seed_same_bytes(fixture, tmp_path):
+    root, plan, humans, _ = fixture
+    outs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        assert main(["compare", "--layout", str(plan), "--humans", str(humans), "--n-agents",
+                     "2", "--tasks", "T1", "--seed", "5", "--quiet", "--out", str(out)]) == 0
+        outs.append(out)
+    table = "trajectories/agents-tworoom.parquet"
+    a, trials, _ = read_trajectories(outs[0] / table)
+    assert set(a["source"]) == {"agent"} and a["subject"].nunique() == 2
+    assert trials is not None and len(trials) == 2
+    for rel in (table, "trajectories/agents-tworoom.trials.parquet", "trials.parquet",
+                "tables/table2_path_length.csv", "manifest.json"):
+        assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
+    man = json.loads((outs[0] / "manifest.json").read_text())
+    assert man["seeds"]["agents:tworoom"] == 5
+    assert "tau" in man["parameters"]["agent"]          # the agent's SimConfig, recorded
