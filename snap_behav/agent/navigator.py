@@ -102,11 +102,12 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
         dist_t = np.hypot(*dt_.T)
         sig_t = bvc.boundary_signal(rates, h_t, np.minimum(within, dist_t - 0.5))
-        clear_t = world.bvc_field.ray_toward(p, h_t) >= dist_t - 0.25
+        ray_t = world.bvc_field.ray_toward(p, h_t)
+        clear_t = ray_t >= dist_t - 0.25
         targets = np.empty((len(idx), 2))
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
-                                          bool(clear_t[k]))
+                                          bool(clear_t[k]), float(ray_t[k]))
             mode[t, i] = 0 if planners[i].mode == "vector" else 1
         prev_target[idx] = targets
         obs = world.observe(p, targets)

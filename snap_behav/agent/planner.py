@@ -73,6 +73,10 @@ class PlannerConfig:
     blocked_cone
         After a removal, hops from the agent's position whose heading lies within this angle
         (rad) of the blocked heading are not planned (the BVCs sensed the boundary there).
+    boundary_radius
+        On a removal, the boundary the BVC ray met towards the target is remembered for the
+        trial; every edge and hop whose straight leg passes within this distance (m) of it is
+        removed as well (0: only the edge towards the target, as in 3.5).
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -95,6 +99,7 @@ class PlannerConfig:
     rpe_efficiency: float = 0.5
     rpe_threshold: float = 2.0
     blocked_cone: float = math.radians(35)
+    boundary_radius: float = 1.0
     leg_step_factor: float = 3.0
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
@@ -118,6 +123,15 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> Topo
         if not _straight_enough(graph.xy[i], graph.xy[j], w, max_detour):
             g.remove_edge(i, j)
     return g
+
+
+def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from point ``p`` to the segment ``a``-``b``."""
+    a = np.asarray(a, float)
+    ab = np.asarray(b, float) - a
+    den = float(ab @ ab)
+    t = 0.0 if den == 0 else min(1.0, max(0.0, float((p - a) @ ab) / den))
+    return float(np.hypot(*(p - a - t * ab)))
 
 
 class AdaptivePlanner:
@@ -164,6 +178,8 @@ class AdaptivePlanner:
         self.vector_fail_distance = math.inf
         self.blocked_headings: list[float] = []
         self._heading_to_target = 0.0
+        self._boundary_xy: np.ndarray | None = None
+        self.boundaries: list[np.ndarray] = []
         # trial statistics
         self.mode_switches = 0
         self.replans = 0
@@ -270,6 +286,9 @@ class AdaptivePlanner:
                            + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
 
     def _towards_blocked(self, xy: np.ndarray, to_xy: np.ndarray) -> bool:
+        r = self.config.boundary_radius
+        if any(_seg_dist(b, xy, to_xy) < r for b in self.boundaries):
+            return True
         if not self.blocked_headings:
             return False
         d = np.asarray(to_xy) - xy
@@ -283,6 +302,17 @@ class AdaptivePlanner:
             self.graph.remove_edge(self.origin, node)
         elif self.origin >= 0 and node == _GOAL:
             self.goal_bans.add(self.origin)
+        # the BVCs located the new boundary: every edge whose leg runs through it goes too
+        if self._boundary_xy is not None and self.config.boundary_radius > 0:
+            b = self._boundary_xy
+            self.boundaries.append(b)
+            g = self.graph
+            for i, j, _ in g.edges:
+                if _seg_dist(b, g.xy[i], g.xy[j]) < self.config.boundary_radius:
+                    g.remove_edge(i, j)
+            self._goal_edges = {i: w for i, w in (self._goal_edges or {}).items()
+                                if _seg_dist(b, self.goal, g.xy[i])
+                                >= self.config.boundary_radius}
         # replan from where the agent stands, without the blocked hop; the BVCs located the
         # boundary: hops from here in (about) the same heading are blocked too
         self.leg_bans = ({node} | self.leg_bans) if self.origin < 0 else {node}
@@ -298,7 +328,7 @@ class AdaptivePlanner:
 
     # --- the step ----------------------------------------------------------------------------
     def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int,
-             target_clear: bool = True) -> np.ndarray:
+             target_clear: bool = True, target_ray: float = math.inf) -> np.ndarray:
         """Choose this step's target for the controller.
 
         Parameters
@@ -314,6 +344,9 @@ class AdaptivePlanner:
         target_clear
             The BVC ray towards the previous target reaches it (no wall in between): a subgoal
             counts as reached only then (not through a closed door).
+        target_ray
+            Distance (m) to the wall the BVC rays see in the heading of the previous target:
+            locates a new boundary when an edge is removed.
 
         Returns
         -------
@@ -365,6 +398,9 @@ class AdaptivePlanner:
                 self.leg_steps += 1
                 dt = self.target - xy
                 self._heading_to_target = math.atan2(dt[1], dt[0])
+                r = min(target_ray, float(np.hypot(*dt)))
+                self._boundary_xy = xy + r * np.array([math.cos(self._heading_to_target),
+                                                       math.sin(self._heading_to_target)])
                 # predicted minus actual progress along the leg (ARR distance, m)
                 self.rpe = c.rpe_efficiency * self.L * self.leg_steps - (self._leg_d0 - d)
                 blocked = self.rpe > c.rpe_threshold and target_signal > c.rpe_signal
