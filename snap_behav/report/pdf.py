@@ -45,6 +45,20 @@ def text_width(text: str, size: float, bold: bool = False) -> float:
     return w / 72.0
 
 
+def _wrap(text: str, width: float, size: float, max_lines: int) -> list[str]:
+    """Greedy word wrap of a header cell to ``width`` inches (bold), at most ``max_lines``."""
+    words = text.split(" ")
+    lines: list[str] = []
+    for w in words:
+        if lines and text_width(f"{lines[-1]} {w}", size, True) <= width:
+            lines[-1] = f"{lines[-1]} {w}"
+        else:
+            lines.append(w)
+    if len(lines) > max_lines:
+        lines = [*lines[: max_lines - 1], " ".join(lines[max_lines - 1:])]
+    return lines
+
+
 class _PageFlow:
     """Writes headings, paragraphs, tables and images down pages, opening new pages as needed."""
 
@@ -113,28 +127,48 @@ class _PageFlow:
 
     def table(self, title: str, columns: Sequence[str], rows: Sequence[Sequence[str]],
               caption: str = "", size: float = 7.0) -> None:
-        """A table drawn as text cells; continues on new pages with the header repeated."""
+        """A table drawn as text cells; continues on new pages with the header repeated.
+
+        Header cells wrap at spaces (up to three lines) so a column is as wide as its data or
+        its longest header word; a table still wider than the page gets a smaller font, and one
+        that would need less than 5.5 pt moves to a landscape page.
+        """
         columns = [str(c) for c in columns]
         rows = [[str(v) if len(str(v)) <= 60 else str(v)[:59] + "…" for v in r] for r in rows]
         pad = 0.12
-        col_w = [max([text_width(c, size, True)] + [text_width(r[i], size) for r in rows]) + pad
-                 for i, c in enumerate(columns)]
+
+        def layout(size: float) -> tuple[list[float], list[list[str]]]:
+            widths, heads = [], []
+            for i, c in enumerate(columns):
+                data = max([text_width(r[i], size) for r in rows], default=0.0)
+                word = max(text_width(w, size, True) for w in c.split(" ") or [c])
+                w = max(data, word)
+                heads.append(_wrap(c, w, size, 3))
+                widths.append(max(w, *(text_width(h, size, True) for h in heads[-1])) + pad)
+            return widths, heads
+
+        col_w, heads = layout(size)
         avail = self.page[0] - 2 * MARGIN
+        if sum(col_w) > avail and size * avail / sum(col_w) < 5.5 and self.page == PAGE:
+            self.new_page(landscape=True)
+            avail = self.page[0] - 2 * MARGIN
         if sum(col_w) > avail:          # shrink the font until the table fits the page width
-            scale = avail / sum(col_w)
-            size *= scale
-            col_w = [w * scale for w in col_w]
+            size *= avail / sum(col_w)
+            col_w, heads = layout(size)
+            if sum(col_w) > avail:
+                col_w = [w * avail / sum(col_w) for w in col_w]
         row_h = size * 1.7 / 72
+        n_head = max(len(h) for h in heads) if heads else 1
         self.heading(title, 2)
         part = 0
         i = 0
         while i < len(rows) or (part == 0 and not rows):
-            self.need(row_h * 3)
+            self.need(row_h * (n_head + 2))
             if part:
                 self.text(f"{title} (continued)", size=8, colour="#555")
-            n_fit = max(1, int((self.y - MARGIN) / row_h) - 1)
+            n_fit = max(1, int((self.y - MARGIN) / row_h) - n_head)
             chunk = rows[i:i + n_fit]
-            self._row(columns, col_w, row_h, size, header=True)
+            self._header(heads, col_w, row_h, size, n_head)
             for r in chunk:
                 self._row(r, col_w, row_h, size)
             i += len(chunk)
@@ -146,21 +180,34 @@ class _PageFlow:
             self.text(caption, size=7.5, colour="#444")
         self.y -= 0.1
 
-    def _row(self, cells, col_w, row_h, size, header=False) -> None:
+    def _header(self, heads, col_w, row_h, size, n_head) -> None:
+        pw, ph = self.page
+        h = row_h * (n_head * 0.8 + 0.4)
+        self.fig.patches.append(plt.Rectangle(
+            (MARGIN / pw, (self.y - h) / ph), sum(col_w) / pw, h / ph,
+            transform=self.fig.transFigure, facecolor="#eef3f8", edgecolor="none",
+            figure=self.fig))
         x = MARGIN
-        if header:
-            self.fig.patches.append(plt.Rectangle(
-                (MARGIN / self.page[0], (self.y - row_h) / self.page[1]), sum(col_w) / self.page[0],
-                row_h / self.page[1], transform=self.fig.transFigure, facecolor="#eef3f8",
-                edgecolor="none", figure=self.fig))
-        for c, w in zip(cells, col_w, strict=False):
-            self.fig.text((x + 0.05) / self.page[0], (self.y - row_h / 2) / self.page[1], c,
-                          fontsize=size, va="center", ha="left",
-                          fontweight="bold" if header else "normal", family="DejaVu Sans")
+        for lines, w in zip(heads, col_w, strict=False):
+            self.fig.text((x + 0.05) / pw, (self.y - h + row_h * 0.2) / ph, "\n".join(lines),
+                          fontsize=size, va="bottom", ha="left", fontweight="bold",
+                          family="DejaVu Sans", linespacing=1.1)
             x += w
         self.fig.lines.append(plt.Line2D(
-            [MARGIN / self.page[0], x / self.page[0]], [(self.y - row_h) / self.page[1]] * 2,
-            transform=self.fig.transFigure, color="#ccc", lw=0.5, figure=self.fig))
+            [MARGIN / pw, x / pw], [(self.y - h) / ph] * 2, transform=self.fig.transFigure,
+            color="#999", lw=0.6, figure=self.fig))
+        self.y -= h
+
+    def _row(self, cells, col_w, row_h, size) -> None:
+        pw, ph = self.page
+        x = MARGIN
+        for c, w in zip(cells, col_w, strict=False):
+            self.fig.text((x + 0.05) / pw, (self.y - row_h / 2) / ph, c, fontsize=size,
+                          va="center", ha="left", family="DejaVu Sans")
+            x += w
+        self.fig.lines.append(plt.Line2D(
+            [MARGIN / pw, x / pw], [(self.y - row_h) / ph] * 2, transform=self.fig.transFigure,
+            color="#ccc", lw=0.5, figure=self.fig))
         self.y -= row_h
 
     def image(self, path: Path, title: str, caption: str) -> None:
