@@ -236,3 +236,12 @@ def test_simulated_agents_same_seed_same_bytes(fixture, tmp_path):
     man = json.loads((outs[0] / "manifest.json").read_text())
     assert man["seeds"]["agents:tworoom"] == 5
     assert "tau" in man["parameters"]["agent"]          # the agent's SimConfig, recorded
+
+
+@pytest.mark.parametrize("cmd", _commands(), ids=lambda c: " ".join(c))
+def test_long_running_commands_take_quiet(cmd, capsys):
+    """Every command that writes files takes --quiet (listing/drawing commands need not)."""
+    if cmd[0] == "layouts":
+        pytest.skip("layouts list/show only print or draw")
+    assert main([*cmd, "--help"]) == 0
+    assert "--quiet" in capsys.readouterr().out

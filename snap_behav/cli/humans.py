@@ -28,6 +28,7 @@ def import_command(
                                           "window, seconds"),
     trim_at_goal: bool = typer.Option(False, "--trim-at-goal", help="clean: cut at goal arrival"),
     block_m: float = typer.Option(100.0, "--block-m", help="magellan: metres per city block"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="print nothing but errors"),
 ) -> None:
     """Import human trajectory logs into a validated trajectories table plus a report.
 
@@ -65,6 +66,8 @@ def import_command(
     else:
         raise UsageError(f"--format must be 'logs' or 'magellan', got {fmt!r}")
     paths = write_import(result, out)
+    if quiet:
+        return
     sys.stdout.write(summary_text(result.report))
     typer.echo(f"wrote {paths['samples']} and its trials, report and "
                f"{'quarantine' if len(result.quarantine) else 'no quarantine'} files")
@@ -78,6 +81,7 @@ def synth_humans_command(
     tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (all)"),
     rate_hz: float = typer.Option(10.0, "--rate-hz", help="logging rate of the synthetic VR log"),
     out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet)"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="print nothing but errors"),
 ) -> None:
     """Generate a labelled SYNTHETIC cohort (human-like wayfinding model, not the SNAP agent).
 
@@ -91,4 +95,5 @@ def synth_humans_command(
     venue = load_venue(layout)
     cfg = SynthConfig(rate_hz=rate_hz)
     path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout)
-    typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed})")
+    if not quiet:
+        typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed})")

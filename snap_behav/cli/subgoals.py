@@ -34,6 +34,7 @@ def subgoals(
     gamma: float = typer.Option(0.95, "--gamma", help="SR discount (paper silent; 0.95)"),
     out: Path = typer.Option(..., "--out", help="CSV: x, y, cell, row, col, cluster, entropy"),
     plot: Path | None = typer.Option(None, "--plot", help="also draw Figure 4 (png/svg/pdf)"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="print nothing but errors"),
 ) -> None:
     """Discover subgoals on a layout's training grid and write them as CSV (atomic write).
 
@@ -57,10 +58,12 @@ def subgoals(
                          f"{venue.name}), got {k}")
     sub = discover_subgoals(grid, k, method=method, gamma=gamma, seed=seed)
     write_text_atomic(out, subgoal_table(grid, sub))
-    typer.echo(str(out))
+    if not quiet:
+        typer.echo(str(out))
     if plot is not None:
         _plot(venue, grid, sub, k, gamma, seed, plot)
-        typer.echo(str(plot))
+        if not quiet:
+            typer.echo(str(plot))
 
 
 def _plot(venue, grid, sub, k: int, gamma: float, seed: int, path: Path) -> None:
