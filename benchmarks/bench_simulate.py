@@ -80,6 +80,12 @@ def main() -> None:
           f"{steps} agent-steps")
     print(f"ours (batched forward, incl. cognitive maps + worlds): {ours:.2f} s, "
           f"{steps / ours:,.0f} agent-steps/s")
+    t0 = time.perf_counter()
+    for v in venues:  # the same study again, maps and worlds cached: rollouts only
+        sim.simulate_agents(v, n=args.n, seed=0, controller=ctrl)
+    ours_warm = time.perf_counter() - t0
+    print(f"ours, rollouts only (caches warm): {ours_warm:.2f} s, "
+          f"{steps / ours_warm:,.0f} agent-steps/s")
     naive = SB3PredictController(ctrl)
     t0 = time.perf_counter()
     nsteps = 0
@@ -99,7 +105,8 @@ def main() -> None:
           f"extrapolated to the study: {steps / rate:.1f} s")
     print(f"ours on the same subset (warm caches): {ours_sub:.2f} s "
           f"({osteps / ours_sub:,.0f} agent-steps/s)")
-    print(f"ratio (naive extrapolated / ours full run): {steps / rate / ours:.1f}x")
+    print(f"ratio, rollouts only (naive extrapolated / ours warm): {steps / rate / ours_warm:.1f}x;"
+          f" naive extrapolated / ours full cold run: {steps / rate / ours:.1f}x")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,13 @@ def local_target_success(world: NavWorld, controller: Controller | None, n: int 
     Columns: ``distance`` (straight, m), ``los`` (line of sight), ``reached``, ``steps``.
     Half the targets are drawn in line of sight, half hidden.
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return _local(world, controller, n, seed, policy, max_steps, targets, deterministic)
+
+
+def _local(world, controller, n, seed, policy, max_steps, targets, deterministic):
     rng = np.random.default_rng(seed)
     samp = LocalTargets(world, targets)
     pairs = [samp.sample(rng, los=bool(i % 2 == 0)) for i in range(n)]

@@ -158,6 +158,7 @@ class AdaptivePlanner:
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
         self._all = np.arange(self.grid.n_free)
+        self._index = self.grid.state_index
         self.L = float(step_length)
         self.goal = np.asarray(goal_xy, dtype=float)
         self.goal_state = int(self.grid.state_of_xy(self.goal[None])[0])
@@ -192,7 +193,11 @@ class AdaptivePlanner:
 
     # --- knowledge lookups (training ARR) ----------------------------------------------------
     def _state(self, xy: np.ndarray) -> int:
-        s = int(self.grid.state_of_xy(np.asarray(xy, float)[None])[0])
+        g = self.grid
+        r = int(math.floor((xy[1] - g.origin[1]) / g.cell_size))
+        c = int(math.floor((xy[0] - g.origin[0]) / g.cell_size))
+        rows, cols = g.shape
+        s = int(self._index[r, c]) if 0 <= r < rows and 0 <= c < cols else -1
         if s < 0:  # a test-time door cell unknown to the training map: nearest known state
             d = np.hypot(*(self.grid.xy_of_state(np.arange(self.grid.n_free)) - xy).T)
             s = int(np.argmin(d))
@@ -214,10 +219,11 @@ class AdaptivePlanner:
             s = self._state(xy)
             d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
             md = self.config.max_detour
+            blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
             adj[S] = {i: float(d[i]) for i in range(k)
-                      if i not in self.leg_bans and g.edge_rule(xy, g.xy[i], d[i])
-                      and _straight_enough(xy, g.xy[i], d[i], md)
-                      and not self._towards_blocked(xy, g.xy[i])}
+                      if i not in self.leg_bans and not blocked[i]
+                      and g.edge_rule(xy, g.xy[i], d[i])
+                      and _straight_enough(xy, g.xy[i], d[i], md)}
             dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
@@ -284,6 +290,21 @@ class AdaptivePlanner:
         self.leg_steps = 0
         self.leg_budget = (self.config.leg_step_factor * d0 / self.L
                            + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
+
+    def _towards_blocked_all(self, xy: np.ndarray, to_xy: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`_towards_blocked` over targets ``(m, 2)``."""
+        out = np.zeros(len(to_xy), dtype=bool)
+        d = to_xy - xy
+        if self.blocked_headings:
+            h = np.arctan2(d[:, 1], d[:, 0])
+            diff = (np.asarray(self.blocked_headings)[:, None] - h + math.pi) % (2 * math.pi)
+            out |= (np.abs(diff - math.pi) < self.config.blocked_cone).any(axis=0)
+        r = self.config.boundary_radius
+        den = np.maximum((d * d).sum(axis=1), 1e-12)
+        for b in self.boundaries:
+            t = np.clip(((b - xy) * d).sum(axis=1) / den, 0.0, 1.0)
+            out |= np.hypot(*(b - xy - t[:, None] * d).T) < r
+        return out
 
     def _towards_blocked(self, xy: np.ndarray, to_xy: np.ndarray) -> bool:
         r = self.config.boundary_radius
@@ -356,7 +377,7 @@ class AdaptivePlanner:
         c = self.config
         xy = np.asarray(xy, dtype=float)
         # 1. mode: vector navigation while the BVCs see no boundary towards the goal
-        r_goal = float(np.hypot(*(self.goal - xy)))
+        r_goal = math.hypot(*(self.goal - xy))
         if self.mode == VECTOR:
             want_vector = goal_signal < c.switch_on
             if not want_vector:
@@ -386,7 +407,7 @@ class AdaptivePlanner:
         else:
             # 2. reached the current subgoal: replan from it (3.5)
             if (self.target_node >= 0 and target_clear
-                    and np.hypot(*(xy - self.target)) <= c.subgoal_radius):
+                    and math.hypot(*(xy - self.target)) <= c.subgoal_radius):
                 self.origin = self.target_node
                 self.visited.add(self.target_node)
                 self.leg_bans = set()
@@ -398,7 +419,7 @@ class AdaptivePlanner:
                 self.leg_steps += 1
                 dt = self.target - xy
                 self._heading_to_target = math.atan2(dt[1], dt[0])
-                r = min(target_ray, float(np.hypot(*dt)))
+                r = min(target_ray, math.hypot(*dt))
                 self._boundary_xy = xy + r * np.array([math.cos(self._heading_to_target),
                                                        math.sin(self._heading_to_target)])
                 # predicted minus actual progress along the leg (ARR distance, m)
@@ -410,7 +431,7 @@ class AdaptivePlanner:
         # a route whose first node is where we stand: that subgoal is reached
         guard = 0
         # (within half a cell of a subgoal's cell centre nothing can stand in between)
-        while (self.target_node >= 0 and np.hypot(*(xy - self.target)) <= 0.5
+        while (self.target_node >= 0 and math.hypot(*(xy - self.target)) <= 0.5
                and guard < 4):
             self.origin = self.target_node
             self.visited.add(self.target_node)

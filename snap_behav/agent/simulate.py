@@ -158,6 +158,15 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
         edges_removed, replans, time_to_first_replan, time_to_first_edge_removal, vector_share,
         subgoal_seed, path_length).
     """
+    from threadpoolctl import threadpool_limits
+
+    # small matrices: BLAS threads only contend (a batched forward took 18 ms instead of 0.1 ms
+    # with two threads on a busy two-core box)
+    with threadpool_limits(1):
+        return _simulate(venue, tasks, n, seed, config, controller, starts, progress)
+
+
+def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
     config = config or SimConfig()
     controller = controller or default_controller()
     tasks = list(tasks if tasks is not None else venue.tasks)
