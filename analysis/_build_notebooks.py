@@ -226,7 +226,7 @@ def magellan() -> nbformat.NotebookNode:
         new_code_cell(SETUP.format(name="magellan")),
         new_code_cell(
             "from snap_behav.humans.magellan import load_magellan\n"
-            "from snap_behav.report.pipeline import MAGELLAN_BLOCK_M\n\n"
+            "from snap_behav.report.magellan import MAGELLAN_BLOCK_M\n\n"
             "venues, samples = load_magellan(block_m=MAGELLAN_BLOCK_M)\n"
             "trips = samples.groupby([\"subject\", \"layout\", \"task\"]).ngroups\n"
             "print(f\"{samples.subject.nunique()} participants, {trips} seek trips, \"\n"
@@ -237,7 +237,7 @@ def magellan() -> nbformat.NotebookNode:
                           "settings: one town, two deliveries, one agent per trip (the full "
                           "run: 8 towns, 15 deliveries, 5 agents per trip)."),
         new_code_cell(
-            "from snap_behav.report.pipeline import reproduce_magellan\n\n"
+            "from snap_behav.report.magellan import reproduce_magellan\n\n"
             "kw = dict(towns=\"A\", tasks=\"D02,D03\", n_agents=1,\n"
             "          analysis_overrides={\"n_boot\": 200}) if SMALL else {}\n"
             "result = reproduce_magellan(OUT / \"report\", seed=0, quiet=True, **kw)\n"

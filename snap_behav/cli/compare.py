@@ -133,8 +133,9 @@ def reproduce_command(
                               help="paper: the behavioural study on deepmind + fep with the "
                                    "shipped SYNTHETIC cohorts; magellan: the real MAGELLAN "
                                    "participants"),
-    n_agents: int = typer.Option(100, "--n-agents", min=1,
-                                 help="SNAP agents per task (paper section 5: 100)"),
+    n_agents: int | None = typer.Option(None, "--n-agents", min=1,
+                                        help="SNAP agents per task (default 100, paper section "
+                                             "5) or, for magellan, per seek trip (default 5)"),
     tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (default: "
                                                             "T1-T5)"),
     seed: int = typer.Option(0, "--seed", help="seed of the agents and the bootstrap"),
@@ -147,12 +148,14 @@ def reproduce_command(
     t0 = time.perf_counter()
     cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed)
     if study == "paper":
-        res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
-                                 command=cmd)
+        res = pipeline.reproduce(out, n_agents=n_agents or pipeline.PAPER_N_AGENTS, seed=seed,
+                                 tasks=tasks, quiet=quiet, command=cmd)
         typer.echo("the human side is SYNTHETIC (shipped cohorts); the FEP plan is a stand-in")
     elif study == "magellan":
-        res = pipeline.reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks,
-                                          quiet=quiet, command=cmd)
+        from snap_behav.report.magellan import reproduce_magellan
+
+        res = reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
+                                 command=cmd)
         typer.echo("the human side is the real MAGELLAN participants")
     else:
         raise UsageError(f"--study must be paper or magellan, got {study!r}")

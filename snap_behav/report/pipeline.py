@@ -35,7 +35,7 @@ import pandas as pd
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.errors import InputError, UsageError
 from snap_behav.io.safe import atomic_dir
-from snap_behav.io.tables import KEY, read_trajectories, write_trajectories
+from snap_behav.io.tables import read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
 from snap_behav.report.build import (
     build_report,
@@ -189,7 +189,7 @@ def _default_simulate(quiet: bool = True) -> SimulateFn:
     return run
 
 
-def _default_config() -> Any:
+def default_agent_config() -> Any:
     from snap_behav.agent.simulate import SimConfig
 
     return SimConfig()
@@ -202,7 +202,8 @@ def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int,
     if n_agents < 1:
         raise UsageError(f"--n-agents must be at least 1, got {n_agents}")
     fn = simulate or _default_simulate(quiet)
-    config = config if config is not None else (_default_config() if simulate is None else None)
+    if config is None and simulate is None:
+        config = default_agent_config()
     samples, trials = fn(venue, tuple(tasks), n_agents, seed, config=config)
     path = out_dir / "trajectories" / f"agents-{venue.name}.parquet"
     write_trajectories(samples, path, trials, metadata={"seed": seed, "n_agents": n_agents,
@@ -210,11 +211,11 @@ def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int,
     rec = InputRecord(f"agents {venue.name}", f"trajectories/{path.name}", sha256_file(path),
                       False, f"simulated here: {n_agents} SNAP agents x {len(tasks)} tasks, "
                              f"seed {seed}")
-    return Side(samples, trials, (rec,), parameters=_config_dict(config),
+    return Side(samples, trials, (rec,), parameters=config_dict(config),
                 seeds={f"agents:{venue.name}": seed})
 
 
-def _config_dict(config: Any) -> dict[str, Any]:
+def config_dict(config: Any) -> dict[str, Any]:
     if config is None:
         return {}
     if dataclasses.is_dataclass(config):
@@ -276,10 +277,10 @@ def layout_inputs(spec: str | Path, venue: Venue) -> list[InputRecord]:
     files = sorted(p for p in path.iterdir() if p.is_file()) if path.is_dir() else [path]
     note = "stand-in plan (approximation)" if venue.layout.approximation else ""
     return [InputRecord.from_file(f"layout {venue.name}", f, note=note,
-                                  shown_as=_display_path(f)) for f in files if f.exists()]
+                                  shown_as=display_path(f)) for f in files if f.exists()]
 
 
-def _display_path(path: str | Path) -> str:
+def display_path(path: str | Path) -> str:
     """Show shipped files relative to the package data, user files as given."""
     from snap_behav.resources import resource_dir
 
@@ -294,7 +295,7 @@ def _display_path(path: str | Path) -> str:
     return str(path)
 
 
-def _run(
+def run_comparison(
     *,
     out: Path,
     command: str,
@@ -313,6 +314,14 @@ def _run(
     quiet: bool = False,
     extra_tables: Callable[[Path, Any], list] | None = None,
 ) -> ComparisonResult:
+    """The one comparison run under :func:`compare`, :func:`reproduce` and
+    :func:`snap_behav.report.magellan.reproduce_magellan`.
+
+    Inside ``atomic_dir(out)``: ``agents_for(venue, tmp)`` per venue (simulate or load), the
+    analysis on humans + agents, ``extra_tables(tmp, result)`` (more
+    :class:`~snap_behav.analysis.tables.ResultTable` s, written by the caller), then the report
+    and the manifest. ``out`` appears only when all of it succeeded.
+    """
     t0 = time.perf_counter()
     steps = [f"agents on {v.name}" for v in venues] + ["analysis", "report", "manifest"]
     bar = _Progress(steps, quiet)
@@ -347,7 +356,7 @@ def _run(
                 seeds.update(a.seeds)
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
-            analysis_params = _config_dict(cfg)
+            analysis_params = config_dict(cfg)
             params = {"run": parameters, "agent": agent_params, "analysis": analysis_params,
                       "humans": humans.parameters,
                       "tasks": {k: [t.id for t in ts] for k, ts in tasks.items()}}
@@ -475,11 +484,11 @@ def compare(
     params = {"layout": venue.name, "tasks": ",".join(t.id for t in selected), "seed": seed,
               "n_agents": n_agents if not agents else "from file",
               "agent speed (m/s)": 1.0}
-    return _run(out=out, command=command or "compare", title=f"Humans vs SNAP agents: {venue.name}",
-                venues=[venue], layout_records=layout_inputs(layout, venue),
-                tasks={venue.name: selected}, humans=side, agents_for=agents_for,
-                seed=seed, parameters=params, analysis=analysis,
-                analysis_overrides=analysis_overrides, quiet=quiet)
+    return run_comparison(
+        out=out, command=command or "compare", title=f"Humans vs SNAP agents: {venue.name}",
+        venues=[venue], layout_records=layout_inputs(layout, venue),
+        tasks={venue.name: selected}, humans=side, agents_for=agents_for, seed=seed,
+        parameters=params, analysis=analysis, analysis_overrides=analysis_overrides, quiet=quiet)
 
 
 def shipped_cohort(layout: str) -> Path:
@@ -534,207 +543,17 @@ def reproduce(
               "n_agents per task": n_agents, "agent speed (m/s)": 1.0}
     summary = ["Reproduces the SNAP paper's behavioural study (section 5): Tables 2-3, the "
                "detour and shortcut rates and the trajectory figures, beside the paper's numbers."]
-    return _run(out=Path(out), command=command or "reproduce",
-                title="SNAP behavioural study (paper section 5), reproduced",
-                venues=venues,
-                layout_records=[r for n, v in zip(layouts, venues, strict=True)
-                                for r in layout_inputs(n, v)],
-                tasks=selected, humans=humans, agents_for=agents_for, seed=seed,
-                parameters=params, summary_extra=summary, analysis=analysis,
-                analysis_overrides=analysis_overrides, quiet=quiet)
+    return run_comparison(
+        out=Path(out), command=command or "reproduce",
+        title="SNAP behavioural study (paper section 5), reproduced", venues=venues,
+        layout_records=[r for n, v in zip(layouts, venues, strict=True)
+                        for r in layout_inputs(n, v)],
+        tasks=selected, humans=humans, agents_for=agents_for, seed=seed, parameters=params,
+        summary_extra=summary, analysis=analysis, analysis_overrides=analysis_overrides,
+        quiet=quiet)
 
 
 def _display_path_cohort(path: str | None) -> str | None:
     if path is None:
         return None
     return f"(shipped) data/cohorts/{Path(path).name}"
-
-
-# --------------------------------------------------------------------------------------------
-# MAGELLAN: real participants
-# --------------------------------------------------------------------------------------------
-#: Agents per human seek trip in ``reproduce --study magellan`` when not given (each agent starts
-#: where that trip started; 4 participants x 120 trips make 480 starts).
-MAGELLAN_N_AGENTS = 5
-#: Metres per MAGELLAN block in the agent comparison (a stated scale; the data give none). The
-#: SNAP agent's states are 1 m cells (paper 3.1): at the humans package's 100 m per block a town
-#: has ~470,000 free cells, far beyond an SR; at 10 m it has ~4,700, the size of the paper's
-#: layouts. Path / shortest ratios do not depend on the scale.
-MAGELLAN_BLOCK_M = 10.0
-#: Agents started at a human trip's start belong to that trip when their first sample lies
-#: within this distance (m) of the trip's first sample.
-START_MATCH_M = 0.5
-
-
-def simulate_like_trips(venue: Venue, humans: pd.DataFrame, per_trip: int, seed: int, *,
-                        quiet: bool = True) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
-    ``per_trip`` agents per human trial of each task."""
-    from snap_behav.agent.simulate import simulate_agents, starts_like
-
-    starts = starts_like(humans, venue, source="MAGELLAN seek trips")
-    tasks = tuple(t for t in venue.tasks if t.id in starts)
-    n = per_trip * max(len(v) for v in starts.values())
-    return simulate_agents(venue, tasks, n=n, seed=seed, starts=starts, progress=not quiet)
-
-
-def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Human vs agent vs shortest street path per MAGELLAN seek trip, and per town.
-
-    Built from the analysis's per-trial metrics (``path_length_m``, ``shortest_length_m``,
-    ``start_x``/``start_y``): each human trip is paired with the agent trials of the same town and
-    task that were started at it: by ``like_subject``/``like_trial`` when the agent trials carry
-    them (the agent's ``like`` mode), else those whose first sample lies within
-    :data:`START_MATCH_M` of the trip's. Ratios (path / shortest) are scale-free; metres
-    follow the stated ``block_m``.
-
-    Returns
-    -------
-    trips, towns
-        One row per human trip; one row per town plus an ``all`` row (medians).
-    """
-    import numpy as np
-
-    hum = trials[trials["source"] == "human"]
-    ag = trials[trials["source"] == "agent"]
-    rows = []
-    for r in hum.itertuples(index=False):
-        a = ag[(ag["layout"] == r.layout) & (ag["task"] == r.task)]
-        if "like_subject" in a.columns and a["like_subject"].notna().any():
-            a = a[(a["like_subject"].astype(str) == str(r.subject))
-                  & (a["like_trial"].astype("Int64") == int(r.trial))]
-        elif len(a):
-            d = np.hypot(a["start_x"].to_numpy() - r.start_x, a["start_y"].to_numpy() - r.start_y)
-            a = a[d <= START_MATCH_M]
-        rows.append({
-            "layout": r.layout, "task": r.task, "subject": r.subject,
-            "shortest_m": r.shortest_length_m, "human_m": r.path_length_m,
-            "agent_m": float(a["path_length_m"].mean()) if len(a) else np.nan,
-            "n_agents": int(len(a)),
-            "human_ratio": r.path_length_m / r.shortest_length_m,
-            "agent_ratio": (float((a["path_length_m"] / a["shortest_length_m"]).mean())
-                            if len(a) else np.nan),
-            "human_reached_goal": bool(r.reached_goal),
-            "agent_reached_goal_pct": (100.0 * float(a["reached_goal"].mean())
-                                       if len(a) else np.nan),
-        })
-    trips = pd.DataFrame(rows)
-    if not len(trips):
-        return trips, trips
-
-    def summary(g: pd.DataFrame, layout: str) -> dict[str, Any]:
-        return {"layout": layout, "trips": int(len(g)), "participants": int(g.subject.nunique()),
-                "median shortest (m)": g.shortest_m.median(),
-                "median human (m)": g.human_m.median(), "median agent (m)": g.agent_m.median(),
-                "median human / shortest": g.human_ratio.median(),
-                "median agent / shortest": g.agent_ratio.median(),
-                "human reached goal (%)": 100.0 * g.human_reached_goal.mean(),
-                "agent reached goal (%)": g.agent_reached_goal_pct.mean()}
-
-    towns = [summary(g, lay) for lay, g in trips.groupby("layout", sort=True)]
-    towns.append(summary(trips, "all"))
-    out = pd.DataFrame(towns)
-    out.attrs["block_m"] = block_m
-    return trips, out
-
-
-def reproduce_magellan(
-    out: str | Path,
-    *,
-    n_agents: int | None = None,
-    seed: int = 0,
-    tasks: str | None = None,
-    block_m: float = MAGELLAN_BLOCK_M,
-    participants: Sequence[str | Path] | None = None,
-    towns: str | Sequence[str] | None = None,
-    quiet: bool = False,
-    analysis: AnalysisFn | None = None,
-    analysis_overrides: dict[str, Any] | None = None,
-    simulate_like: Callable[..., Any] | None = None,
-    command: str | None = None,
-) -> ComparisonResult:
-    """The same comparison on the real MAGELLAN participants (Manning et al. 2014).
-
-    Each town is a layout, each (town, delivery) a task and each seek trip a trial; agents start
-    where each trip started (the agent's ``like`` mode), ``n_agents`` per trip (default
-    :data:`MAGELLAN_N_AGENTS`). The report adds human vs agent vs shortest street path per trip.
-    ``towns`` (letters, e.g. ``"A,C"``) and ``tasks`` (``D01`` .. ``D15``) select a subset.
-    """
-    from snap_behav.analysis.tables import ResultTable
-    from snap_behav.analysis.writers import write_result_table
-    from snap_behav.humans.magellan import load_magellan, shipped_participants
-
-    n = MAGELLAN_N_AGENTS if n_agents is None else int(n_agents)
-    files = [Path(p) for p in participants] if participants else shipped_participants()
-    venues_map, samples = load_magellan(files, block_m=block_m)
-    if tasks:
-        wanted = {t.strip() for t in tasks.split(",") if t.strip()}
-        unknown = wanted - set(samples["task"])
-        if unknown:
-            raise UsageError(f"MAGELLAN tasks are D01..D15; unknown: {sorted(unknown)}")
-        samples = samples[samples["task"].isin(wanted)].reset_index(drop=True)
-    if towns:
-        letters = [t.strip().upper() for t in (towns.split(",") if isinstance(towns, str)
-                                                else towns) if t.strip()]
-        names = {f"magellan-{t}" for t in letters}
-        unknown = names - set(venues_map)
-        if unknown:
-            raise UsageError(f"MAGELLAN towns are A..H; unknown: {sorted(unknown)}")
-        samples = samples[samples["layout"].isin(names)].reset_index(drop=True)
-    layouts = sorted(samples["layout"].unique())
-    venues = [venues_map[name] for name in layouts]
-    humans = Side(samples, None, tuple(InputRecord.from_file(
-        "humans (MAGELLAN, real)", p, note="real participant, seek trips",
-        shown_as=_display_path(p)) for p in files), parameters={"block_m (stated scale)": block_m})
-    like = simulate_like or (lambda v, h, k, sd: simulate_like_trips(v, h, k, sd, quiet=quiet))
-    selected = {v.name: v.select(tasks) for v in venues}
-
-    agent_trials: list[pd.DataFrame] = []
-
-    def agents_for(v: Venue, tmp: Path) -> Side:
-        h = samples[samples["layout"] == v.name]
-        s, t = like(v, h, n, seed)
-        if t is not None and "like_subject" in t.columns:
-            agent_trials.append(t[[*KEY, "like_subject", "like_trial"]])
-        path = tmp / "trajectories" / f"agents-{v.name}.parquet"
-        write_trajectories(s, path, t, metadata={"seed": seed, "n_agents_per_trip": n,
-                                                 "layout": v.name, "like": "MAGELLAN seek trips"})
-        rec = InputRecord(f"agents {v.name}", f"trajectories/{path.name}", sha256_file(path),
-                          False, f"simulated here: {n} SNAP agents per seek trip, seed {seed}")
-        return Side(s, t, (rec,), parameters=_config_dict(_default_config()),
-                    seeds={f"agents:{v.name}": seed})
-
-    def extra(tmp: Path, result: Any) -> list:
-        trials = result.trials
-        if agent_trials:
-            trials = trials.merge(pd.concat(agent_trials, ignore_index=True), on=list(KEY),
-                                  how="left")
-        trips, towns = street_path_tables(trials, block_m)
-        cap = (f"MAGELLAN seek trips: human vs SNAP agent vs shortest street path (medians). "
-               f"Real participants (Manning et al. 2014). Metres at the stated scale of "
-               f"{block_m:g} m per block; the ratios are scale-free.")
-        tabs = [ResultTable("magellan_street_paths", towns, cap),
-                ResultTable("magellan_trips", trips, "One row per human seek trip; agent "
-                            "columns average the agents started at that trip's start.")]
-        for tab in tabs:
-            write_result_table(tab, tmp / "tables")
-        return tabs
-
-    params = {"study": "MAGELLAN (real participants)", "participants": len(files),
-              "towns": ",".join(layouts), "seed": seed, "n_agents per seek trip": n,
-              "block_m (stated scale)": block_m, "agent speed (m/s)": 1.0}
-    summary = [f"MAGELLAN: {samples['subject'].nunique()} real participants, "
-               f"{samples.groupby(['layout', 'task', 'subject']).ngroups} seek trips in "
-               f"{len(layouts)} towns; agents start where each trip started."]
-    caveats = [f"MAGELLAN gives no metres-per-block scale: metres use a stated {block_m:g} m "
-               "per block (small enough for the SNAP agent's 1 m state grid to stay the size of "
-               "the paper's layouts); compare the scale-free ratios.",
-               "MAGELLAN drivers drove a taxi on streets; the SNAP agent walks the same street "
-               "network at 1.0 m/s, so times are not comparable, lengths are."]
-    overrides = {"formats": ("png",), **(analysis_overrides or {})}
-    return _run(out=Path(out), command=command or "reproduce --study magellan",
-                title="MAGELLAN real participants vs SNAP agents", venues=venues,
-                layout_records=[], tasks=selected, humans=humans, agents_for=agents_for,
-                seed=seed, parameters=params, summary_extra=summary, caveats=caveats,
-                analysis=analysis, analysis_overrides=overrides, quiet=quiet,
-                extra_tables=extra)
