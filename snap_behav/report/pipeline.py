@@ -22,10 +22,13 @@ Output layout::
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -327,7 +330,7 @@ def run_comparison(
     bar = _Progress(steps, quiet)
     analysis = analysis or _default_analysis()
     try:
-        with atomic_dir(out) as tmp:
+        with _terminate_cleanly(), atomic_dir(out) as tmp:
             agent_sides = []
             for v in venues:
                 bar.step(f"agents on {v.name}")
@@ -388,6 +391,24 @@ def run_comparison(
         bar.close()
     return ComparisonResult(out, tuple(out / f for f in files), manifest.to_dict(),
                             time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def _terminate_cleanly() -> Iterator[None]:
+    """Turn SIGTERM (``kill``, a CI timeout) into ``SystemExit`` while a run writes its temporary
+    folder, so the folder is removed like on Ctrl-C instead of being left behind."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _with_extra(tables: list | None, extra: list) -> list | None:

@@ -90,3 +90,29 @@ def test_wrong_layout_named_in_the_error(tables, tmp_path):
         compare("fourroom", [h], tmp_path / "out", agents=[a], tasks="T9", quiet=True,
                 analysis=_counting_analysis)
     assert not (tmp_path / "out").exists()
+
+
+def test_killed_run_leaves_neither_folder_nor_temporary(tables, tmp_path):
+    """SIGTERM in the middle of a run (a CI timeout, ``kill``) removes the temporary folder."""
+    import subprocess
+    import sys
+    import textwrap
+
+    h, a = tables
+    code = textwrap.dedent(f"""
+        import os, signal, time
+        from snap_behav.report.pipeline import compare
+
+        def killed(samples, venues, out_dir, *args, **kwargs):
+            (out_dir / "tables").mkdir()
+            (out_dir / "tables" / "half.csv").write_text("a,b\\n")
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(30)
+
+        compare("fourroom", [{str(h)!r}], {str(tmp_path / "out")!r}, agents=[{str(a)!r}],
+                quiet=True, analysis=killed)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=False)
+    assert proc.returncode == 128 + 15, proc.stderr[-1000:]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["agents.parquet", "humans.parquet"]
