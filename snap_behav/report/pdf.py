@@ -152,11 +152,12 @@ class _PageFlow:
         if sum(col_w) > avail and size * avail / sum(col_w) < 5.5 and self.page == PAGE:
             self.new_page(landscape=True)
             avail = self.page[0] - 2 * MARGIN
-        if sum(col_w) > avail:          # shrink the font until the table fits the page width
-            size *= avail / sum(col_w)
+        fixed = pad * len(columns)
+        for _ in range(12):             # shrink the font until the table fits the page width
+            if sum(col_w) <= avail:
+                break
+            size *= max(0.5, min(0.95, (avail - fixed) / max(sum(col_w) - fixed, 1e-9)))
             col_w, heads = layout(size)
-            if sum(col_w) > avail:
-                col_w = [w * avail / sum(col_w) for w in col_w]
         row_h = size * 1.7 / 72
         n_head = max(len(h) for h in heads) if heads else 1
         self.heading(title, 2)
