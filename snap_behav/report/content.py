@@ -117,8 +117,10 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
     (r"stat|test|welch|mann", "Agent vs human per task",
      "Welch t-test, Mann-Whitney U, Cohen's d and a bootstrap 95% CI of the difference; p-values "
      "Holm-corrected across tasks.", "statistics"),
-    (r"street|magellan", "MAGELLAN seek trips: human vs agent vs shortest street path", "",
+    (r"magellan_trips", "MAGELLAN: each seek trip, human vs agent vs shortest street path", "",
      "results"),
+    (r"street|magellan", "MAGELLAN seek trips per town: human vs agent vs shortest street path",
+     "", "results"),
 )
 _FIGURE_TITLES: tuple[tuple[str, str, str], ...] = (
     (r"traj|figure_?(1|10)|paths", "Trajectories per task (paper Figures 1 and 10)",
@@ -132,6 +134,8 @@ _FIGURE_TITLES: tuple[tuple[str, str, str], ...] = (
      "Per task: the points where human paths first leave the A* corridor (the overlap "
      "tolerance)."),
 )
+
+
 def humanise(stem: str) -> str:
     """``"table2_path_length"`` -> ``"Table2 path length"``."""
     words = re.sub(r"[_\-]+", " ", stem).strip()
