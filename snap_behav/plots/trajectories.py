@@ -120,11 +120,12 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     chosen = [t for t in venue.select(list(tasks) if tasks else None) if t.id in present] or \
         list(venue.select(list(tasks) if tasks else None))
     n = len(chosen)
-    ncols = ncols or min(n, 5)
+    ncols = ncols or (n if n <= 3 else 3)  # 2 x 3 for the five tasks: panels big enough to read
     nrows = int(np.ceil(n / ncols))
     w, h = venue.layout.size
     pw = 3.4
-    size = (pw * ncols, pw * h / max(w, 1e-9) * nrows + 0.9)
+    header = 0.8  # inches above the panels for the title lines and the legend
+    size = (pw * ncols, (pw * h / max(w, 1e-9) + 0.55) * nrows + header)
     fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
     for k, task in enumerate(chosen):
         ax = axes[k // ncols][k % ncols]
@@ -146,10 +147,11 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
             key = lb.split(" (")[0]
             handles.setdefault(key, hd)
             labels.setdefault(key, lb)
-    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    top = 1.0 - header / size[1]
+    fig.tight_layout(rect=(0, 0, 1, top))
     if handles:
         leg = fig.legend(list(handles.values()), list(labels.values()), loc="upper center",
-                         bbox_to_anchor=(0.5, 0.915), ncol=len(handles), fontsize=8,
+                         bbox_to_anchor=(0.5, top + 0.35 / size[1]), ncol=len(handles), fontsize=8,
                          frameon=False)
         for hd in leg.legend_handles:
             if hd is not None and hasattr(hd, "set_alpha"):
