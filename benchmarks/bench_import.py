@@ -76,6 +76,8 @@ def main() -> None:
         print(f"rows kept {f['rows_kept']:,} + quarantined {f['rows_quarantined']} "
               f"{f['reasons']}")
         b, o = min(bare), min(ours)
+        print("both read the CSV with pandas.read_csv(path): default C engine, inferred dtypes "
+              "(the importer's own read)")
         print(f"bare pandas.read_csv:      {b:7.3f} s (best of {args.repeats})")
         print(f"import + validate (ours):  {o:7.3f} s (best of {args.repeats})")
         print(f"ratio ours / bare:         {o / b:7.2f}x (target <= 3x)")

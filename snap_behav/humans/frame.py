@@ -12,11 +12,14 @@ Transform (see :mod:`snap_behav.humans.mapping`)::
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow.compute as pc
 
 from snap_behav.humans.mapping import ColumnMapping
 
@@ -26,21 +29,61 @@ class Canonical:
     """A log in our units, row-aligned with the raw file (row ``i`` = data row ``i + 1``).
 
     ``missing`` lists required columns the file lacks (then every row is unusable);
-    ``bad`` maps a field name to a bool mask of rows whose value could not be converted;
-    ``codes`` / ``uniques`` give subject and task as integer codes and their texts.
+    ``bad`` maps t / x / y to a bool mask of rows whose value could not be converted;
+    ids are held per *run* (``starts``: first row of each run of rows whose raw subject, task
+    and trial values are equal; logs hold each trial in one run): ``block_codes`` gives subject
+    and task as integer codes into ``uniques`` (-1 missing), ``block_trial`` the trial number and
+    ``block_bad`` the runs whose id could not be converted. ``cols`` holds the numeric columns
+    (t, x, y, trial [+ z, heading]) and the event texts; :attr:`frame` builds the DataFrame of
+    every column (with the id texts and the study) on first use only.
     """
 
-    frame: pd.DataFrame
+    n: int
+    cols: dict[str, Any] = field(default_factory=dict)
     missing: list[str] = field(default_factory=list)
     bad: dict[str, np.ndarray] = field(default_factory=dict)
-    codes: dict[str, np.ndarray] = field(default_factory=dict)    # subject, task -> int codes
-    uniques: dict[str, np.ndarray] = field(default_factory=dict)  # their texts
+    uniques: dict[str, np.ndarray] = field(default_factory=dict)  # subject, task -> texts
+    starts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    block_codes: dict[str, np.ndarray] = field(default_factory=dict)
+    block_trial: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    block_bad: dict[str, np.ndarray] = field(default_factory=dict)
+    study: str = ""
+    _texts: dict[str, Callable[[], pd.Series]] = field(default_factory=dict, repr=False)
+    _frame: pd.DataFrame | None = field(default=None, repr=False)
+
+    @property
+    def codes(self) -> dict[str, np.ndarray]:
+        """Subject and task codes per row."""
+        return {k: np.repeat(v, self.lengths) for k, v in self.block_codes.items()}
+
+    def block_of(self, row: int) -> int:
+        """The run that holds ``row``."""
+        return int(np.searchsorted(self.starts, row, side="right")) - 1
+
+    def text(self, name: str, row: int) -> str:
+        """The subject or task text of ``row`` (a row whose id is valid)."""
+        return self.uniques[name][self.block_codes[name][self.block_of(row)]]
+
+    @property
+    def frame(self) -> pd.DataFrame:
+        """Our columns (``study, subject, task, trial, t, x, y`` [+ ``z, heading, event``])."""
+        if self._frame is None:
+            out: dict[str, object] = {name: self._texts[name]() for name in ("subject", "task")}
+            out["trial"] = self.cols["trial"]
+            out["study"] = _constant(self.study, self.n)
+            out.update({c: self.cols[c] for c in ("t", "x", "y", "z", "heading", "event")
+                        if c in self.cols})
+            self._frame = pd.DataFrame(out, index=pd.RangeIndex(self.n), copy=False)
+        return self._frame
 
 
 def _numeric(col: pd.Series) -> tuple[np.ndarray, np.ndarray]:
     """Float values and a mask of rows whose non-empty value is not a number."""
     if pd.api.types.is_bool_dtype(col):
         return np.full(len(col), np.nan), np.ones(len(col), dtype=bool)
+    if col.dtype == np.float64:  # the reader's floats: no copy
+        return col.to_numpy(), np.zeros(len(col), dtype=bool)
     if pd.api.types.is_numeric_dtype(col):
         return col.to_numpy(dtype=float, na_value=np.nan), np.zeros(len(col), dtype=bool)
     vals = pd.to_numeric(col, errors="coerce")
@@ -70,41 +113,93 @@ def _seconds(col: pd.Series, m: ColumnMapping) -> tuple[np.ndarray, np.ndarray]:
         return out, ~ok & col.notna().to_numpy()
     vals, bad = _numeric(col)
     factor = {"s": 1.0, "ms": 1e-3, "frames": 1.0 / float(m.frame_rate or 1.0)}[m.time_unit]
-    return vals * factor, bad
+    return (vals if factor == 1.0 else vals * factor), bad
 
 
-def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, out: dict, can: Canonical,
-         ) -> None:
+def _changes(col: pd.Series) -> np.ndarray | None:
+    """``out[i]``: row ``i + 1`` differs from row ``i`` (missing values always differ); None for
+    a column type that is not compared (then every row is its own run)."""
+    dt = col.dtype
+    if isinstance(dt, pd.StringDtype) and dt.storage == "pyarrow":
+        a = col.array.__arrow_array__()
+        ne = pc.fill_null(pc.not_equal(a.slice(1), a.slice(0, len(a) - 1)), True)
+        return np.asarray(ne.to_numpy(zero_copy_only=False), dtype=bool)
+    if isinstance(dt, np.dtype) and dt.kind in "iuf":
+        v = col.to_numpy()
+        return v[1:] != v[:-1]  # NaN differs from NaN
+    return None
+
+
+def _runs(columns: list[pd.Series], n: int) -> np.ndarray:
+    """First row of each run of rows whose values in ``columns`` are all equal."""
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    change = np.zeros(n, dtype=bool)
+    change[0] = True
+    for col in columns:
+        c = _changes(col)
+        if c is None:
+            return np.arange(n, dtype=np.int64)
+        change[1:] |= c
+    return np.flatnonzero(change)
+
+
+def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, can: Canonical) -> None:
+    """Subject, task and trial per run of equal raw ids (converted on the runs' first rows only:
+    every conversion is per value, so a run's rows share the result)."""
     rx = m.filename_regex()
     found = rx.search(path.stem) if rx else None
     from_name = {k: v for k, v in (found.groupdict() if found else {}).items() if v is not None}
+    sources: dict[str, Any] = {}  # a column of the file, or a function: rows -> constant column
     for name in ("subject", "task", "trial"):
         col = m.column(name)
         if col is not None and col in raw.columns:
-            series = raw[col]
+            sources[name] = raw[col]
         elif name in from_name:
-            series = _constant(from_name[name], n)
+            sources[name] = lambda k, v=from_name[name]: _constant(v, k)
         elif name in m.id_defaults:
-            series = _constant(m.id_defaults[name], n) if name != "trial" else pd.Series(
-                np.full(n, m.id_defaults[name]))
+            v = m.id_defaults[name]
+            sources[name] = (lambda k, v=v: _constant(v, k)) if name != "trial" else (
+                lambda k, v=v: pd.Series(np.full(k, v)))
         elif name == "trial":
-            series = pd.Series(np.ones(n, dtype=np.int64))
+            sources[name] = lambda k: pd.Series(np.ones(k, dtype=np.int64))
         else:
             can.missing.append(col or name)
-            series = pd.Series([None] * n, dtype=object)
+            sources[name] = lambda k: pd.Series([None] * k, dtype=object)
+    starts = _runs([s for s in sources.values() if isinstance(s, pd.Series)], n)
+    lengths = np.diff(np.append(starts, n))
+    can.starts, can.lengths = starts, lengths
+    for name, src in sources.items():
+        heads = src.take(starts).reset_index(drop=True) if isinstance(src, pd.Series) else src(
+            len(starts))
         if name == "trial":
-            vals, bad = _numeric(series)
+            vals, bad = _numeric(heads)
             nonint = ~np.isfinite(vals) | (vals != np.round(vals)) | (np.abs(vals) >= 2.0**62)
-            can.bad["trial"] = bad | (nonint & series.notna().to_numpy()) | series.isna().to_numpy()
-            safe = np.where(can.bad["trial"], -1.0, np.nan_to_num(vals, nan=-1.0))
-            out["trial"] = safe.astype(np.int64)
+            tbad = bad | (nonint & heads.notna().to_numpy()) | heads.isna().to_numpy()
+            safe = np.where(tbad, -1.0, np.nan_to_num(vals, nan=-1.0)).astype(np.int64)
+            can.block_bad["trial"] = tbad
+            can.block_trial = safe
+            can.cols["trial"] = np.repeat(safe, lengths)
         else:
-            text, codes, uniques = _text_ids(series, m.task_map if name == "task" else None)
-            can.bad[name] = codes < 0
-            can.codes[name] = codes
+            codes, uniques, own = _text_ids(heads, m.task_map if name == "task" else None)
+            can.block_codes[name] = codes
+            can.block_bad[name] = codes < 0
             can.uniques[name] = uniques
-            out[name] = text
-    out["study"] = _constant(from_name.get("study", m.study), n)
+            can._texts[name] = _text_builder(src, own, codes, lengths, uniques, n)
+    can.study = str(from_name.get("study", m.study))
+
+
+def _text_builder(src: Any, own: bool, codes: np.ndarray, lengths: np.ndarray,
+                  uniques: np.ndarray, n: int) -> Callable[[], pd.Series]:
+    """The id column as text, row for row: the file's own when it is already text (no copy),
+    else one take."""
+    def build() -> pd.Series:
+        if own:
+            full = src if isinstance(src, pd.Series) else src(n)
+            return full.reset_index(drop=True)
+        pool = pd.Series(uniques.tolist() or [""], dtype="str")
+        return pool.take(np.maximum(np.repeat(codes, lengths), 0)).reset_index(drop=True)
+    return build
 
 
 def _constant(value: str, n: int) -> pd.Series:
@@ -120,11 +215,11 @@ def _id_text(v: object) -> str:
 
 
 def _text_ids(series: pd.Series, task_map: dict[str, str] | None,
-              ) -> tuple[pd.Series, np.ndarray, np.ndarray]:
-    """An id column as text, its integer codes (-1 where missing) and the code's texts.
+              ) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Integer codes of an id column (-1 where missing), the codes' texts, and whether the
+    column's own values are those texts (text already, no task map).
 
-    Work is done on the distinct values only; the text column is the file's own when it is
-    already text (no copy), else built by one take.
+    Work is done on the distinct values only.
     """
     codes, uniques = pd.factorize(series, use_na_sentinel=True)
     codes = np.asarray(codes, dtype=np.int64)
@@ -133,13 +228,11 @@ def _text_ids(series: pd.Series, task_map: dict[str, str] | None,
     if task_map:
         texts = [task_map.get(t, t) for t in texts]
     if is_text and not task_map:
-        return series.reset_index(drop=True), codes, np.asarray(texts, dtype=object)
+        return codes, np.asarray(texts, dtype=object), True
     c2, u2 = pd.factorize(np.asarray(texts, dtype=object))
     c2 = np.append(np.asarray(c2, dtype=np.int64), -1)  # code -1 (missing) stays -1
     codes = c2[np.where(codes >= 0, codes, len(c2) - 1)]
-    pool = pd.Series(np.asarray(u2, dtype=object).tolist() or [""], dtype="str")
-    text = pool.take(np.maximum(codes, 0)).reset_index(drop=True)
-    return text, codes, np.asarray(u2, dtype=object)
+    return codes, np.asarray(u2, dtype=object), False
 
 
 def _rotate(x: np.ndarray, y: np.ndarray, m: ColumnMapping) -> tuple[np.ndarray, np.ndarray]:
@@ -179,33 +272,32 @@ def to_canonical(raw: pd.DataFrame, m: ColumnMapping, path: Path) -> Canonical:
     heading, event``]), row for row. Seconds are absolute here; validation zeroes them per trial.
     """
     n = len(raw)
-    can = Canonical(pd.DataFrame())
-    out: dict[str, object] = {}
-    _ids(raw, m, path, n, out, can)
+    can = Canonical(n)
+    _ids(raw, m, path, n, can)
     tcol = m.column("t") or "t"
     gx, gy = m.ground_columns()
-    nan = np.full(n, np.nan)
     for col in (tcol, gx, gy):
         if col not in raw.columns:
             can.missing.append(col)
+    if can.missing and any(c not in raw.columns for c in (tcol, gx, gy)):
+        nan = np.full(n, np.nan)
     t, tbad = _seconds(raw[tcol], m) if tcol in raw.columns else (nan, np.zeros(n, bool))
     xr, xbad = _numeric(raw[gx]) if gx in raw.columns else (nan, np.zeros(n, bool))
     yr, ybad = _numeric(raw[gy]) if gy in raw.columns else (nan, np.zeros(n, bool))
     can.bad.update(t=tbad, x=xbad, y=ybad)
     f = m.length_factor
     x, y = _rotate(xr * f, yr * f, m) if f != 1.0 else _rotate(xr, yr, m)
-    out.update(t=t, x=x, y=y)
+    can.cols.update(t=t, x=x, y=y)
     up = m.up_column()
     if up is not None and up in raw.columns:
         z, zbad = _numeric(raw[up])
-        out["z"] = m.scale * f * z
+        can.cols["z"] = m.scale * f * z
     hcol = m.column("heading")
     if hcol is not None and hcol in raw.columns:
         h, _ = _numeric(raw[hcol])
-        out["heading"] = heading_to_ours(h, m)
+        can.cols["heading"] = heading_to_ours(h, m)
     ecol = m.column("event")
     if ecol is not None and ecol in raw.columns:
-        out["event"] = raw[ecol].fillna("").astype(str).reset_index(drop=True)
-    can.frame = pd.DataFrame(out, index=pd.RangeIndex(n), copy=False)  # no block copies
+        can.cols["event"] = raw[ecol].fillna("").astype(str).reset_index(drop=True)
     can.missing = list(dict.fromkeys(can.missing))
     return can

@@ -92,13 +92,12 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
         n_kept = int(chk.kept.sum())
         if len(bad):
             quarantine_parts.append(_quarantine_rows(chk, bad, can, raw, venue, cfg, path))
-        empty_trials += _empty_trials(can, chk, path)
+        empty_trials += _empty_trials(can, chk, path, bad)
         part = _kept_part(can, chk)
         if part is not None:
-            st = part.starts
-            for k in zip(part.subject_u[part.subject[st]], part.task_u[part.task[st]],
-                         part.numbers["trial"][st].tolist(), strict=True):
-                seen[k] = str(path)
+            seen.update(dict.fromkeys(zip(part.subject_u[part.subject].tolist(),
+                                          part.task_u[part.task].tolist(), part.trial.tolist(),
+                                          strict=True), str(path)))
             parts.append(part)
         file_reports.append({
             "file": str(path), "rows_read": int(len(raw)), "rows_kept": n_kept,
@@ -107,9 +106,10 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
         })
         assert len(raw) == n_kept + len(bad)  # the row-accounting invariant
     if parts:
-        samples, starts, heads = _assemble(parts, venue, m)
+        samples, starts, heads, goals, keys = _assemble(parts, venue, m)
     else:
-        samples, starts, heads = _empty_samples(), np.zeros(0, dtype=np.int64), None
+        samples, starts, heads, goals, keys = (_empty_samples(), np.zeros(0, dtype=np.int64),
+                                               None, None, None)
     samples = check_table(samples, "trajectories", source="<import>", sort=False)
     if cleaning.active and len(samples):
         samples = check_table(apply_cleaning(samples, venue, cleaning), "trajectories",
@@ -118,11 +118,12 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
     elif heads is not None:
         trials = heads.assign(layout=venue.name, source="human", synthetic=False)
         trials = trials[list(KEY) + ["synthetic"]]
-        facts = _facts(starts, _goal_table(venue, trials["task"]),
-                       *(samples[c].to_numpy() for c in ("t", "x", "y")))
+        facts = _facts(starts, goals, *(samples[c].to_numpy() for c in ("t", "x", "y")),
+                       increasing=True)  # validation: time increases within a trial
         for k, v in facts.items():
             trials[k] = v
-        trials = trials.sort_values(list(KEY), kind="mergesort").reset_index(drop=True)
+        # key order (layout and source are constant; codes follow the texts' order)
+        trials = trials.take(np.lexsort(keys[::-1])).reset_index(drop=True)
     else:
         trials = goal_facts(samples, venue)
     quarantine = pd.concat(quarantine_parts, ignore_index=True) if quarantine_parts else \
@@ -132,16 +133,48 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
 
 
 def _facts(starts: np.ndarray, goals: np.ndarray, t: np.ndarray, x: np.ndarray,
-           y: np.ndarray) -> dict[str, np.ndarray]:
+           y: np.ndarray, increasing: bool = False) -> dict[str, np.ndarray]:
     """Per-trial facts from rows sorted by trial (``starts``: first row of each trial) and
-    ``goals`` (per trial: goal x, goal y, radius, time limit)."""
+    ``goals`` (per trial: goal x, goal y, radius, time limit). ``increasing``: time does not
+    decrease within a trial (then first and last rows give the extremes)."""
     n = len(t)
     counts = np.diff(np.append(starts, n))
-    gx, gy, rad, _ = (np.repeat(goals[:, i], counts) for i in range(4))
-    at = np.where(np.hypot(x - gx, y - gy) <= rad, t, np.inf)
-    t0 = np.minimum.reduceat(t, starts)
-    t1 = np.maximum.reduceat(t, starts)
-    arrival = np.minimum.reduceat(at, starts)
+    g3 = goals[:, :3]
+    if len(g3) and (g3 == g3[0]).all():  # one goal for every trial: no per-row copies
+        gx, gy, rad = (float(v) for v in g3[0])
+    else:
+        gx, gy, rad = (np.repeat(goals[:, i], counts) for i in range(3))
+    r = goals[:, 2]
+    if len(r) and np.isfinite(r).all() and 1e-100 < r.min() and r.max() < 1e100:
+        # screen on squared distances (with a margin), the exact test on the candidates only
+        d2 = x - gx
+        d2 *= d2
+        dy2 = y - gy
+        dy2 *= dy2
+        d2 += dy2
+        del dy2
+        one = np.isscalar(rad)
+        lim = r * r * (1.0 + 1e-6)
+        cand = np.flatnonzero(d2 <= (float(lim[0]) if one else np.repeat(lim, counts)))
+        if one:
+            hit = cand[np.hypot(x[cand] - gx, y[cand] - gy) <= rad]
+        else:
+            hit = cand[np.hypot(x[cand] - gx[cand], y[cand] - gy[cand]) <= rad[cand]]
+    else:
+        hit = np.flatnonzero(np.hypot(x - gx, y - gy) <= rad)
+    if increasing:
+        t0 = t[starts]
+        t1 = t[starts + counts - 1]
+        arrival = np.full(len(starts), np.inf)
+        tr = np.searchsorted(starts, hit, side="right") - 1
+        first = np.flatnonzero(np.r_[True, tr[1:] != tr[:-1]]) if len(tr) else tr
+        arrival[tr[first]] = t[hit[first]]  # the earliest sample within the goal radius
+    else:
+        at = np.full(n, np.inf)
+        at[hit] = t[hit]
+        t0 = np.minimum.reduceat(t, starts)
+        t1 = np.maximum.reduceat(t, starts)
+        arrival = np.minimum.reduceat(at, starts)
     reached = np.isfinite(arrival)
     arrival_s = np.where(reached, arrival - t0, np.nan)
     duration = t1 - t0
@@ -185,7 +218,7 @@ def _str_column(codes: np.ndarray | None, texts: np.ndarray | list, n: int = 0) 
     ``codes=None``: ``n`` rows of the one text, built from Arrow buffers directly."""
     if codes is None:
         one = str(texts[0]).encode()
-        offsets = (np.arange(n + 1, dtype=np.int64) * len(one)).astype(np.int32)
+        offsets = np.arange(0, (n + 1) * len(one), len(one), dtype=np.int32)
         arr = pa.StringArray.from_buffers(n, pa.py_buffer(offsets), pa.py_buffer(one * n))
         return pd.Series(pd.array(arr, dtype="str"))
     dictionary = pa.array([str(v) for v in texts], type=pa.string())
@@ -196,121 +229,114 @@ def _str_column(codes: np.ndarray | None, texts: np.ndarray | list, n: int = 0) 
 
 @dataclass
 class _Part:
-    """The kept rows of one file, sorted by trial then time, as codes and numbers."""
+    """The kept rows of one file, sorted by trial then time: numbers per row, ids per trial."""
 
-    numbers: dict[str, np.ndarray]   # t, x, y, trial (+ z, heading) of the kept rows
+    numbers: dict[str, np.ndarray]   # t, x, y (+ z, heading) of the kept rows
     texts: dict[str, pd.Series]      # event (if any), taken by the kept rows
-    subject: np.ndarray              # codes into subject_u
-    task: np.ndarray                 # codes into task_u
+    subject: np.ndarray              # per trial: codes into subject_u
+    task: np.ndarray                 # per trial: codes into task_u
+    trial: np.ndarray                # per trial: the trial number
     subject_u: np.ndarray
     task_u: np.ndarray
     study: str
-    group: np.ndarray                # trial (0..k-1) of each kept row
     starts: np.ndarray               # first kept row of each trial
+
+    @property
+    def n(self) -> int:
+        return len(self.numbers["t"])
 
     @property
     def heads(self) -> pd.DataFrame:
         """One row per trial: study, task, subject, trial (texts)."""
-        st = self.starts
-        return pd.DataFrame({"study": self.study, "task": self.task_u[self.task[st]],
-                             "subject": self.subject_u[self.subject[st]],
-                             "trial": self.numbers["trial"][st]})
+        return pd.DataFrame({"study": self.study, "task": self.task_u[self.task],
+                             "subject": self.subject_u[self.subject], "trial": self.trial})
 
 
 def _kept_part(can, chk) -> _Part | None:
-    n = len(chk.code)
-    in_file_order = len(chk.order) == n and (n == 0 or (chk.order[0] == 0 and (
-        chk.order[-1] == n - 1)) and bool((np.diff(chk.order) == 1).all()))
-    if in_file_order:  # trials contiguous in the file: a boolean compress, no gather
-        sel = chk.code == 0
-        g = chk.group[sel]
-    else:
-        alive = chk.code[chk.order] == 0
-        sel = chk.order[alive]
-        g = chk.group[alive]
-    if len(g) == 0:
+    if chk.gid_all is None:  # a missing column or no rows
         return None
-    change = np.empty(len(g), dtype=bool)
-    change[0] = True
-    np.not_equal(g[1:], g[:-1], out=change[1:])
-    group = np.cumsum(change) - 1
-    f = can.frame
-    numbers = {c: f[c].to_numpy()[sel] for c in ("t", "x", "y", "trial", "z", "heading")
-               if c in f.columns}
-    idx = np.flatnonzero(sel) if in_file_order else sel
-    texts = {c: f[c].take(idx).reset_index(drop=True) for c in ("event",) if c in f.columns}
-    return _Part(numbers, texts, can.codes["subject"][sel], can.codes["task"][sel],
+    if chk.order is None and chk.kept_counts is not None:  # trials in blocks, kept counted
+        cnt = chk.kept_counts
+        tg = np.flatnonzero(cnt > 0)
+        if len(tg) == 0:
+            return None
+        sel = chk.code == 0  # a boolean compress, no gather
+        starts = np.r_[0, np.cumsum(cnt[tg][:-1])].astype(np.int64)
+    else:
+        if chk.order is None:  # trials contiguous in the file
+            sel = chk.code == 0
+            g = chk.gid_all[sel]
+        else:
+            alive = chk.code[chk.order] == 0
+            sel = chk.order[alive]
+            g = chk.gid_all[sel]
+        if len(g) == 0:
+            return None
+        change = np.empty(len(g), dtype=bool)
+        change[0] = True
+        np.not_equal(g[1:], g[:-1], out=change[1:])
+        starts = np.flatnonzero(change)
+        tg = g[starts]
+    numbers = {c: can.cols[c][sel] for c in ("t", "x", "y", "z", "heading") if c in can.cols}
+    texts = {}
+    if "event" in can.cols:
+        idx = np.flatnonzero(sel) if chk.order is None else sel
+        texts["event"] = can.cols["event"].take(idx).reset_index(drop=True)
+    return _Part(numbers, texts, chk.trial_subject[tg], chk.trial_task[tg], chk.trial_number[tg],
                  np.asarray(can.uniques["subject"], dtype=object),
-                 np.asarray(can.uniques["task"], dtype=object), str(f["study"].iloc[0]),
-                 group.astype(np.int64), np.flatnonzero(change))
+                 np.asarray(can.uniques["task"], dtype=object), can.study, starts)
 
 
-def _group_permutation(row_rank: np.ndarray) -> np.ndarray:
-    """The stable sort of ``row_rank`` when each rank's rows are contiguous: O(n), no argsort.
+def _assemble(parts: list[_Part], venue: Venue, m: ColumnMapping,
+              ) -> tuple[pd.DataFrame, np.ndarray, pd.DataFrame, np.ndarray, tuple]:
+    """Concatenate the parts: each trial's rows contiguous and in time order, trials in file
+    order (the writer, :func:`snap_behav.io.tables.write_trajectories`, sorts by key).
 
-    Lays the contiguous blocks out in rank order (``argsort`` of the few block ranks only).
-    """
-    n = len(row_rank)
-    starts = np.flatnonzero(np.r_[True, row_rank[1:] != row_rank[:-1]])
-    lengths = np.diff(np.append(starts, n))
-    ranks = row_rank[starts]
-    if len(np.unique(ranks)) != len(ranks):  # a rank split in two blocks: sort the rows
-        return np.argsort(row_rank, kind="stable")
-    blk = np.argsort(ranks, kind="stable")
-    new_starts = np.cumsum(np.r_[0, lengths[blk][:-1]])
-    return np.repeat(starts[blk] - new_starts, lengths[blk]) + np.arange(n)
-
-
-def _assemble(parts: list[_Part], venue: Venue, m: ColumnMapping, canonical: bool = False,
-              ) -> tuple[pd.DataFrame, np.ndarray, pd.DataFrame]:
-    """Concatenate the parts: each trial's rows contiguous and in time order.
-
-    Trials come in file order, or with ``canonical`` in the table's key order (trials never
-    span files, so ordering the few trials orders the rows, without a sort of the rows); the
-    writer (:func:`snap_behav.io.tables.write_trajectories`) sorts by key in any case.
-    Text columns are built once, at the end, from integer codes.
-    Returns the samples, the first row of each trial and the trials' head rows (row order).
+    Text columns are built once, at the end, from integer codes per trial.
+    Returns the samples, the first row of each trial, the trials' head rows (row order),
+    each trial's goal (x, y, radius, time limit) and its sort keys (study, task and subject
+    codes in text order, trial number).
     """
     heads = pd.concat([p.heads for p in parts], ignore_index=True)
-    offsets = np.cumsum([0] + [len(p.starts) for p in parts])[:-1]
-    order_t = heads.sort_values(["study", "task", "subject", "trial"], kind="mergesort").index
-    rank = np.empty(len(heads), dtype=np.int64)
-    rank[order_t.to_numpy()] = np.arange(len(heads))
-    row_rank = np.concatenate([rank[o + p.group] for o, p in zip(offsets, parts, strict=True)])
-    monotonic = not canonical or bool((row_rank[1:] >= row_rank[:-1]).all())
-    order = None if monotonic else _group_permutation(row_rank)
+    sizes = [p.n for p in parts]
+    n = int(sum(sizes))
+    offsets = np.cumsum([0] + sizes)[:-1]
+    starts = np.concatenate([p.starts + o for p, o in zip(parts, offsets, strict=True)])
+    counts = np.diff(np.append(starts, n))
 
-    def arrange(arr):
-        return arr if order is None else arr[order]
+    def cat(arrays):
+        return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
-    n = len(row_rank)
     data: dict[str, Any] = {}
     subjects = np.unique(np.concatenate([p.subject_u for p in parts]).astype(str))
     tasks = np.unique(np.concatenate([p.task_u for p in parts]).astype(str))
     studies = sorted({p.study for p in parts})
-    sc = np.concatenate([np.searchsorted(subjects, p.subject_u.astype(str))[p.subject]
-                         for p in parts])
-    tc = np.concatenate([np.searchsorted(tasks, p.task_u.astype(str))[p.task] for p in parts])
-    yc = np.concatenate([np.full(len(p.group), studies.index(p.study)) for p in parts])
-    data["study"] = _str_column(arrange(yc) if len(studies) > 1 else None, studies, n)
+    sc = cat([np.searchsorted(subjects, p.subject_u.astype(str))[p.subject] for p in parts])
+    tc = cat([np.searchsorted(tasks, p.task_u.astype(str))[p.task] for p in parts])
+    sc, tc = sc.astype(np.int32), tc.astype(np.int32)
+    yc = cat([np.full(len(p.starts), studies.index(p.study)) for p in parts])
+    if len(studies) > 1:
+        data["study"] = _str_column(np.repeat(yc, counts), studies)
+    else:
+        data["study"] = _str_column(None, studies, n)
     data["layout"] = _str_column(None, [venue.name], n)
-    data["task"] = _str_column(arrange(tc), tasks)
+    data["task"] = _str_column(np.repeat(tc, counts), tasks)
     data["source"] = _str_column(None, ["human"], n)
-    data["subject"] = _str_column(arrange(sc), subjects)
+    data["subject"] = _str_column(np.repeat(sc, counts), subjects)
+    trial = cat([p.trial for p in parts])
+    data["trial"] = np.repeat(trial, counts)
     for c in parts[0].numbers:
-        data[c] = arrange(np.concatenate([p.numbers[c] for p in parts]))
+        data[c] = cat([p.numbers[c] for p in parts])
     for c in parts[0].texts:
-        col = pd.concat([p.texts[c] for p in parts], ignore_index=True)
-        data[c] = col if order is None else col.take(order).reset_index(drop=True)
-    g = arrange(row_rank)
-    starts = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+        data[c] = pd.concat([p.texts[c] for p in parts], ignore_index=True)
     if m.time_zero == "trial":
-        data["t"] = data["t"] - np.repeat(data["t"][starts], np.diff(np.append(starts, n)))
+        data["t"] -= np.repeat(data["t"][starts], counts)  # our own copy of the kept rows
     data["synthetic"] = np.zeros(n, dtype=bool)
     df = pd.DataFrame({c: data[c] for c in SAMPLE_COLS if c in data}, copy=False)
-    if order is None:  # trials in row order
-        return df, starts, heads
-    return df, starts, heads.iloc[order_t].reset_index(drop=True)
+    used = np.unique(tc)  # the file's other task ids (unknown ones) have no goal
+    goals = np.full((len(tasks), 4), np.nan)
+    goals[used] = _goal_table(venue, tasks[used])
+    return df, starts, heads, goals[tc], (yc, tc, sc, trial)
 
 
 def _empty_samples() -> pd.DataFrame:
@@ -321,27 +347,26 @@ def _empty_samples() -> pd.DataFrame:
                            "synthetic": pd.Series(dtype=bool)})
 
 
-def _empty_trials(can, chk, path) -> list[dict]:
-    """Trials (with usable ids) none of whose rows was kept."""
+def _empty_trials(can, chk, path, bad: np.ndarray | None = None) -> list[dict]:
+    """Trials (with usable ids) none of whose rows was kept (``bad``: the failed rows)."""
     if can.missing:
         return []
     if chk.gid_all is None:
         return []
-    lost = np.unique(chk.gid_all[(chk.code != 0) & (chk.gid_all >= 0)])
-    if len(lost) == 0:  # a trial can only be empty if it lost a row
+    if bad is None:
+        bad = np.flatnonzero(chk.code != 0)
+    gb = chk.gid_all[bad]
+    gb = gb[gb >= 0]
+    if len(gb) == 0:  # a trial can only be empty if it lost a row
         return []
-    rows = np.flatnonzero(np.isin(chk.gid_all, lost))
-    trial = can.frame["trial"].to_numpy()
-    gid = chk.gid_all[rows]
-    kept = np.bincount(gid, weights=chk.kept[rows], minlength=int(gid.max()) + 1)
-    empty = lost[kept[lost] == 0]
+    lost = np.bincount(gb, minlength=len(chk.trial_rows))
+    empty = np.flatnonzero((lost > 0) & (lost == chk.trial_rows))
     if len(empty) == 0:
         return []
-    first = np.full(len(kept), -1, dtype=np.int64)
-    first[gid[::-1]] = rows[::-1]
-    out = [{"file": str(path), "subject": str(can.uniques["subject"][can.codes["subject"][r]]),
-            "task": str(can.uniques["task"][can.codes["task"][r]]), "trial": int(trial[r])}
-           for r in first[empty]]
+    su, tu = can.uniques["subject"], can.uniques["task"]
+    out = [{"file": str(path), "subject": str(su[chk.trial_subject[g]]),
+            "task": str(tu[chk.trial_task[g]]), "trial": int(chk.trial_number[g])}
+           for g in empty]
     return sorted(out, key=lambda e: (e["subject"], e["task"], e["trial"]))
 
 

@@ -110,6 +110,8 @@ class RasterCache:
 
     def __init__(self, max_items: int = 32) -> None:
         self._store: dict[tuple, WallRaster] = {}
+        self._stacks: dict[tuple, tuple[np.ndarray, list[WallRaster]]] = {}
+        self._within: dict[tuple, tuple[bool, list[WallRaster]]] = {}
         self.max_items = max_items
 
     def get(self, venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
@@ -122,6 +124,40 @@ class RasterCache:
                 self._store.clear()
             self._store[key] = (build_wall_raster(venue, task_id, cfg), venue.layout)
         return self._store[key][0]  # the layout is kept so that its id stays unique
+
+    def free_within(self, rasters: list[WallRaster], b: tuple[float, ...]) -> bool:
+        """Whether every free cell of the rasters lies, with a cell to spare, inside ``b``."""
+        key = (tuple(id(r) for r in rasters), tuple(b))
+        hit = self._within.get(key)
+        if hit is None or any(a is not c for a, c in zip(hit[1], rasters, strict=True)):
+            ok = True
+            for r in rasters:
+                g = r.grid
+                rr = np.flatnonzero(g.free.any(axis=1))
+                cc = np.flatnonzero(g.free.any(axis=0))
+                if len(rr) == 0:
+                    continue
+                h = g.cell_size
+                ok &= bool(g.origin[0] + (cc[0] - 1) * h > b[0]
+                           and g.origin[0] + (cc[-1] + 2) * h < b[2]
+                           and g.origin[1] + (rr[0] - 1) * h > b[1]
+                           and g.origin[1] + (rr[-1] + 2) * h < b[3])
+            if len(self._within) >= self.max_items:
+                self._within.clear()
+            hit = (ok, list(rasters))
+            self._within[key] = hit
+        return hit[0]
+
+    def stack(self, rasters: list[WallRaster]) -> np.ndarray:
+        """The free cells of several rasters (same grid), one after the other, flat."""
+        key = tuple(id(r) for r in rasters)
+        hit = self._stacks.get(key)
+        if hit is None or any(a is not b for a, b in zip(hit[1], rasters, strict=True)):
+            if len(self._stacks) >= self.max_items:
+                self._stacks.clear()
+            hit = (np.concatenate([r.grid.free.ravel() for r in rasters]), list(rasters))
+            self._stacks[key] = hit
+        return hit[0]
 
 
 RASTERS = RasterCache()
@@ -154,9 +190,12 @@ def build_wall_raster(venue: Venue, task_id: str, cfg: ValidationConfig) -> Wall
 class FileCheck:
     """Per-row outcome of validating one file.
 
-    ``order`` lists the rows that reached the per-trial checks, sorted by trial and then file
-    order; ``group`` is their trial number within the file (``0..n_groups-1``), and
-    ``group_rows`` the first such row of each trial. The importer builds its output from them.
+    ``gid_all`` is the trial number within the file (``0..n_groups-1``, in order of first
+    appearance) of every row with usable ids (-1 else). ``order`` lists the rows that reached the
+    per-trial checks, sorted by trial and then file order, or is None when the file's rows are
+    already in that order (each trial in one block: the usual case). The importer builds its
+    output from them; ``trial_subject``, ``trial_task`` (codes) and ``trial_number`` describe
+    each trial.
     """
 
     path: Path
@@ -167,53 +206,53 @@ class FileCheck:
     rasters: dict[str, WallRaster] = field(default_factory=dict)
     colname: dict[str, str] = field(default_factory=dict)  # our field -> the file's column
     time_unit: str = "s"
-    order: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    group: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    group_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    order: np.ndarray | None = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     gid_all: np.ndarray | None = None     # trial id of every row with usable ids (-1 else)
+    trial_subject: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    trial_task: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    trial_number: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    kept_counts: np.ndarray | None = None  # kept rows per trial (rows in trial order only)
+    trial_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def kept(self) -> np.ndarray:
         return self.code == 0
 
     def counts(self) -> dict[str, int]:
-        c = np.bincount(self.code, minlength=len(REASONS))
+        c = np.bincount(self.code[np.flatnonzero(self.code)], minlength=len(REASONS))
         return {REASONS[i]: int(c[i]) for i in range(1, len(REASONS)) if c[i]}
 
+    def set_extra(self, rows, values) -> None:
+        if self.extra is None:
+            self.extra = np.full(len(self.code), np.nan)
+        self.extra[rows] = values
 
-def _group_ids(can: Canonical, trial: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Trial number (0..k-1) of each row of ``rows`` from the subject / task codes and trial."""
-    a = can.codes["subject"][rows]
-    b = can.codes["task"][rows]
-    tr = trial[rows]
-    lo, hi = (int(tr.min()), int(tr.max())) if len(tr) else (0, 0)
-    if hi - lo < 1_000_000:
-        c = tr - lo
-    else:
-        c = pd.factorize(tr)[0].astype(np.int64)
-    combo = (a * (b.max(initial=0) + 1) + b) * (c.max(initial=0) + 1) + c
-    if len(combo) == 0:
-        return combo
-    # logs usually hold each trial in one block: then the block number is the trial id
-    change = np.empty(len(combo), dtype=bool)
-    change[0] = True
-    np.not_equal(combo[1:], combo[:-1], out=change[1:])
-    heads = combo[change]
-    if len(np.unique(heads)) == len(heads):
-        return np.cumsum(change) - 1
-    return pd.factorize(combo)[0].astype(np.int64)
+
+def _trial_ids(a: np.ndarray, b: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """Trial number (0..k-1, in order of first appearance) of each (subject, task, trial)."""
+    if len(tr) == 0:
+        return np.zeros(0, dtype=np.int64)
+    c = pd.factorize(tr)[0].astype(np.int64)
+    ab = pd.factorize(a * (int(b.max()) + 1) + b)[0].astype(np.int64)
+    return pd.factorize(ab * (int(c.max()) + 1) + c)[0].astype(np.int64)
+
+
+def _set_bad_field(chk: FileCheck, mask: np.ndarray, name: str) -> None:
+    if chk.bad_field is None:
+        chk.bad_field = np.empty(len(chk.code), dtype=object)
+    chk.bad_field[mask] = name
 
 
 def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: ValidationConfig,
                seen: dict[tuple, str], cache: RasterCache) -> FileCheck:
     """Run every check on one converted file; see the module docstring for the order.
 
-    Vectorised over rows: ids work on integer codes, per-trial checks on rows sorted by trial
-    (a stable argsort keeps file order), walls on a raster; only trials with a too-fast step
-    are walked sample by sample (the teleport rule needs the previous *kept* sample).
+    Vectorised over rows: ids work on integer codes per run of equal ids, per-trial checks on
+    rows in trial order (the file's order when each trial is one block, else a stable argsort),
+    walls on a raster; only trials with a too-fast step are walked sample by sample (the
+    teleport rule needs the previous *kept* sample).
     """
-    f = can.frame
-    n = len(f)
+    n = can.n
     code = np.zeros(n, dtype=np.int8)
     chk = FileCheck(path, code)
     gx, gy = m.ground_columns()
@@ -231,98 +270,246 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
         code[:] = CODE["missing_column"]
         chk.fields[CODE["missing_column"]] = can.missing[0]
         return chk
-    chk.bad_field = np.empty(n, dtype=object)
+    if n == 0:
+        return chk
+    lens = can.lengths
+    bb = can.block_bad
     # row checks run on the (few) failing rows only: one combined mask per family of checks
-    id_bad = can.bad["subject"] | can.bad["task"] | can.bad["trial"]
-    any_bad = id_bad | can.bad["t"] | can.bad["x"] | can.bad["y"]
-    if any_bad.any():
+    id_bad_b = bb["subject"] | bb["task"] | bb["trial"]
+    if id_bad_b.any() or can.bad["t"].any() or can.bad["x"].any() or can.bad["y"].any():
         for name in ("subject", "task", "trial", "t", "x", "y"):
-            mask = can.bad[name] & (code == 0)
+            bad = np.repeat(bb[name], lens) if name in bb else can.bad[name]
+            mask = bad & (code == 0)
             code[mask] = CODE["bad_value"]
-            chk.bad_field[mask] = name
-    t = f["t"].to_numpy()
-    x = f["x"].to_numpy()
-    y = f["y"].to_numpy()
-    finite = np.isfinite(t + x + y)  # NaN/inf in any of the three
+            _set_bad_field(chk, mask, name)
+    t, x, y = can.cols["t"], can.cols["x"], can.cols["y"]
+    with np.errstate(invalid="ignore"):
+        finite = t + x
+        finite += y
+        finite = np.isfinite(finite)  # NaN/inf in any of the three
     if not finite.all():
         for name, arr in (("t", t), ("x", x), ("y", y)):
             mask = ~np.isfinite(arr) & (code == 0)
             code[mask] = CODE["non_finite"]
-            chk.bad_field[mask] = name
+            _set_bad_field(chk, mask, name)
     known = {tk.id for tk in venue.tasks}
     known_u = np.array([u in known for u in can.uniques["task"]] + [False], dtype=bool)
-    tcode = can.codes["task"]
-    if not known_u[:-1].all() or (tcode < 0).any():
-        mask = (code == 0) & ~known_u[tcode]  # code -1 (missing) indexes the trailing False
-        code[mask] = CODE["unknown_task"]
-    chk.extra = np.full(n, np.nan)
+    tcode_b = can.block_codes["task"]
+    scode_b = can.block_codes["subject"]
+    trial_b = can.block_trial
+    if not known_u[:-1].all() or (tcode_b < 0).any():
+        unknown = ~known_u[tcode_b]  # code -1 (missing) indexes the trailing False
+        if unknown.any():
+            mask = (code == 0) & np.repeat(unknown, lens)
+            code[mask] = CODE["unknown_task"]
 
-    trial = f["trial"].to_numpy()
-    idrows = np.flatnonzero(~id_bad) if id_bad.any() else np.arange(n)
-    chk.gid_all = np.full(n, -1, dtype=np.int64)
-    if len(idrows):
-        chk.gid_all[idrows] = _group_ids(can, trial, idrows)
-    flagged = code != 0
-    rows = np.flatnonzero(~flagged) if flagged.any() else np.arange(n)
-    if len(rows) == 0:
+    # trials: one id per distinct (subject, task, trial) among the runs with usable ids
+    gid_b = np.full(len(lens), -1, dtype=np.int64)
+    good = np.flatnonzero(~id_bad_b)
+    gid_b[good] = _trial_ids(scode_b[good], tcode_b[good], trial_b[good])
+    gid_b = gid_b.astype(np.int32)
+    ng = int(gid_b.max(initial=-1)) + 1
+    chk.gid_all = np.repeat(gid_b, lens)
+    first_b = np.full(ng, -1, dtype=np.int64)  # first run of each trial
+    first_b[gid_b[good][::-1]] = good[::-1]
+    fb = np.maximum(first_b, 0)
+    chk.trial_subject, chk.trial_task = scode_b[fb], tcode_b[fb]
+    chk.trial_number = trial_b[fb]
+    chk.trial_rows = np.bincount(gid_b[good], weights=lens[good], minlength=ng).astype(np.int64)
+    alive = code == 0
+    all_alive = bool(alive.all())
+    if not all_alive and not alive.any():
         return chk
-    gid = chk.gid_all[rows]
-    first = np.full(int(chk.gid_all.max()) + 1, -1, dtype=np.int64)
-    first[gid[::-1]] = rows[::-1]  # first row of each trial (-1: no row left)
+    alive_b = lens > 0 if all_alive else np.add.reduceat(alive, can.starts) > 0
     if seen:
         subj_u, task_u = can.uniques["subject"], can.uniques["task"]
-        rep = np.array([r >= 0 and (subj_u[can.codes["subject"][r]], task_u[tcode[r]],
-                                    int(trial[r])) in seen for r in first], dtype=bool)
+        has = np.zeros(ng, dtype=bool)
+        has[gid_b[alive_b]] = True
+        rep = np.array([bool(h) and (subj_u[s], task_u[k], int(r)) in seen for h, s, k, r in zip(
+            has, chk.trial_subject, chk.trial_task, chk.trial_number, strict=True)], dtype=bool)
         if rep.any():
-            hit = rep[gid]
-            code[rows[hit]] = CODE["trial_repeated"]
-            rows, gid = rows[~hit], gid[~hit]
-    if (gid[1:] >= gid[:-1]).all():  # trials already contiguous (logs usually are)
-        rs, gs = rows, gid
+            hit = alive & np.repeat(rep[np.maximum(gid_b, 0)] & (gid_b >= 0), lens)
+            code[hit] = CODE["trial_repeated"]
+            alive &= ~hit
+            all_alive = False
+            if not alive.any():
+                return chk
+            alive_b = np.add.reduceat(alive, can.starts) > 0
+    ga = gid_b[alive_b]
+    present = np.unique(chk.trial_task[ga])  # tasks of the trials still alive
+    contiguous = bool((ga[1:] >= ga[:-1]).all())  # trials in blocks (logs usually are)
+    if contiguous and _checks_in_place(chk, can, venue, cfg, cache, alive, present, ng, gid_b):
+        chk.order = None
+        return chk
+    if contiguous:
+        chk.order = None
+        rs = None if all_alive else np.flatnonzero(alive)
     else:  # rows sorted by trial, file order within a trial
-        order = np.argsort(gid, kind="stable")
-        rs, gs = rows[order], gid[order]
-    chk.order, chk.group, chk.group_rows = rs, gs, first
-    same = np.zeros(len(rs), dtype=bool)
-    same[1:] = gs[1:] == gs[:-1]
+        rows = np.flatnonzero(alive)
+        rs = rows[np.argsort(chk.gid_all[rows], kind="stable")]
+        chk.order = rs
+    if rs is None:
+        ts, xs, ys, gs = t, x, y, chk.gid_all
+    elif chk.order is None:
+        ts, xs, ys, gs = t[alive], x[alive], y[alive], chk.gid_all[alive]
+    else:
+        ts, xs, ys, gs = t[rs], x[rs], y[rs], chk.gid_all[rs]
+    same = gs[1:] == gs[:-1]
     # time: t <= the latest earlier time of its trial. Such a row is a duplicate when an
     # earlier row of the trial has the same time and position (every duplicate is among them).
-    ts = t[rs]
-    if (same[1:] & (ts[1:] <= ts[:-1])).any():  # else every trial's time increases
+    if (same & (ts[1:] <= ts[:-1])).any():  # else every trial's time increases
+        rsa = np.arange(n) if rs is None else rs
+        sm = np.r_[False, same]
         cm = pd.Series(ts).groupby(gs, sort=False).cummax().to_numpy()
         prev = np.full(len(cm), -np.inf)
         prev[1:] = cm[:-1]
-        late = np.flatnonzero(same & (ts <= prev))
-        _time_or_duplicate(chk, rs, gs, late, prev, t, x, y)
-    alive = code[rs] == 0
-    rs, gs = rs[alive], gs[alive]
+        late = np.flatnonzero(sm & (ts <= prev))
+        _time_or_duplicate(chk, rsa, gs, late, prev, t, x, y)
+        rs, ts, xs, ys, gs = _drop_flagged(code, rsa, ts, xs, ys, gs)
     # outside the plan / inside walls, per task (raster lookup)
-    outside, wall_ok = _wall_lookup(chk, can, venue, cfg, cache, tcode[rs], x[rs], y[rs])
-    bad = outside | ~wall_ok
-    if bad.any():
-        code[rs[outside]] = CODE["outside_layout"]
-        code[rs[~wall_ok]] = CODE["inside_wall"]
-        rs, gs = rs[~bad], gs[~bad]
-    _teleports(chk, rs, gs, t, x, y, cfg.max_speed)
+    outside, wall_ok = _wall_lookup(chk, can, venue, cfg, cache, gs, xs, ys, present)
+    if outside.any() or not wall_ok.all():
+        rsa = np.arange(n) if rs is None else rs
+        code[rsa[outside]] = CODE["outside_layout"]
+        code[rsa[~wall_ok]] = CODE["inside_wall"]
+        rs, ts, xs, ys, gs = _drop_flagged(code, rsa, ts, xs, ys, gs)
+    _teleports(chk, rs, gs, ts, xs, ys, cfg.max_speed)
     # short trials: one kept sample
-    alive = code[rs] == 0
-    cnt = np.bincount(gs[alive], minlength=len(first))
-    short = alive & (cnt[gs] == 1)
-    code[rs[short]] = CODE["short_trial"]
+    keep = code == 0 if rs is None else code[rs] == 0
+    if not keep.all():
+        rs, gs = (np.flatnonzero(keep) if rs is None else rs[keep]), gs[keep]
+    cnt = np.bincount(gs, minlength=ng)
+    one = np.flatnonzero(cnt == 1)
+    if len(one):
+        pos = np.searchsorted(gs, one)  # gs is sorted: the trial's one row
+        code[pos if rs is None else rs[pos]] = CODE["short_trial"]
     return chk
 
 
-def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationConfig,
-                 cache: RasterCache, tks: np.ndarray, px: np.ndarray, py: np.ndarray,
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """(outside the plan, on free ground) per sample: one raster lookup per distinct raster.
+def _bridges(alive: np.ndarray, gid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(j, i): consecutive alive rows of one trial with flagged rows between them (trials in
+    blocks)."""
+    na = np.flatnonzero(~alive)
+    if len(na) == 0:
+        return na, na
+    brk = np.flatnonzero(np.diff(na) != 1)
+    j = na[np.r_[0, brk + 1]] - 1
+    i = na[np.r_[brk, len(na) - 1]] + 1
+    ok = (j >= 0) & (i < len(alive))
+    j, i = j[ok], i[ok]
+    ok = gid[j] == gid[i]
+    return j[ok], i[ok]
 
-    Tasks with the same door states share a raster; all rasters of a venue share the grid
-    geometry, so the cell index of every sample is computed once.
+
+def _checks_in_place(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationConfig,
+                     cache: RasterCache, alive: np.ndarray, present: np.ndarray, ng: int,
+                     gid_b: np.ndarray) -> bool:
+    """The per-trial checks on the file's rows where they are (each trial in one block), with no
+    copy: consecutive alive rows are neighbours, or the few pairs either side of flagged rows.
+
+    Returns False, changing nothing, when some trial's time does not increase (the general path
+    then classifies those rows).
     """
-    if len(tks) == 0:
+    code, gid = chk.code, chk.gid_all
+    t, x, y = can.cols["t"], can.cols["x"], can.cols["y"]
+    same = gid[1:] == gid[:-1]
+    adj = same & alive[1:] & alive[:-1]
+    j, i = _bridges(alive, gid)
+    if (adj & (t[1:] <= t[:-1])).any() or (t[i] <= t[j]).any():
+        return False
+    with np.errstate(invalid="ignore"):  # rows already flagged may hold NaN
+        outside, wall_ok = _wall_lookup(chk, can, venue, cfg, cache, gid, x, y, present,
+                                        (gid_b, can.lengths))
+    bad = (outside | ~wall_ok) & alive
+    if bad.any():  # (outside rows count as on the ground in wall_ok)
+        code[outside & alive] = CODE["outside_layout"]
+        code[~wall_ok & alive] = CODE["inside_wall"]
+        alive = alive & ~bad
+        adj = same & alive[1:] & alive[:-1]
+        j, i = _bridges(alive, gid)
+    # trial row ranges (for the few trials walked sample by sample)
+    lens, starts = can.lengths, can.starts
+    good = np.flatnonzero(gid_b >= 0)
+    lo = np.zeros(ng, dtype=np.int64)
+    hi = np.zeros(ng, dtype=np.int64)
+    lo[gid_b[good][::-1]] = starts[good][::-1]
+    hi[gid_b[good]] = starts[good] + lens[good]
+
+    def rows_of(g: int) -> np.ndarray:
+        a, b = int(lo[g]), int(hi[g])
+        return a + np.flatnonzero((code[a:b] == 0) & (gid[a:b] == g))
+
+    vmax = cfg.max_speed
+    hit = _fast_steps(t, x, y, adj, vmax) + 1
+    if len(j):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.hypot(x[i] - x[j], y[i] - y[j]) / (t[i] - t[j])
+        hit = np.concatenate([hit, i[v > vmax]])
+    for g in np.unique(gid[hit]):  # exact rule, only on the (few) trials with a fast step
+        idx = rows_of(int(g))
+        last = idx[0]
+        for r in idx[1:]:
+            v = math.hypot(x[r] - x[last], y[r] - y[last]) / (t[r] - t[last])
+            if v > vmax:
+                code[r] = CODE["teleport"]
+                chk.set_extra(r, v)
+            else:
+                last = r
+    # short trials: one kept sample
+    flagged = gid[np.flatnonzero(code)]
+    cnt = chk.trial_rows - np.bincount(flagged[flagged >= 0], minlength=ng)
+    for g in np.flatnonzero(cnt == 1):
+        code[rows_of(int(g))[0]] = CODE["short_trial"]
+        cnt[g] = 0
+    chk.kept_counts = cnt
+    return True
+
+
+def _fast_steps(t: np.ndarray, x: np.ndarray, y: np.ndarray, pair: np.ndarray,
+                vmax: float) -> np.ndarray:
+    """Positions ``k`` where ``pair[k]`` and the step from sample ``k`` to ``k + 1`` is faster
+    than ``vmax`` (``np.hypot(dx, dy) / dt > vmax``). Steps are screened on squared distances
+    with a safety margin; the (few) candidates get the exact test."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        if 1e-100 < vmax < 1e100:
+            # squared speed: where dt * dt underflows the ratio is inf (a candidate), where it
+            # overflows the step is a candidate too; 0 / 0 (NaN) is a step of length 0
+            d2 = np.diff(x)
+            d2 *= d2
+            dy2 = np.diff(y)
+            dy2 *= dy2
+            d2 += dy2
+            dt2 = np.diff(t)
+            dt2 *= dt2
+            d2 /= dt2
+            cand = np.flatnonzero(((d2 > vmax * vmax * (1.0 - 1e-6)) | (dt2 == np.inf)) & pair)
+            c1 = cand + 1
+            speed = np.hypot(x[c1] - x[cand], y[c1] - y[cand]) / (t[c1] - t[cand])
+            return cand[speed > vmax]
+        speed = np.hypot(np.diff(x), np.diff(y)) / np.diff(t)
+        return np.flatnonzero(pair & (speed > vmax))
+
+
+def _drop_flagged(code, rs, ts, xs, ys, gs):
+    """Keep the rows (and their values) that no check has flagged yet."""
+    keep = code[rs] == 0
+    return rs[keep], ts[keep], xs[keep], ys[keep], gs[keep]
+
+
+def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationConfig,
+                 cache: RasterCache, gs: np.ndarray, px: np.ndarray, py: np.ndarray,
+                 present: np.ndarray, blocks: tuple[np.ndarray, np.ndarray] | None = None,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(outside the plan, on free ground or outside) per sample: one raster lookup.
+
+    ``gs`` is each sample's trial, ``present`` the task codes of the trials (``blocks``: the
+    trial and length of each run of rows, when the samples are the file's rows). Tasks with the
+    same door states share a raster; all rasters of a venue share the grid geometry, so the cell
+    index of every sample is computed once. When every free cell lies well inside the plan's
+    extent, only the samples off free ground are tested against the extent.
+    """
+    if len(gs) == 0:
         return np.zeros(0, dtype=bool), np.ones(0, dtype=bool)
-    present = np.flatnonzero(np.bincount(tks, minlength=1))
     rasters = []
     for tc in present:
         tid = str(can.uniques["task"][tc])
@@ -330,23 +517,40 @@ def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationCo
         rasters.append(chk.rasters[tid])
     g0 = rasters[0].grid
     b = rasters[0].bounds
-    outside = (px < b[0]) | (px > b[2]) | (py < b[1]) | (py > b[3])
     rows, cols = g0.shape
-    fx = (px - g0.origin[0]) / g0.cell_size
-    fy = (py - g0.origin[1]) / g0.cell_size
+    fx = px - g0.origin[0]
+    fx /= g0.cell_size
+    fy = py - g0.origin[1]
+    fy /= g0.cell_size
     inside = (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
-    flat = fy.astype(np.intp) * cols + fx.astype(np.intp)  # truncation = floor where inside
+    with np.errstate(invalid="ignore"):  # values off the grid are masked below
+        flat = fy.astype(np.int32)  # truncation = floor where inside
+        flat *= cols
+        flat += fx.astype(np.int32)
     flat[~inside] = 0
     distinct = list({id(ras): ras for ras in rasters}.values())
     if len(distinct) == 1:
         free = g0.free.ravel()[flat]
     else:
-        stack = np.stack([ras.grid.free.ravel() for ras in distinct])
-        which = np.zeros(int(present.max()) + 1, dtype=np.intp)
+        stack = cache.stack(distinct)
+        which = np.zeros(int(present.max()) + 1, dtype=np.int32)
         for tc, ras in zip(present, rasters, strict=True):
             which[tc] = next(i for i, d in enumerate(distinct) if d is ras)
-        free = stack[which[tks], flat]
-    return outside, (free & inside) | outside
+        per_trial = which[np.minimum(chk.trial_task, len(which) - 1)] * (rows * cols)
+        if blocks is not None:
+            flat += np.repeat(per_trial[blocks[0]], blocks[1])
+        else:
+            flat += per_trial[gs]
+        free = stack[flat]
+    free &= inside
+    if cache.free_within(distinct, b):
+        outside = np.zeros(len(px), dtype=bool)
+        off = np.flatnonzero(~free)
+        outside[off] = (px[off] < b[0]) | (px[off] > b[2]) | (py[off] < b[1]) | (py[off] > b[3])
+    else:
+        outside = (px < b[0]) | (px > b[2]) | (py < b[1]) | (py > b[3])
+    free |= outside
+    return outside, free
 
 
 def _time_or_duplicate(chk: FileCheck, rs, gs, late, prev, t, x, y) -> None:
@@ -366,31 +570,33 @@ def _time_or_duplicate(chk: FileCheck, rs, gs, late, prev, t, x, y) -> None:
             chk.code[r] = CODE["duplicate"]
         else:
             chk.code[r] = CODE["time_not_increasing"]
-            chk.extra[r] = prev[i]
+            chk.set_extra(r, prev[i])
 
 
-def _teleports(chk: FileCheck, rs: np.ndarray, gs: np.ndarray, t: np.ndarray, x: np.ndarray,
-               y: np.ndarray, vmax: float) -> None:
-    """Flag samples whose speed from the previous *kept* sample of the trial exceeds ``vmax``."""
-    if len(rs) < 2:
+def _teleports(chk: FileCheck, rs: np.ndarray | None, gs: np.ndarray, t: np.ndarray,
+               x: np.ndarray, y: np.ndarray, vmax: float) -> None:
+    """Flag samples whose speed from the previous *kept* sample of the trial exceeds ``vmax``.
+
+    ``t, x, y, gs`` are the samples in trial order (rows ``rs``; None: the file's rows). Steps
+    are screened on squared distances with a safety margin; the (few) candidates get the exact
+    speed test, and only trials with a too-fast step are walked.
+    """
+    if len(gs) < 2:
         return
-    same = gs[1:] == gs[:-1]
-    dist = np.hypot(np.diff(x[rs]), np.diff(y[rs]))
-    with np.errstate(divide="ignore", invalid="ignore"):  # dt across trials is not used
-        speed = dist / np.diff(t[rs])
-    hit = np.flatnonzero(same & (speed > vmax)) + 1
+    hit = _fast_steps(t, x, y, gs[1:] == gs[:-1], vmax) + 1  # dt across trials is not used
     if len(hit) == 0:
         return
     for g in np.unique(gs[hit]):  # exact rule, only on the (few) trials with a fast step
-        idx = rs[gs == g]
-        last = idx[0]
-        for r in idx[1:]:
-            v = math.hypot(x[r] - x[last], y[r] - y[last]) / (t[r] - t[last])
+        lo, hi = np.searchsorted(gs, g), np.searchsorted(gs, g, side="right")
+        last = lo
+        for i in range(lo + 1, hi):
+            v = math.hypot(x[i] - x[last], y[i] - y[last]) / (t[i] - t[last])
             if v > vmax:
+                r = i if rs is None else int(rs[i])
                 chk.code[r] = CODE["teleport"]
-                chk.extra[r] = v
+                chk.set_extra(r, v)
             else:
-                last = r
+                last = i
 
 
 def _fmt(val: object) -> str:
@@ -405,7 +611,6 @@ def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue:
     """(column, message) for one failed row: what was found and what was expected."""
     c = int(chk.code[row])
     reason = REASONS[c]
-    f = can.frame
     if reason == "missing_column":
         col = chk.fields[c]
         return col, (f"missing required column '{col}'; the file's columns are "
@@ -423,20 +628,21 @@ def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue:
             expect = "an ISO-8601 date-time"
         return col, f"expected {expect}, got {_fmt(val)}"
     if reason == "unknown_task":
-        return chk.fields[c], (f"task {f['task'].iloc[row]!r} is not a task of layout "
+        return chk.fields[c], (f"task {can.text('task', row)!r} is not a task of layout "
                               f"'{venue.name}'; expected one of {[t.id for t in venue.tasks]}")
-    key = (f["subject"].iloc[row], f["task"].iloc[row], int(f["trial"].iloc[row]))
+    t, x, y = can.cols["t"][row], can.cols["x"][row], can.cols["y"][row]
+    key = (can.text("subject", row), can.text("task", row), int(can.cols["trial"][row]))
     who = f"trial (subject {key[0]!r}, task {key[1]!r}, trial {key[2]})"
     if reason == "trial_repeated":
         return chk.fields[c], f"{who} was already read from an earlier file; expected each trial " \
                              "in one file"
     if reason == "duplicate":
-        return chk.fields[c], (f"duplicate sample of {who}: same time {f['t'].iloc[row]:.6g} s and "
+        return chk.fields[c], (f"duplicate sample of {who}: same time {t:.6g} s and "
                               "position as an earlier row; expected each sample once")
     if reason == "time_not_increasing":
-        return chk.fields[c], (f"time {f['t'].iloc[row]:.6g} s is not after the previous sample's "
+        return chk.fields[c], (f"time {t:.6g} s is not after the previous sample's "
                               f"{chk.extra[row]:.6g} s in {who}; expected increasing time")
-    xy = f"({f['x'].iloc[row]:.3f}, {f['y'].iloc[row]:.3f}) m"
+    xy = f"({x:.3f}, {y:.3f}) m"
     if reason == "outside_layout":
         ras = chk.rasters[str(key[1])]
         b = ras.bounds
