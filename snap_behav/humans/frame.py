@@ -34,7 +34,7 @@ class Canonical:
     and trial values are equal; logs hold each trial in one run): ``block_codes`` gives subject
     and task as integer codes into ``uniques`` (-1 missing), ``block_trial`` the trial number and
     ``block_bad`` the runs whose id could not be converted. ``cols`` holds the numeric columns
-    (t, x, y, trial [+ z, heading]) and the event texts; :attr:`frame` builds the DataFrame of
+    (t, x, y [+ z, heading]) and the event texts; :attr:`frame` builds the DataFrame of
     every column (with the id texts and the study) on first use only.
     """
 
@@ -61,6 +61,10 @@ class Canonical:
         """The run that holds ``row``."""
         return int(np.searchsorted(self.starts, row, side="right")) - 1
 
+    def trial(self, row: int) -> int:
+        """The trial number of ``row`` (-1 where it is not a valid integer)."""
+        return int(self.block_trial[self.block_of(row)])
+
     def text(self, name: str, row: int) -> str:
         """The subject or task text of ``row`` (a row whose id is valid)."""
         return self.uniques[name][self.block_codes[name][self.block_of(row)]]
@@ -70,7 +74,7 @@ class Canonical:
         """Our columns (``study, subject, task, trial, t, x, y`` [+ ``z, heading, event``])."""
         if self._frame is None:
             out: dict[str, object] = {name: self._texts[name]() for name in ("subject", "task")}
-            out["trial"] = self.cols["trial"]
+            out["trial"] = np.repeat(self.block_trial, self.lengths)
             out["study"] = _constant(self.study, self.n)
             out.update({c: self.cols[c] for c in ("t", "x", "y", "z", "heading", "event")
                         if c in self.cols})
@@ -179,7 +183,6 @@ def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, can: Canonical
             safe = np.where(tbad, -1.0, np.nan_to_num(vals, nan=-1.0)).astype(np.int64)
             can.block_bad["trial"] = tbad
             can.block_trial = safe
-            can.cols["trial"] = np.repeat(safe, lengths)
         else:
             codes, uniques, own = _text_ids(heads, m.task_map if name == "task" else None)
             can.block_codes[name] = codes

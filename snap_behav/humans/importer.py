@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from snap_behav.catalog import Venue
 from snap_behav.errors import UsageError, ValidationError
@@ -213,18 +214,23 @@ def goal_facts(samples: pd.DataFrame, venue: Venue) -> pd.DataFrame:
     return head[cols]
 
 
-def _str_column(codes: np.ndarray | None, texts: np.ndarray | list, n: int = 0) -> pd.Series:
-    """A text column from integer codes into ``texts`` (an Arrow dictionary cast: fast);
-    ``codes=None``: ``n`` rows of the one text, built from Arrow buffers directly."""
+def _str_column(codes: np.ndarray | None, texts: np.ndarray | list, n: int = 0,
+                counts: np.ndarray | None = None) -> pd.Series:
+    """A text column: ``texts[codes[k]]`` repeated ``counts[k]`` times for each run ``k`` (an
+    Arrow run-end decode: fast); ``codes=None``: ``n`` rows of the one text, built from Arrow
+    buffers directly."""
     if codes is None:
         one = str(texts[0]).encode()
         offsets = np.arange(0, (n + 1) * len(one), len(one), dtype=np.int32)
         arr = pa.StringArray.from_buffers(n, pa.py_buffer(offsets), pa.py_buffer(one * n))
         return pd.Series(pd.array(arr, dtype="str"))
     dictionary = pa.array([str(v) for v in texts], type=pa.string())
-    arr = pa.DictionaryArray.from_arrays(pa.array(np.asarray(codes, dtype=np.int32)),
-                                         dictionary).cast(pa.string())
-    return pd.Series(pd.array(arr, dtype="str"))
+    keep = counts > 0
+    ends = np.cumsum(counts[keep])
+    ends = ends.astype(np.int32 if len(ends) == 0 or ends[-1] < 2**31 else np.int64)
+    runs = pa.RunEndEncodedArray.from_arrays(
+        pa.array(ends), dictionary.take(pa.array(np.asarray(codes, dtype=np.int32)[keep])))
+    return pd.Series(pd.array(pc.run_end_decode(runs), dtype="str"))
 
 
 @dataclass
@@ -316,13 +322,13 @@ def _assemble(parts: list[_Part], venue: Venue, m: ColumnMapping,
     sc, tc = sc.astype(np.int32), tc.astype(np.int32)
     yc = cat([np.full(len(p.starts), studies.index(p.study)) for p in parts])
     if len(studies) > 1:
-        data["study"] = _str_column(np.repeat(yc, counts), studies)
+        data["study"] = _str_column(yc, studies, counts=counts)
     else:
         data["study"] = _str_column(None, studies, n)
     data["layout"] = _str_column(None, [venue.name], n)
-    data["task"] = _str_column(np.repeat(tc, counts), tasks)
+    data["task"] = _str_column(tc, tasks, counts=counts)
     data["source"] = _str_column(None, ["human"], n)
-    data["subject"] = _str_column(np.repeat(sc, counts), subjects)
+    data["subject"] = _str_column(sc, subjects, counts=counts)
     trial = cat([p.trial for p in parts])
     data["trial"] = np.repeat(trial, counts)
     for c in parts[0].numbers:

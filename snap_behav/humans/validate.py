@@ -201,7 +201,7 @@ class FileCheck:
     path: Path
     code: np.ndarray                      # int8 reason code per row (0 = kept)
     fields: dict[int, str] = field(default_factory=dict)  # reason code -> column at fault
-    bad_field: np.ndarray | None = None   # per-row column (bad_value / non_finite only)
+    bad_field: dict[int, str] | None = None  # row -> column (bad_value / non_finite only)
     extra: np.ndarray | None = None       # per-row number for messages (prev time, speed)
     rasters: dict[str, WallRaster] = field(default_factory=dict)
     colname: dict[str, str] = field(default_factory=dict)  # our field -> the file's column
@@ -238,9 +238,10 @@ def _trial_ids(a: np.ndarray, b: np.ndarray, tr: np.ndarray) -> np.ndarray:
 
 
 def _set_bad_field(chk: FileCheck, mask: np.ndarray, name: str) -> None:
+    """Record the column at fault for the (few) rows of ``mask``."""
     if chk.bad_field is None:
-        chk.bad_field = np.empty(len(chk.code), dtype=object)
-    chk.bad_field[mask] = name
+        chk.bad_field = {}
+    chk.bad_field.update(dict.fromkeys(np.flatnonzero(mask).tolist(), name))
 
 
 def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: ValidationConfig,
@@ -476,10 +477,10 @@ def _fast_steps(t: np.ndarray, x: np.ndarray, y: np.ndarray, pair: np.ndarray,
             # overflows the step is a candidate too; 0 / 0 (NaN) is a step of length 0
             d2 = np.diff(x)
             d2 *= d2
-            dy2 = np.diff(y)
-            dy2 *= dy2
-            d2 += dy2
-            dt2 = np.diff(t)
+            dt2 = np.diff(y)  # dy first, then the buffer holds dt
+            dt2 *= dt2
+            d2 += dt2
+            np.subtract(t[1:], t[:-1], out=dt2)
             dt2 *= dt2
             d2 /= dt2
             cand = np.flatnonzero(((d2 > vmax * vmax * (1.0 - 1e-6)) | (dt2 == np.inf)) & pair)
@@ -631,7 +632,7 @@ def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue:
         return chk.fields[c], (f"task {can.text('task', row)!r} is not a task of layout "
                               f"'{venue.name}'; expected one of {[t.id for t in venue.tasks]}")
     t, x, y = can.cols["t"][row], can.cols["x"][row], can.cols["y"][row]
-    key = (can.text("subject", row), can.text("task", row), int(can.cols["trial"][row]))
+    key = (can.text("subject", row), can.text("task", row), can.trial(row))
     who = f"trial (subject {key[0]!r}, task {key[1]!r}, trial {key[2]})"
     if reason == "trial_repeated":
         return chk.fields[c], f"{who} was already read from an earlier file; expected each trial " \
