@@ -15,20 +15,25 @@ The model, per trial (participant ``p``, task ``k``):
    grid (``cost_noise_sd``, correlation length ``cost_noise_scale_m``); the route is the cheapest
    8-connected path on the believed layout under those costs (Dijkstra), then straightened by line
    of sight (people cut corners), keeping ``clearance_m`` from walls.
-3. **Walking.** Speed is the participant's preferred speed (``speed_mean`` +- ``speed_sd``
+3. **Wayfinding ability.** Each participant draws one log-normal ability (``ability_sd``,
+   median 1) that scales their wrong-turn probability, wrong-turn distance and route-cost noise
+   and shifts their chance of noticing an opened door (:func:`personal_config`): people differ
+   widely in wayfinding.
+4. **Walking.** Speed is the participant's preferred speed (``speed_mean`` +- ``speed_sd``
    between people) times a per-leg factor (``speed_leg_sd``); a short orientation pause at the
    start; lateral sway at stride frequency.
-4. **Wrong turns at decision points.** At each corner of the route (a direction change above
-   ``decision_angle_deg``) the participant takes a wrong turn with probability ``p_wrong_turn``:
-   goes straight on or turns the other way for a few metres (``wrong_turn_m``), pauses, then
-   recovers by replanning from where they stand.
-5. **Blocked door.** A door closed at test time is noticed only when seen: within
+5. **Wrong turns at decision points.** At each corner of the route (a direction change above
+   ``decision_angle_deg``), and at the start (``start_decision``: the initial direction), the
+   participant takes a wrong turn with their probability (``p_wrong_turn`` at median ability):
+   goes straight on or turns the other way (at the start: sideways or back) for a few metres
+   (``wrong_turn_m``), pauses, then recovers by replanning from where they stand.
+6. **Blocked door.** A door closed at test time is noticed only when seen: within
    ``view_distance_m`` and in line of sight (or on bumping into it). Then the belief is updated
    and the route replanned (a detour).
-6. **Newly opened door.** A door opened at test time is noticed with probability
+7. **Newly opened door.** A door opened at test time is noticed with probability
    ``p_notice_opened`` when first seen (within ``view_distance_m``, in line of sight); once
    noticed, it joins the belief and the route is replanned (it may become a shortcut).
-7. **Logging.** Positions are logged at ``rate_hz`` with timing jitter and tracker noise, as a
+8. **Logging.** Positions are logged at ``rate_hz`` with timing jitter and tracker noise, as a
    VR headset log downsampled for storage. A trial ends on entering the task's goal radius or at
    its time limit (then ``reached_goal = False``).
 
@@ -39,7 +44,7 @@ Same ``seed`` -> the same cohort, byte for byte: each trial's generator is seede
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -88,7 +93,9 @@ class SynthConfig:
         ``decision_angle_deg``) and the distance walked (m, uniform) before recovering. A chosen
         heuristic value: wrong turns at decision points are the typical wayfinding error in
         buildings (Hölscher, Meilinger et al. 2006, J Environ Psychol 26:284), their rate varies
-        widely with the building; 0.08 per decision point is a modest, stated choice.
+        widely with the building; 0.08 per decision point is a modest, stated choice. These are
+        the values of a participant of median ability; ``ability_sd`` spreads them between
+        people.
     recovery_pause_s
         Standing time (s, uniform) when realising the error or seeing a blocked door.
     view_distance_m
@@ -96,8 +103,44 @@ class SynthConfig:
     p_notice_opened
         Probability of noticing a newly opened door when first seen: about half of observers
         miss real-world scene changes (Simons & Levin 1998, Psychon Bull Rev 5:644).
+        At median ability; ``ability_notice`` spreads it between people.
     start_pause_s
         Orientation pause at the start (s, uniform).
+    ability_sd
+        Between-person spread of wayfinding ability: each participant draws, once and from their
+        own generator, ``ability = exp(ability_sd * z)`` with ``z ~ N(0, 1)`` (log-normal, median
+        1; higher is better) and its inverse ``m = 1 / ability`` scales that person's errors (see
+        the ``ability_*`` exponents). Wayfinding ability differs widely between healthy adults:
+        self-reported sense of direction spans most of its scale and predicts how fast and how
+        well people learn routes and layouts (Hegarty et al. 2002, Intelligence 30:425); after
+        the same exposure to a route some people know its layout almost perfectly and others
+        hardly at all (Ishikawa & Montello 2006, Cogn Psychol 52:93; reviewed by Wolbers &
+        Hegarty 2010, Trends Cogn Sci 14:138). 0.5 is a stated choice: the central 80% of people
+        differ about 3.6-fold in error proneness and a cohort of 27 spans roughly 7-fold. Real
+        human data shipped here are consistent with a spread of this order: the MAGELLAN
+        drivers' median path / shortest ratios are 1.32-1.60 (excess 0.32-0.60, about 2-fold
+        between four people; ``snap_behav.humans.magellan.path_ratios``). Nothing is fitted.
+    ability_wrong_turn, ability_wrong_turn_m, ability_cost_noise
+        Exponents of ``m`` on the wrong-turn probability (``p_wrong_turn * m``, capped at
+        ``p_wrong_turn_max``), on the wrong-turn distance (``wrong_turn_m * m**e``: a poorer
+        wayfinder walks farther before noticing the error) and on the route-cost noise
+        (``cost_noise_sd * m**e``: a vaguer layout memory gives less consistent route choices).
+        Stated choices: the error rate is taken as proportional to error proneness (exponent 1),
+        distance and route scatter grow more slowly (0.5), so that the ability effect is carried
+        mainly by the number of errors, the typical wayfinding error (Hölscher et al. 2006).
+    p_wrong_turn_max
+        Cap of a person's wrong-turn probability per decision point.
+    ability_notice
+        Slope of ``log(ability)`` on the log-odds of noticing a newly opened door:
+        ``logit(p) = logit(p_notice_opened) + ability_notice * log(ability)`` (unchanged at 0 or
+        1). People with a good sense of direction attend more to the layout while walking
+        (Hegarty et al. 2002); 1.0 is a modest stated choice (about 0.38-0.62 between -1 and +1
+        SD of ability at the default 0.5).
+    start_decision
+        Treat the start as a decision point (choosing the initial direction) with the same
+        wrong-turn chance as a route corner. Heading off the wrong way after being placed at the
+        start is a common orientation error, and the only decision point of a route without a
+        sharp corner (in the paper's venue, routes T2 and T4 have none).
     sway_m, stride_hz
         Lateral sway amplitude (m) and frequency (Hz) of the walking path: medio-lateral
         centre-of-mass excursion is a few centimetres at the stride frequency of about 0.9-1 Hz
@@ -132,6 +175,13 @@ class SynthConfig:
     view_distance_m: float = 4.0
     p_notice_opened: float = 0.5
     start_pause_s: tuple[float, float] = (0.5, 1.5)
+    ability_sd: float = 0.5
+    ability_wrong_turn: float = 1.0
+    ability_wrong_turn_m: float = 0.5
+    ability_cost_noise: float = 0.5
+    p_wrong_turn_max: float = 0.5
+    ability_notice: float = 1.0
+    start_decision: bool = True
     sway_m: float = 0.025
     stride_hz: float = 0.95
     wander_m: float = 0.2
@@ -240,9 +290,43 @@ def _turn_angle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     return math.degrees(math.acos(float(np.clip(np.dot(u, v) / (nu * nv), -1, 1))))
 
 
+def draw_ability(cfg: SynthConfig, rng: np.random.Generator) -> float:
+    """A participant's wayfinding ability: log-normal, median 1 (higher is better)."""
+    return float(math.exp(cfg.ability_sd * rng.standard_normal()))
+
+
+def personal_config(cfg: SynthConfig, ability: float) -> SynthConfig:
+    """``cfg`` with the error parameters of a participant of the given ``ability``.
+
+    ``m = 1 / ability`` scales the wrong-turn probability (``m ** ability_wrong_turn``, capped at
+    ``p_wrong_turn_max``), the wrong-turn distance (``m ** ability_wrong_turn_m``) and the
+    route-cost noise (``m ** ability_cost_noise``); ``log(ability)`` shifts the log-odds of
+    noticing an opened door by ``ability_notice``. ``ability = 1`` returns ``cfg`` unchanged.
+    """
+    if ability == 1.0:
+        return cfg
+    m = 1.0 / ability
+    p_notice = cfg.p_notice_opened
+    if 0.0 < p_notice < 1.0:
+        logit = math.log(p_notice / (1 - p_notice)) + cfg.ability_notice * math.log(ability)
+        p_notice = 1.0 / (1.0 + math.exp(-logit))
+    scale = m ** cfg.ability_wrong_turn_m
+    return replace(cfg,
+                   p_wrong_turn=min(cfg.p_wrong_turn * m ** cfg.ability_wrong_turn,
+                                    max(cfg.p_wrong_turn, cfg.p_wrong_turn_max)),
+                   wrong_turn_m=(cfg.wrong_turn_m[0] * scale, cfg.wrong_turn_m[1] * scale),
+                   cost_noise_sd=cfg.cost_noise_sd * m ** cfg.ability_cost_noise,
+                   p_notice_opened=p_notice)
+
+
 def simulate_trial(venue: Venue, task: Task, speed: float, cfg: SynthConfig,
-                   rng: np.random.Generator) -> _TrialLog:
-    """Walk one trial with the model of the module docstring; times at ``cfg.step_s``."""
+                   rng: np.random.Generator, ability: float = 1.0) -> _TrialLog:
+    """Walk one trial with the model of the module docstring; times at ``cfg.step_s``.
+
+    ``ability`` is the participant's wayfinding ability (1 = the median person, see
+    :func:`personal_config`).
+    """
+    cfg = personal_config(cfg, ability)
     train = venue.layout
     real_layout = task.test_layout(train)
     real = _raster(real_layout)
@@ -266,6 +350,20 @@ def simulate_trial(venue: Venue, task: Task, speed: float, cfg: SynthConfig,
 
     route = planner.route(doors_key(), pos)
     leg_speed = speed
+    # the start is a decision point too: the initial direction may be wrong
+    if cfg.start_decision and route is not None and len(route) > 1 and \
+            rng.random() < cfg.p_wrong_turn:
+        first = math.atan2(route[1][1] - pos[1], route[1][0] - pos[0])
+        options = first + np.array([0.5 * math.pi, -0.5 * math.pi, math.pi])
+        moved, t = _walk_wrong(real, options, pos, t, speed, cfg, rng, ts, xs)
+        if moved is not pos:
+            wrong += 1
+            replans += 1
+            pos = moved
+            t += float(rng.uniform(*cfg.recovery_pause_s))
+            ts.append(t)
+            xs.append(pos.copy())
+            route = planner.route(doors_key(), pos)
     while route is not None and t < task.time_limit:
         replan = False
         for k in range(1, len(route)):
@@ -337,7 +435,11 @@ def _wrong_turn(real: GridMap, a, b, c, pos, t, speed, cfg, rng, ts, xs):
     incoming = math.atan2(b[1] - a[1], b[0] - a[0])
     outgoing = math.atan2(c[1] - b[1], c[0] - b[0])
     mirrored = 2 * incoming - outgoing
-    options = np.array([incoming, mirrored])
+    return _walk_wrong(real, np.array([incoming, mirrored]), pos, t, speed, cfg, rng, ts, xs)
+
+
+def _walk_wrong(real: GridMap, options: np.ndarray, pos, t, speed, cfg, rng, ts, xs):
+    """Walk ``wrong_turn_m`` along one of the free ``options`` (radians); ``pos`` if none is."""
     free = cast_rays(real, pos[None], options, max_range=cfg.wrong_turn_m[1] + 1.0)[0]
     ok = free >= 1.5 + cfg.clearance_m
     if not ok.any():
@@ -379,6 +481,7 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     lateral = lateral + _wander(tl, cfg, rng)
     wx, wy = x + lateral * nx, y + lateral * ny
     ok = real.is_free_xy(np.stack([wx, wy], axis=-1)) & _clear(real, wx, wy, cfg.clearance_m / 2)
+    ok[-1] = False  # the last sample is where the walk ended (inside the goal zone if reached)
     x, y = np.where(ok, wx, x), np.where(ok, wy, y)
     x = x + rng.normal(0.0, cfg.position_noise_m, len(tl))
     y = y + rng.normal(0.0, cfg.position_noise_m, len(tl))
@@ -426,7 +529,8 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
     n
         Participants (27 as in the paper's behavioural study, section 5).
     seed
-        Cohort seed; each participant's preferred speed comes from ``SeedSequence([seed, p])``.
+        Cohort seed; each participant's preferred speed and wayfinding ability come from
+        ``SeedSequence([seed, p, 10000])``.
     tasks
         Task ids (all of the venue's tasks when None).
     """
@@ -438,11 +542,12 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
         prng = np.random.default_rng(np.random.SeedSequence([seed, p, 10_000]))
         speed = float(np.clip(prng.normal(cfg.speed_mean, cfg.speed_sd), cfg.speed_min,
                               cfg.speed_max))
+        ability = draw_ability(cfg, prng)
         subject = f"P{p + 1:02d}"
         for k, task in enumerate(chosen):
             ts = trial_seed(seed, p, k)
             rng = np.random.default_rng(ts)
-            tr = simulate_trial(venue, task, speed, cfg, rng)
+            tr = simulate_trial(venue, task, speed, cfg, rng, ability)
             logged = _log_samples(tr, cfg, rng, grids[task.id])
             df = pd.DataFrame(logged)
             df.insert(0, "study", STUDY)
@@ -455,7 +560,8 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
             rows.append(df)
             facts.append({"study": STUDY, "layout": venue.name, "task": task.id,
                           "source": "human", "subject": subject, "trial": 1, "seed": ts,
-                          "speed_m_s": speed, "replans": tr.replans,
+                          "speed_m_s": speed,
+                          "ability": ability, "replans": tr.replans,
                           "wrong_turns": tr.wrong_turns, "saw_blocked_door": tr.saw_blocked,
                           "noticed_opened_door": tr.noticed_opened})
     samples = check_table(pd.concat(rows, ignore_index=True), "trajectories")

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from snap_behav.cli import main
-from snap_behav.humans.synthetic import SynthConfig, simulate_trial, synth_cohort
+from snap_behav.humans.synthetic import (
+    SynthConfig,
+    personal_config,
+    simulate_trial,
+    synth_cohort,
+)
 from snap_behav.io.tables import read_trajectories
 from snap_behav.resources import resource_dir
 
@@ -63,6 +68,40 @@ def test_opened_door_noticed_with_its_probability(deepmind):
         assert not used and tr.noticed_opened is False
         tr, used = through(always, seed)
         assert tr.noticed_opened and used
+
+
+def test_each_participant_draws_one_ability(deepmind):
+    _, trials = synth_cohort(deepmind, n=8, seed=2, tasks="T1,T2")
+    per = trials.groupby("subject")["ability"]
+    assert (per.nunique() == 1).all()  # one ability per person, the same in every task
+    ab = per.first()
+    assert ab.nunique() == 8 and (ab > 0).all()
+    _, flat = synth_cohort(deepmind, n=3, seed=2, tasks="T2", config=SynthConfig(ability_sd=0.0))
+    assert (flat["ability"] == 1.0).all()
+
+
+def test_ability_scales_the_error_parameters():
+    cfg = SynthConfig()
+    assert personal_config(cfg, 1.0) == cfg
+    poor, good = personal_config(cfg, 0.5), personal_config(cfg, 2.0)
+    assert poor.p_wrong_turn == pytest.approx(2 * cfg.p_wrong_turn)
+    assert good.p_wrong_turn == pytest.approx(cfg.p_wrong_turn / 2)
+    assert poor.wrong_turn_m[1] > cfg.wrong_turn_m[1] > good.wrong_turn_m[1]
+    assert poor.cost_noise_sd > cfg.cost_noise_sd > good.cost_noise_sd
+    assert poor.p_notice_opened < cfg.p_notice_opened < good.p_notice_opened
+    assert personal_config(cfg, 0.01).p_wrong_turn == cfg.p_wrong_turn_max  # capped
+    for p in (0.0, 1.0):  # a certain (or impossible) notice stays so
+        assert personal_config(SynthConfig(p_notice_opened=p), 0.3).p_notice_opened == p
+
+
+def test_poor_wayfinders_make_more_wrong_turns(deepmind):
+    task = deepmind.task("T1")
+
+    def wrong(ability):
+        return sum(simulate_trial(deepmind, task, 1.3, SynthConfig(), np.random.default_rng(s),
+                                  ability).wrong_turns for s in range(40))
+
+    assert wrong(0.4) > 2 * wrong(2.5)
 
 
 @pytest.mark.parametrize("layout", ["deepmind", "fep"])
