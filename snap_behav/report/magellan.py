@@ -206,7 +206,9 @@ def reproduce_magellan(
                "the paper's layouts); compare the scale-free ratios.",
                "MAGELLAN drivers drove a taxi on streets; the SNAP agent walks the same street "
                "network at 1.0 m/s, so times are not comparable, lengths are."]
-    overrides = {"formats": ("png",), **(analysis_overrides or {})}
+    # Frechet / DTW between thousands of long street trips is the slow part of the analysis and
+    # not part of this comparison; figures as PNG only (the report inlines PNG).
+    overrides = {"formats": ("png",), "similarity": False, **(analysis_overrides or {})}
     return run_comparison(
         out=Path(out), command=command or "reproduce --study magellan",
         title="MAGELLAN real participants vs SNAP agents", venues=venues, layout_records=[],
