@@ -125,6 +125,21 @@ class RasterCache:
             self._store[key] = (build_wall_raster(venue, task_id, cfg), venue.layout)
         return self._store[key][0]  # the layout is kept so that its id stays unique
 
+    def border_closed(self, rasters: list[WallRaster]) -> bool:
+        """Whether no raster has a free cell on the grid's border."""
+        key = ("border", tuple(id(r) for r in rasters))
+        hit = self._within.get(key)
+        if hit is None or any(a is not c for a, c in zip(hit[1], rasters, strict=True)):
+            ok = True
+            for r in rasters:
+                f = r.grid.free
+                ok &= not (f[0].any() or f[-1].any() or f[:, 0].any() or f[:, -1].any())
+            if len(self._within) >= self.max_items:
+                self._within.clear()
+            hit = (ok, list(rasters))
+            self._within[key] = hit
+        return hit[0]
+
     def free_within(self, rasters: list[WallRaster], b: tuple[float, ...]) -> bool:
         """Whether every free cell of the rasters lies, with a cell to spare, inside ``b``."""
         key = (tuple(id(r) for r in rasters), tuple(b))
@@ -519,17 +534,25 @@ def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationCo
     g0 = rasters[0].grid
     b = rasters[0].bounds
     rows, cols = g0.shape
+    distinct = list({id(ras): ras for ras in rasters}.values())
     fx = px - g0.origin[0]
     fx /= g0.cell_size
     fy = py - g0.origin[1]
     fy /= g0.cell_size
-    inside = (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
-    with np.errstate(invalid="ignore"):  # values off the grid are masked below
+    closed = cache.border_closed(distinct)
+    with np.errstate(invalid="ignore"):  # values off the grid are masked or clamped below
         flat = fy.astype(np.int32)  # truncation = floor where inside
-        flat *= cols
-        flat += fx.astype(np.int32)
-    flat[~inside] = 0
-    distinct = list({id(ras): ras for ras in rasters}.values())
+        if closed:  # off the grid -> a border cell, never free: as good as the mask
+            np.clip(flat, 0, rows - 1, out=flat)
+            ix = fx.astype(np.int32)
+            np.clip(ix, 0, cols - 1, out=ix)
+        else:
+            inside = (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
+            ix = fx.astype(np.int32)
+    flat *= cols
+    flat += ix
+    if not closed:
+        flat[~inside] = 0
     if len(distinct) == 1:
         free = g0.free.ravel()[flat]
     else:
@@ -543,7 +566,8 @@ def _wall_lookup(chk: FileCheck, can: Canonical, venue: Venue, cfg: ValidationCo
         else:
             flat += per_trial[gs]
         free = stack[flat]
-    free &= inside
+    if not closed:
+        free &= inside
     if cache.free_within(distinct, b):
         outside = np.zeros(len(px), dtype=bool)
         off = np.flatnonzero(~free)
