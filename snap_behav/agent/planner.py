@@ -77,6 +77,14 @@ class PlannerConfig:
         On a removal, the boundary the BVC ray met towards the target is remembered for the
         trial; every edge and hop whose straight leg passes within this distance (m) of it is
         removed as well (0: only the edge towards the target, as in 3.5).
+    route_slack
+        On a removal, if the BVC-located boundary point (taken just behind the wall surface)
+        is free space in the training map (a new boundary, not a known wall), every edge
+        ``(i, j)`` whose experienced route (training ARR) runs through it,
+        ``d(i, b) + d(b, j) <= d(i, j) + route_slack`` (m), is removed too, whatever its
+        straight leg (a blocked door cuts every route that used it); so are such hops from the
+        agent's position. 1.5 m covers a route through a cell next to ``b`` on the 8-connected
+        grid. None: off.
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -100,6 +108,7 @@ class PlannerConfig:
     rpe_threshold: float = 2.0
     blocked_cone: float = math.radians(35)
     boundary_radius: float = 1.0
+    route_slack: float | None = 1.5
     leg_step_factor: float = 3.0
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
@@ -181,6 +190,7 @@ class AdaptivePlanner:
         self._heading_to_target = 0.0
         self._boundary_xy: np.ndarray | None = None
         self.boundaries: list[np.ndarray] = []
+        self._boundary_rows: list[np.ndarray] = []  # training-ARR distances from boundaries
         # trial statistics
         self.mode_switches = 0
         self.replans = 0
@@ -220,6 +230,8 @@ class AdaptivePlanner:
             d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
             md = self.config.max_detour
             blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
+            via = self._via_boundary(s, g.states, d) if k else np.zeros(0, bool)
+            blocked = blocked | via
             adj[S] = {i: float(d[i]) for i in range(k)
                       if i not in self.leg_bans and not blocked[i]
                       and g.edge_rule(xy, g.xy[i], d[i])
@@ -227,7 +239,8 @@ class AdaptivePlanner:
             dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
-                    and not self._towards_blocked(xy, self.goal)):
+                    and not self._towards_blocked(xy, self.goal)
+                    and not self._via_boundary(s, [self.goal_state], [dg])[0]):
                 adj[S][_GOAL] = dg
         if self._goal_edges is None:
             dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel()
@@ -291,6 +304,21 @@ class AdaptivePlanner:
         self.leg_budget = (self.config.leg_step_factor * d0 / self.L
                            + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
 
+    def _via_boundary(self, s: int, to_states, d, near: float = 2.0) -> np.ndarray:
+        """Whether the training route from state ``s`` to each of ``to_states`` (ARR distances
+        ``d``) runs through a remembered boundary; boundaries within ``near`` m of ``s`` are left
+        to the BVC heading test (next to a boundary every route would look as if through it)."""
+        to_states = np.asarray(to_states, dtype=np.int64)
+        out = np.zeros(len(to_states), dtype=bool)
+        slack = self.config.route_slack
+        if slack is None:
+            return out
+        d = np.asarray(d, dtype=float)
+        for row in self._boundary_rows:
+            if row[s] > near:
+                out |= row[s] + row[to_states] <= d + slack
+        return out
+
     def _towards_blocked_all(self, xy: np.ndarray, to_xy: np.ndarray) -> np.ndarray:
         """Vectorised :meth:`_towards_blocked` over targets ``(m, 2)``."""
         out = np.zeros(len(to_xy), dtype=bool)
@@ -334,6 +362,23 @@ class AdaptivePlanner:
             self._goal_edges = {i: w for i, w in (self._goal_edges or {}).items()
                                 if _seg_dist(b, self.goal, g.xy[i])
                                 >= self.config.boundary_radius}
+            slack = self.config.route_slack
+            if slack is not None:
+                # the training ARR: every edge whose experienced route ran through the boundary
+                # (just behind the wall surface the ray met) loses its value
+                inner = b + 0.25 * np.array([math.cos(self._heading_to_target),
+                                             math.sin(self._heading_to_target)])
+                bs = int(self.grid.state_of_xy(inner[None])[0])
+                if bs >= 0:  # free in the training map: a new boundary, not a known wall
+                    row = self._arr_row(bs)
+                    self._boundary_rows.append(row)
+                    st = g.states
+                    for i, j, w in g.edges:
+                        if row[st[i]] + row[st[j]] <= w + slack:
+                            g.remove_edge(i, j)
+                    rg = row[self.goal_state]
+                    self._goal_edges = {i: w for i, w in self._goal_edges.items()
+                                        if not rg + row[st[i]] <= w + slack}
         # replan from where the agent stands, without the blocked hop; the BVCs located the
         # boundary: hops from here in (about) the same heading are blocked too
         self.leg_bans = ({node} | self.leg_bans) if self.origin < 0 else {node}
