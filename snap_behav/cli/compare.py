@@ -146,10 +146,14 @@ def reproduce_command(
 
     _quiet_logging(quiet)
     t0 = time.perf_counter()
+    if n_agents is None:   # record the effective value (per task, or per seek trip)
+        from snap_behav.report.magellan import MAGELLAN_N_AGENTS
+
+        n_agents = MAGELLAN_N_AGENTS if study == "magellan" else pipeline.PAPER_N_AGENTS
     cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed)
     if study == "paper":
-        res = pipeline.reproduce(out, n_agents=n_agents or pipeline.PAPER_N_AGENTS, seed=seed,
-                                 tasks=tasks, quiet=quiet, command=cmd)
+        res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
+                                 command=cmd)
         typer.echo("the human side is SYNTHETIC (shipped cohorts); the FEP plan is a stand-in")
     elif study == "magellan":
         from snap_behav.report.magellan import reproduce_magellan
