@@ -96,8 +96,9 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         rates = world.bvc_rates(p)
         dg = goal - p
         dist_g = np.hypot(*dg.T)
-        sig_g = bvc.boundary_signal(rates, np.arctan2(dg[:, 1], dg[:, 0]),
-                                    np.minimum(within, dist_g - 1.0))
+        h_g = np.arctan2(dg[:, 1], dg[:, 0])
+        sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
+        ray_g = world.bvc_field.ray_toward(p, h_g)
         dt_ = prev_target[idx] - p
         h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
         dist_t = np.hypot(*dt_.T)
@@ -107,7 +108,8 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         targets = np.empty((len(idx), 2))
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
-                                          bool(clear_t[k]), float(ray_t[k]))
+                                          bool(clear_t[k]), float(ray_t[k]),
+                                          float(ray_g[k]))
             mode[t, i] = 0 if planners[i].mode == "vector" else 1
         prev_target[idx] = targets
         obs = world.observe(p, targets)

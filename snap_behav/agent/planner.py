@@ -57,6 +57,22 @@ class PlannerConfig:
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
         between walking at a wall and backing off along the graph.
+    retry_clear
+        Vector navigation is also retried (despite ``retry_margin``), checked every step,
+        while the BVCs see no boundary along the goal heading over the next ``retry_clear``
+        metres (the BVC ray in the goal heading reaches that far, or to the goal; 9 m = the
+        rays' range: no boundary sensed at all) and the goal-heading signal is below
+        ``switch_off``: e.g. an opened door lies on the straight line to the goal (3.5 "in
+        the absence of any obstacles ... move directly towards it"). A wall the agent backed
+        away from stays within range (with 8 m the FEP agents oscillated between the goal
+        room's outer wall and the graph). Where a vector attempt ended, the point the goal ray
+        met the boundary is remembered; a retry through an open line is allowed only if the
+        ray now reaches at least ``retry_margin`` past every remembered point lying within
+        ``retry_radius`` m of the new line (the BVCs see past the place of the last failure).
+        None: off.
+    retry_radius
+        See ``retry_clear`` (3 m: 1 m let the FEP agents retry along lines just beside their
+        last failure, T4 0.87 -> 0.70).
     vector_lookahead
         In vector navigation the controller is conditioned on the point this far (m) along the
         straight line to the goal (the goal itself when nearer): the grid code is trained on
@@ -102,6 +118,8 @@ class PlannerConfig:
     switch_on: float = 0.6
     switch_off: float = 0.45
     retry_margin: float = 1.0
+    retry_clear: float | None = 9.0
+    retry_radius: float = 3.0
     vector_lookahead: float = 8.0
     rpe_signal: float = 0.5
     rpe_efficiency: float = 0.5
@@ -186,6 +204,7 @@ class AdaptivePlanner:
         self.leg_steps = 0
         self.leg_budget = math.inf
         self.vector_fail_distance = math.inf
+        self.vector_fail_points: list[np.ndarray] = []
         self.blocked_headings: list[float] = []
         self._heading_to_target = 0.0
         self._boundary_xy: np.ndarray | None = None
@@ -392,9 +411,22 @@ class AdaptivePlanner:
         if self.first_removal_step is None:
             self.first_removal_step = step
 
+    def _sees_past_failures(self, xy: np.ndarray, r_goal: float, goal_ray: float) -> bool:
+        """The goal ray reaches ``retry_margin`` past every remembered vector-failure point
+        near the straight line to the goal."""
+        if not self.vector_fail_points:
+            return True
+        u = (self.goal - xy) / max(r_goal, 1e-9)
+        f = np.asarray(self.vector_fail_points) - xy
+        along = f @ u
+        perp = np.abs(f[:, 0] * u[1] - f[:, 1] * u[0])
+        near = (perp < self.config.retry_radius) & (along > 0) & (along < r_goal + 1.0)
+        return bool(np.all(along[near] <= goal_ray - self.config.retry_margin))
+
     # --- the step ----------------------------------------------------------------------------
     def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int,
-             target_clear: bool = True, target_ray: float = math.inf) -> np.ndarray:
+             target_clear: bool = True, target_ray: float = math.inf,
+             goal_ray: float = 0.0) -> np.ndarray:
         """Choose this step's target for the controller.
 
         Parameters
@@ -413,6 +445,9 @@ class AdaptivePlanner:
         target_ray
             Distance (m) to the wall the BVC rays see in the heading of the previous target:
             locates a new boundary when an edge is removed.
+        goal_ray
+            Distance (m) to the wall the BVC rays see in the heading of the goal (capped at
+            their range): ``retry_clear``.
 
         Returns
         -------
@@ -427,9 +462,15 @@ class AdaptivePlanner:
             want_vector = goal_signal < c.switch_on
             if not want_vector:
                 self.vector_fail_distance = r_goal
+                u = (self.goal - xy) / max(r_goal, 1e-9)
+                self.vector_fail_points.append(xy + min(goal_ray, r_goal) * u)
         else:
+            open_line = (c.retry_clear is not None
+                         and goal_ray >= min(c.retry_clear, r_goal - 0.5) - 1e-6
+                         and self._sees_past_failures(xy, r_goal, goal_ray))
             want_vector = (c.vector_navigation and goal_signal < c.switch_off
-                           and r_goal < self.vector_fail_distance - c.retry_margin)
+                           and (r_goal < self.vector_fail_distance - c.retry_margin
+                                or open_line))
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:
