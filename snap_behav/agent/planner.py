@@ -106,6 +106,10 @@ class PlannerConfig:
         removed (a stuck controller is an RPE too).
     subgoal_radius
         A subgoal counts as reached within this distance (m).
+    dwell_radius, dwell_steps
+        ... or after ``dwell_steps`` steps in a row within ``dwell_radius`` m of it (a
+        controller circling a subgoal next to a wall, 1-2 m off, for tens of steps; a
+        larger ``subgoal_radius`` instead cut doorway corners on deepmind). None: off.
     max_detour
         On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
         times their straight distance: a leg may bend around a corner but never goes around a
@@ -130,6 +134,8 @@ class PlannerConfig:
     leg_step_factor: float = 3.0
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
+    dwell_radius: float | None = 1.5
+    dwell_steps: int = 6
     max_detour: float | None = 1.5
 
 
@@ -320,6 +326,7 @@ class AdaptivePlanner:
         self._leg_d0 = d0 if math.isfinite(d0) else 0.0
         self.rpe = 0.0
         self.leg_steps = 0
+        self._dwell = 0
         self.leg_budget = (self.config.leg_step_factor * d0 / self.L
                            + self.config.leg_step_slack) if math.isfinite(d0) else math.inf
 
@@ -349,13 +356,16 @@ class AdaptivePlanner:
         r = self.config.boundary_radius
         den = np.maximum((d * d).sum(axis=1), 1e-12)
         for b in self.boundaries:
+            if math.hypot(*(b - xy)) < 2 * r:
+                continue  # next to it every leg passes it: the heading cone decides
             t = np.clip(((b - xy) * d).sum(axis=1) / den, 0.0, 1.0)
             out |= np.hypot(*(b - xy - t[:, None] * d).T) < r
         return out
 
     def _towards_blocked(self, xy: np.ndarray, to_xy: np.ndarray) -> bool:
         r = self.config.boundary_radius
-        if any(_seg_dist(b, xy, to_xy) < r for b in self.boundaries):
+        if any(_seg_dist(b, xy, to_xy) < r and math.hypot(*(b - xy)) >= 2 * r
+               for b in self.boundaries):
             return True
         if not self.blocked_headings:
             return False
@@ -492,8 +502,11 @@ class AdaptivePlanner:
             self._plan(xy, step, replan=False)
         else:
             # 2. reached the current subgoal: replan from it (3.5)
+            r_t = math.hypot(*(xy - self.target))
+            self._dwell = (self._dwell + 1 if c.dwell_radius is not None
+                           and r_t <= c.dwell_radius else 0)
             if (self.target_node >= 0 and target_clear
-                    and math.hypot(*(xy - self.target)) <= c.subgoal_radius):
+                    and (r_t <= c.subgoal_radius or self._dwell >= c.dwell_steps)):
                 self.origin = self.target_node
                 self.visited.add(self.target_node)
                 self.leg_bans = set()
