@@ -94,7 +94,11 @@ class Report:
 
 # Reader-facing titles of the analysis's tables and figures, matched on the file stem.
 _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
-    # (regex on stem, title, caption, kind)
+    # (regex on stem, title, caption, kind); a report lists its tables in this order
+    (r"street_paths|magellan_street",
+     "MAGELLAN seek trips per town: human vs agent vs shortest street path", "", "results"),
+    (r"magellan_trips", "MAGELLAN: each seek trip, human vs agent vs shortest street path", "",
+     "results"),
     (r"table_?2", "Table 2: path length (m), mean ± SD",
      "Per layout, task and source; 'avg' is the mean of the five task means ± their SD (ddof 0), "
      "the paper's rule. Paper values (SNAP paper, Table 2) beside ours.", "results"),
@@ -117,10 +121,6 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
     (r"stat|test|welch|mann", "Agent vs human per task",
      "Welch t-test, Mann-Whitney U, Cohen's d and a bootstrap 95% CI of the difference; p-values "
      "Holm-corrected across tasks.", "statistics"),
-    (r"magellan_trips", "MAGELLAN: each seek trip, human vs agent vs shortest street path", "",
-     "results"),
-    (r"street|magellan", "MAGELLAN seek trips per town: human vs agent vs shortest street path",
-     "", "results"),
 )
 _FIGURE_TITLES: tuple[tuple[str, str, str], ...] = (
     (r"traj|figure_?(1|10)|paths", "Trajectories per task (paper Figures 1 and 10)",
