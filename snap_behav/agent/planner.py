@@ -107,9 +107,10 @@ class PlannerConfig:
     subgoal_radius
         A subgoal counts as reached within this distance (m).
     dwell_radius, dwell_steps
-        ... or after ``dwell_steps`` steps in a row within ``dwell_radius`` m of it (a
-        controller circling a subgoal next to a wall, 1-2 m off, for tens of steps; a
-        larger ``subgoal_radius`` instead cut doorway corners on deepmind). None: off.
+        ... or, in view (BVC ray clear), after ``dwell_steps`` steps in a row within
+        ``dwell_radius`` m of it: the controller circled subgoals next to a wall end 1-2.5 m
+        off for tens of steps (fep T4 0.87 -> 0.99 at n = 100); a larger ``subgoal_radius``
+        instead cut doorway corners on deepmind (T4 1.00 -> 0.94). None: off.
     max_detour
         On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
         times their straight distance: a leg may bend around a corner but never goes around a
@@ -134,7 +135,7 @@ class PlannerConfig:
     leg_step_factor: float = 3.0
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
-    dwell_radius: float | None = 1.5
+    dwell_radius: float | None = 2.5
     dwell_steps: int = 6
     max_detour: float | None = 1.5
 
