@@ -333,8 +333,8 @@ class AdaptivePlanner:
 
     def _via_boundary(self, s: int, to_states, d, near: float = 2.0) -> np.ndarray:
         """Whether the training route from state ``s`` to each of ``to_states`` (ARR distances
-        ``d``) runs through a remembered boundary; boundaries within ``near`` m of ``s`` are left
-        to the BVC heading test (next to a boundary every route would look as if through it)."""
+        ``d``) runs through a remembered boundary (within ``near`` m of it, with a slack of
+        at most 0.5 m)."""
         to_states = np.asarray(to_states, dtype=np.int64)
         out = np.zeros(len(to_states), dtype=bool)
         slack = self.config.route_slack
@@ -342,8 +342,10 @@ class AdaptivePlanner:
             return out
         d = np.asarray(d, dtype=float)
         for row in self._boundary_rows:
-            if row[s] > near:
-                out |= row[s] + row[to_states] <= d + slack
+            # next to the boundary, a cell beside it would look "on the route" to every hop
+            # along the wall: there only routes truly through it (beyond it) count
+            sl = slack if row[s] > near else min(slack, 0.5)
+            out |= row[s] + row[to_states] <= d + sl
         return out
 
     def _towards_blocked_all(self, xy: np.ndarray, to_xy: np.ndarray) -> np.ndarray:
