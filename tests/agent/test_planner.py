@@ -1,0 +1,64 @@
+"""Adaptive planner (paper 3.5): a blocked door cuts every route through it; open-line retry."""
+
+import math
+
+import numpy as np
+
+from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.simulate import SimConfig, agent_maps
+
+
+def _planner_at_west_door(deepmind):
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    task = deepmind.task("T4")
+    pl = AdaptivePlanner(cmap, task.goal, SimConfig().planner)
+    xy = np.array([9.4, 7.0])  # in front of the (closed) west door, facing it
+    pl._plan(xy, 0, replan=False)
+    pl._heading_to_target = 0.0
+    pl._boundary_xy = np.array([10.0, 7.0])  # where the BVC ray meets the door
+    return cmap, pl, xy
+
+
+def test_a_new_boundary_removes_every_edge_whose_training_route_runs_through_it(deepmind):
+    cmap, pl, xy = _planner_at_west_door(deepmind)
+    g = pl.graph
+    before = len(g.edges)
+    pl._remove_current_edge(1)
+    # the door cell is free in the TRAINING map: its ARR row is the remembered boundary
+    b = int(cmap.grid.state_of_xy(np.array([[10.25, 7.0]]))[0])
+    assert b >= 0
+    row = np.asarray(cmap.arr.distance([b], np.arange(cmap.grid.n_free))).ravel()
+    st = g.states
+    slack = pl.config.route_slack
+    assert len(g.edges) < before
+    for i, j, w in g.edges:
+        assert row[st[i]] + row[st[j]] > w + slack
+    for i, w in pl._goal_edges.items():
+        assert row[pl.goal_state] + row[st[i]] > w + slack
+    # the replanned route's legs never use the door
+    pl._plan(xy, 2, replan=True)
+    nodes = [n for n in pl.route if n >= 0]
+    for a, c in zip(nodes[:-1], nodes[1:], strict=True):
+        assert row[st[a]] + row[st[c]] > g.neighbours(a)[c] + slack
+
+
+def test_a_known_wall_removes_only_the_edge_towards_the_target(deepmind):
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    pl = AdaptivePlanner(cmap, deepmind.task("T1").goal, PlannerConfig())
+    pl._plan(np.array([8.5, 22.5]), 0, replan=False)
+    pl._heading_to_target = math.pi  # towards the outer west wall: a wall of the training map
+    pl._boundary_xy = np.array([1.0, 22.5])
+    pl._remove_current_edge(1)
+    assert pl._boundary_rows == []
+
+
+def test_open_line_retry_needs_the_ray_to_see_past_earlier_failures(deepmind):
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    goal = np.array([15.5, 11.5])
+    pl = AdaptivePlanner(cmap, goal, PlannerConfig())
+    xy = goal + np.array([0.0, 12.0])
+    assert pl._sees_past_failures(xy, 12.0, 9.0)
+    pl.vector_fail_points.append(goal + np.array([0.3, 4.5]))  # 7.5 m ahead, on the line
+    assert not pl._sees_past_failures(xy, 12.0, 8.0)  # the ray does not reach 1 m past it
+    pl.vector_fail_points[-1] = goal + np.array([0.3, 11.0])  # 1 m ahead: seen past
+    assert pl._sees_past_failures(xy, 12.0, 9.0)
