@@ -377,12 +377,31 @@ class AdaptivePlanner:
         diff = (np.asarray(self.blocked_headings) - h + math.pi) % (2 * math.pi) - math.pi
         return bool(np.any(np.abs(diff) < self.config.blocked_cone))
 
+    def _edge_spared(self, node: int) -> bool:
+        """The RPE met a NEW boundary (free in the training map) that the current edge's
+        training route does not pass: the controller strayed into it; the edge keeps its value
+        (the hop from here is still banned and the routes through the boundary go)."""
+        slack = self.config.route_slack
+        if slack is None or self._boundary_xy is None or self.origin < 0:
+            return False
+        h = self._heading_to_target
+        inner = self._boundary_xy + 0.25 * np.array([math.cos(h), math.sin(h)])
+        bs = int(self.grid.state_of_xy(inner[None])[0])
+        if bs < 0:
+            return False
+        row = self._arr_row(bs)
+        a = int(self.graph.states[self.origin])
+        b = self.goal_state if node == _GOAL else int(self.graph.states[node])
+        d = float(np.asarray(self.arr.distance([a], [b])).ravel()[0])
+        return bool(row[a] + row[b] > d + slack)
+
     def _remove_current_edge(self, step: int) -> None:
         node = self.target_node
-        if self.origin >= 0 and node >= 0:
-            self.graph.remove_edge(self.origin, node)
-        elif self.origin >= 0 and node == _GOAL:
-            self.goal_bans.add(self.origin)
+        if self.origin >= 0 and not self._edge_spared(node):
+            if node >= 0:
+                self.graph.remove_edge(self.origin, node)
+            elif node == _GOAL:
+                self.goal_bans.add(self.origin)
         # the BVCs located the new boundary: every edge whose leg runs through it goes too
         if self._boundary_xy is not None and self.config.boundary_radius > 0:
             b = self._boundary_xy
