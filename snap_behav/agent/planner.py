@@ -15,6 +15,12 @@ each step; the heading always comes from the PPO policy.
   minus the actual cumulative progress. Past ``rpe_threshold`` metres while the BVCs report a
   boundary in the target's heading (or after ``leg_step_factor`` x the predicted steps), the edge
   towards the current target is removed and the route replanned from where the agent stands.
+- **Route memory** (ours): the boundary the BVC ray met on a removal is remembered; if it is free
+  space in the training map (a new boundary), every edge and hop whose training-ARR route runs
+  through it is removed too (``route_slack``).
+- **Open-line retry** (ours): vector navigation is retried, every step, while the BVC ray in the
+  goal heading sees no boundary in range and past every earlier vector failure near that line
+  (``retry_clear``): an opened door on the straight line to the goal is taken.
 - **Fallback** (3.3): with no path, subgoals in descending ARR-sum order, then the goal.
 
 Edges between the temporary start / goal nodes and subgoals are removed per trial in the same way
