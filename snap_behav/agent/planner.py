@@ -30,14 +30,13 @@ Edges between the temporary start / goal nodes and subgoals are removed per tria
 from __future__ import annotations
 
 import copy
-import heapq
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from snap_behav.cognition.cogmap import CognitiveMap
-from snap_behav.cognition.topograph import TopologicalGraph
+from snap_behav.cognition.topograph import TopologicalGraph, dijkstra_path
 
 __all__ = ["PlannerConfig", "AdaptivePlanner", "VECTOR", "TOPOLOGICAL"]
 
@@ -281,39 +280,21 @@ class AdaptivePlanner:
                 if g.edge_rule(self.goal, g.xy[i], dgoal[i])
                 and _straight_enough(self.goal, g.xy[i], dgoal[i], self.config.max_detour)}
         goal_edges = {i: w for i, w in self._goal_edges.items() if i not in self.goal_bans}
-        dist = {src: 0.0}
-        prev: dict[int, int] = {}
-        heap = [(0.0, src)]
-        done: set[int] = set()
-        while heap:
-            du, u = heapq.heappop(heap)
-            if u in done:
-                continue
-            done.add(u)
-            if u == _GOAL:
-                break
+
+        def neighbours(u: int) -> dict[int, float]:
             if u == S:
-                nbrs = adj[S]
-            else:
-                nbrs = g.neighbours(u)
-                if u in goal_edges:
-                    nbrs = {**nbrs, _GOAL: goal_edges[u]}
-            for v, w in nbrs.items():
-                nd = du + w
-                if nd < dist.get(v, math.inf):
-                    dist[v] = nd
-                    prev[v] = u
-                    heapq.heappush(heap, (nd, v))
+                return adj[S]
+            nbrs = g.neighbours(u)
+            return {**nbrs, _GOAL: goal_edges[u]} if u in goal_edges else nbrs
+
+        path, _ = dijkstra_path(neighbours, src, _GOAL)
         self.plans += 1
         if replan or self.plans > 1:
             self.replans += 1
             if self.first_replan_step is None:
                 self.first_replan_step = step
-        if _GOAL in dist:
-            path = [_GOAL]
-            while path[-1] != src:
-                path.append(prev[path[-1]])
-            self.route = path[::-1][1:]
+        if path is not None:
+            self.route = path[1:]
             self.fallback = False
         else:  # 3.3: subgoals in descending ARR sum, then the goal
             sums = np.asarray(self.arr.sums(g.states), dtype=float) if k else np.zeros(0)

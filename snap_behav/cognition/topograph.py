@@ -26,7 +26,7 @@ from __future__ import annotations
 import copy
 import heapq
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -58,6 +58,48 @@ class ARRLike(Protocol):
 
     def sums(self, states): ...  # noqa: D102
 
+
+
+def dijkstra_path(neighbours: Callable[[int], Mapping[int, float]], source: int,
+                  target: int) -> tuple[list[int] | None, float]:
+    """Dijkstra's shortest path over a graph given by its neighbour function (section 3.5).
+
+    Parameters
+    ----------
+    neighbours
+        ``u -> {v: edge weight}``.
+    source, target
+        Node ids.
+
+    Returns
+    -------
+    (nodes, length)
+        The nodes from ``source`` to ``target`` inclusive and the path length, or
+        ``(None, inf)`` when ``target`` cannot be reached.
+    """
+    dist = {source: 0.0}
+    prev: dict[int, int] = {}
+    heap = [(0.0, source)]
+    done: set[int] = set()
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        done.add(u)
+        if u == target:
+            break
+        for v, w in neighbours(u).items():
+            nd = d + w
+            if nd < dist.get(v, math.inf):
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+    if target not in dist:
+        return None, math.inf
+    path = [target]
+    while path[-1] != source:
+        path.append(prev[path[-1]])
+    return path[::-1], dist[target]
 
 @dataclass(frozen=True)
 class Route:
@@ -212,31 +254,11 @@ class TopologicalGraph:
                 adj[i][G] = w
             if self.edge_rule(start_xy, goal_xy, direct):
                 adj[S][G] = adj[G][S] = direct
-        dist = {S: 0.0}
-        prev: dict[int, int] = {}
-        heap = [(0.0, S)]
-        done = set()
-        while heap:
-            d, u = heapq.heappop(heap)
-            if u in done:
-                continue
-            done.add(u)
-            if u == G:
-                break
-            for v, w in adj[u].items():
-                nd = d + w
-                if nd < dist.get(v, math.inf):
-                    dist[v] = nd
-                    prev[v] = u
-                    heapq.heappush(heap, (nd, v))
-        if G in dist:
-            path = [G]
-            while path[-1] != S:
-                path.append(prev[path[-1]])
-            path.reverse()
+        path, length = dijkstra_path(adj.__getitem__, S, G)
+        if path is not None:
             inner = [int(p) for p in path[1:-1]]
             wp = np.vstack([self.xy[inner].reshape(-1, 2), goal_xy[None, :]])
-            return Route(("start", *inner, "goal"), wp, float(dist[G]), True)
+            return Route(("start", *inner, "goal"), wp, float(length), True)
         order = [int(i) for i in np.argsort(-self._sums, kind="stable")]
         wp = np.vstack([self.xy[order].reshape(-1, 2), goal_xy[None, :]])
         return Route(("start", *order, "goal"), wp, math.inf, False)
