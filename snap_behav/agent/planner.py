@@ -29,7 +29,6 @@ Edges between the temporary start / goal nodes and subgoals are removed per tria
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -156,8 +155,7 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> Topo
 
     With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out.
     """
-    g = copy.copy(graph)
-    g._adj = {i: dict(nb) for i, nb in graph._adj.items()}  # noqa: SLF001 - per-trial edges
+    g = graph.copy()
     for i, j, w in graph.edges:
         if not _straight_enough(graph.xy[i], graph.xy[j], w, max_detour):
             g.remove_edge(i, j)
