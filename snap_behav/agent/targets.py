@@ -84,3 +84,48 @@ class LocalTargets:
                 if vis == want_los:
                     return start, target, vis
         return start, target, vis
+
+    def sample_batch(self, rng: np.random.Generator, n: int, *, candidates: int = 8,
+                     chunk: int = 512) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``n`` pairs at once: ``(starts (n, 2), targets (n, 2), in_line_of_sight (n,))``.
+
+        The same distribution as :meth:`sample` up to its retry limits: each start draws
+        ``candidates`` target cells within ``[min_distance, tau]`` (geodesic) and keeps the first
+        whose line of sight matches the wanted one (drawn with ``p_los``), else the first.
+        """
+        c = self.config
+        g = self.world.grid
+        starts, targets, vis = [], [], []
+        for lo in range(0, n, chunk):
+            m = min(chunk, n - lo)
+            s = rng.choice(self.usable, m)
+            d = self.arr.distance(s, self.usable)
+            ok = (d <= c.tau) & (d >= c.min_distance)
+            has = ok.any(axis=1)
+            # uniform choice among each row's valid cells: random keys, invalid ones pushed last
+            keys = rng.random((m, len(self.usable))) + ~ok
+            pick = np.argsort(keys, axis=1)[:, :candidates]
+            want = rng.random(m) < c.p_los
+            sxy = self.world.random_free_points(rng, s)
+            cand = self.usable[pick]  # (m, candidates)
+            txy = self.world.random_free_points(rng, cand.ravel()).reshape(m, candidates, 2)
+            los = _segments_free(g, np.repeat(sxy, candidates, axis=0),
+                                 txy.reshape(-1, 2)).reshape(m, candidates)
+            valid = np.take_along_axis(ok, pick, axis=1)
+            match = valid & (los == want[:, None])
+            j = np.where(match.any(axis=1), match.argmax(axis=1), 0)
+            keep = has
+            rows = np.flatnonzero(keep)
+            starts.append(sxy[rows])
+            targets.append(txy[rows, j[rows]])
+            vis.append(los[rows, j[rows]])
+        return np.vstack(starts), np.vstack(targets), np.concatenate(vis)
+
+
+def _segments_free(grid, a: np.ndarray, b: np.ndarray, step: float = 0.1) -> np.ndarray:
+    """Vectorised :func:`~snap_behav.spatial.paths.line_of_sight` for many segments."""
+    length = np.hypot(*(b - a).T)
+    k = max(2, int(np.ceil(length.max(initial=0.0) / step)) + 1)
+    t = np.linspace(0.0, 1.0, k)
+    pts = a[:, None, :] + (b - a)[:, None, :] * t[None, :, None]
+    return grid.is_free_xy(pts.reshape(-1, 2)).reshape(len(a), k).all(axis=1)

@@ -1,0 +1,99 @@
+"""The training-only teacher of the controller: a heading towards a local target from anywhere.
+
+Used to warm-start the controller by behaviour cloning and to label the states the controller
+itself visits (DAgger: Ross, Gordon & Bagnell 2011), never in rollouts: the policy sees only its
+observation (grid code, location, BVCs).
+
+The teacher's heading at ``xy`` towards ``target`` is straight at the target when the straight
+segment is free, otherwise the heading of a one-step any-angle lookahead: along each of the BVC
+field's ray directions, points every ``step`` metres up to the ray's free length (less a margin)
+are scored by ``distance along the ray + geodesic distance of the point to the target`` (the
+target's 8-connected distance field on the 1 m grid, plus the point's offset from its cell
+centre); the heading of the best point wins. This is the first leg of the any-angle shortest path
+up to the grid's resolution, for thousands of states in one vectorised call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from snap_behav.agent.world import NavWorld
+from snap_behav.cognition.arr import OptimalARR
+
+__all__ = ["teacher_headings"]
+
+
+def teacher_headings(world: NavWorld, xy: np.ndarray, target: np.ndarray, arr: OptimalARR, *,
+                     step: float = 0.5, reach: float = 8.0, margin: float = 0.4,
+                     max_tries: int = 8) -> np.ndarray:
+    """Teacher headings (radians) ``(n,)`` from points ``xy`` to targets ``target``.
+
+    Parameters
+    ----------
+    world
+        The world (its grid, collision raster and BVC ray table).
+    xy, target
+        ``(n, 2)`` points and their targets (metres).
+    arr
+        Geodesic distance fields of the world's grid (:class:`OptimalARR`, cached per target).
+    step, reach, margin
+        Lookahead sampling along each ray (m), farthest point (m), and the clearance kept from
+        the wall the ray meets (m).
+    max_tries
+        Re-choices when the best point's segment is blocked by the true geometry (the rays are
+        cast on the 1 m grid); a point still unresolved keeps the straight heading.
+    """
+    xy = np.atleast_2d(np.asarray(xy, float))
+    target = np.atleast_2d(np.asarray(target, float))
+    d = target - xy
+    straight = np.arctan2(d[:, 1], d[:, 0])
+    out = straight.copy()
+    clear = world.segment_free(xy, target)
+    todo = np.flatnonzero(~clear)
+    if len(todo) == 0:
+        return out
+    g = world.grid
+    field = world.bvc_field
+    angles = world.bvc.ray_angles
+    free_len = field.rays[field._index(xy[todo])] - margin  # (m, k)
+    r = np.arange(step, reach + 1e-9, step)  # (p,)
+    cos, sin = np.cos(angles), np.sin(angles)
+    px = xy[todo, 0, None, None] + r[None, None, :] * cos[None, :, None]
+    py = xy[todo, 1, None, None] + r[None, None, :] * sin[None, :, None]
+    pts = np.stack([px, py], axis=-1)  # (m, k, p, 2)
+    ok = r[None, None, :] <= free_len[:, :, None]
+    states = g.state_of_xy(pts.reshape(-1, 2)).reshape(ok.shape)
+    ok &= states >= 0
+    tstates = g.state_of_xy(target[todo])
+    cost = np.full(ok.shape, np.inf)
+    uniq, inv = np.unique(tstates, return_inverse=True)
+    centres = g.xy_of_state(np.clip(states, 0, None).ravel()).reshape(pts.shape)
+    offset = np.hypot(*(pts - centres).transpose(3, 0, 1, 2))
+    for u, t_state in enumerate(uniq):
+        rows = np.flatnonzero(inv == u)
+        if t_state < 0:
+            continue
+        dist = arr.distance([int(t_state)])[0]
+        s = np.clip(states[rows], 0, None)
+        c = r[None, None, :] + offset[rows] + dist[s]
+        cost[rows] = np.where(ok[rows], c, np.inf)
+    # the rays are cast on the 1 m grid; the body moves against the true geometry: the chosen
+    # point's segment must be free there too, else that ray is cut at the point and we re-choose
+    flat = cost.reshape(len(todo), -1)
+    rows = np.arange(len(todo))
+    pts_flat = pts.reshape(len(todo), -1, 2)
+    pending = rows
+    for _ in range(max_tries):
+        best = flat[pending].argmin(axis=1)
+        finite = np.isfinite(flat[pending, best])
+        pending, best = pending[finite], best[finite]
+        if len(pending) == 0:
+            break
+        good = world.segment_free(xy[todo[pending]], pts_flat[pending, best])
+        for i, b in zip(pending[~good], best[~good], strict=True):
+            k, j = divmod(int(b), len(r))
+            cost[i, k, j:] = np.inf
+        done = pending[good]
+        out[todo[done]] = angles[best[good] // len(r)]
+        pending = pending[~good]
+    return out
