@@ -1,4 +1,5 @@
-"""Incremental learning (paper Algorithm 1, 3.3-3.4): exploration that grows SR, ARR and subgoals.
+"""Incremental learning (paper Algorithm 1, 3.3-3.4): exploration that grows SR, ARR, subgoals and
+graph while PPO trains the controller.
 
 Episode 0 walks with random headings for ``max_steps`` steps (Algorithm 1, line 13). After every
 episode the replay buffer updates the agent's knowledge (lines 14-24): the transitions seen build
@@ -8,33 +9,51 @@ subgoals (SR-entropy or SR-options) and the graph. Later episodes navigate from 
 (the bottom-left free cell, 3.3) to a random goal with the adaptive planner
 (:class:`~.planner.AdaptivePlanner`: graph route, or the ARR-sum fallback while no path exists)
 and the controller; ``planner=False`` conditions the controller on the goal directly (Figure 9's
-"without planner").
+"without planner"). The planner uses the paper's one-edge RPE rule (``planner_config``, no
+boundary / route memory: those extensions are for test-time doors).
+
+The controller trains inside the loop (3.3, "the controller operates during each training
+episode"): after each episode's map update, stable-baselines3 PPO runs ``ppo_steps`` environment
+steps on the layout (:class:`~.vecenv.BatchedNavVecEnv`) and the next episode navigates with the
+updated actor. The PPO experience comes from the agent's own knowledge only: local targets are
+drawn among the states visited so far, within tau of the start in the agent's ARR distance
+(:class:`ExperienceTargets`), and the Eq. 8 shaping potential is the agent's incremental ARR,
+``phi(s) = D[target, s]`` (never the optimal ARR). ``controller_init="shipped"`` fine-tunes the
+shipped controller; ``"scratch"`` starts from a fresh PPO policy as the paper does (it cannot learn
+the grid-code readout in a CI-sized budget: docs/architecture.md, "Controller").
 
 Per episode the log holds: success, cumulative reward (the environment's reward terms with the
-agent's current ARR as the Eq. 8 potential), episode length and the MSE between the incremental
-and the optimal ARR (Figure 5).
-
-The controller is the trained one and is not updated here (ours differs from Algorithm 1, where
-PPO trains during exploration: see docs/architecture.md).
+agent's current ARR as the Eq. 8 potential), episode length, the MSE between the incremental and
+the optimal ARR (Figure 5), the cumulative PPO steps and the share of PPO training episodes that
+reached their local target during the update after that episode (``controller_success``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.targets import TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.cognition.arr import ARR, arr_mse, optimal_arr
 from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
+from snap_behav.errors import InputError
 
-__all__ = ["IncrementalConfig", "run_incremental", "incremental_log"]
+__all__ = ["IncrementalConfig", "IncrementalResult", "ExperienceTargets", "incremental_learning",
+           "incremental_log", "run_incremental", "CONTROLLER_INITS"]
+
+#: Where the in-loop PPO starts from.
+CONTROLLER_INITS = ("shipped", "scratch")
 
 
 @dataclass(frozen=True)
@@ -54,9 +73,30 @@ class IncrementalConfig:
     planner
         Use the subgoal planner (Figure 9: with / without).
     gamma, tau
-        SR discount and graph threshold (m).
+        SR discount and graph threshold (m); tau also bounds the PPO local targets (3.3).
     seed
-        Seeds goals, action noise and K-means++.
+        Seeds goals, action noise, K-means++, PPO (torch, minibatches) and its targets.
+    train_controller
+        Train the controller with PPO after each episode (Algorithm 1); False keeps it fixed.
+    ppo_steps
+        PPO environment steps per episode (all training agents together; rounded up to whole
+        rollouts of ``ppo_n_steps x n_train_agents``).
+    controller_init
+        ``shipped``: fine-tune the given (default: shipped) controller; ``scratch``: a fresh PPO
+        policy, as in the paper, which starts with no policy.
+    n_train_agents
+        Parallel PPO agents in the layout.
+    ppo_n_steps
+        PPO rollout length per agent (SB3 ``n_steps``).
+    ppo_episode_steps
+        Truncation of a PPO training episode (local targets lie within tau: ~40 steps).
+    learning_rate
+        PPO learning rate (SB3's default 3e-4).
+    planner_config
+        The adaptive planner's settings. Default: the paper's one-edge RPE rule
+        (``boundary_radius=0``, no boundary / route memory): those extensions are for test-time
+        doors (docs/architecture.md); while the ARR is still incomplete in a 3000-step episode
+        they remembered a boundary at almost every removal and each plan scanned them all.
     """
 
     episodes: int = 20
@@ -67,14 +107,223 @@ class IncrementalConfig:
     gamma: float = 0.95
     tau: float = 16.0
     seed: int = 0
+    train_controller: bool = True
+    ppo_steps: int = 4096
+    controller_init: str = "shipped"
+    n_train_agents: int = 8
+    ppo_n_steps: int = 64
+    ppo_episode_steps: int = 200
+    learning_rate: float = 3e-4
+    planner_config: PlannerConfig = field(
+        default_factory=lambda: PlannerConfig(vector_navigation=True, boundary_radius=0.0))
+
+    def __post_init__(self) -> None:
+        if self.controller_init not in CONTROLLER_INITS:
+            raise InputError(f"controller_init must be one of {', '.join(CONTROLLER_INITS)}, "
+                             f"got {self.controller_init!r}", field="controller_init")
+        if self.controller_init == "scratch" and not self.train_controller:
+            raise InputError("controller_init='scratch' needs train_controller (an untrained "
+                             "policy would navigate)", field="controller_init")
+        for name in ("episodes", "max_steps", "ppo_steps", "n_train_agents", "ppo_n_steps",
+                     "ppo_episode_steps"):
+            if int(getattr(self, name)) < 1:
+                raise InputError(f"{name} must be at least 1, got {getattr(self, name)}",
+                                 field=name)
 
 
-def incremental_log(layout, config: IncrementalConfig, controller: Controller | None = None,
-                    env: EnvConfig | None = None) -> pd.DataFrame:
-    """Run Algorithm 1 on one layout; one row per episode.
+@dataclass(frozen=True)
+class IncrementalResult:
+    """One Algorithm 1 run: the per-episode log and the final controller."""
 
-    Columns: episode, goal_x, goal_y, success, cumulative_reward, length (steps), arr_mse,
-    n_visited, n_subgoals.
+    log: pd.DataFrame
+    controller: Controller
+
+
+class ExperienceTargets:
+    """PPO local targets from the agent's own experience (Algorithm 1, 3.3).
+
+    A pair is a start drawn among the visited states and a target among the visited states whose
+    distance from it in the agent's ARR (:meth:`ARR.distance`: the shortest distance experienced)
+    lies in ``[min_distance, tau]``; with probability ``p_los`` one in line of sight (as
+    :class:`~snap_behav.agent.targets.LocalTargets`, which uses the optimal ARR instead; within a
+    budget of 8 starts x 8 targets, else a pair of the other kind, else the nearest experienced
+    pair). Only states whose cell centre lies in the body area are used.
+
+    Parameters
+    ----------
+    world
+        The layout's world.
+    arr
+        The agent's incremental ARR (read at every draw: updates are seen at once).
+    config
+        tau, min_distance, p_los.
+    """
+
+    def __init__(self, world: NavWorld, arr: ARR, config: TargetConfig | None = None) -> None:
+        self.world = world
+        self.arr = arr
+        self.config = config or TargetConfig()
+        centres = world.grid.xy_of_state(np.arange(world.grid.n_free))
+        self._usable = world.inside(centres)
+        self.states = np.zeros(0, dtype=np.int64)
+
+    def set_visited(self, states: np.ndarray) -> None:
+        """The experience set: state ids visited so far (any order, repeats allowed)."""
+        s = np.unique(np.asarray(states, dtype=np.int64))
+        s = s[(s >= 0) & (s < len(self._usable))]
+        self.states = s[self._usable[s]]
+
+    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One ``(start_xy, target_xy, in_line_of_sight)`` pair, both in visited cells."""
+        from snap_behav.spatial.paths import line_of_sight
+
+        if len(self.states) < 2:
+            raise InputError("ExperienceTargets: fewer than two visited states to draw from",
+                             field="visited")
+        c = self.config
+        g = self.world.grid
+        want_los = bool(rng.random() < c.p_los)
+        best: tuple[np.ndarray, np.ndarray, bool] | None = None
+        for _ in range(8):  # a small budget: the other kind of pair when this one is rare
+            s = int(rng.choice(self.states))
+            d = self.arr.distance([s], self.states)[0]
+            cand = self.states[(d <= c.tau) & (d >= c.min_distance)]
+            if len(cand) == 0:
+                continue
+            pick = rng.permutation(cand)[:8]
+            pts = self.world.random_free_points(rng, np.r_[s, pick])
+            start = pts[0]
+            for target in pts[1:]:
+                vis = line_of_sight(g, start, target)
+                if vis == want_los:
+                    return start, target, vis
+                best = (start, target, vis)
+        if best is None:  # no visited pair within [min_distance, tau]: the nearest seen pair
+            s = int(rng.choice(self.states))
+            others = self.states[self.states != s]
+            t = int(others[np.argmax(self.arr.value([s], others)[0])])
+            start, target = self.world.random_free_points(rng, np.array([s, t]))
+            best = (start, target, line_of_sight(g, start, target))
+        return best
+
+
+@contextlib.contextmanager
+def _torch_scope() -> Iterator[None]:
+    """One torch thread; torch's, numpy's and Python's global RNG states restored on exit (SB3
+    seeds and draws from them)."""
+    import random
+
+    import torch
+
+    py_state, threads = random.getstate(), torch.get_num_threads()
+    np_state = np.random.get_state()  # noqa: NPY002 - saved to be restored, not drawn from
+    with torch.random.fork_rng(devices=[]):
+        torch.set_num_threads(1)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(threads)
+            random.setstate(py_state)
+            np.random.set_state(np_state)  # noqa: NPY002
+
+
+class _InLoopPPO:
+    """The controller's PPO inside Algorithm 1: one SB3 model for the whole run, trained on the
+    agent's own targets (:class:`ExperienceTargets`) and ARR potential after every episode."""
+
+    def __init__(self, world: NavWorld, arr: ARR, config: IncrementalConfig,
+                 controller: Controller, meta: dict[str, Any]) -> None:
+        from snap_behav.agent.controller import TrainConfig, load_actor, make_ppo
+        from snap_behav.agent.vecenv import BatchedNavVecEnv
+
+        self.config = config
+        self.meta = meta
+        self.sampler = ExperienceTargets(world, arr, TargetConfig(tau=config.tau))
+        self.venv = BatchedNavVecEnv([world], config.n_train_agents, seed=config.seed,
+                                     max_steps=config.ppo_episode_steps,
+                                     samplers=[self.sampler], potentials=[arr])
+        shipped = config.controller_init == "shipped"
+        net = (tuple(int(w.shape[0]) for w, _ in controller.layers[:-1]) if shipped
+               else TrainConfig().net_arch)
+        rollout = config.ppo_n_steps * config.n_train_agents
+        self.train_config = replace(TrainConfig(), layouts=(world.layout.name,),
+                                    n_per_world=config.n_train_agents, seed=config.seed,
+                                    bc_samples=0, n_steps=config.ppo_n_steps,
+                                    batch_size=min(TrainConfig().batch_size, rollout),
+                                    learning_rate=config.learning_rate, net_arch=net,
+                                    train_max_steps=config.ppo_episode_steps)
+        import torch
+
+        torch.manual_seed(config.seed)
+        self.model = make_ppo(self.venv, self.train_config)
+        if shipped:
+            load_actor(self.model.policy, controller)
+
+    def update(self, visited: np.ndarray, episode: int) -> float:
+        """PPO for ``ppo_steps`` steps on targets among ``visited``; the share of the training
+        episodes that ended there which reached their target (NaN when none ended)."""
+        import torch
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        self.sampler.set_visited(visited)
+        if len(self.sampler.states) < 2:
+            return math.nan
+        ends: list[bool] = []
+
+        class _Count(BaseCallback):
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", []):
+                    if "episode" in info:
+                        ends.append(bool(info.get("is_success", False)))
+                return True
+
+        seed = int(np.random.SeedSequence([self.config.seed, episode]).generate_state(1)[0])
+        torch.manual_seed(seed)
+        np.random.seed(seed)  # noqa: NPY002 - SB3's minibatches draw from it (restored)
+        self.model.set_env(self.venv, force_reset=True)  # fresh pairs from the new experience
+        self.model.learn(self.config.ppo_steps, callback=_Count(), reset_num_timesteps=False,
+                         progress_bar=False)
+        return float(np.mean(ends)) if ends else math.nan
+
+    @property
+    def steps(self) -> int:
+        return int(self.model.num_timesteps)
+
+    def controller(self, episode: int) -> Controller:
+        meta = {**self.meta, "episode": int(episode), "timesteps": self.steps,
+                "ppo_config": _jsonable(asdict(self.train_config))}
+        return Controller.from_policy(self.model.policy, meta)
+
+
+def incremental_learning(layout, config: IncrementalConfig, controller: Controller | None = None,
+                         env: EnvConfig | None = None, *,
+                         on_episode: Callable[[int, Controller], None] | None = None
+                         ) -> IncrementalResult:
+    """Run Algorithm 1 on one layout: the per-episode log and the final controller.
+
+    Parameters
+    ----------
+    layout
+        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
+    config
+        :class:`IncrementalConfig`.
+    controller
+        The controller to start from (``controller_init="shipped"``) or to navigate with when
+        ``train_controller`` is False; default the shipped one.
+    env
+        Environment settings.
+    on_episode
+        Called after each episode's update with the episode number and the controller the next
+        episode navigates with.
+
+    Returns
+    -------
+    IncrementalResult
+        ``log``: one row per episode, columns episode, goal_x, goal_y, success,
+        cumulative_reward, length (steps), arr_mse, n_visited, n_subgoals, ppo_steps_total
+        (cumulative PPO steps after that episode's update), controller_success (share of the PPO
+        training episodes of that update that reached their local target; NaN when none ended or
+        when the controller is not trained). ``controller``: the controller after the last update.
     """
     from threadpoolctl import threadpool_limits
 
@@ -83,7 +332,8 @@ def incremental_log(layout, config: IncrementalConfig, controller: Controller | 
     if isinstance(layout, str):
         layout = load_layout(layout)
     env = env or EnvConfig()
-    controller = controller or default_controller()
+    if controller is None and (config.controller_init == "shipped" or not config.train_controller):
+        controller = default_controller()
     world = NavWorld(layout, env)
     grid = world.grid
     rng = np.random.default_rng(config.seed)
@@ -95,99 +345,153 @@ def incremental_log(layout, config: IncrementalConfig, controller: Controller | 
     start = centres[usable[np.lexsort((centres[usable, 0], centres[usable, 1]))[0]]]
     cmap = None
     rows = []
-    for ep in range(config.episodes):
-        goal = centres[rng.choice(usable)]
-        xy = start.copy()
-        goal_state = int(grid.state_of_xy(goal[None])[0])
-        planner = None
-        if ep > 0 and cmap is not None and config.planner:
-            planner = AdaptivePlanner(cmap, goal, PlannerConfig(vector_navigation=True),
-                                      env.step_length)
-        path = [xy.copy()]
-        reward = 0.0
-        phi = float(arr.value([goal_state], [int(grid.state_of_xy(xy[None])[0])])[0, 0])
-        success = False
-        arng = np.random.default_rng([config.seed, ep])
-        target = goal
-        for t in range(config.max_steps):
-            if ep == 0:
-                heading = arng.uniform(-math.pi, math.pi)
-            else:
-                if planner is not None:
-                    rates = world.bvc_rates(xy[None])
-                    dg = goal - xy
-                    sig_g = world.bvc.boundary_signal(
-                        rates, np.array([math.atan2(dg[1], dg[0])]),
-                        np.array([min(4.5, float(np.hypot(*dg)) - 1.0)]))[0]
-                    dt_ = target - xy
-                    h_t = math.atan2(dt_[1], dt_[0])
-                    sig_t = world.bvc.boundary_signal(
-                        rates, np.array([h_t]), np.array([min(4.5, np.hypot(*dt_) - 0.5)]))[0]
-                    clear = bool(world.bvc_field.ray_toward(xy[None], np.array([h_t]))[0]
-                                 >= np.hypot(*dt_) - 0.25)
-                    target = planner.step(xy, float(sig_g), float(sig_t), t, clear)
-                obs = world.observe(xy[None], target[None])
-                heading = float(controller.heading(obs, [arng])[0])
-            new, _ = world.move(xy[None], np.array([heading]))
-            xy = new[0]
-            path.append(xy.copy())
-            s_now = int(grid.state_of_xy(xy[None])[0])
-            phi_new = float(arr.value([goal_state], [s_now])[0, 0]) if s_now >= 0 else 0.0
-            reward += -1.0 / env.max_steps + (phi_new - phi)
-            phi = phi_new
-            if bool(world.near_obstacle(xy[None])[0]):
-                reward -= env.obstacle_penalty
-            if np.hypot(*(xy - goal)) <= env.target_radius:
-                reward += 1.0
-                success = True
-                break
-        pts = np.asarray(path)
-        states = grid.state_of_xy(pts)
-        keep = states >= 0
-        states, pts = states[keep], pts[keep]
-        # the replay buffer: states visited and their transitions (Algorithm 1, lines 14-19)
-        change = np.r_[True, states[1:] != states[:-1]]
-        seq = states[change]
-        if len(seq) > 1:
-            transitions.append(np.stack([seq[:-1], seq[1:]], axis=1))
-        arr.update(states, pts)
-        trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
-        visited = np.unique(trans) if len(trans) else np.unique(states)
-        k = min(config.k, len(visited))
-        if k >= 2 and len(trans):
-            with threadpool_limits(1):
-                cmap = build_cognitive_map(grid, CognitiveMapConfig(
-                    k=k, gamma=config.gamma, tau=config.tau, method=config.method,
-                    seed=config.seed), transitions=trans, visited=visited, arr=arr)
-        rows.append({"episode": ep, "goal_x": float(goal[0]), "goal_y": float(goal[1]),
-                     "success": success, "cumulative_reward": reward, "length": len(path) - 1,
-                     "arr_mse": arr_mse(arr.D, d_opt), "n_visited": int(len(visited)),
-                     "n_subgoals": int(len(cmap.subgoals)) if cmap is not None else 0})
-    return pd.DataFrame(rows)
+    meta = {"source": "snap-behav train --incremental", "layout": str(layout.name),
+            "incremental_config": asdict(config), "env_config": asdict(env),
+            "obs_dim": world.obs_dim, "activation": "tanh", "action": "direction vector (2,)"}
+    with _torch_scope():
+        ppo = (_InLoopPPO(world, arr, config, controller, meta) if config.train_controller
+               else None)
+        if ppo is not None and config.controller_init == "scratch":
+            controller = ppo.controller(-1)
+        for ep in range(config.episodes):
+            goal = centres[rng.choice(usable)]
+            goal_state = int(grid.state_of_xy(goal[None])[0])
+            path, reward, success = _episode(world, arr, controller, cmap, config, start, goal,
+                                             goal_state, np.random.default_rng([config.seed, ep]),
+                                             ep)
+            pts = np.asarray(path)
+            states = grid.state_of_xy(pts)
+            keep = states >= 0
+            states, pts = states[keep], pts[keep]
+            # the replay buffer: states visited and their transitions (Algorithm 1, lines 14-19)
+            change = np.r_[True, states[1:] != states[:-1]]
+            seq = states[change]
+            if len(seq) > 1:
+                transitions.append(np.stack([seq[:-1], seq[1:]], axis=1))
+            arr.update(states, pts)
+            trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
+            visited = np.unique(trans) if len(trans) else np.unique(states)
+            k = min(config.k, len(visited))
+            if k >= 2 and len(trans):
+                with threadpool_limits(1):
+                    cmap = build_cognitive_map(grid, CognitiveMapConfig(
+                        k=k, gamma=config.gamma, tau=config.tau, method=config.method,
+                        seed=config.seed), transitions=trans, visited=visited, arr=arr)
+            c_success = math.nan
+            if ppo is not None:  # the controller trains on the agent's own experience
+                with threadpool_limits(1):
+                    c_success = ppo.update(visited, ep)
+                controller = ppo.controller(ep)
+            if on_episode is not None:
+                on_episode(ep, controller)
+            rows.append({"episode": ep, "goal_x": float(goal[0]), "goal_y": float(goal[1]),
+                         "success": success, "cumulative_reward": reward,
+                         "length": len(path) - 1, "arr_mse": arr_mse(arr.D, d_opt),
+                         "n_visited": int(len(visited)),
+                         "n_subgoals": int(len(cmap.subgoals)) if cmap is not None else 0,
+                         "ppo_steps_total": ppo.steps if ppo is not None else 0,
+                         "controller_success": c_success})
+    return IncrementalResult(pd.DataFrame(rows), controller)
+
+
+def incremental_log(layout, config: IncrementalConfig, controller: Controller | None = None,
+                    env: EnvConfig | None = None) -> pd.DataFrame:
+    """Run Algorithm 1 on one layout; one row per episode (see :func:`incremental_learning`)."""
+    return incremental_learning(layout, config, controller, env).log
+
+
+def _episode(world: NavWorld, arr: ARR, controller: Controller | None, cmap,
+             config: IncrementalConfig, start: np.ndarray, goal: np.ndarray, goal_state: int,
+             arng: np.random.Generator, ep: int) -> tuple[list[np.ndarray], float, bool]:
+    """One episode of Algorithm 1 (lines 8-13): random headings in episode 0, then planner +
+    controller. Returns the path, the cumulative reward and whether the goal was reached."""
+    env = world.config
+    grid = world.grid
+    xy = start.copy()
+    planner = None
+    if ep > 0 and cmap is not None and config.planner:
+        planner = AdaptivePlanner(cmap, goal, config.planner_config, env.step_length)
+    path = [xy.copy()]
+    reward = 0.0
+    phi = float(arr.value([goal_state], [int(grid.state_of_xy(xy[None])[0])])[0, 0])
+    success = False
+    target = goal
+    for t in range(config.max_steps):
+        if ep == 0 or controller is None:
+            heading = arng.uniform(-math.pi, math.pi)
+        else:
+            if planner is not None:  # the BVC inputs as in navigator.navigate
+                rates = world.bvc_rates(xy[None])
+                within = config.planner_config.bvc_within
+                dg = goal - xy
+                h_g = np.array([math.atan2(dg[1], dg[0])])
+                sig_g = world.bvc.boundary_signal(
+                    rates, h_g, np.array([min(within, float(np.hypot(*dg)) - 1.0)]))[0]
+                ray_g = float(world.bvc_field.ray_toward(xy[None], h_g)[0])
+                dt_ = target - xy
+                dist_t = float(np.hypot(*dt_))
+                h_t = np.array([math.atan2(dt_[1], dt_[0])])
+                sig_t = world.bvc.boundary_signal(
+                    rates, h_t, np.array([min(within, dist_t - 0.5)]))[0]
+                ray_t = float(world.bvc_field.ray_toward(xy[None], h_t)[0])
+                target = planner.step(xy, float(sig_g), float(sig_t), t, ray_t >= dist_t - 0.25,
+                                      ray_t, ray_g)
+            obs = world.observe(xy[None], target[None])
+            heading = float(controller.heading(obs, [arng])[0])
+        new, _ = world.move(xy[None], np.array([heading]))
+        xy = new[0]
+        path.append(xy.copy())
+        s_now = int(grid.state_of_xy(xy[None])[0])
+        phi_new = float(arr.value([goal_state], [s_now])[0, 0]) if s_now >= 0 else 0.0
+        reward += -1.0 / env.max_steps + (phi_new - phi)
+        phi = phi_new
+        if bool(world.near_obstacle(xy[None])[0]):
+            reward -= env.obstacle_penalty
+        if np.hypot(*(xy - goal)) <= env.target_radius:
+            reward += 1.0
+            success = True
+            break
+    return path, reward, success
+
+
+#: The three runs of :func:`run_incremental` (Figures 5, 8, 9).
+RUNS = {"sr-entropy": {"method": "sr-entropy", "planner": True},
+        "sr-options": {"method": "sr-options", "planner": True},
+        "sr-entropy, no planner": {"method": "sr-entropy", "planner": False}}
 
 
 def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
                     progress: bool = False) -> pd.DataFrame:
-    """Algorithm 1 for SR-entropy and SR-options, with and without the planner; writes
-    ``incremental_log.csv`` and Figures 5, 8, 9 (``fig5_arr_mse.png``,
-    ``fig8_subgoal_methods.png``, ``fig9_planner.png``) into ``out``."""
-    from dataclasses import replace
+    """Algorithm 1 for SR-entropy and SR-options, with and without the planner.
 
-    from snap_behav.plots.agent import plot_arr_mse, plot_learning_curves
+    Writes into ``out``: ``incremental_log.csv`` (all runs, ``run`` column),
+    ``incremental_config.json``, Figures 5, 8, 9 (``fig5_arr_mse.png``,
+    ``fig8_subgoal_methods.png``, ``fig9_planner.png``), ``fig_controller_success.png`` and, when
+    the controller trains, each run's final controller ``<run>/controller.safetensors`` (run names
+    made safe by :func:`~snap_behav.io.safe.safe_filename`).
+    """
+    from snap_behav.io.safe import atomic_path, safe_child
+    from snap_behav.plots.agent import plot_arr_mse, plot_controller_success, plot_learning_curves
     from snap_behav.plots.base import save_figure
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = {"sr-entropy": replace(config, method="sr-entropy", planner=True),
-            "sr-options": replace(config, method="sr-options", planner=True),
-            "sr-entropy, no planner": replace(config, method="sr-entropy", planner=False)}
     logs = []
-    for name, cfg in runs.items():
-        df = incremental_log(layout, cfg)
-        logs.append(df.assign(run=name, layout=str(layout)))
+    items = list(RUNS.items())
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run")
+    for name, overrides in items:
+        res = incremental_learning(layout, replace(config, **overrides))
+        logs.append(res.log.assign(run=name, layout=str(layout)))
+        if config.train_controller:
+            res.controller.save(safe_child(out, name) / "controller.safetensors")
     log = pd.concat(logs, ignore_index=True)
-    log.to_csv(out / "incremental_log.csv", index=False)
-    (out / "incremental_config.json").write_text(json.dumps(asdict(config), indent=1))
+    with atomic_path(out / "incremental_log.csv") as tmp:
+        log.to_csv(tmp, index=False)
+    with atomic_path(out / "incremental_config.json") as tmp:
+        tmp.write_text(json.dumps(asdict(config), indent=1))
     sel = log[log.run.isin(["sr-entropy", "sr-options"])]
     save_figure(plot_arr_mse(sel).figure, out / "fig5_arr_mse.png")
     save_figure(plot_learning_curves(sel, "Figure 8: subgoal methods"),
@@ -195,4 +499,13 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
     sel = log[log.run.isin(["sr-entropy", "sr-entropy, no planner"])]
     save_figure(plot_learning_curves(sel, "Figure 9: with / without planner"),
                 out / "fig9_planner.png")
+    save_figure(plot_controller_success(log).figure, out / "fig_controller_success.png")
     return log
+
+
+def _jsonable(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _jsonable(v) for k, v in d.items()}
+    if isinstance(d, tuple | list):
+        return [_jsonable(v) for v in d]
+    return d

@@ -4,12 +4,22 @@ Same dynamics, observation and reward as :class:`~snap_behav.agent.env.SnapNavEn
 :class:`~snap_behav.agent.world.NavWorld`), but all agents of a world step in one vectorised call,
 so PPO collects experience without one Python ``step`` per agent. Agents can live in several
 layouts at once (training across layouts).
+
+By default the starts and local targets come from :class:`~snap_behav.agent.targets.LocalTargets`
+and the Eq. 8 shaping potential is the optimal ARR, ``phi(s) = exp(-lambda d_geo(s, target))``
+(full knowledge of the layout: the shipped controller's training). Two optional hooks replace them
+with an agent's own knowledge (Algorithm 1 trains the controller inside the incremental loop,
+:mod:`snap_behav.agent.incremental`): ``samplers`` draw the (start, target) pairs, e.g. among the
+states visited so far, and ``potentials`` give ``phi(s) = D[target, s]`` from an ARR object
+(:class:`~snap_behav.cognition.arr.ARR`), read at every step so that an ARR updated in place
+between PPO updates is seen at once.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 from gymnasium import spaces
@@ -19,7 +29,19 @@ from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import OptimalARR
 
-__all__ = ["BatchedNavVecEnv"]
+__all__ = ["BatchedNavVecEnv", "PairSampler", "PotentialTable"]
+
+
+class PairSampler(Protocol):
+    """Draws one ``(start_xy, target_xy, in_line_of_sight)`` pair (e.g. :class:`LocalTargets`)."""
+
+    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]: ...
+
+
+class PotentialTable(Protocol):
+    """ARR-like values ``D[a, b]`` as an ``(len(a), len(b))`` array (e.g. :class:`ARR`)."""
+
+    def value(self, a, b) -> np.ndarray: ...
 
 
 class BatchedNavVecEnv(VecEnv):
@@ -37,18 +59,34 @@ class BatchedNavVecEnv(VecEnv):
         Seed of the starts/targets (numpy Generator).
     max_steps
         Truncation (epsilon); default the worlds' ``EnvConfig.max_steps``.
+    samplers
+        Optional, one per world: the (start, target) draw (``targets`` is then unused).
+        Default: :class:`LocalTargets` on the optimal ARR.
+    potentials
+        Optional, one per world: the shaping potential's table, ``phi(s) = D[target, s]``
+        (Eq. 8 with the agent's ARR; 0 outside the grid). Default: the optimal ARR.
     """
 
     def __init__(self, worlds: Sequence[NavWorld], n_per_world: int = 4,
                  targets: TargetConfig | None = None, seed: int = 0,
-                 max_steps: int | None = None) -> None:
+                 max_steps: int | None = None, *,
+                 samplers: Sequence[PairSampler] | None = None,
+                 potentials: Sequence[PotentialTable] | None = None) -> None:
         self.worlds = list(worlds)
+        for name, hook in (("samplers", samplers), ("potentials", potentials)):
+            if hook is not None and len(hook) != len(self.worlds):
+                raise ValueError(f"BatchedNavVecEnv: {name} needs one entry per world "
+                                 f"({len(self.worlds)}), got {len(hook)}")
+        self.potentials = list(potentials) if potentials is not None else None
         self.samplers = []
         self.arrs = []
-        for w in self.worlds:
-            arr = OptimalARR(w.grid, lam=w.config.arr_lambda, cache=4096)
+        for k, w in enumerate(self.worlds):
+            arr = None
+            if samplers is None or potentials is None:
+                arr = OptimalARR(w.grid, lam=w.config.arr_lambda, cache=4096)
             self.arrs.append(arr)
-            self.samplers.append(LocalTargets(w, targets, arr=arr))
+            self.samplers.append(LocalTargets(w, targets, arr=arr) if samplers is None
+                                 else samplers[k])
         n = len(self.worlds) * n_per_world
         self.world_of = np.repeat(np.arange(len(self.worlds)), n_per_world)
         lo, hi = self.worlds[0].observation_bounds()
@@ -59,6 +97,7 @@ class BatchedNavVecEnv(VecEnv):
         self.max_steps = int(max_steps or self.worlds[0].config.max_steps)
         self.xy = np.zeros((n, 2))
         self.target = np.zeros((n, 2))
+        self.target_state = np.full(n, -1, dtype=np.int64)
         self.rows: list[np.ndarray] = [np.zeros(0)] * n  # geodesic row to each agent's target
         self.steps = np.zeros(n, dtype=np.int64)
         self.phi = np.zeros(n)
@@ -72,17 +111,26 @@ class BatchedNavVecEnv(VecEnv):
         start, target, vis = self.samplers[w].sample(self.rng)
         self.xy[i], self.target[i], self.los[i] = start, target, vis
         ts = int(self.worlds[w].grid.state_of_xy(target[None])[0])
-        self.rows[i] = self.arrs[w].distance([ts])[0]
+        self.target_state[i] = ts
+        if self.potentials is None:
+            self.rows[i] = self.arrs[w].distance([ts])[0]
         self.steps[i] = 0
         self.ep_return[i] = 0.0
         self.phi[i] = self._potential(np.array([i]))[0]
 
     def _potential(self, idx: np.ndarray) -> np.ndarray:
+        """Eq. 8's ``phi`` of each agent in ``idx``: ARR value between its state and target."""
         out = np.zeros(len(idx))
         for k, i in enumerate(idx):
             w = self.worlds[self.world_of[i]]
             s = int(w.grid.state_of_xy(self.xy[i][None])[0])
-            if s >= 0:
+            if s < 0:
+                continue
+            if self.potentials is not None:
+                ts = int(self.target_state[i])
+                if ts >= 0:
+                    out[k] = float(self.potentials[self.world_of[i]].value([ts], [s])[0, 0])
+            else:
                 out[k] = math.exp(-w.config.arr_lambda * self.rows[i][s])
         return out
 

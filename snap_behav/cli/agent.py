@@ -16,8 +16,10 @@ log = logging.getLogger(__name__)
 
 @app.command("train")
 def train(
-    layout: str = typer.Option("deepmind,fourroom,antmaze,fep", "--layout",
-                               help="layout(s) to train on, comma-separated (shipped names/paths)"),
+    layout: str | None = typer.Option(
+        None, "--layout",
+        help="layout(s) to train on, comma-separated (shipped names/paths) [default: "
+             "deepmind,fourroom,antmaze,fep; --incremental: one layout, deepmind]"),
     timesteps: int = typer.Option(2_000_000, "--timesteps", help="PPO environment steps"),
     seed: int = typer.Option(0, "--seed", help="seed (targets, PPO init, warm start)"),
     out: Path = typer.Option(..., "--out", help="output folder"),
@@ -28,27 +30,74 @@ def train(
     incremental: bool = typer.Option(False, "--incremental",
                                      help="Algorithm 1: exploration episodes that grow SR, ARR,"
                                           " subgoals and graph (writes a log and Figures 5, 8, 9)"),
-    episodes: int = typer.Option(20, "--episodes", help="--incremental: episodes per run"),
+    episodes: int | None = typer.Option(None, "--episodes",
+                                        help="--incremental: episodes per run [default: 20]"),
+    max_steps: int | None = typer.Option(None, "--max-steps",
+                                         help="--incremental: steps per episode (epsilon) "
+                                              "[default: 3000]"),
+    ppo_steps: int | None = typer.Option(None, "--ppo-steps",
+                                         help="--incremental: PPO steps after each episode "
+                                              "[default: 4096]"),
+    controller_init: str | None = typer.Option(
+        None, "--controller-init",
+        help="--incremental: shipped (fine-tune the shipped controller) or scratch (a fresh PPO "
+             "policy, as in the paper) [default: shipped]"),
+    no_controller_training: bool = typer.Option(
+        False, "--no-controller-training",
+        help="--incremental: keep the shipped controller fixed during the episodes"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
 ) -> None:
     """Train the goal-conditioned PPO controller (paper 3.3), or run Algorithm 1.
 
     Writes OUT/controller.safetensors (weights only, no pickle), OUT/checkpoint.pt and
-    OUT/train_log.json.
+    OUT/train_log.json. With --incremental: OUT/incremental_log.csv, Figures 5, 8, 9, the
+    controller-success figure and each run's trained controller OUT/<run>/controller.safetensors.
 
     Example:  snap-behav train --layout deepmind,fourroom --timesteps 200000 --out runs/ctrl
+    Example:  snap-behav train --incremental --layout fourroom --episodes 20 --ppo-steps 4096
+              --out runs/alg1
     """
     from dataclasses import replace
 
     from snap_behav.agent.controller import TrainConfig, train_controller
+    from snap_behav.errors import UsageError
 
+    if layout is None:
+        layout = "deepmind" if incremental else ",".join(TrainConfig().layouts)
     names = tuple(n.strip() for n in layout.split(",") if n.strip())
     command = "snap-behav " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    if incremental:
-        from snap_behav.agent.incremental import IncrementalConfig, run_incremental
+    alg1 = {"--episodes": episodes, "--max-steps": max_steps, "--ppo-steps": ppo_steps,
+            "--controller-init": controller_init}
+    if not incremental:
+        given = [k for k, v in alg1.items() if v is not None]
+        if no_controller_training:
+            given.append("--no-controller-training")
+        if given:
+            raise UsageError(f"{', '.join(given)}: only with --incremental")
+    else:
+        from snap_behav.agent.incremental import (
+            CONTROLLER_INITS,
+            IncrementalConfig,
+            run_incremental,
+        )
 
-        run_incremental(names[0], IncrementalConfig(episodes=episodes, seed=seed), out,
-                        progress=not quiet)
+        for opt in ("--episodes", "--max-steps", "--ppo-steps"):
+            if alg1[opt] is not None and alg1[opt] < 1:
+                raise UsageError(f"{opt}: expected a positive number, got {alg1[opt]}")
+        init = controller_init or "shipped"
+        if init not in CONTROLLER_INITS:
+            raise UsageError(f"--controller-init must be {' or '.join(CONTROLLER_INITS)}, "
+                             f"got {init!r}")
+        if init == "scratch" and no_controller_training:
+            raise UsageError("--controller-init scratch needs controller training (drop "
+                             "--no-controller-training)")
+        if len(names) != 1:
+            raise UsageError(f"--incremental runs on one layout, got {len(names)}: {layout}")
+        cfg = IncrementalConfig(seed=seed, controller_init=init,
+                                train_controller=not no_controller_training)
+        sizes = {"episodes": episodes, "max_steps": max_steps, "ppo_steps": ppo_steps}
+        cfg = replace(cfg, **{k: v for k, v in sizes.items() if v is not None})
+        run_incremental(names[0], cfg, out, progress=not quiet)
         typer.echo(f"wrote {out}")
         return
     cfg = replace(TrainConfig(), layouts=names, timesteps=timesteps, seed=seed,

@@ -55,3 +55,37 @@ def test_train_tiny_run_resumes_and_exports(tmp_path):
 
     c = Controller.load(out / "controller.safetensors")
     assert c.meta["timesteps"] >= 1024
+
+
+def test_train_incremental_trains_and_writes_controllers(tmp_path):
+    out = tmp_path / "alg1"
+    assert main(["train", "--incremental", "--layout", "fourroom", "--episodes", "2",
+                 "--max-steps", "80", "--ppo-steps", "64", "--seed", "0", "--out", str(out),
+                 "--quiet"]) == 0
+    log = pd.read_csv(out / "incremental_log.csv")
+    assert set(log["run"]) == {"sr-entropy", "sr-options", "sr-entropy, no planner"}
+    assert (log.groupby("run")["ppo_steps_total"].min() >= 64).all()
+    for png in ("fig5_arr_mse", "fig8_subgoal_methods", "fig9_planner", "fig_controller_success"):
+        assert (out / f"{png}.png").stat().st_size > 0
+    from snap_behav.agent.controller import Controller
+
+    c = Controller.load(out / "sr-entropy_no_planner" / "controller.safetensors")
+    assert c.meta["incremental_config"]["ppo_steps"] == 64
+    assert c.meta["incremental_config"]["max_steps"] == 80
+
+
+def test_train_incremental_bad_values_are_one_line_errors(tmp_path, capsys):
+    base = ["train", "--incremental", "--layout", "fourroom", "--out", str(tmp_path / "x")]
+    for extra, words in ((["--ppo-steps", "0"], "--ppo-steps"),
+                         (["--max-steps", "-5"], "--max-steps"),
+                         (["--controller-init", "pretrained"], "--controller-init"),
+                         (["--controller-init", "scratch", "--no-controller-training"],
+                          "scratch"),
+                         (["--ppo-steps", "ten"], "integer")):
+        assert main([*base, *extra]) == 1
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err and err.startswith("error:")
+    assert main(["train", "--layout", "fourroom", "--ppo-steps", "64", "--out",
+                 str(tmp_path / "y")]) == 1
+    assert "only with --incremental" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
