@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/eval_agent.py [--n 100] [--seed 0] [--local 400] [--quick]
+    python benchmarks/eval_agent.py [--n 100] [--seed 0] [--local 400] [--quick] [--controller F]
 
 Prints, for deepmind and fep (per task, within each task's time limit):
 goal-reached rate (T1-T4, target >= 99 %), share of T5 trials through the opened shortcut door
@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import default_controller
+from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.evaluate import baseline_trajectories, local_target_success, success_table
 from snap_behav.agent.simulate import SimConfig, simulate_agents
 from snap_behav.agent.targets import TargetConfig
@@ -82,6 +82,7 @@ def main() -> None:
     ap.add_argument("--local", type=int, default=400, help="local-target episodes per layout")
     ap.add_argument("--layouts", default="deepmind,fep")
     ap.add_argument("--quick", action="store_true", help="n=20, 100 local episodes")
+    ap.add_argument("--controller", default=None, help="controller file (default: the shipped)")
     ap.add_argument("--figures", default=None,
                     help="folder: write Figure 3, BVC maps, the grid-code readout curve and stop")
     args = ap.parse_args()
@@ -90,7 +91,7 @@ def main() -> None:
         return
     if args.quick:
         args.n, args.local = 20, 100
-    ctrl = default_controller()
+    ctrl = Controller.load(args.controller) if args.controller else default_controller()
     print(f"controller: {ctrl.meta.get('command', '?')} ({ctrl.meta.get('timesteps')} steps)")
     for name in args.layouts.split(","):
         venue = load_venue(name)

@@ -2,12 +2,14 @@
 
 Training (:func:`train_controller`) runs stable-baselines3 PPO on the batched vector environment
 (:class:`~.vecenv.BatchedNavVecEnv`) over several layouts at once, with local targets within tau
-(mostly in line of sight, some behind a corner). Before PPO, the actor is warm-started by behaviour
-cloning: its mean heading is fitted to a teacher's heading (straight at a visible target, the first
-leg of the any-angle shortest path to a hidden one) on sampled (location, target) pairs. The
-teacher is used in training only; the policy sees only its observation (grid code, location,
-BVCs). Without the warm start, PPO needs far more than the ~15 CPU-minutes budget to learn to read
-a direction out of the grid code (docs/architecture.md).
+(in line of sight or behind a corner). Before PPO, the actor is warm-started by imitation of a
+teacher (:mod:`.teacher`: straight at a visible target, the first leg of the any-angle shortest
+path to a hidden one): behaviour cloning on sampled (location, target) pairs, then DAgger rounds
+(Ross, Gordon & Bagnell 2011) in which the current actor walks to fresh local targets and every
+state it visits is labelled by the teacher, so it learns to recover from its own mistakes (wall
+corners, doorways). The teacher is used in training only; the policy sees only its observation
+(grid code, location, BVCs). Without the warm start, PPO needs far more than a CPU-sized budget
+to learn to read a direction out of the grid code (docs/architecture.md).
 
 Saving never pickles: the actor's weights go to a ``safetensors`` file with a JSON header
 (:meth:`Controller.save`), checkpoints are ``torch.save`` of plain tensor dicts read back with
@@ -31,8 +33,9 @@ from snap_behav.agent.targets import TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.errors import InputError
 
-__all__ = ["Controller", "TrainConfig", "train_controller", "DEFAULT_CONTROLLER",
-           "default_controller"]
+__all__ = ["Controller", "TrainConfig", "train_controller", "make_ppo", "load_actor",
+           "training_layouts",
+           "DEFAULT_CONTROLLER", "default_controller"]
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +59,16 @@ class TrainConfig:
     seed
         Seeds numpy (targets), torch (PPO init) and the warm start.
     bc_samples, bc_epochs
-        Behaviour-cloning warm start: (location, target) pairs and passes over them (0: off).
+        Behaviour-cloning warm start: (location, target) pairs and passes over them (0: off,
+        DAgger too).
+    dagger_rounds, dagger_episodes, dagger_steps, dagger_epochs
+        DAgger after the warm start: rounds; local-target episodes per layout and round, run
+        with the current actor for at most ``dagger_steps`` steps, every visited state labelled
+        by the teacher; passes over the aggregated data after each round.
+    wall_variants, variant_gaps, variant_closures
+        Per training layout, variants with random wall cells opened and one-cell passages
+        closed (:mod:`.augment`), trained on beside the layout itself, so the policy trusts its
+        BVCs over a memorised plan (0: none).
     train_max_steps
         Truncation of a training episode (steps). Local targets lie within tau = 12 m (<= ~30
         steps); 200 steps stops a stuck agent from filling the buffer.
@@ -76,6 +88,13 @@ class TrainConfig:
     seed: int = 0
     bc_samples: int = 60_000
     bc_epochs: int = 30
+    dagger_rounds: int = 8
+    dagger_episodes: int = 256
+    dagger_steps: int = 60
+    dagger_epochs: int = 4
+    wall_variants: int = 3
+    variant_gaps: int = 6
+    variant_closures: int = 3
     train_max_steps: int = 200
     n_steps: int = 64
     batch_size: int = 1024
@@ -201,35 +220,58 @@ def default_controller() -> Controller:
 
 
 # --- training ------------------------------------------------------------------------------
-def _teacher_pairs(worlds: list[NavWorld], cfg: TrainConfig, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Observations and teacher headings (cos, sin) for the behaviour-cloning warm start."""
+def _teacher_pairs(worlds: list[NavWorld], arrs: list, cfg: TrainConfig,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Observations and teacher directions (cos, sin) on sampled (location, target) pairs: the
+    behaviour-cloning warm start (:func:`~.teacher.teacher_headings`)."""
     from snap_behav.agent.targets import LocalTargets
-    from snap_behav.spatial.paths import shortest_path
+    from snap_behav.agent.teacher import teacher_headings
 
     obs, lab = [], []
     per = max(1, cfg.bc_samples // len(worlds))
-    for w in worlds:
-        samp = LocalTargets(w, cfg.targets)
-        starts, targets = [], []
-        for _ in range(per):
-            s, t, vis = samp.sample(rng)
-            if vis:
-                d = t - s
-            else:
-                res = shortest_path(w.grid, s, t)
-                d = (res[0][1] - res[0][0]) if res is not None and len(res[0]) > 1 else t - s
-            n = float(np.hypot(*d))
-            if n < 1e-9:
-                continue
-            starts.append(s)
-            targets.append(t)
-            lab.append(d / n)
-        obs.append(w.observe(np.asarray(starts), np.asarray(targets)))
-    return np.vstack(obs), np.asarray(lab, dtype=np.float32)
+    for w, arr in zip(worlds, arrs, strict=True):
+        xy, tg, _ = LocalTargets(w, cfg.targets, arr=arr).sample_batch(rng, per)
+        h = teacher_headings(w, xy, tg, arr)
+        obs.append(w.observe(xy, tg))
+        lab.append(np.stack([np.cos(h), np.sin(h)], axis=1))
+    return np.vstack(obs), np.vstack(lab).astype(np.float32)
 
 
-def _warm_start(model, obs: np.ndarray, lab: np.ndarray, cfg: TrainConfig) -> float:
+def _dagger_pairs(worlds: list[NavWorld], arrs: list, ctrl: Controller, cfg: TrainConfig,
+                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+    """One DAgger round (Ross et al. 2011): run the current actor on fresh local targets and
+    label every state it visits with the teacher's direction. Returns observations, labels and
+    the round's success rate (reached within ``dagger_steps``)."""
+    from snap_behav.agent.targets import LocalTargets
+    from snap_behav.agent.teacher import teacher_headings
+
+    obs, lab, succ = [], [], []
+    for w, arr in zip(worlds, arrs, strict=True):
+        xy, tg, _ = LocalTargets(w, cfg.targets, arr=arr).sample_batch(rng, cfg.dagger_episodes)
+        n = len(xy)
+        rngs = [np.random.default_rng(int(x)) for x in rng.integers(0, 2**63, n)]
+        active = np.ones(n, dtype=bool)
+        seen_xy, seen_tg = [], []
+        for _ in range(cfg.dagger_steps):
+            idx = np.flatnonzero(active)
+            if len(idx) == 0:
+                break
+            o = w.observe(xy[idx], tg[idx])
+            seen_xy.append(xy[idx].copy())
+            seen_tg.append(tg[idx])
+            h = ctrl.heading(o, [rngs[i] for i in idx])
+            xy[idx], _ = w.move(xy[idx], h)
+            active[idx[np.hypot(*(xy[idx] - tg[idx]).T) <= w.config.target_radius]] = False
+        succ.append(1.0 - active.mean())
+        sx, st = np.vstack(seen_xy), np.vstack(seen_tg)
+        h = teacher_headings(w, sx, st, arr)
+        obs.append(w.observe(sx, st))
+        lab.append(np.stack([np.cos(h), np.sin(h)], axis=1))
+    return np.vstack(obs), np.vstack(lab).astype(np.float32), float(np.mean(succ))
+
+
+def _fit_actor(model, obs: np.ndarray, lab: np.ndarray, epochs: int, seed: int) -> float:
+    """Supervised fit of the actor's mean direction to teacher directions (MSE, Adam)."""
     import torch
 
     pol = model.policy
@@ -237,9 +279,9 @@ def _warm_start(model, obs: np.ndarray, lab: np.ndarray, cfg: TrainConfig) -> fl
     opt = torch.optim.Adam(params, lr=1e-3)
     x = torch.as_tensor(obs)
     y = torch.as_tensor(lab)
-    g = torch.Generator().manual_seed(cfg.seed)
+    g = torch.Generator().manual_seed(seed)
     loss = torch.tensor(0.0)
-    for _ in range(cfg.bc_epochs):
+    for _ in range(epochs):
         perm = torch.randperm(len(x), generator=g)
         for i in range(0, len(x), 256):
             b = perm[i:i + 256]
@@ -249,6 +291,26 @@ def _warm_start(model, obs: np.ndarray, lab: np.ndarray, cfg: TrainConfig) -> fl
             loss.backward()
             opt.step()
     return float(loss.detach())
+
+
+def _imitation(model, worlds: list[NavWorld], cfg: TrainConfig, log_rows: list) -> None:
+    """Warm start: behaviour cloning on sampled pairs, then ``dagger_rounds`` DAgger rounds
+    (aggregated data, refit after each)."""
+    from snap_behav.cognition.arr import OptimalARR
+
+    rng = np.random.default_rng(cfg.seed)
+    arrs = [OptimalARR(w.grid, lam=w.config.arr_lambda, cache=8192) for w in worlds]
+    obs, lab = _teacher_pairs(worlds, arrs, cfg, rng)
+    loss = _fit_actor(model, obs, lab, cfg.bc_epochs, cfg.seed)
+    log_rows.append({"phase": "warm_start", "pairs": len(obs), "mse": loss})
+    for r in range(cfg.dagger_rounds):
+        ctrl = Controller.from_policy(model.policy)
+        o, y, succ = _dagger_pairs(worlds, arrs, ctrl, cfg, rng)
+        obs, lab = np.vstack([obs, o]), np.vstack([lab, y])
+        loss = _fit_actor(model, obs, lab, cfg.dagger_epochs, cfg.seed + r + 1)
+        log_rows.append({"phase": "dagger", "round": r, "success_before": succ,
+                         "pairs": len(obs), "mse": loss})
+        log.info("DAgger round %d: success %.3f, %d pairs, mse %.4f", r, succ, len(obs), loss)
 
 
 def _checkpoint(model, folder: Path) -> Path:
@@ -264,6 +326,72 @@ def _checkpoint(model, folder: Path) -> Path:
                     "num_timesteps": torch.tensor(model.num_timesteps)}, tmp)
     del state
     return path
+
+
+def training_layouts(cfg: TrainConfig) -> list:
+    """The layouts the controller trains on: each of ``cfg.layouts`` and its
+    ``cfg.wall_variants`` wall variants (:func:`~.augment.wall_variants`; a variant that changes
+    nothing is dropped)."""
+    from snap_behav.agent.augment import wall_variants
+    from snap_behav.catalog import load_layout
+
+    out = []
+    for i, name in enumerate(cfg.layouts):
+        layout = load_layout(name)
+        out.append(layout)
+        if cfg.wall_variants > 0:
+            for v in wall_variants(layout, cfg.wall_variants, cfg.seed * 1000 + i,
+                                   gaps=cfg.variant_gaps, closures=cfg.variant_closures):
+                if v.metadata["opened"] or v.metadata["closed"]:
+                    out.append(v)
+    return out
+
+
+def make_ppo(venv, cfg: TrainConfig):
+    """The controller's SB3 PPO model on a vector environment (tanh MLP actor-critic, CPU).
+
+    Parameters
+    ----------
+    venv
+        An SB3 ``VecEnv`` whose observations are the agent's (:meth:`NavWorld.observe`), e.g.
+        :class:`~.vecenv.BatchedNavVecEnv`.
+    cfg
+        :class:`TrainConfig` (PPO settings, ``net_arch``, ``log_std_init``, ``seed``).
+    """
+    import torch
+    from stable_baselines3 import PPO
+
+    return PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size,
+               n_epochs=cfg.n_epochs, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
+               gae_lambda=cfg.gae_lambda, ent_coef=cfg.ent_coef, clip_range=cfg.clip_range,
+               policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
+                                  activation_fn=torch.nn.Tanh, log_std_init=cfg.log_std_init),
+               seed=cfg.seed, device="cpu", verbose=0)
+
+
+def load_actor(policy, controller: Controller) -> None:
+    """Copy a :class:`Controller`'s actor weights into an SB3 policy (the inverse of
+    :meth:`Controller.from_policy`), e.g. to fine-tune the shipped controller with PPO.
+
+    Raises
+    ------
+    InputError
+        If the layer shapes differ (another ``net_arch`` or observation size).
+    """
+    import torch
+
+    lin = [m for m in policy.mlp_extractor.policy_net if isinstance(m, torch.nn.Linear)]
+    lin.append(policy.action_net)
+    if len(lin) != len(controller.layers) or any(
+            tuple(m.weight.shape) != w.shape for m, (w, _) in zip(lin, controller.layers,
+                                                                    strict=True)):
+        raise InputError("controller layers do not match the policy's network",
+                         field="net_arch")
+    with torch.no_grad():
+        for m, (w, b) in zip(lin, controller.layers, strict=True):
+            m.weight.copy_(torch.as_tensor(w, dtype=m.weight.dtype))
+            m.bias.copy_(torch.as_tensor(b, dtype=m.bias.dtype))
+        policy.log_std.copy_(torch.as_tensor(controller.log_std, dtype=policy.log_std.dtype))
 
 
 def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
@@ -282,26 +410,19 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
         The command line recorded in the weights' metadata.
     """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
     from snap_behav.agent.vecenv import BatchedNavVecEnv
-    from snap_behav.catalog import load_layout
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(1)  # small MLP: one thread is ~15x faster than two on a busy box
     env_cfg = EnvConfig()
-    worlds = [NavWorld(load_layout(name), env_cfg) for name in cfg.layouts]
+    worlds = [NavWorld(layout, env_cfg) for layout in training_layouts(cfg)]
     venv = BatchedNavVecEnv(worlds, cfg.n_per_world, cfg.targets, seed=cfg.seed,
                             max_steps=cfg.train_max_steps)
-    model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size,
-                n_epochs=cfg.n_epochs, learning_rate=cfg.learning_rate, gamma=cfg.gamma,
-                gae_lambda=cfg.gae_lambda, ent_coef=cfg.ent_coef, clip_range=cfg.clip_range,
-                policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
-                                   activation_fn=torch.nn.Tanh, log_std_init=cfg.log_std_init),
-                seed=cfg.seed, device="cpu", verbose=0)
+    model = make_ppo(venv, cfg)
     ckpt = out / "checkpoint.pt"
     log_rows: list[dict[str, Any]] = []
     if resume and ckpt.exists():
@@ -311,9 +432,7 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
         model.num_timesteps = int(state["num_timesteps"])
         log.info("resumed from %s at %d steps", ckpt, model.num_timesteps)
     elif cfg.bc_samples > 0:
-        obs, lab = _teacher_pairs(worlds, cfg, np.random.default_rng(cfg.seed))
-        loss = _warm_start(model, obs, lab, cfg)
-        log_rows.append({"phase": "warm_start", "pairs": len(obs), "mse": loss})
+        _imitation(model, worlds, cfg, log_rows)
 
     class _Log(BaseCallback):
         def __init__(self) -> None:
@@ -342,7 +461,8 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
     _checkpoint(model, out)
     meta = {"train_config": _jsonable(asdict(cfg)), "env_config": asdict(env_cfg),
             "obs_dim": worlds[0].obs_dim, "timesteps": int(model.num_timesteps),
-            "command": command, "activation": "tanh", "action": "direction vector (2,)"}
+            "command": command, "activation": "tanh", "action": "direction vector (2,)",
+            "training_layouts": [w.layout.name for w in worlds]}
     ctrl = Controller.from_policy(model.policy, meta)
     ctrl.save(out / "controller.safetensors")
     (out / "train_log.json").write_text(json.dumps(log_rows, indent=1))
