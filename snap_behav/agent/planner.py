@@ -521,7 +521,13 @@ class AdaptivePlanner:
                 self._plan(xy, step, replan=True)
             else:
                 # 3. reward-prediction error on the current leg
+                # the agent's own ARR may not link this state to the target yet (incremental
+                # learning): progress is then measured from the last state it does link
                 d = float(self._target_row[self._state(xy)])
+                if math.isfinite(d):
+                    if not math.isfinite(self._prev_d):
+                        self._leg_d0 = d  # the leg's first known distance
+                    self._prev_d = d
                 self.leg_steps += 1
                 dt = self.target - xy
                 self._heading_to_target = math.atan2(dt[1], dt[0])
@@ -529,7 +535,8 @@ class AdaptivePlanner:
                 self._boundary_xy = xy + r * np.array([math.cos(self._heading_to_target),
                                                        math.sin(self._heading_to_target)])
                 # predicted minus actual progress along the leg (ARR distance, m)
-                self.rpe = c.rpe_efficiency * self.L * self.leg_steps - (self._leg_d0 - d)
+                progress = self._leg_d0 - self._prev_d if math.isfinite(self._prev_d) else 0.0
+                self.rpe = c.rpe_efficiency * self.L * self.leg_steps - progress
                 blocked = self.rpe > c.rpe_threshold and target_signal > c.rpe_signal
                 if blocked or self.leg_steps > self.leg_budget:
                     self._remove_current_edge(step)

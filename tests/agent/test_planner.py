@@ -62,3 +62,20 @@ def test_open_line_retry_needs_the_ray_to_see_past_earlier_failures(deepmind):
     assert not pl._sees_past_failures(xy, 12.0, 8.0)  # the ray does not reach 1 m past it
     pl.vector_fail_points[-1] = goal + np.array([0.3, 11.0])  # 1 m ahead: seen past
     assert pl._sees_past_failures(xy, 12.0, 9.0)
+
+
+def test_a_state_unknown_to_the_agents_arr_is_no_evidence_of_a_blocked_edge(deepmind):
+    """Incremental learning: the agent's own ARR may not link where it stands to the target;
+    that alone must not read as a reward-prediction error (it removed an edge every step)."""
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    pl = AdaptivePlanner(cmap, deepmind.task("T1").goal, PlannerConfig())
+    xy = np.array([8.5, 22.5])
+    pl.step(xy, 1.0, 0.0, 0)  # a boundary towards the goal: topological, a route is planned
+    assert pl.mode == "topological" and pl.target_node >= 0
+    row = pl._target_row.copy()
+    row[pl._state(xy)] = np.inf
+    pl._target_row = row
+    for t in range(1, 4):  # a few steps without progress, a boundary towards the target
+        pl.step(xy, 1.0, 1.0, t, True, 5.0, 0.0)
+    assert pl.edges_removed == 0
+    assert math.isfinite(pl.rpe) and pl.rpe <= pl.config.rpe_threshold
