@@ -70,7 +70,7 @@ class TrainConfig:
         closed (:mod:`.augment`), trained on beside the layout itself, so the policy trusts its
         BVCs over a memorised plan (0: none).
     train_max_steps
-        Truncation of a training episode (steps). Local targets lie within tau = 12 m (<= ~30
+        Truncation of a training episode (steps). Local targets lie within tau = 16 m (<= ~40
         steps); 200 steps stops a stuck agent from filling the buffer.
     n_steps, batch_size, n_epochs, learning_rate, gamma, gae_lambda, ent_coef, clip_range
         PPO settings.
@@ -83,17 +83,17 @@ class TrainConfig:
     """
 
     layouts: tuple[str, ...] = ("deepmind", "fourroom", "antmaze", "fep")
-    timesteps: int = 2_000_000
+    timesteps: int = 200_000
     n_per_world: int = 16
     seed: int = 0
     bc_samples: int = 60_000
     bc_epochs: int = 30
-    dagger_rounds: int = 8
-    dagger_episodes: int = 256
+    dagger_rounds: int = 12
+    dagger_episodes: int = 128
     dagger_steps: int = 60
-    dagger_epochs: int = 4
-    wall_variants: int = 3
-    variant_gaps: int = 6
+    dagger_epochs: int = 3
+    wall_variants: int = 4
+    variant_gaps: int = 12
     variant_closures: int = 3
     train_max_steps: int = 200
     n_steps: int = 64
@@ -104,9 +104,9 @@ class TrainConfig:
     gae_lambda: float = 0.95
     ent_coef: float = 0.0
     clip_range: float = 0.2
-    net_arch: tuple[int, ...] = (128, 128)
+    net_arch: tuple[int, ...] = (256, 256)
     log_std_init: float = -1.0
-    targets: TargetConfig = field(default_factory=lambda: TargetConfig(tau=16.0))
+    targets: TargetConfig = field(default_factory=lambda: TargetConfig(tau=16.0, p_los=0.5))
 
 
 class Controller:

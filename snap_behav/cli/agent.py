@@ -20,13 +20,17 @@ def train(
         None, "--layout",
         help="layout(s) to train on, comma-separated (shipped names/paths) [default: "
              "deepmind,fourroom,antmaze,fep; --incremental: one layout, deepmind]"),
-    timesteps: int = typer.Option(2_000_000, "--timesteps", help="PPO environment steps"),
+    timesteps: int = typer.Option(200_000, "--timesteps", help="PPO environment steps"),
     seed: int = typer.Option(0, "--seed", help="seed (targets, PPO init, warm start)"),
     out: Path = typer.Option(..., "--out", help="output folder"),
     resume: bool = typer.Option(False, "--resume", help="continue from OUT/checkpoint.pt"),
     bc_samples: int = typer.Option(60_000, "--bc-samples",
                                    help="behaviour-cloning warm-start pairs (0: pure PPO)"),
     n_per_world: int = typer.Option(16, "--n-per-world", help="parallel agents per layout"),
+    dagger_rounds: int = typer.Option(12, "--dagger-rounds",
+                                      help="DAgger rounds after the warm start (0: none)"),
+    wall_variants: int = typer.Option(4, "--wall-variants",
+                                      help="wall variants trained on per layout (0: none)"),
     incremental: bool = typer.Option(False, "--incremental",
                                      help="Algorithm 1: exploration episodes that grow SR, ARR,"
                                           " subgoals and graph (writes a log and Figures 5, 8, 9)"),
@@ -100,8 +104,14 @@ def train(
         run_incremental(names[0], cfg, out, progress=not quiet)
         typer.echo(f"wrote {out}")
         return
+    for opt, v in (("--timesteps", timesteps), ("--bc-samples", bc_samples),
+                   ("--n-per-world", n_per_world), ("--dagger-rounds", dagger_rounds),
+                   ("--wall-variants", wall_variants)):
+        if v < (1 if opt == "--n-per-world" else 0):
+            raise UsageError(f"{opt}: expected a non-negative count, got {v}")
     cfg = replace(TrainConfig(), layouts=names, timesteps=timesteps, seed=seed,
-                  bc_samples=bc_samples, n_per_world=n_per_world)
+                  bc_samples=bc_samples, n_per_world=n_per_world, dagger_rounds=dagger_rounds,
+                  wall_variants=wall_variants)
     train_controller(cfg, out, resume=resume, progress=not quiet, command=command)
     typer.echo(f"wrote {out / 'controller.safetensors'}")
 

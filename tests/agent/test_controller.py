@@ -67,3 +67,35 @@ def test_sampling_uses_each_agents_own_generator(controller):
     assert np.array_equal(a, b)
     c = draw([1, 2, 4])
     assert np.array_equal(a[:2], c[:2]) and not np.array_equal(a[2], c[2])
+
+
+def test_load_actor_puts_a_controller_back_into_a_ppo_policy(controller):
+    from snap_behav.agent.controller import TrainConfig, load_actor, make_ppo
+    from snap_behav.agent.env import SnapNavEnv
+
+    hidden = tuple(w.shape[0] for w, _ in controller.layers[:-1])
+    model = make_ppo(SnapNavEnv("fourroom"), TrainConfig(n_steps=64, batch_size=64,
+                                                         net_arch=hidden))
+    load_actor(model.policy, controller)
+    back = Controller.from_policy(model.policy)
+    obs = np.random.default_rng(0).uniform(-1, 1, (4, controller.obs_dim))
+    np.testing.assert_allclose(back.mean(obs), controller.mean(obs), atol=1e-5)
+    small = make_ppo(SnapNavEnv("fourroom"), TrainConfig(n_steps=64, batch_size=64,
+                                                         net_arch=(8,)))
+    with pytest.raises(InputError, match="net_arch|match"):
+        load_actor(small.policy, controller)
+
+
+def test_shipped_controller_reaches_hidden_local_targets():
+    """Regression floor for the shipped controller on targets behind a corner (deepmind)."""
+    from snap_behav.agent.controller import default_controller
+    from snap_behav.agent.evaluate import local_target_success
+    from snap_behav.agent.targets import TargetConfig
+    from snap_behav.agent.world import NavWorld
+    from snap_behav.catalog import load_layout
+
+    df = local_target_success(NavWorld(load_layout("deepmind")), default_controller(), 120,
+                              seed=5, targets=TargetConfig(tau=16.0))
+    by = df.groupby("los")["reached"].mean()
+    assert by[True] >= 0.95
+    assert by[False] >= 0.85  # the controller before DAgger: 0.80
