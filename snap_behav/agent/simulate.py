@@ -87,20 +87,30 @@ _WORLDS: dict[tuple, NavWorld] = {}
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
     """The ``n_maps`` cognitive maps of the TRAINING layout (cached in-process)."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
     from threadpoolctl import threadpool_limits
 
     grid = venue.grid()  # training layout
+    grid.adjacency  # noqa: B018 - build the cached graph once, before the threads share it
     k = config.k or subgoal_count(grid.n_free)
-    out = []
+    keys = {}
     for j in range(config.n_maps):
         s = seed * 1000 + j
-        key = (venue.name, _door_key(venue.layout), k, config.tau, config.gamma, s)
-        if key not in _MAPS:
-            with threadpool_limits(1):  # small BLAS calls: threads only contend
-                _MAPS[key] = build_cognitive_map(grid, CognitiveMapConfig(
-                    k=k, gamma=config.gamma, tau=config.tau, seed=s))
-        out.append(_MAPS[key])
-    return out
+        keys[s] = (venue.name, _door_key(venue.layout), k, config.tau, config.gamma, s)
+    todo = [s for s, key in keys.items() if key not in _MAPS]
+
+    def build(s: int) -> CognitiveMap:
+        return build_cognitive_map(grid, CognitiveMapConfig(k=k, gamma=config.gamma,
+                                                            tau=config.tau, seed=s))
+
+    # one BLAS thread per map, the maps in parallel (each map's arithmetic is then the same
+    # whatever the core count: same seed, same subgoals)
+    with threadpool_limits(1), ThreadPoolExecutor(max(1, min(2, os.cpu_count() or 1))) as ex:
+        for s, cmap in zip(todo, ex.map(build, todo), strict=True):
+            _MAPS[keys[s]] = cmap
+    return [_MAPS[keys[s]] for s in keys]
 
 
 def _door_key(layout) -> tuple:
