@@ -18,7 +18,9 @@ Where agents differ (our reading of "100 episodes per task", paper 5):
 from __future__ import annotations
 
 import logging
+import os
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -87,9 +89,6 @@ _WORLDS: dict[tuple, NavWorld] = {}
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
     """The ``n_maps`` cognitive maps of the TRAINING layout (cached in-process)."""
-    import os
-    from concurrent.futures import ThreadPoolExecutor
-
     from threadpoolctl import threadpool_limits
 
     grid = venue.grid()  # training layout
@@ -182,8 +181,13 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
     tasks = list(tasks if tasks is not None else venue.tasks)
     if n < 1:
         raise InputError(f"expected n >= 1 agents, got {n}", field="n")
-    maps = agent_maps(venue, config, seed)
     env = config.env
+    # the test-time worlds (BVC tables, collision rasters) build in a thread beside the maps
+    layouts = [task.test_layout(venue.layout) for task in tasks]
+    with ThreadPoolExecutor(1) as ex:
+        worlds = ex.submit(lambda: [_world(layout, env) for layout in layouts])
+        maps = agent_maps(venue, config, seed)
+        worlds.result()
     sample_frames, trial_rows = [], []
     it = tasks
     if progress:
