@@ -26,12 +26,11 @@ __all__ = ["wall_variants"]
 
 
 def _candidates(layout: Layout) -> tuple[list[tuple[float, float]], list[tuple[float, float]],
-                                         float, tuple[float, float]]:
+                                         float]:
     """Wall cells between two free cells (gaps) and free cells between two wall cells (passages),
     as cell-centre coordinates, away from every door."""
     g = rasterize(layout, 1.0)
     free = g.free
-    rows, cols = free.shape
     pad = np.pad(free, 1, constant_values=False)
     up, down = pad[2:, 1:-1], pad[:-2, 1:-1]
     left, right = pad[1:-1, :-2], pad[1:-1, 2:]
@@ -51,7 +50,7 @@ def _candidates(layout: Layout) -> tuple[list[tuple[float, float]], list[tuple[f
             out.append((float(x), float(y)))
         return out
 
-    return centres(gap), centres(passage), g.cell_size, (rows, cols)
+    return centres(gap), centres(passage), g.cell_size
 
 
 def wall_variants(layout: Layout, n: int, seed: int, *, gaps: int = 6,
@@ -76,20 +75,22 @@ def wall_variants(layout: Layout, n: int, seed: int, *, gaps: int = 6,
         Named ``<name>~wall<i>``; doors, points and metadata kept, metadata gains
         ``variant_of``, ``opened`` and ``closed`` (cell centres).
     """
-    gap_xy, pass_xy, size, _ = _candidates(layout)
+    gap_xy, pass_xy, size = _candidates(layout)
     rng = np.random.default_rng([seed, n, gaps, closures])
     out = []
     half = size / 2
+
+    def cells(xy: list[tuple[float, float]]):
+        return shapely.union_all([box(x - half, y - half, x + half, y + half) for x, y in xy])
+
     for i in range(n):
         o = [gap_xy[j] for j in rng.permutation(len(gap_xy))[:gaps]]
         c = [pass_xy[j] for j in rng.permutation(len(pass_xy))[:closures]]
         area = layout.walkable
         if o:
-            area = area.union(shapely.union_all([box(x - half, y - half, x + half, y + half)
-                                                 for x, y in o]))
+            area = area.union(cells(o))
         if c:
-            area = area.difference(shapely.union_all([box(x - half, y - half, x + half,
-                                                          y + half) for x, y in c]))
+            area = area.difference(cells(c))
         meta = dict(layout.metadata)
         meta.update(variant_of=layout.name, opened=o, closed=c)
         out.append(replace(layout, name=f"{layout.name}~wall{i}", walkable=area,

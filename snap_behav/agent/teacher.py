@@ -55,7 +55,7 @@ def teacher_headings(world: NavWorld, xy: np.ndarray, target: np.ndarray, arr: O
     g = world.grid
     field = world.bvc_field
     angles = world.bvc.ray_angles
-    free_len = field.rays[field._index(xy[todo])] - margin  # (m, k)
+    free_len = field.rays_at(xy[todo]) - margin  # (m, k)
     r = np.arange(step, reach + 1e-9, step)  # (p,)
     cos, sin = np.cos(angles), np.sin(angles)
     px = xy[todo, 0, None, None] + r[None, None, :] * cos[None, :, None]

@@ -267,6 +267,10 @@ class BVCField:
         """``(n, n_cells)`` activity at the nearest lattice point of each query."""
         return self.table[self._index(xy)]
 
+    def rays_at(self, xy: np.ndarray) -> np.ndarray:
+        """``(n, n_rays)`` distances (m) to the wall along every cast ray (capped)."""
+        return self.rays[self._index(xy)]
+
     def ray_toward(self, xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """Distance (m) to the wall along the cast ray nearest each heading (capped)."""
         n_rays = self.rays.shape[1]
