@@ -43,7 +43,7 @@ import pandas as pd
 
 from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
-from snap_behav.agent.targets import TargetConfig
+from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.cognition.arr import ARR, arr_mse, optimal_arr
 from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
@@ -139,7 +139,7 @@ class IncrementalResult:
     controller: Controller
 
 
-class ExperienceTargets:
+class ExperienceTargets(LocalTargets):
     """PPO local targets from the agent's own experience (Algorithm 1, 3.3).
 
     A pair is a start drawn among the visited states and a target among the visited states whose
@@ -160,18 +160,13 @@ class ExperienceTargets:
     """
 
     def __init__(self, world: NavWorld, arr: ARR, config: TargetConfig | None = None) -> None:
-        self.world = world
-        self.arr = arr
-        self.config = config or TargetConfig()
-        centres = world.grid.xy_of_state(np.arange(world.grid.n_free))
-        self._usable = world.inside(centres)
+        super().__init__(world, config, arr=arr)
         self.states = np.zeros(0, dtype=np.int64)
 
     def set_visited(self, states: np.ndarray) -> None:
         """The experience set: state ids visited so far (any order, repeats allowed)."""
         s = np.unique(np.asarray(states, dtype=np.int64))
-        s = s[(s >= 0) & (s < len(self._usable))]
-        self.states = s[self._usable[s]]
+        self.states = s[np.isin(s, self.usable)]
 
     def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]:
         """One ``(start_xy, target_xy, in_line_of_sight)`` pair, both in visited cells."""
@@ -180,30 +175,15 @@ class ExperienceTargets:
         if len(self.states) < 2:
             raise InputError("ExperienceTargets: fewer than two visited states to draw from",
                              field="visited")
-        c = self.config
-        g = self.world.grid
-        want_los = bool(rng.random() < c.p_los)
-        best: tuple[np.ndarray, np.ndarray, bool] | None = None
-        for _ in range(8):  # a small budget: the other kind of pair when this one is rare
-            s = int(rng.choice(self.states))
-            d = self.arr.distance([s], self.states)[0]
-            cand = self.states[(d <= c.tau) & (d >= c.min_distance)]
-            if len(cand) == 0:
-                continue
-            pick = rng.permutation(cand)[:8]
-            pts = self.world.random_free_points(rng, np.r_[s, pick])
-            start = pts[0]
-            for target in pts[1:]:
-                vis = line_of_sight(g, start, target)
-                if vis == want_los:
-                    return start, target, vis
-                best = (start, target, vis)
+        want_los = bool(rng.random() < self.config.p_los)
+        # a small budget: the other kind of pair when this one is rare
+        best = self._draw(rng, want_los, self.states, starts=8, targets=8)
         if best is None:  # no visited pair within [min_distance, tau]: the nearest seen pair
             s = int(rng.choice(self.states))
             others = self.states[self.states != s]
             t = int(others[np.argmax(self.arr.value([s], others)[0])])
             start, target = self.world.random_free_points(rng, np.array([s, t]))
-            best = (start, target, line_of_sight(g, start, target))
+            best = (start, target, line_of_sight(self.world.grid, start, target))
         return best
 
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from snap_behav.agent.world import NavWorld
-from snap_behav.cognition.arr import OptimalARR
+from snap_behav.cognition.arr import ARR, OptimalARR
+from snap_behav.errors import InputError
 from snap_behav.spatial.paths import line_of_sight
 
 __all__ = ["LocalTargets", "TargetConfig"]
@@ -48,11 +49,12 @@ class LocalTargets:
     config
         :class:`TargetConfig`.
     arr
-        Optimal ARR of the world's grid (geodesic distances); built when None.
+        Distances of the world's grid: the optimal ARR (geodesic; built when None), or an
+        agent's own ARR (:class:`~snap_behav.cognition.arr.ARR`, Algorithm 1).
     """
 
     def __init__(self, world: NavWorld, config: TargetConfig | None = None,
-                 arr: OptimalARR | None = None) -> None:
+                 arr: OptimalARR | ARR | None = None) -> None:
         self.world = world
         self.config = config or TargetConfig()
         self.arr = arr or OptimalARR(world.grid, cache=4096)
@@ -67,27 +69,39 @@ class LocalTargets:
         ``los`` forces a line-of-sight (True) or hidden (False) target; None draws it with
         ``p_los``.
         """
+        want_los = bool(rng.random() < self.config.p_los) if los is None else los
+        pair = self._draw(rng, want_los, self.usable, starts=50, targets=40)
+        if pair is None:
+            raise InputError("no start with a target within [min_distance, tau]",
+                             source=self.world.layout.name, field="tau")
+        return pair
+
+    def _draw(self, rng: np.random.Generator, want_los: bool, pool: np.ndarray, *,
+              starts: int, targets: int) -> tuple[np.ndarray, np.ndarray, bool] | None:
+        """Up to ``starts`` starts drawn from ``pool``, for each up to ``targets`` targets of
+        ``pool`` within ``[min_distance, tau]`` in ``self.arr``'s distance: the first pair whose
+        line of sight is ``want_los``, else the last pair tried (None if none was)."""
         c = self.config
-        g = self.world.grid
-        want_los = bool(rng.random() < c.p_los) if los is None else los
-        for _ in range(50):
-            s = int(rng.choice(self.usable))
-            d = self.arr.distance([s], self.usable)[0]
-            cand = self.usable[(d <= c.tau) & (d >= c.min_distance)]
+        last = None
+        for _ in range(starts):
+            s = int(rng.choice(pool))
+            d = self.arr.distance([s], pool)[0]
+            cand = pool[(d <= c.tau) & (d >= c.min_distance)]
             if len(cand) == 0:
                 continue
             start = self.world.random_free_points(rng, np.array([s]))[0]
-            order = rng.permutation(cand)
-            for t in order[:40]:
+            for t in rng.permutation(cand)[:targets]:
                 target = self.world.random_free_points(rng, np.array([t]))[0]
-                vis = line_of_sight(g, start, target)
+                vis = line_of_sight(self.world.grid, start, target)
                 if vis == want_los:
                     return start, target, vis
-        return start, target, vis
+                last = (start, target, vis)
+        return last
 
     def sample_batch(self, rng: np.random.Generator, n: int, *, candidates: int = 8,
                      chunk: int = 512) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``n`` pairs at once: ``(starts (n, 2), targets (n, 2), in_line_of_sight (n,))``.
+        """Up to ``n`` pairs at once: ``(starts, targets, in_line_of_sight)`` (a start with no
+        target within ``[min_distance, tau]`` is dropped).
 
         The same distribution as :meth:`sample` up to its retry limits: each start draws
         ``candidates`` target cells within ``[min_distance, tau]`` (geodesic) and keeps the first
@@ -114,8 +128,7 @@ class LocalTargets:
             valid = np.take_along_axis(ok, pick, axis=1)
             match = valid & (los == want[:, None])
             j = np.where(match.any(axis=1), match.argmax(axis=1), 0)
-            keep = has
-            rows = np.flatnonzero(keep)
+            rows = np.flatnonzero(has)
             starts.append(sxy[rows])
             targets.append(txy[rows, j[rows]])
             vis.append(los[rows, j[rows]])
