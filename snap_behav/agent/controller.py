@@ -459,7 +459,7 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
         model.learn(remaining, callback=_Log(), progress_bar=progress,
                     reset_num_timesteps=not resume)
     _checkpoint(model, out)
-    meta = {"train_config": _jsonable(asdict(cfg)), "env_config": asdict(env_cfg),
+    meta = {"train_config": jsonable(asdict(cfg)), "env_config": asdict(env_cfg),
             "obs_dim": worlds[0].obs_dim, "timesteps": int(model.num_timesteps),
             "command": command, "activation": "tanh", "action": "direction vector (2,)",
             "training_layouts": [w.layout.name for w in worlds]}
@@ -469,11 +469,12 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
     return ctrl
 
 
-def _jsonable(d: Any) -> Any:
+def jsonable(d: Any) -> Any:
+    """A dataclass dict for a JSON header: tuples as lists, non-finite floats as strings."""
     if isinstance(d, dict):
-        return {k: _jsonable(v) for k, v in d.items()}
+        return {k: jsonable(v) for k, v in d.items()}
     if isinstance(d, tuple | list):
-        return [_jsonable(v) for v in d]
+        return [jsonable(v) for v in d]
     if isinstance(d, float) and not math.isfinite(d):
         return str(d)
     return d

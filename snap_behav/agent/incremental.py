@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller, default_controller
+from snap_behav.agent.controller import Controller, default_controller, jsonable
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
 from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld
@@ -271,7 +271,7 @@ class _InLoopPPO:
 
     def controller(self, episode: int) -> Controller:
         meta = {**self.meta, "episode": int(episode), "timesteps": self.steps,
-                "ppo_config": _jsonable(asdict(self.train_config))}
+                "ppo_config": jsonable(asdict(self.train_config))}
         return Controller.from_policy(self.model.policy, meta)
 
 
@@ -482,10 +482,3 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
     save_figure(plot_controller_success(log).figure, out / "fig_controller_success.png")
     return log
 
-
-def _jsonable(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _jsonable(v) for k, v in d.items()}
-    if isinstance(d, tuple | list):
-        return [_jsonable(v) for v in d]
-    return d
