@@ -220,34 +220,32 @@ def default_controller() -> Controller:
 
 
 # --- training ------------------------------------------------------------------------------
-def _teacher_pairs(worlds: list[NavWorld], arrs: list, cfg: TrainConfig,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Observations and teacher directions (cos, sin) on sampled (location, target) pairs: the
-    behaviour-cloning warm start (:func:`~.teacher.teacher_headings`)."""
-    from snap_behav.agent.targets import LocalTargets
+def _labelled(samp, xy: np.ndarray, tg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Observations at ``xy`` for targets ``tg`` and the teacher's directions (cos, sin)."""
     from snap_behav.agent.teacher import teacher_headings
 
-    obs, lab = [], []
-    per = max(1, cfg.bc_samples // len(worlds))
-    for w, arr in zip(worlds, arrs, strict=True):
-        xy, tg, _ = LocalTargets(w, cfg.targets, arr=arr).sample_batch(rng, per)
-        h = teacher_headings(w, xy, tg, arr)
-        obs.append(w.observe(xy, tg))
-        lab.append(np.stack([np.cos(h), np.sin(h)], axis=1))
-    return np.vstack(obs), np.vstack(lab).astype(np.float32)
+    h = teacher_headings(samp.world, xy, tg, samp.arr)
+    return samp.world.observe(xy, tg), np.stack([np.cos(h), np.sin(h)], axis=1)
 
 
-def _dagger_pairs(worlds: list[NavWorld], arrs: list, ctrl: Controller, cfg: TrainConfig,
+def _teacher_pairs(samplers: list, cfg: TrainConfig, rng: np.random.Generator
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The behaviour-cloning warm start's data: sampled (location, target) pairs labelled by the
+    teacher (:func:`~.teacher.teacher_headings`)."""
+    per = max(1, cfg.bc_samples // len(samplers))
+    data = [_labelled(samp, *samp.sample_batch(rng, per)[:2]) for samp in samplers]
+    return np.vstack([o for o, _ in data]), np.vstack([y for _, y in data]).astype(np.float32)
+
+
+def _dagger_pairs(samplers: list, ctrl: Controller, cfg: TrainConfig,
                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
     """One DAgger round (Ross et al. 2011): run the current actor on fresh local targets and
     label every state it visits with the teacher's direction. Returns observations, labels and
     the round's success rate (reached within ``dagger_steps``)."""
-    from snap_behav.agent.targets import LocalTargets
-    from snap_behav.agent.teacher import teacher_headings
-
     obs, lab, succ = [], [], []
-    for w, arr in zip(worlds, arrs, strict=True):
-        xy, tg, _ = LocalTargets(w, cfg.targets, arr=arr).sample_batch(rng, cfg.dagger_episodes)
+    for samp in samplers:
+        w = samp.world
+        xy, tg, _ = samp.sample_batch(rng, cfg.dagger_episodes)
         n = len(xy)
         rngs = [np.random.default_rng(int(x)) for x in rng.integers(0, 2**63, n)]
         active = np.ones(n, dtype=bool)
@@ -263,10 +261,9 @@ def _dagger_pairs(worlds: list[NavWorld], arrs: list, ctrl: Controller, cfg: Tra
             xy[idx], _ = w.move(xy[idx], h)
             active[idx[np.hypot(*(xy[idx] - tg[idx]).T) <= w.config.target_radius]] = False
         succ.append(1.0 - active.mean())
-        sx, st = np.vstack(seen_xy), np.vstack(seen_tg)
-        h = teacher_headings(w, sx, st, arr)
-        obs.append(w.observe(sx, st))
-        lab.append(np.stack([np.cos(h), np.sin(h)], axis=1))
+        o, y = _labelled(samp, np.vstack(seen_xy), np.vstack(seen_tg))
+        obs.append(o)
+        lab.append(y)
     return np.vstack(obs), np.vstack(lab).astype(np.float32), float(np.mean(succ))
 
 
@@ -296,16 +293,18 @@ def _fit_actor(model, obs: np.ndarray, lab: np.ndarray, epochs: int, seed: int) 
 def _imitation(model, worlds: list[NavWorld], cfg: TrainConfig, log_rows: list) -> None:
     """Warm start: behaviour cloning on sampled pairs, then ``dagger_rounds`` DAgger rounds
     (aggregated data, refit after each)."""
+    from snap_behav.agent.targets import LocalTargets
     from snap_behav.cognition.arr import OptimalARR
 
     rng = np.random.default_rng(cfg.seed)
-    arrs = [OptimalARR(w.grid, lam=w.config.arr_lambda, cache=8192) for w in worlds]
-    obs, lab = _teacher_pairs(worlds, arrs, cfg, rng)
+    samplers = [LocalTargets(w, cfg.targets, arr=OptimalARR(w.grid, lam=w.config.arr_lambda,
+                                                            cache=8192)) for w in worlds]
+    obs, lab = _teacher_pairs(samplers, cfg, rng)
     loss = _fit_actor(model, obs, lab, cfg.bc_epochs, cfg.seed)
     log_rows.append({"phase": "warm_start", "pairs": len(obs), "mse": loss})
     for r in range(cfg.dagger_rounds):
         ctrl = Controller.from_policy(model.policy)
-        o, y, succ = _dagger_pairs(worlds, arrs, ctrl, cfg, rng)
+        o, y, succ = _dagger_pairs(samplers, ctrl, cfg, rng)
         obs, lab = np.vstack([obs, o]), np.vstack([lab, y])
         loss = _fit_actor(model, obs, lab, cfg.dagger_epochs, cfg.seed + r + 1)
         log_rows.append({"phase": "dagger", "round": r, "success_before": succ,
