@@ -125,7 +125,7 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     w, h = venue.layout.size
     pw = 3.4
     header = 0.8  # inches above the panels for the title lines and the legend
-    size = (pw * ncols, (pw * h / max(w, 1e-9) + 0.55) * nrows + header)
+    size = (pw * ncols, (pw * h / max(w, 1e-9) + 0.75) * nrows + header)
     fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
     for k, task in enumerate(chosen):
         ax = axes[k // ncols][k % ncols]
@@ -148,7 +148,7 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
             handles.setdefault(key, hd)
             labels.setdefault(key, lb)
     top = 1.0 - header / size[1]
-    fig.tight_layout(rect=(0, 0, 1, top))
+    fig.tight_layout(rect=(0, 0, 1, top), h_pad=1.2)
     if handles:
         leg = fig.legend(list(handles.values()), list(labels.values()), loc="upper center",
                          bbox_to_anchor=(0.5, top + 0.35 / size[1]), ncol=len(handles), fontsize=8,
