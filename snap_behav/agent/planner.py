@@ -30,6 +30,7 @@ Edges between the temporary start / goal nodes and subgoals are removed per tria
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -162,6 +163,19 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> Topo
     return g
 
 
+#: per map graph, its pruned copy per ``max_detour`` (every agent of a map starts from it)
+_PRUNED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _pruned_copy(graph: TopologicalGraph, max_detour: float | None) -> TopologicalGraph:
+    """:func:`copy_graph` of ``graph``, pruned once per graph and copied for each planner (a map's
+    graph is never changed in place: planners remove edges from their own copies)."""
+    per = _PRUNED.setdefault(graph, {})
+    if max_detour not in per:
+        per[max_detour] = copy_graph(graph, max_detour)
+    return per[max_detour].copy()
+
+
 def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """Distance from point ``p`` to the segment ``a``-``b``."""
     a = np.asarray(a, float)
@@ -190,7 +204,7 @@ class AdaptivePlanner:
                  step_length: float = 0.5) -> None:
         self.cmap = cmap
         self.config = config or PlannerConfig()
-        self.graph = copy_graph(cmap.graph, self.config.max_detour)
+        self.graph = _pruned_copy(cmap.graph, self.config.max_detour)
         self.arr = cmap.arr
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None

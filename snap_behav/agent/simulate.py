@@ -116,10 +116,10 @@ def _door_key(layout) -> tuple:
     return tuple(sorted((d.name, d.is_open) for d in layout.doors))
 
 
-def _world(layout, env: EnvConfig) -> NavWorld:
+def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
     key = (layout.name, _door_key(layout), env)
     if key not in _WORLDS:
-        _WORLDS[key] = NavWorld(layout, env)
+        _WORLDS[key] = NavWorld(layout, env, base=base)
     return _WORLDS[key]
 
 
@@ -183,12 +183,20 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
         raise InputError(f"expected n >= 1 agents, got {n}", field="n")
     env = config.env
     # the test-time worlds (BVC tables, collision rasters) build in a thread beside the maps
+    # (each reuses the training layout's BVC table away from its changed doors)
     layouts = [task.test_layout(venue.layout) for task in tasks]
+
+    def build_worlds() -> None:
+        base = _world(venue.layout, env)
+        for layout in layouts:
+            _world(layout, env, base)
+
     with ThreadPoolExecutor(1) as ex:
-        worlds = ex.submit(lambda: [_world(layout, env) for layout in layouts])
+        worlds = ex.submit(build_worlds)
         maps = agent_maps(venue, config, seed)
         worlds.result()
-    sample_frames, trial_rows = [], []
+    cols: dict[str, list] = {k: [] for k in _SAMPLE_COLUMNS}
+    trial_rows = []
     it = tasks
     if progress:
         from tqdm import tqdm
@@ -218,11 +226,13 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
             head = np.append(roll.heading[:m, i], np.nan)
             modes = np.where(roll.mode[:m, i] == 0, "vector", "topological").tolist() + ["end"]
             subject = f"agent{i:03d}"
-            sample_frames.append(pd.DataFrame({
-                "study": config.study, "layout": venue.name, "task": task.id,
-                "source": config.source, "subject": subject, "trial": 0,
-                "t": np.arange(m + 1) * env.dt, "x": xy[:, 0], "y": xy[:, 1],
-                "synthetic": False, "heading": head, "event": modes}))
+            for key, value in (("task", task.id), ("subject", subject)):
+                cols[key].append(np.full(m + 1, value, dtype=object))
+            cols["t"].append(np.arange(m + 1) * env.dt)
+            cols["x"].append(xy[:, 0])
+            cols["y"].append(xy[:, 1])
+            cols["heading"].append(head)
+            cols["event"].append(np.array(modes, dtype=object))
             pl = roll.planners[i]
             row = {"study": config.study, "layout": venue.name, "task": task.id,
                    "source": config.source, "subject": subject, "trial": 0, "synthetic": False,
@@ -241,9 +251,26 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
             if like:
                 row["like_subject"], row["like_trial"] = like_cols[i]
             trial_rows.append(row)
-    samples = pd.concat(sample_frames, ignore_index=True)
+    samples = _samples_table(cols, venue.name, config)
     trials = pd.DataFrame(trial_rows)
     return samples, trials
+
+
+_SAMPLE_COLUMNS = ("task", "subject", "t", "x", "y", "heading", "event")
+
+
+def _samples_table(cols: dict[str, list], layout: str, config: SimConfig) -> pd.DataFrame:
+    """The trajectories table (DESIGN.md column order) from per-agent column pieces, in one go
+    (one frame per agent and a concat took a third of a rollout's time)."""
+    data = {k: np.concatenate(v) for k, v in cols.items()}
+    n = len(data["t"])
+    return pd.DataFrame({
+        "study": np.full(n, config.study, dtype=object),
+        "layout": np.full(n, layout, dtype=object), "task": data["task"],
+        "source": np.full(n, config.source, dtype=object), "subject": data["subject"],
+        "trial": np.zeros(n, dtype=np.int64), "t": data["t"], "x": data["x"], "y": data["y"],
+        "synthetic": np.zeros(n, dtype=bool), "heading": data["heading"],
+        "event": data["event"]})
 
 
 def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>"

@@ -97,11 +97,14 @@ class NavWorld:
         The layout the agent moves in (a task's *test-time* layout in rollouts).
     config, gc_config, bvc_config
         Parameters.
+    base
+        A world of the same plan with other doors (e.g. the training layout's): its BVC table
+        is reused wherever no door change is within the rays' range (same numbers, less work).
     """
 
     def __init__(self, layout: Layout, config: EnvConfig | None = None,
                  gc_config: GridCellConfig | None = None,
-                 bvc_config: BVCConfig | None = None) -> None:
+                 bvc_config: BVCConfig | None = None, base: NavWorld | None = None) -> None:
         self.layout = layout
         self.config = config or EnvConfig()
         self.gc = GridCells(gc_config)
@@ -111,7 +114,8 @@ class NavWorld:
         self.body_area = shrunk
         shapely.prepare(shrunk)
         self.collision: GridMap = _raster(shrunk, self.grid, self.config.collision_resolution)
-        self.bvc_field = BVCField(self.bvc, self.grid)
+        self.bvc_field = BVCField(self.bvc, self.grid,
+                                  base=base.bvc_field if base is not None else None)
         self.obs_dim = self.gc.n_cells + 2 + self.bvc.n_cells
 
     # --- motion ------------------------------------------------------------------------------

@@ -134,8 +134,12 @@ class BoundaryVectorCells:
         ang = np.exp(-0.5 * (dtheta / c.sigma_ang) ** 2) * (2 * math.pi / c.n_rays)
         # keep, per cell, only the rays within 3.5 sigma_ang (the rest weigh < 0.3 %)
         m = int(min(c.n_rays, 2 * math.ceil(3.5 * c.sigma_ang / (2 * math.pi / c.n_rays)) + 1))
-        self._ray_idx = np.argsort(-ang, axis=1, kind="stable")[:, :m]
-        self._ang = np.take_along_axis(ang, self._ray_idx, axis=1)
+        keep = np.argsort(-ang, axis=1, kind="stable")[:, :m]
+        weights = np.zeros_like(ang)
+        np.put_along_axis(weights, keep, np.take_along_axis(ang, keep, axis=1), axis=1)
+        # (rays, directions): the angular weights of each preferred direction (same for every
+        # preferred distance)
+        self._ang_matrix = weights[: c.n_directions].T.astype(np.float32)
         # normalisation: infinite wall at d_i perpendicular to phi_i
         with np.errstate(divide="ignore"):
             cosd = np.cos(dtheta)
@@ -150,14 +154,27 @@ class BoundaryVectorCells:
     def n_cells(self) -> int:
         return int(len(self.pref_distance))
 
-    def _response(self, r: np.ndarray) -> np.ndarray:
-        """Rates from ray distances ``r`` (..., n_rays); inf = no boundary."""
+    def _response(self, r: np.ndarray, chunk: int = 8192) -> np.ndarray:
+        """Rates from ray distances ``r`` (..., n_rays); inf = no boundary.
+
+        The sum is separable: the radial term depends only on a cell's preferred distance and
+        the angular weight only on its preferred direction, so the radial Gaussians are taken
+        once per (ray, preferred distance) and summed over rays with one matrix product
+        (the weights of the rays beyond 3.5 sigma_ang are zero).
+        """
         r = np.asarray(r, dtype=np.float32)
-        seen = r[..., self._ray_idx]  # (..., cells, m)
-        sig = self.sigma_rad[:, None].astype(np.float32)
-        z = (seen - self.pref_distance[:, None].astype(np.float32)) / sig
-        rad = np.exp(-0.5 * z**2) / (math.sqrt(2 * math.pi) * sig)
-        return (np.sum(rad * self._ang.astype(np.float32), axis=-1) / self._norm).astype(float)
+        lead = r.shape[:-1]
+        flat = r.reshape(-1, r.shape[-1])
+        nd = self.config.n_directions
+        dist = self.pref_distance[::nd].astype(np.float32)[:, None]  # (distances, 1)
+        sig = self.sigma_rad[::nd].astype(np.float32)[:, None]
+        out = np.empty((len(flat), self.n_cells), dtype=np.float32)
+        for i in range(0, len(flat), chunk):
+            z = (flat[i:i + chunk, None, :] - dist) / sig  # (m, distances, rays)
+            rad = np.exp(-0.5 * z**2) / (math.sqrt(2 * math.pi) * sig)
+            out[i:i + chunk] = (rad.reshape(-1, flat.shape[1]) @ self._ang_matrix
+                                ).reshape(len(z), -1)
+        return (out / self._norm).astype(float).reshape(*lead, self.n_cells)
 
     def ray_distances(self, grid: GridMap, xy: np.ndarray, chunk: int = 4096) -> np.ndarray:
         """Distance (m) to the nearest wall along each ray; ``inf`` beyond ``max_range``."""
@@ -234,7 +251,8 @@ class BVCField:
         Lattice spacing (m); a query takes the nearest lattice point.
     """
 
-    def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, spacing: float = 0.25) -> None:
+    def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, spacing: float = 0.25,
+                 base: BVCField | None = None) -> None:
         self.bvc = bvc
         self.grid = grid
         self.spacing = spacing
@@ -247,15 +265,45 @@ class BVCField:
         ys = self.origin[1] + (np.arange(self.ny) + 0.5) * spacing
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx.ravel(), gy.ravel()], -1)
-        free = grid.is_free_xy(pts)
-        table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
-        rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
-        if free.any():
+        redo = self._changed_since(base, pts)
+        if redo is None:
+            table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
+            rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
+            redo = np.arange(len(pts))
+        else:
+            table, rays = base.table.copy(), base.rays.copy()
+            table[redo] = 0.0
+            rays[redo] = 0.0
+        free = redo[grid.is_free_xy(pts[redo])]
+        if len(free):
             r = bvc.ray_distances(grid, pts[free])
             rays[free] = np.minimum(r, bvc.config.max_range)
             table[free] = bvc.rates_from_rays(r)
         self.table = table
         self.rays = rays  # capped at max_range
+
+    def _changed_since(self, base: BVCField | None, pts: np.ndarray) -> np.ndarray | None:
+        """Lattice points whose rays can differ from ``base``'s (None: compute all).
+
+        A ray stops at ``max_range``, so it only visits cells within that many metres: a point
+        whose cell is farther (Chebyshev, plus one cell) from every cell where the two grids
+        differ casts exactly the same rays, and keeps ``base``'s rows.
+        """
+        g = self.grid
+        if (base is None or base.bvc.config != self.bvc.config or base.spacing != self.spacing
+                or base.grid.shape != g.shape or base.grid.cell_size != g.cell_size
+                or not np.array_equal(base.origin, self.origin)):
+            return None
+        from scipy.ndimage import binary_dilation
+
+        changed = base.grid.free != g.free
+        reach = int(math.ceil(self.bvc.config.max_range / g.cell_size)) + 1
+        near = binary_dilation(changed, np.ones((2 * reach + 1, 2 * reach + 1), bool))
+        col = np.clip(((pts[:, 0] - self.origin[0]) // g.cell_size).astype(int), 0,
+                      g.shape[1] - 1)
+        row = np.clip(((pts[:, 1] - self.origin[1]) // g.cell_size).astype(int), 0,
+                      g.shape[0] - 1)
+        return np.flatnonzero(near[row, col])
 
     def _index(self, xy: np.ndarray) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, float))

@@ -75,3 +75,47 @@ def test_boundary_signal_and_field_lookup():
     q = p + 0.1  # the lattice point whose square holds p + 0.1 is p + 0.25
     np.testing.assert_allclose(field.rates(q), bvc.rates(grid, p + 0.25), atol=1e-5)
     assert field.nearest_boundary(p)[0] == pytest.approx(2.0, abs=0.3)
+
+
+def test_rates_equal_the_barry_sum_over_rays():
+    """The separable sum (radial term per preferred distance, one matrix product over rays)
+    equals the direct Barry et al. sum per cell over its rays."""
+    bvc = BoundaryVectorCells()
+    c = bvc.config
+    rng = np.random.default_rng(3)
+    rays = rng.uniform(0.1, 8.0, (50, c.n_rays))
+    rays[rng.random(rays.shape) < 0.3] = np.inf
+    got = bvc.rates_from_rays(rays)
+    dtheta = bvc.ray_angles[None, :] - bvc.pref_direction[:, None]
+    dtheta = (dtheta + math.pi) % (2 * math.pi) - math.pi
+    ang = np.exp(-0.5 * (dtheta / c.sigma_ang) ** 2) * (2 * math.pi / c.n_rays)
+    step = 2 * math.pi / c.n_rays
+    half = math.ceil(3.5 * c.sigma_ang / step)  # rays kept each side (beyond: < 0.3 % weight)
+    ang[np.abs(dtheta) > (half + 0.5) * step] = 0.0
+    sig = bvc.sigma_rad[:, None]
+    rad = np.exp(-0.5 * ((rays[:, None, :] - bvc.pref_distance[:, None]) / sig) ** 2) / (
+        math.sqrt(2 * math.pi) * sig)
+    want = (rad * ang).sum(axis=-1) / bvc._norm
+    np.testing.assert_allclose(got, want, atol=2e-5)
+
+
+def test_field_reused_from_a_base_grid_equals_a_fresh_one():
+    """A door change only alters rays within max_range: the field built from the training
+    layout's is identical, array for array, to one built from scratch."""
+    free = np.ones((30, 40), bool)
+    free[:, 20] = False  # a wall with two doors
+    free[5, 20] = True
+    base_grid = GridMap(free.copy(), 1.0, (0.0, 0.0))
+    free[5, 20] = False  # door closed
+    free[25, 20] = True  # another opened
+    test_grid = GridMap(free, 1.0, (0.0, 0.0))
+    bvc = BoundaryVectorCells()
+    base = BVCField(bvc, base_grid, spacing=0.5)
+    reused = BVCField(bvc, test_grid, spacing=0.5, base=base)
+    fresh = BVCField(bvc, test_grid, spacing=0.5)
+    np.testing.assert_array_equal(reused.rays, fresh.rays)
+    np.testing.assert_array_equal(reused.table, fresh.table)
+    assert not np.array_equal(reused.table, base.table)
+    # an incompatible base (other spacing) is ignored, not misused
+    other = BVCField(bvc, test_grid, spacing=0.5, base=BVCField(bvc, base_grid, spacing=1.0))
+    np.testing.assert_array_equal(other.table, fresh.table)
