@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from snap_behav.agent.targets import TargetConfig
-from snap_behav.agent.world import EnvConfig, NavWorld
+from snap_behav.agent.world import LOCATION_SCALE, EnvConfig, NavWorld
 from snap_behav.errors import InputError
 
 __all__ = ["Controller", "TrainConfig", "train_controller", "make_ppo", "load_actor",
@@ -69,6 +69,16 @@ class TrainConfig:
         Per training layout, variants with random wall cells opened and one-cell passages
         closed (:mod:`.augment`), trained on beside the layout itself, so the policy trusts its
         BVCs over a memorised plan (0: none).
+    variant_labels
+        How a variant's states are labelled: ``"sensed"`` (the plan's fields unless a change is
+        in sight, :class:`~.teacher.SensedChangeTeacher`) or ``"true"`` (the variant's own
+        fields everywhere).
+    sense_radius
+        Metres within which a variant's change in line of sight is sensed (``"sensed"``).
+    location_noise
+        SD (m) of Gaussian noise added to the location input in the imitation fits (BC and
+        DAgger; not in PPO, not at test time), so that the policy cannot read a one-cell
+        opening or wall from its location and must take it from its BVCs (0: off).
     train_max_steps
         Truncation of a training episode (steps). Local targets lie within tau = 16 m (<= ~40
         steps); 200 steps stops a stuck agent from filling the buffer.
@@ -95,6 +105,9 @@ class TrainConfig:
     wall_variants: int = 4
     variant_gaps: int = 12
     variant_closures: int = 3
+    variant_labels: str = "sensed"
+    sense_radius: float = 9.0
+    location_noise: float = 1.0
     train_max_steps: int = 200
     n_steps: int = 64
     batch_size: int = 1024
@@ -220,30 +233,50 @@ def default_controller() -> Controller:
 
 
 # --- training ------------------------------------------------------------------------------
-def _labelled(samp, xy: np.ndarray, tg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _labelled(teach, samp, xy: np.ndarray, tg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Observations at ``xy`` for targets ``tg`` and the teacher's directions (cos, sin)."""
-    from snap_behav.agent.teacher import teacher_headings
-
-    h = teacher_headings(samp.world, xy, tg, samp.arr)
+    h = teach(xy, tg)
     return samp.world.observe(xy, tg), np.stack([np.cos(h), np.sin(h)], axis=1)
 
 
-def _teacher_pairs(samplers: list, cfg: TrainConfig, rng: np.random.Generator
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def _teachers(samplers: list, cfg: TrainConfig) -> list:
+    """Per training world, its teacher: :func:`~.teacher.teacher_headings` on its own fields for
+    a plan; for a wall variant (with ``cfg.variant_labels == "sensed"``), a
+    :class:`~.teacher.SensedChangeTeacher` that labels from the plan's fields unless a change is
+    in sight."""
+    from snap_behav.agent.teacher import SensedChangeTeacher, teacher_headings
+
+    by_name = {s.world.layout.name: s for s in samplers}
+    out = []
+    for s in samplers:
+        meta = s.world.layout.metadata
+        plan = by_name.get(meta.get("variant_of", ""))
+        if plan is not None and cfg.variant_labels == "sensed":
+            t = SensedChangeTeacher(s.world, s.arr, plan.world, plan.arr, meta["opened"],
+                                    meta["closed"], sense_radius=cfg.sense_radius)
+            out.append(t.headings)
+        else:
+            out.append(lambda xy, tg, s=s: teacher_headings(s.world, xy, tg, s.arr))
+    return out
+
+
+def _teacher_pairs(samplers: list, teachers: list, cfg: TrainConfig,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """The behaviour-cloning warm start's data: sampled (location, target) pairs labelled by the
     teacher (:func:`~.teacher.teacher_headings`)."""
     per = max(1, cfg.bc_samples // len(samplers))
-    data = [_labelled(samp, *samp.sample_batch(rng, per)[:2]) for samp in samplers]
+    data = [_labelled(t, samp, *samp.sample_batch(rng, per)[:2])
+            for samp, t in zip(samplers, teachers, strict=True)]
     return np.vstack([o for o, _ in data]), np.vstack([y for _, y in data]).astype(np.float32)
 
 
-def _dagger_pairs(samplers: list, ctrl: Controller, cfg: TrainConfig,
+def _dagger_pairs(samplers: list, teachers: list, ctrl: Controller, cfg: TrainConfig,
                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
     """One DAgger round (Ross et al. 2011): run the current actor on fresh local targets and
     label every state it visits with the teacher's direction. Returns observations, labels and
     the round's success rate (reached within ``dagger_steps``)."""
     obs, lab, succ = [], [], []
-    for samp in samplers:
+    for samp, teach in zip(samplers, teachers, strict=True):
         w = samp.world
         xy, tg, _ = samp.sample_batch(rng, cfg.dagger_episodes)
         n = len(xy)
@@ -261,14 +294,19 @@ def _dagger_pairs(samplers: list, ctrl: Controller, cfg: TrainConfig,
             xy[idx], _ = w.move(xy[idx], h)
             active[idx[np.hypot(*(xy[idx] - tg[idx]).T) <= w.config.target_radius]] = False
         succ.append(1.0 - active.mean())
-        o, y = _labelled(samp, np.vstack(seen_xy), np.vstack(seen_tg))
+        o, y = _labelled(teach, samp, np.vstack(seen_xy), np.vstack(seen_tg))
         obs.append(o)
         lab.append(y)
     return np.vstack(obs), np.vstack(lab).astype(np.float32), float(np.mean(succ))
 
 
-def _fit_actor(model, obs: np.ndarray, lab: np.ndarray, epochs: int, seed: int) -> float:
-    """Supervised fit of the actor's mean direction to teacher directions (MSE, Adam)."""
+def _fit_actor(model, obs: np.ndarray, lab: np.ndarray, epochs: int, seed: int,
+               noise: np.ndarray | None = None) -> float:
+    """Supervised fit of the actor's mean direction to teacher directions (MSE, Adam).
+
+    ``noise``: per observation column, the SD of Gaussian noise added to every mini-batch
+    (the location input's, :attr:`TrainConfig.location_noise`), drawn from the seeded generator.
+    """
     import torch
 
     pol = model.policy
@@ -277,12 +315,16 @@ def _fit_actor(model, obs: np.ndarray, lab: np.ndarray, epochs: int, seed: int) 
     x = torch.as_tensor(obs)
     y = torch.as_tensor(lab)
     g = torch.Generator().manual_seed(seed)
+    sd = None if noise is None or not np.any(noise) else torch.as_tensor(noise, dtype=x.dtype)
     loss = torch.tensor(0.0)
     for _ in range(epochs):
         perm = torch.randperm(len(x), generator=g)
         for i in range(0, len(x), 256):
             b = perm[i:i + 256]
-            mu = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(x[b])))
+            xb = x[b]
+            if sd is not None:
+                xb = xb + torch.randn(xb.shape, generator=g) * sd
+            mu = pol.action_net(pol.mlp_extractor.forward_actor(pol.extract_features(xb)))
             loss = ((mu - y[b]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
@@ -299,14 +341,18 @@ def _imitation(model, worlds: list[NavWorld], cfg: TrainConfig, log_rows: list) 
     rng = np.random.default_rng(cfg.seed)
     samplers = [LocalTargets(w, cfg.targets, arr=OptimalARR(w.grid, lam=w.config.arr_lambda,
                                                             cache=8192)) for w in worlds]
-    obs, lab = _teacher_pairs(samplers, cfg, rng)
-    loss = _fit_actor(model, obs, lab, cfg.bc_epochs, cfg.seed)
+    teachers = _teachers(samplers, cfg)
+    obs, lab = _teacher_pairs(samplers, teachers, cfg, rng)
+    w0 = worlds[0]
+    noise = np.zeros(w0.obs_dim, np.float32)
+    noise[w0.gc.n_cells:w0.gc.n_cells + 2] = cfg.location_noise / LOCATION_SCALE
+    loss = _fit_actor(model, obs, lab, cfg.bc_epochs, cfg.seed, noise)
     log_rows.append({"phase": "warm_start", "pairs": len(obs), "mse": loss})
     for r in range(cfg.dagger_rounds):
         ctrl = Controller.from_policy(model.policy)
-        o, y, succ = _dagger_pairs(samplers, ctrl, cfg, rng)
+        o, y, succ = _dagger_pairs(samplers, teachers, ctrl, cfg, rng)
         obs, lab = np.vstack([obs, o]), np.vstack([lab, y])
-        loss = _fit_actor(model, obs, lab, cfg.dagger_epochs, cfg.seed + r + 1)
+        loss = _fit_actor(model, obs, lab, cfg.dagger_epochs, cfg.seed + r + 1, noise)
         log_rows.append({"phase": "dagger", "round": r, "success_before": succ,
                          "pairs": len(obs), "mse": loss})
         log.info("DAgger round %d: success %.3f, %d pairs, mse %.4f", r, succ, len(obs), loss)

@@ -58,6 +58,9 @@ class PlannerConfig:
     switch_on, switch_off
         Hysteresis of the BVC boundary signal: switch to topological navigation above
         ``switch_on``, back to vector navigation below ``switch_off``.
+    open_line_upper
+        Through an open line (``retry_clear``) switch to vector navigation below
+        ``switch_on`` instead of ``switch_off``.
     retry_margin
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
@@ -127,10 +130,11 @@ class PlannerConfig:
     bvc_within: float = 4.5
     switch_on: float = 0.6
     switch_off: float = 0.45
+    open_line_upper: bool = True
     retry_margin: float = 1.0
     retry_clear: float | None = 9.0
     retry_radius: float = 3.0
-    vector_lookahead: float = 8.0
+    vector_lookahead: float = 4.0
     rpe_signal: float = 0.5
     rpe_efficiency: float = 0.5
     rpe_threshold: float = 2.0
@@ -499,9 +503,13 @@ class AdaptivePlanner:
             open_line = (c.retry_clear is not None
                          and goal_ray >= min(c.retry_clear, r_goal - 0.5) - 1e-6
                          and self._sees_past_failures(xy, r_goal, goal_ray))
-            want_vector = (c.vector_navigation and goal_signal < c.switch_off
-                           and (r_goal < self.vector_fail_distance - c.retry_margin
-                                or open_line))
+            # an open line (the ray sees no boundary up to the goal / its range) switches at
+            # the upper threshold: a door frame beside the line raises the signal, not the ray
+            want_vector = c.vector_navigation and (
+                (goal_signal < c.switch_off
+                 and r_goal < self.vector_fail_distance - c.retry_margin)
+                or (open_line and goal_signal < (c.switch_on if c.open_line_upper
+                                                 else c.switch_off)))
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:

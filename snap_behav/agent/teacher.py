@@ -20,7 +20,7 @@ import numpy as np
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import OptimalARR
 
-__all__ = ["teacher_headings"]
+__all__ = ["teacher_headings", "SensedChangeTeacher"]
 
 
 def teacher_headings(world: NavWorld, xy: np.ndarray, target: np.ndarray, arr: OptimalARR, *,
@@ -97,3 +97,84 @@ def teacher_headings(world: NavWorld, xy: np.ndarray, target: np.ndarray, arr: O
         out[todo[done]] = angles[best[good] // len(r)]
         pending = pending[~good]
     return out
+
+
+class _MemoryField:
+    """A plan's geodesic fields read on a variant's grid (states the plan lacks: ``inf``)."""
+
+    def __init__(self, plan_arr: OptimalARR, to_plan: np.ndarray) -> None:
+        self.plan_arr = plan_arr
+        self.to_plan = to_plan  # variant state -> plan state, -1 where the plan has a wall
+
+    def distance(self, targets) -> np.ndarray:
+        t = int(self.to_plan[int(targets[0])])
+        d = np.asarray(self.plan_arr.distance([t])[0], float)
+        return np.where(self.to_plan >= 0, d[np.clip(self.to_plan, 0, None)], np.inf)[None, :]
+
+
+class SensedChangeTeacher:
+    """The teacher of a wall variant whose labels depend only on what the agent can know.
+
+    A variant differs from its plan by a few opened and closed cells. A label computed on the
+    variant's own geodesic field everywhere would make the same observation (location, grid code,
+    BVCs) point different ways in the plan and in its variants whenever a change lies out of
+    sight, and the policy averages the two. So a state is labelled from the variant's true field
+    only when a change is *sensed*: within ``sense_radius`` (the BVC rays' range,
+    9 m) and in line of sight; elsewhere, and for every state when the target lies in a cell
+    the plan lacks, from the plan's field (the memory), with the variant's true geometry still
+    deciding what is free (:func:`teacher_headings`).
+
+    Parameters
+    ----------
+    world
+        The variant's world.
+    arr
+        Its own geodesic fields.
+    plan_world, plan_arr
+        The plan it varies, and the plan's fields.
+    opened, closed
+        Cell centres (m) opened and closed in the variant.
+    sense_radius
+        Metres within which a change in line of sight is sensed.
+    """
+
+    def __init__(self, world: NavWorld, arr: OptimalARR, plan_world: NavWorld,
+                 plan_arr: OptimalARR, opened, closed, sense_radius: float = 9.0) -> None:
+        self.world = world
+        self.arr = arr
+        g = world.grid
+        to_plan = plan_world.grid.state_of_xy(g.xy_of_state(np.arange(g.n_free)))
+        self.memory = _MemoryField(plan_arr, to_plan)
+        self.to_plan = to_plan
+        ch = [np.asarray(c, float).reshape(-1, 2) for c in (opened, closed)]
+        self.changes = np.vstack(ch)
+        self.is_closed = np.r_[np.zeros(len(ch[0]), bool), np.ones(len(ch[1]), bool)]
+        self.sense_radius = float(sense_radius)
+
+    def sensed(self, xy: np.ndarray) -> np.ndarray:
+        """``(n,)``: is a change within ``sense_radius`` and in line of sight of each point?"""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        out = np.zeros(len(xy), bool)
+        for c, closed in zip(self.changes, self.is_closed, strict=True):
+            d = c[None, :] - xy
+            dist = np.hypot(d[:, 0], d[:, 1])
+            near = np.flatnonzero((dist <= self.sense_radius) & ~out)
+            if len(near) == 0:
+                continue
+            # a closed cell is a wall: look at the face of it turned to the point
+            back = 0.6 / np.maximum(dist[near], 1e-9) if closed else 0.0
+            aim = c[None, :] - d[near] * (back[:, None] if closed else 0.0)
+            out[near] = self.world.segment_free(xy[near], aim) | (dist[near] < 0.6)
+        return out
+
+    def headings(self, xy: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Teacher headings ``(n,)`` (radians), see the class docstring."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        target = np.atleast_2d(np.asarray(target, float))
+        own = self.sensed(xy)
+        own |= self.to_plan[np.clip(self.world.grid.state_of_xy(target), 0, None)] < 0
+        out = np.empty(len(xy))
+        for mask, field in ((own, self.arr), (~own, self.memory)):
+            if mask.any():
+                out[mask] = teacher_headings(self.world, xy[mask], target[mask], field)
+        return out
