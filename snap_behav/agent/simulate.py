@@ -191,6 +191,10 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
         for layout in layouts:
             _world(layout, env, base)
 
+    # the training grid first: shapely geometries are not safe to use from two threads at
+    # once (rasterising one layout in both crashed GEOS), and from here on only the worlds'
+    # thread touches geometry (the maps are numpy and scikit-learn)
+    venue.grid()
     with ThreadPoolExecutor(1) as ex:
         worlds = ex.submit(build_worlds)
         maps = agent_maps(venue, config, seed)
