@@ -98,4 +98,4 @@ def test_shipped_controller_reaches_hidden_local_targets():
                               seed=5, targets=TargetConfig(tau=16.0))
     by = df.groupby("los")["reached"].mean()
     assert by[True] >= 0.95
-    assert by[False] >= 0.85  # the controller before DAgger: 0.80
+    assert by[False] >= 0.93  # before DAgger: 0.80; own-field variant labels: 0.90
