@@ -140,7 +140,6 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     humans = sel[sel["source"] == "human"]
     if "synthetic" in humans and humans["synthetic"].any():
         title += "\n" + SYNTHETIC_NOTE
-    fig.suptitle(title, fontsize=10, color="black", y=0.995)
     handles, labels = {}, {}
     for ax in axes.flat:
         for hd, lb in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -149,13 +148,20 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
             labels.setdefault(key, lb)
     top = 1.0 - header / size[1]
     fig.tight_layout(rect=(0, 0, 1, top), h_pad=1.2)
+    # legend and title just above the first row's titles (equal-aspect panels end below the
+    # layout's rect; the figure is saved with a tight bounding box, so what is left above goes)
+    fig.canvas.draw()
+    inv = fig.transFigure.inverted()
+    row_top = max(inv.transform(ax.get_tightbbox().p1)[1] for ax in axes[0] if ax.axison)
+    y = row_top + 0.05 / size[1]
     if handles:
-        leg = fig.legend(list(handles.values()), list(labels.values()), loc="upper center",
-                         bbox_to_anchor=(0.5, top + 0.35 / size[1]), ncol=len(handles), fontsize=8,
-                         frameon=False)
+        leg = fig.legend(list(handles.values()), list(labels.values()), loc="lower center",
+                         bbox_to_anchor=(0.5, y), ncol=len(handles), fontsize=8, frameon=False)
         for hd in leg.legend_handles:
             if hd is not None and hasattr(hd, "set_alpha"):
                 hd.set_alpha(1.0)
+        y += 0.3 / size[1]
+    fig.suptitle(title, fontsize=10, color="black", y=y, va="bottom")
     return fig
 
 
