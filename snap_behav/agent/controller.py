@@ -246,6 +246,9 @@ def _teachers(samplers: list, cfg: TrainConfig) -> list:
     in sight."""
     from snap_behav.agent.teacher import SensedChangeTeacher, teacher_headings
 
+    if cfg.variant_labels not in ("sensed", "true"):
+        raise InputError(f"expected 'sensed' or 'true', got {cfg.variant_labels!r}",
+                         field="variant_labels")
     by_name = {s.world.layout.name: s for s in samplers}
     out = []
     for s in samplers:

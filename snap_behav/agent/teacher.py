@@ -107,6 +107,8 @@ class _MemoryField:
         self.to_plan = to_plan  # variant state -> plan state, -1 where the plan has a wall
 
     def distance(self, targets) -> np.ndarray:
+        """``(1, n_states)`` plan distances from ``targets[0]`` (a variant state the plan has),
+        the one query :func:`teacher_headings` makes."""
         t = int(self.to_plan[int(targets[0])])
         d = np.asarray(self.plan_arr.distance([t])[0], float)
         return np.where(self.to_plan >= 0, d[np.clip(self.to_plan, 0, None)], np.inf)[None, :]

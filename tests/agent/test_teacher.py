@@ -117,3 +117,13 @@ def test_variant_teacher_takes_an_opening_it_can_see(deepmind_variant):
                 want = np.arctan2(*(c - before[0])[::-1])
                 hits += abs(np.angle(np.exp(1j * (h - want)))) < np.radians(35)
     assert hits >= 6
+
+
+def test_unknown_variant_labels_are_refused():
+    from dataclasses import replace
+
+    from snap_behav.agent.controller import TrainConfig, _teachers
+    from snap_behav.errors import InputError
+
+    with pytest.raises(InputError, match="variant_labels"):
+        _teachers([], replace(TrainConfig(), variant_labels="own"))
