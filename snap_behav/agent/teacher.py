@@ -145,9 +145,8 @@ class SensedChangeTeacher:
         self.world = world
         self.arr = arr
         g = world.grid
-        to_plan = plan_world.grid.state_of_xy(g.xy_of_state(np.arange(g.n_free)))
-        self.memory = _MemoryField(plan_arr, to_plan)
-        self.to_plan = to_plan
+        self.memory = _MemoryField(plan_arr, plan_world.grid.state_of_xy(
+            g.xy_of_state(np.arange(g.n_free))))
         ch = [np.asarray(c, float).reshape(-1, 2) for c in (opened, closed)]
         self.changes = np.vstack(ch)
         self.is_closed = np.r_[np.zeros(len(ch[0]), bool), np.ones(len(ch[1]), bool)]
@@ -174,7 +173,7 @@ class SensedChangeTeacher:
         xy = np.atleast_2d(np.asarray(xy, float))
         target = np.atleast_2d(np.asarray(target, float))
         own = self.sensed(xy)
-        own |= self.to_plan[np.clip(self.world.grid.state_of_xy(target), 0, None)] < 0
+        own |= self.memory.to_plan[np.clip(self.world.grid.state_of_xy(target), 0, None)] < 0
         out = np.empty(len(xy))
         for mask, field in ((own, self.arr), (~own, self.memory)):
             if mask.any():

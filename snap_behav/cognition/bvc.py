@@ -299,11 +299,8 @@ class BVCField:
         changed = base.grid.free != g.free
         reach = int(math.ceil(self.bvc.config.max_range / g.cell_size)) + 1
         near = binary_dilation(changed, np.ones((2 * reach + 1, 2 * reach + 1), bool))
-        col = np.clip(((pts[:, 0] - self.origin[0]) // g.cell_size).astype(int), 0,
-                      g.shape[1] - 1)
-        row = np.clip(((pts[:, 1] - self.origin[1]) // g.cell_size).astype(int), 0,
-                      g.shape[0] - 1)
-        return np.flatnonzero(near[row, col])
+        rc = np.clip(g.world_to_cell(pts), 0, np.array(g.shape) - 1)
+        return np.flatnonzero(near[rc[:, 0], rc[:, 1]])
 
     def _index(self, xy: np.ndarray) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, float))

@@ -86,7 +86,7 @@ def test_variant_labels_use_the_true_plan_only_where_a_change_is_sensed(deepmind
     d = np.hypot(*(s[:, None, :] - teach.changes[None]).transpose(2, 0, 1))
     assert (d[sensed].min(axis=1) <= teach.sense_radius + 1e-9).all()
     h = teach.headings(s, t)
-    plan_target = teach.to_plan[vw.grid.state_of_xy(t)] >= 0
+    plan_target = teach.memory.to_plan[vw.grid.state_of_xy(t)] >= 0
     far = ~sensed & plan_target
     # (same batches as inside: the collision test's sampling depends on the batch's longest move)
     own = teacher_headings(vw, s[~far], t[~far], varr)
