@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from snap_behav.agent.route import route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
 from snap_behav.cognition.topograph import TopologicalGraph, dijkstra_path
 
@@ -119,6 +120,12 @@ class PlannerConfig:
         ``dwell_radius`` m of it: the controller circled subgoals next to a wall end 1-2.5 m
         off for tens of steps (fep T4 0.87 -> 0.99 at n = 100); a larger ``subgoal_radius``
         instead cut doorway corners on deepmind (T4 1.00 -> 0.94). None: off.
+    route_aim
+        In topological navigation, condition the controller on the farthest point of the
+        remembered route to the current subgoal that is in line of sight in the training map
+        (:class:`~snap_behav.agent.route.RouteAim`) instead of on the subgoal itself: conditioned
+        on a subgoal round a corner the controller took an opened door beside the corridor, a
+        shortcut without vector navigation (deepmind T5, vector navigation off: 22 % of trials).
     max_detour
         On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
         times their straight distance: a leg may bend around a corner but never goes around a
@@ -147,6 +154,7 @@ class PlannerConfig:
     dwell_radius: float | None = 2.5
     dwell_steps: int = 6
     max_detour: float | None = 1.5
+    route_aim: bool = True
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
@@ -178,6 +186,16 @@ def _pruned_copy(graph: TopologicalGraph, max_detour: float | None) -> Topologic
     if max_detour not in per:
         per[max_detour] = copy_graph(graph, max_detour)
     return per[max_detour].copy()
+
+
+def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from point ``p`` to each segment ``a[i]``-``b[i]`` (``(m, 2)`` arrays)."""
+    ab = b - a
+    den = (ab * ab).sum(axis=1)
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(den == 0, 1.0, den), 0.0, 1.0)
+    t = np.where(den == 0, 0.0, t)
+    q = p - a - t[:, None] * ab
+    return np.hypot(q[:, 0], q[:, 1])
 
 
 def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -226,6 +244,8 @@ class AdaptivePlanner:
         self.visited: set[int] = set()
         self.target_node = _GOAL
         self.target = self.goal.copy()
+        self.aim = self.goal.copy()  # the point last returned to the controller
+        self._route = route_aim_for(cmap) if self.config.route_aim else None
         self._target_row: np.ndarray | None = None
         self._prev_d = math.inf
         self.rpe = 0.0
@@ -410,12 +430,18 @@ class AdaptivePlanner:
             b = self._boundary_xy
             self.boundaries.append(b)
             g = self.graph
-            for i, j, _ in g.edges:
-                if _seg_dist(b, g.xy[i], g.xy[j]) < self.config.boundary_radius:
-                    g.remove_edge(i, j)
-            self._goal_edges = {i: w for i, w in (self._goal_edges or {}).items()
-                                if _seg_dist(b, self.goal, g.xy[i])
-                                >= self.config.boundary_radius}
+            edges = g.edges
+            if edges:
+                ij = np.array([(i, j) for i, j, _ in edges], dtype=np.int64)
+                near = _seg_dists(b, g.xy[ij[:, 0]], g.xy[ij[:, 1]]) < self.config.boundary_radius
+                for i, j in ij[near]:
+                    g.remove_edge(int(i), int(j))
+            ge = self._goal_edges or {}
+            if ge:
+                nodes = np.fromiter(ge, dtype=np.int64, count=len(ge))
+                far = _seg_dists(b, np.broadcast_to(self.goal, (len(nodes), 2)), g.xy[nodes])
+                ge = {int(i): ge[int(i)] for i in nodes[far >= self.config.boundary_radius]}
+            self._goal_edges = ge
             slack = self.config.route_slack
             if slack is not None:
                 # the training ARR: every edge whose experienced route ran through the boundary
@@ -427,9 +453,13 @@ class AdaptivePlanner:
                     row = self._arr_row(bs)
                     self._boundary_rows.append(row)
                     st = g.states
-                    for i, j, w in g.edges:
-                        if row[st[i]] + row[st[j]] <= w + slack:
-                            g.remove_edge(i, j)
+                    edges = g.edges
+                    if edges:
+                        e = np.array(edges, dtype=float)
+                        i_, j_ = e[:, 0].astype(np.int64), e[:, 1].astype(np.int64)
+                        cut = row[st[i_]] + row[st[j_]] <= e[:, 2] + slack
+                        for i, j in zip(i_[cut], j_[cut], strict=True):
+                            g.remove_edge(int(i), int(j))
                     rg = row[self.goal_state]
                     self._goal_edges = {i: w for i, w in self._goal_edges.items()
                                         if not rg + row[st[i]] <= w + slack}
@@ -521,6 +551,7 @@ class AdaptivePlanner:
                 self.target = xy + (self.goal - xy) * (c.vector_lookahead / r_goal)
             else:
                 self.target = self.goal.copy()
+            self.aim = self.target
             return self.target
         if self.mode != TOPOLOGICAL:
             if self.mode is not None:
@@ -551,7 +582,7 @@ class AdaptivePlanner:
                         self._leg_d0 = d  # the leg's first known distance
                     self._prev_d = d
                 self.leg_steps += 1
-                dt = self.target - xy
+                dt = self.aim - xy  # the BVC rays were read towards the last aim
                 self._heading_to_target = math.atan2(dt[1], dt[0])
                 r = min(target_ray, math.hypot(*dt))
                 self._boundary_xy = xy + r * np.array([math.cos(self._heading_to_target),
@@ -575,4 +606,14 @@ class AdaptivePlanner:
             self._plan(xy, step, replan=True)
             guard += 1
         self.topological_steps += 1
-        return self.target
+        self.aim = self._aim(xy)
+        return self.aim
+
+    def _aim(self, xy: np.ndarray) -> np.ndarray:
+        """The controller's target on the current leg (``route_aim``): the subgoal, or the
+        farthest point of the remembered route to it in sight in the training map."""
+        if self._route is None:
+            return self.target
+        ts = self.goal_state if self.target_node == _GOAL else int(
+            self.graph.states[self.target_node])
+        return self._route.aim(xy, self._state(xy), ts, self.target)

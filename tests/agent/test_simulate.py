@@ -102,12 +102,18 @@ def test_shortcut_needs_vector_navigation(deepmind, controller, dm_runs):
     cfg = SimConfig()
     from dataclasses import replace
     cfg = replace(cfg, planner=replace(cfg.planner, vector_navigation=False))
-    s2, t2 = simulate_agents(deepmind, deepmind.select("T5"), n=12, seed=5, config=cfg,
+    s2, t2 = simulate_agents(deepmind, deepmind.select("T5"), n=40, seed=0, config=cfg,
                              controller=controller)
     without = _crosses_door(s2, door).mean()
     assert (t2["vector_share"] == 0).all()
-    assert without <= 0.1
+    assert without <= 0.05
     assert with_vector > without
+    # aimed at the subgoal itself (round the corridor's corner) instead of the remembered
+    # route in sight, the controller takes the opened door on its own (docs/architecture.md)
+    cfg = replace(cfg, planner=replace(cfg.planner, route_aim=False))
+    s3, _ = simulate_agents(deepmind, deepmind.select("T5"), n=40, seed=0, config=cfg,
+                            controller=controller)
+    assert _crosses_door(s3, door).mean() > without + 0.05
 
 
 def test_straight_run_to_a_visible_goal_is_vector_navigation_only(open_room, controller):
