@@ -4,7 +4,9 @@
 - :mod:`.env`: the gymnasium environment (registered ids ``SnapBehav/Nav-*-v0``);
 - :mod:`.vecenv`: the batched SB3 vector environment used for training;
 - :mod:`.controller`: PPO training, pickle-free weights, batched numpy actor;
+- :mod:`.teacher`: the imitation teacher's labels on wall variants (sensed changes only);
 - :mod:`.planner`: adaptive navigation (vector / topological, RPE, edge removal, fallback);
+- :mod:`.route`: the controller's aim on a topological leg (the remembered route, in sight);
 - :mod:`.navigator`: batched rollouts of many agents on one task;
 - :mod:`.simulate`: the optimal SR/ARR agent of the behavioural study (``simulate_agents``);
 - :mod:`.incremental`: Algorithm 1 (incremental learning);

@@ -9,7 +9,9 @@ each step; the heading always comes from the PPO policy.
   the goal's distance), the target is the goal itself.
 - **Topological navigation**: otherwise the target is the first node of a Dijkstra route through
   the subgoal graph (:class:`~snap_behav.cognition.topograph.TopologicalGraph`'s nodes, edges and
-  edge rule). Reaching a subgoal triggers a replan from it.
+  edge rule). Reaching a subgoal triggers a replan from it. *Route aim* (ours): the controller
+  is conditioned on the farthest point of the remembered route to that subgoal in sight in the
+  training map (:mod:`~snap_behav.agent.route`), the subgoal itself once it is in sight.
 - **Reward-prediction error**: on a leg towards a target the ARR predicts progress (its distance
   to the target shrinking by ``rpe_efficiency * step_length`` per step); the RPE is the predicted
   minus the actual cumulative progress. Past ``rpe_threshold`` metres while the BVCs report a
