@@ -137,9 +137,11 @@ class BoundaryVectorCells:
         keep = np.argsort(-ang, axis=1, kind="stable")[:, :m]
         weights = np.zeros_like(ang)
         np.put_along_axis(weights, keep, np.take_along_axis(ang, keep, axis=1), axis=1)
-        # (rays, directions): the angular weights of each preferred direction (same for every
-        # preferred distance)
-        self._ang_matrix = weights[: c.n_directions].T.astype(np.float32)
+        # per preferred direction (the same for every preferred distance): its kept rays, in
+        # ascending ray order, and their angular weights, (directions, m) each
+        self._ang_rays = np.sort(keep[: c.n_directions], axis=1)
+        self._ang_weights = np.take_along_axis(weights[: c.n_directions], self._ang_rays,
+                                               axis=1).astype(np.float32)
         # normalisation: infinite wall at d_i perpendicular to phi_i
         with np.errstate(divide="ignore"):
             cosd = np.cos(dtheta)
@@ -159,8 +161,11 @@ class BoundaryVectorCells:
 
         The sum is separable: the radial term depends only on a cell's preferred distance and
         the angular weight only on its preferred direction, so the radial Gaussians are taken
-        once per (ray, preferred distance) and summed over rays with one matrix product
-        (the weights of the rays beyond 3.5 sigma_ang are zero).
+        once per (ray, preferred distance) and summed, per preferred direction, over its kept
+        rays (within 3.5 sigma_ang) in a fixed order, one elementwise pass per kept ray. Every
+        row's sum is thus computed the same way however many rows come with it (a BLAS matrix
+        product is not: its rounding depends on the batch's shape and the CPU's kernels), so a
+        :class:`BVCField` rebuilt in part equals one built from scratch, bit for bit.
         """
         r = np.asarray(r, dtype=np.float32)
         lead = r.shape[:-1]
@@ -172,8 +177,10 @@ class BoundaryVectorCells:
         for i in range(0, len(flat), chunk):
             z = (flat[i:i + chunk, None, :] - dist) / sig  # (m, distances, rays)
             rad = np.exp(-0.5 * z**2) / (math.sqrt(2 * math.pi) * sig)
-            out[i:i + chunk] = (rad.reshape(-1, flat.shape[1]) @ self._ang_matrix
-                                ).reshape(len(z), -1)
+            acc = rad[:, :, self._ang_rays[:, 0]] * self._ang_weights[:, 0]
+            for k in range(1, self._ang_rays.shape[1]):
+                acc += rad[:, :, self._ang_rays[:, k]] * self._ang_weights[:, k]
+            out[i:i + chunk] = acc.reshape(len(z), -1)  # (m, distances x directions)
         return (out / self._norm).astype(float).reshape(*lead, self.n_cells)
 
     def ray_distances(self, grid: GridMap, xy: np.ndarray, chunk: int = 4096) -> np.ndarray:

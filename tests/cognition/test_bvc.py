@@ -78,7 +78,7 @@ def test_boundary_signal_and_field_lookup():
 
 
 def test_rates_equal_the_barry_sum_over_rays():
-    """The separable sum (radial term per preferred distance, one matrix product over rays)
+    """The separable sum (radial term per preferred distance, a weighted sum over kept rays)
     equals the direct Barry et al. sum per cell over its rays."""
     bvc = BoundaryVectorCells()
     c = bvc.config
@@ -97,6 +97,18 @@ def test_rates_equal_the_barry_sum_over_rays():
         math.sqrt(2 * math.pi) * sig)
     want = (rad * ang).sum(axis=-1) / bvc._norm
     np.testing.assert_allclose(got, want, atol=2e-5)
+
+
+def test_a_row_of_rates_does_not_depend_on_the_rows_computed_with_it():
+    """Same rays, same rates bit for bit, alone, in a small batch or in a large one (what lets
+    a partly rebuilt field equal a fresh one on any CPU)."""
+    bvc = BoundaryVectorCells()
+    rng = np.random.default_rng(4)
+    rays = rng.uniform(0.1, 8.0, (3000, bvc.config.n_rays))
+    rays[rng.random(rays.shape) < 0.3] = np.inf
+    whole = bvc.rates_from_rays(rays)
+    for rows in (slice(1234, 1235), slice(7, 20), slice(2990, 3000), slice(100, 2100)):
+        np.testing.assert_array_equal(bvc.rates_from_rays(rays[rows]), whole[rows])
 
 
 def test_field_reused_from_a_base_grid_equals_a_fresh_one():
