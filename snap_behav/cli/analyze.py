@@ -72,9 +72,16 @@ def analyze(
         if not value > 0:
             raise UsageError(f"{name}: expected a positive number of metres, got {value}")
     samples = load_tables(files)
+    if not len(samples):
+        raise UsageError(f"{', '.join(str(f) for f in files)}: the tables hold no sample rows "
+                         "(nothing to analyse)")
     venues = {}
+    named = set(samples["layout"])
     for spec in layout:
         v = load_venue(spec)
+        if v.name not in named:
+            raise UsageError(f"--layout {spec}: the tables hold no trials on layout '{v.name}' "
+                             f"(they name {sorted(named)})")
         venues[v.name] = v
     for name in sorted(samples["layout"].unique()):
         if name not in venues and name in shipped_names():

@@ -24,7 +24,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from snap_behav.catalog import Venue
-from snap_behav.errors import UsageError, ValidationError
+from snap_behav.errors import InputError, UsageError, ValidationError
 from snap_behav.humans.clean import CleaningConfig, apply_cleaning
 from snap_behav.humans.frame import to_canonical
 from snap_behav.humans.mapping import ColumnMapping, load_mapping
@@ -450,9 +450,38 @@ def side_paths(out: str | Path) -> dict[str, Path]:
             "quarantine": out.with_name(f"{stem}.quarantine.csv")}
 
 
+def require_kept_rows(result: ImportResult) -> None:
+    """Refuse an import that kept no row (e.g. a required column missing from every file).
+
+    Raises
+    ------
+    InputError
+        Naming the rows read and quarantined, the reasons, and the first quarantined row's file,
+        row, column and expectation.
+    """
+    if len(result.samples):
+        return
+    totals = result.report.get("totals", {})
+    reasons = ", ".join(f"{k} {v}" for k, v in sorted(result.report.get("reasons", {}).items())
+                        if v and k != "ok")
+    msg = (f"no row was kept: {totals.get('rows_quarantined', 0)} of "
+           f"{totals.get('rows_read', 0)} rows quarantined" + (f" ({reasons})" if reasons else ""))
+    q = result.quarantine
+    if len(q):
+        first = q.iloc[0]
+        raise InputError(f"{msg}; first: {first.get('detail', first.get('reason'))}",
+                         source=first.get("file"), item=f"row {first.get('row')}",
+                         field=first.get("column"))
+    raise InputError(msg + "; the files hold no sample rows")
+
+
 def write_import(result: ImportResult, out: str | Path,
                  extra_metadata: dict[str, Any] | None = None) -> dict[str, Path]:
-    """Write the tables, the report (JSON + text) and the quarantine file (if any rows)."""
+    """Write the tables, the report (JSON + text) and the quarantine file (if any rows).
+
+    An import that kept no row is refused (:func:`require_kept_rows`) and nothing is written.
+    """
+    require_kept_rows(result)
     p = side_paths(out)
     meta = {"kind": "human-import", "report": {k: result.report[k] for k in (
         "layout", "mapping", "on_error", "validation", "cleaning", "totals")}}

@@ -138,13 +138,11 @@ def import_side(paths: Sequence[str | Path], venue: Venue, mapping: str | Path,
     The imported table, its validation report and any quarantined rows are written into the
     output folder's ``trajectories/`` by :func:`compare`.
     """
-    from snap_behav.humans.importer import import_logs
+    from snap_behav.humans.importer import import_logs, require_kept_rows
     from snap_behav.humans.readers import expand_files
 
     result = import_logs([str(p) for p in paths], venue, mapping, on_error=on_error)
-    if not len(result.samples):
-        raise InputError("no valid samples were imported (every row was quarantined)",
-                         source=", ".join(str(p) for p in paths))
+    require_kept_rows(result)
     files = expand_files([str(p) for p in paths])
     synthetic = bool(result.samples["synthetic"].any())
     inputs = [InputRecord.from_file("humans (raw log)", p, synthetic=synthetic,

@@ -65,3 +65,10 @@ def test_cli_errors_are_one_line(samples, tmp_path, capsys):
     assert "mall" in capsys.readouterr().err
     assert main(["analyze", str(ag), "--out", str(tmp_path / "o"), "--tolerance", "0"]) == 1
     assert "--tolerance" in capsys.readouterr().err
+    # a --layout the tables do not name is refused, not silently ignored
+    assert main(["analyze", str(ag), "--layout", "fep", "--out", str(tmp_path / "o")]) == 1
+    assert "no trials on layout 'fep'" in capsys.readouterr().err
+    empty = write_trajectories(samples.iloc[:0], tmp_path / "empty.parquet")
+    assert main(["analyze", str(empty), "--out", str(tmp_path / "o")]) == 1
+    assert "no sample rows" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

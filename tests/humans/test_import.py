@@ -148,6 +148,21 @@ def test_cli_import_writes_tables_and_report(clean_log, tmp_path, capsys):
     assert f"read {n} = kept {n} + quarantined 0" in (tmp_path / "o" / "h.report.txt").read_text()
 
 
+def test_cli_import_keeping_no_row_is_an_error_not_an_empty_table(clean_log, tmp_path, capsys):
+    """Quarantine sets bad rows aside; an import that set every row aside (a required column
+    missing) stops with one line naming the file, row and column, and writes nothing."""
+    path = tmp_path / "log.csv"
+    clean_log.drop(columns=["y"]).to_csv(path, index=False)
+    out = tmp_path / "h.parquet"
+    assert main(["import", str(path), "--layout", "deepmind", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    n = len(clean_log)
+    assert err.startswith(f"error: {path}: row 1: field 'y': no row was kept: {n} of {n} rows "
+                          f"quarantined (missing_column {n})")
+    assert err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == [path]
+
+
 def test_cli_raise_prints_one_line_and_leaves_no_output(clean_log, tmp_path, capsys):
     df = clean_log.copy()
     df.loc[4, "y"] = np.nan
