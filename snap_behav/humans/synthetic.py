@@ -148,7 +148,8 @@ class SynthConfig:
     wander_m, wander_tau_s
         Slow lateral wander off the planned line (m, SD; s, time constant of an
         Ornstein-Uhlenbeck process): people do not walk on a ruled line; kept only where the
-        displaced point stays on free ground.
+        displaced point stays on free ground, faded out (over ~0.3 s) while standing, at sharp
+        turns and towards the walk's end, so the offset never reads as a jump.
     rate_hz, jitter_s, position_noise_m
         Logging rate of the stored log (Hz), timing jitter (s, SD) and tracker noise (m, SD):
         VR headsets track at 60-90 Hz with sub-centimetre precision (Niehorster, Li & Lappe 2017,
@@ -468,6 +469,9 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     tl[0] = 0.0
     tl = np.clip(tl, 0.0, t_end)
     tl = np.maximum.accumulate(tl)
+    # the walk's end is logged too; a regular sample less than half an interval before it is
+    # dropped (else the two lie milliseconds apart and their noise reads as a teleport)
+    tl = tl[tl < t_end - 0.5 / cfg.rate_hz]
     tl = np.unique(np.round(np.append(tl, t_end), 3))  # logged to the millisecond
     x = np.interp(tl, tr.t, tr.xy[:, 0])
     y = np.interp(tl, tr.t, tr.xy[:, 1])
@@ -479,10 +483,26 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     phase = rng.uniform(0, 2 * math.pi)
     lateral = cfg.sway_m * np.sin(2 * math.pi * cfg.stride_hz * tl + phase)
     lateral = lateral + _wander(tl, cfg, rng)
-    wx, wy = x + lateral * nx, y + lateral * ny
-    ok = real.is_free_xy(np.stack([wx, wy], axis=-1)) & _clear(real, wx, wy, cfg.clearance_m / 2)
+    # sway and wander fade out over the last second: the walk ends where it ended
+    lateral = lateral * np.clip(t_end - tl, 0.0, 1.0)
+    ok = real.is_free_xy(np.stack([x + lateral * nx, y + lateral * ny], axis=-1)) & _clear(
+        real, x + lateral * nx, y + lateral * ny, cfg.clearance_m / 2)
+    # no offset while standing, where the direction turns sharply (the normal would flip) or
+    # where the displaced point leaves free ground; it fades in and out over ~0.3 s either
+    # side, so dropping it never reads as a jump
+    k = max(1, int(round(0.3 * cfg.rate_hz)))
+    i = np.arange(len(tl))
+    a, b = np.maximum(i - k, 0), np.minimum(i + k, len(tl) - 1)
+    straight = nx[a] * nx[b] + ny[a] * ny[b] > math.cos(math.radians(30))
+    ok &= moving & straight
     ok[-1] = False  # the last sample is where the walk ended (inside the goal zone if reached)
-    x, y = np.where(ok, wx, x), np.where(ok, wy, y)
+    fade = ndimage.uniform_filter1d(
+        ndimage.minimum_filter1d(ok.astype(float), 2 * k + 1, mode="nearest"), 2 * k + 1,
+        mode="nearest")
+    wx, wy = x + fade * lateral * nx, y + fade * lateral * ny
+    inside = (fade > 0) & ~(real.is_free_xy(np.stack([wx, wy], axis=-1))
+                            & _clear(real, wx, wy, cfg.clearance_m / 2))
+    x, y = np.where(inside, x, wx), np.where(inside, y, wy)
     x = x + rng.normal(0.0, cfg.position_noise_m, len(tl))
     y = y + rng.normal(0.0, cfg.position_noise_m, len(tl))
     # logged to the millimetre, as VR loggers commonly write (also keeps the files small)

@@ -105,6 +105,19 @@ def test_poor_wayfinders_make_more_wrong_turns(deepmind):
 
 
 @pytest.mark.parametrize("layout", ["deepmind", "fep"])
+def test_shipped_cohort_passes_the_importers_own_checks(layout, tmp_path):
+    """The synthetic cohort is what the importer would accept from a real study: no sample
+    quarantined (no teleport faster than the 5 m/s check, none inside a wall)."""
+    from snap_behav.catalog import load_venue
+    from snap_behav.humans.importer import import_logs
+
+    shipped = resource_dir("cohorts") / f"synthetic-{layout}.parquet"
+    res = import_logs([shipped], load_venue(layout))
+    assert res.report["totals"]["rows_quarantined"] == 0, res.report["reasons"]
+    assert res.report["totals"]["rows_kept"] == res.report["totals"]["rows_read"] > 10_000
+
+
+@pytest.mark.parametrize("layout", ["deepmind", "fep"])
 def test_shipped_cohort_regenerates_from_its_recorded_command(layout, tmp_path):
     shipped = resource_dir("cohorts") / f"synthetic-{layout}.parquet"
     _, trials, meta = read_trajectories(shipped)
