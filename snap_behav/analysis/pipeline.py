@@ -178,8 +178,9 @@ def _figures(samples: pd.DataFrame, venues: Mapping[str, Venue], res: AnalysisRe
     for layout in sorted(res.trials["layout"].unique()):
         venue = venues[layout]
         figs = {f"trajectories_{layout}": trajectory_figure(samples, venue, references=refs),
-                f"distributions_{layout}": distribution_figure(res.trials, layout=layout,
-                                                               seed=config.seed)}
+                f"distributions_{layout}": distribution_figure(
+                    res.trials, layout=layout, seed=config.seed,
+                    stand_in=bool(venue.layout.approximation))}
         if (res.trials.loc[res.trials.layout == layout, "source"] == "human").any():
             figs[f"departures_{layout}"] = departure_figure(res.trials, venue, references=refs)
         for name, fig in figs.items():

@@ -45,7 +45,9 @@ def list_layouts() -> None:
         v = load_venue(name)
         w, h = v.layout.size
         grid = v.grid()
-        prov = str(v.layout.metadata.get("provenance", "")).split(".")[0][:70]
+        meta = v.layout.metadata
+        prov = str(meta.get("title") or meta.get("provenance", "")).strip()
+        prov = prov if len(prov) <= 70 else prov[:69].rstrip() + "…"
         flag = " [stand-in]" if v.layout.approximation else ""
         typer.echo(
             f"{name:10s} {w:5.0f} x {h:<4.0f} m  {grid.n_free:6d} free cells  "

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import PathPatch  # noqa: E402
 from matplotlib.path import Path as MplPath  # noqa: E402
 from shapely.geometry.base import BaseGeometry  # noqa: E402
@@ -24,6 +25,20 @@ CLOSED_DOOR = "#d62728"
 HUMAN_COLOUR = "#d62728"   # paper Figure 1: humans red
 AGENT_COLOUR = "#1f77b4"   # agents blue
 SYNTHETIC_NOTE = "SYNTHETIC human data (labelled stand-in, not real participants)"
+
+
+def synthetic_footer(fig: Figure) -> float:
+    """Write :data:`SYNTHETIC_NOTE` along the bottom of ``fig``.
+
+    Returns
+    -------
+    float
+        The figure fraction it takes (0.32 in at any figure height): pass it as the bottom of
+        ``tight_layout``'s ``rect`` so no axis label runs into the note.
+    """
+    fig.text(0.5, 0.04 / fig.get_figheight(), SYNTHETIC_NOTE, ha="center", va="bottom",
+             fontsize=9, color="#d62728", fontweight="bold")
+    return 0.32 / fig.get_figheight()
 
 
 def _polygon_path(geom: BaseGeometry) -> MplPath:

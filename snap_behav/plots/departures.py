@@ -13,7 +13,7 @@ from matplotlib.ticker import MaxNLocator
 
 from snap_behav.catalog import Venue
 from snap_behav.layouts.tasks import Task
-from snap_behav.plots.base import SYNTHETIC_NOTE, draw_layout, mark_point
+from snap_behav.plots.base import draw_layout, mark_point, synthetic_footer
 from snap_behav.plots.trajectories import mark_doors
 
 
@@ -72,8 +72,8 @@ def departure_figure(trials: pd.DataFrame, venue: Venue, *, source: str = "human
         axes[k // ncols][k % ncols].set_axis_off()
     fig.suptitle(f"{venue.name}: where {source} paths first leave the A* corridor", fontsize=10)
     sub = trials[(trials.layout == venue.name) & (trials.source == source)]
+    bottom = 0.0
     if "synthetic" in sub and sub["synthetic"].any():
-        fig.text(0.5, 0.005, SYNTHETIC_NOTE, ha="center", va="bottom", fontsize=9,
-                 color="#d62728", fontweight="bold")
-    fig.tight_layout(rect=(0, 0.03, 1, 0.96))
+        bottom = synthetic_footer(fig)
+    fig.tight_layout(rect=(0, bottom, 1, 1 - 0.3 / fig.get_figheight()))
     return fig

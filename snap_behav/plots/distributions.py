@@ -10,7 +10,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 
 from snap_behav.analysis import paper
-from snap_behav.plots.base import SYNTHETIC_NOTE
+from snap_behav.plots.base import synthetic_footer
 from snap_behav.plots.trajectories import source_colour
 
 LABELS = {"path_length_m": "path length (m)", "overlap_pct": "A* overlap (%)",
@@ -85,8 +85,12 @@ def plot_distribution(trials: pd.DataFrame, metric: str, ax: Axes | None = None,
 
 def distribution_figure(trials: pd.DataFrame, metrics: Sequence[str] = ("path_length_m",
                                                                           "overlap_pct"),
-                        *, layout: str | None = None, seed: int = 0):
-    """Side-by-side distributions of ``metrics`` for one layout, paper means marked."""
+                        *, layout: str | None = None, seed: int = 0, stand_in: bool = False):
+    """Side-by-side distributions of ``metrics`` for one layout, paper means marked.
+
+    ``stand_in``: the layout is an approximation of the paper's plan (``Layout.approximation``);
+    the figure then says that the paper's means were measured on the real building.
+    """
     fig, axes = plt.subplots(1, len(metrics), figsize=(6 * len(metrics), 3.8), squeeze=False)
     lookups = {"path_length_m": lambda lay, t, s: (paper.table2_value(lay, t, s) or (None,))[0],
                "overlap_pct": paper.table3_value}
@@ -95,10 +99,11 @@ def distribution_figure(trials: pd.DataFrame, metrics: Sequence[str] = ("path_le
                           paper_value=lookups.get(metric))
     lay = layout or sorted(trials["layout"].unique())[0]
     sub = trials[(trials["layout"] == lay) & (trials["source"] == "human")]
-    rect = (0, 0, 1, 1)
-    if sub["synthetic"].any():
-        fig.text(0.5, 0.005, SYNTHETIC_NOTE, ha="center", va="bottom", fontsize=9,
-                 color="#d62728", fontweight="bold")
-        rect = (0, 0.05, 1, 1)
-    fig.tight_layout(rect=rect)
+    bottom = synthetic_footer(fig) if sub["synthetic"].any() else 0.0
+    top = 1.0
+    if stand_in:
+        fig.suptitle(f"{lay} is a STAND-IN floorplan, not the paper's: the paper's means (black "
+                     "diamonds) were measured in the real building", fontsize=9, color="#444444")
+        top = 1 - 0.3 / fig.get_figheight()
+    fig.tight_layout(rect=(0, bottom, 1, top))
     return fig

@@ -16,6 +16,7 @@ from snap_behav.layouts.model import Layout
 from snap_behav.report.content import (
     STAND_IN_PLAN,
     SYNTHETIC_HUMANS,
+    TASKS_RECONSTRUCTED,
     Report,
     ReportTable,
     collect_figures,
@@ -48,15 +49,18 @@ def synthetic_warnings(human_synthetic: bool, layouts: Iterable[Layout]) -> tupl
     human_synthetic
         True when any human trajectory carries ``synthetic = true``.
     layouts
-        The layouts compared; each with ``approximation`` set gets a stand-in warning.
+        The layouts compared; each with ``approximation`` set gets a stand-in warning, each
+        with ``tasks_reconstructed`` (a published grid, our doors/starts/goal) says so.
     """
     out = []
     if human_synthetic:
         out.append(SYNTHETIC_HUMANS)
     for lay in layouts:
+        name = lay.name.upper() if len(lay.name) <= 4 else lay.name
         if lay.approximation:
-            out.append(STAND_IN_PLAN.format(name=lay.name.upper() if len(lay.name) <= 4
-                                            else lay.name))
+            out.append(STAND_IN_PLAN.format(name=name))
+        elif lay.metadata.get("tasks_reconstructed", False):
+            out.append(TASKS_RECONSTRUCTED.format(name=name))
     return tuple(out)
 
 

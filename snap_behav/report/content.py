@@ -30,6 +30,11 @@ STAND_IN_PLAN = (
     "The {name} plan is a stand-in: the paper's floorplan is not public, so snap-behav ships an "
     "approximation of it. Numbers on it are comparable in kind, not in value, with the paper's."
 )
+TASKS_RECONSTRUCTED = (
+    "The {name} grid is the best public match for the paper's environment, but its doors, starts "
+    "and goal are snap-behav's reconstruction (the paper does not publish them). Numbers on it "
+    "are comparable in kind, not in value, with the paper's."
+)
 
 
 @dataclass(frozen=True)

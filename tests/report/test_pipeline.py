@@ -116,3 +116,17 @@ def test_killed_run_leaves_neither_folder_nor_temporary(tables, tmp_path):
                           timeout=120, check=False)
     assert proc.returncode == 128 + 15, proc.stderr[-1000:]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["agents.parquet", "humans.parquet"]
+
+
+def test_report_warnings_name_stand_in_plans_and_reconstructed_tasks():
+    """fep is a stand-in plan; deepmind's grid is published but its doors, starts and goal are
+    ours; fourroom is as published: each layout gets exactly the warning that fits it."""
+    from snap_behav.report.build import synthetic_warnings
+
+    def warnings(name, synthetic=False):
+        return synthetic_warnings(synthetic, [load_venue(name).layout])
+
+    assert len(warnings("fep")) == 1 and "FEP plan is a stand-in" in warnings("fep")[0]
+    assert len(warnings("deepmind")) == 1 and "reconstruction" in warnings("deepmind")[0]
+    assert warnings("fourroom") == ()
+    assert "SYNTHETIC" in warnings("fourroom", synthetic=True)[0]
