@@ -107,8 +107,9 @@ class MixedModelResult:
         One row per fixed effect: term, estimate, se, z, p, ci_low, ci_high (95 %), and the
         random-intercept variance as term ``subject variance`` (se and test left empty).
     formula, method, converged, n_obs, n_groups, warnings
-        What was fitted and how it went (``method`` is ``mixedlm`` or, when that fails,
-        ``ols-cluster`` -- OLS with subject-clustered standard errors).
+        What was fitted and how it went (``method`` is ``mixedlm`` or, when that fails or no
+        optimiser in :data:`MIXEDLM_METHODS` converges, ``ols-cluster`` -- OLS with
+        subject-clustered standard errors).
     """
 
     terms: pd.DataFrame
@@ -125,6 +126,13 @@ class MixedModelResult:
         if not len(row):
             raise KeyError(f"no term {term!r}; terms are {list(self.terms['term'])}")
         return float(row["estimate"].iloc[0])
+
+
+#: Optimisers MixedLM tries in turn until one converges (statsmodels' default is the first
+#: three; on the demo's fep table they stopped unconverged, Powell reached a higher REML
+#: likelihood). If none converges the model falls back to OLS with subject-clustered SEs, so
+#: no p-value in a table comes from an unconverged fit.
+MIXEDLM_METHODS = ("bfgs", "lbfgs", "cg", "powell", "nm")
 
 
 def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
@@ -163,14 +171,18 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
     try:
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
-            fit = smf.mixedlm(formula, df, groups=df["group"]).fit(reml=True)
+            fit = smf.mixedlm(formula, df, groups=df["group"]).fit(reml=True,
+                                                                   method=list(MIXEDLM_METHODS))
         caught = sorted({str(x.message).splitlines()[0] for x in w})
         converged = bool(fit.converged)
+        if not converged:
+            raise RuntimeError(f"MixedLM did not converge (optimisers tried: "
+                               f"{', '.join(MIXEDLM_METHODS)})")
         params, bse = fit.fe_params, fit.bse_fe
         z = params / bse
         p = 2 * sps.norm.sf(np.abs(z))
         group_var = float(fit.cov_re.iloc[0, 0])
-    except Exception as exc:  # any MixedLM failure falls back to OLS, and says so
+    except Exception as exc:  # any MixedLM failure (or no convergence) falls back to OLS
         log.warning("mixed model failed (%s); falling back to OLS with subject-clustered SEs", exc)
         method = "ols-cluster"
         codes = pd.factorize(df["group"])[0]

@@ -40,6 +40,26 @@ def test_mixed_model_recovers_a_built_in_source_effect():
     assert null.ci_low < 0.0 < null.ci_high
 
 
+def test_an_unconverged_mixed_model_falls_back_to_clustered_ols_and_says_so(monkeypatch):
+    """No p-value comes from an unconverged fit: if no optimiser converges, the model is OLS
+    with subject-clustered standard errors, named as such, with the reason kept."""
+    from statsmodels.regression.mixed_linear_model import MixedLM
+
+    real_fit = MixedLM.fit
+
+    def unconverged(self, *args, **kwargs):
+        res = real_fit(self, *args, **kwargs)
+        res.converged = False
+        return res
+
+    monkeypatch.setattr(MixedLM, "fit", unconverged)
+    res = mixed_model(generated(-6.0, seed=1))
+    assert res.method == "ols-cluster" and res.converged
+    assert any("did not converge" in w for w in res.warnings)
+    row = res.terms.set_index("term").loc["source[agent]"]
+    assert row.ci_low < -6.0 < row.ci_high
+
+
 def test_shared_subject_ids_across_sources_are_not_merged():
     res = mixed_model(generated(-6.0, seed=1, shared_ids=True))
     assert res.n_groups == 40  # 24 humans + 16 agents even though ids 00..15 repeat
