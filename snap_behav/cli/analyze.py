@@ -56,7 +56,7 @@ def analyze(
 ) -> None:
     """Analyse trajectories: DIR/trials.parquet, DIR/tables/ (csv, md, tex), DIR/figures/.
 
-    Example: ``snap-behav analyze --layout deepmind humans.parquet agents.parquet --out out/``
+    Example: snap-behav analyze --layout deepmind humans.parquet agents.parquet --out out/
     """
     from snap_behav.analysis.metrics import MetricsConfig
     from snap_behav.analysis.pipeline import AnalysisConfig, run_analysis

@@ -36,7 +36,7 @@ def import_command(
     set aside) OUT.quarantine.csv. With --on-error raise the first problem is printed as one line
     (file, row, column, expectation), the exit code is 1 and no output file is left.
 
-    Example: ``snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h.parquet``
+    Example: snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h.parquet
     """
     from snap_behav.humans.clean import CleaningConfig
     from snap_behav.humans.importer import summary_text, write_import
@@ -85,13 +85,15 @@ def synth_humans_command(
 ) -> None:
     """Generate a labelled SYNTHETIC cohort (human-like wayfinding model, not the SNAP agent).
 
-    Example: ``snap-behav synth-humans --layout deepmind --n 27 --seed 1 --out synth.parquet``
+    Example: snap-behav synth-humans --layout deepmind --n 27 --seed 1 --out synth.parquet
     """
     from snap_behav.catalog import load_venue
     from snap_behav.humans.synthetic import SynthConfig, write_cohort
 
     if n < 1:
         raise UsageError(f"--n must be at least 1, got {n}")
+    if not out.name.endswith(".parquet"):
+        raise UsageError(f"--out must name a .parquet file, got '{out}'")
     venue = load_venue(layout)
     cfg = SynthConfig(rate_hz=rate_hz)
     path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout)

@@ -38,10 +38,10 @@ def subgoals(
 ) -> None:
     """Discover subgoals on a layout's training grid and write them as CSV (atomic write).
 
-    With ``--plot``, draws the SR-entropy map with both subgoal sets (SR-entropy stars,
+    With --plot, draws the SR-entropy map with both subgoal sets (SR-entropy stars,
     SR-options crosses) and the optimal ARR from the goal (paper Figure 4).
 
-    Example: ``snap-behav subgoals --layout fourroom --k 10 --out fourroom_subgoals.csv``
+    Example: snap-behav subgoals --layout fourroom --k 10 --out fourroom_subgoals.csv
     """
     from snap_behav.catalog import load_venue
     from snap_behav.cognition.subgoals import METHODS, discover_subgoals

@@ -24,6 +24,9 @@ def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
     assert a == b and a != c
     assert (tmp_path / "a.trials.parquet").read_bytes() == (tmp_path / "b.trials.parquet"
                                                             ).read_bytes()
+    # a table is Parquet: another extension is refused rather than a Parquet file named .csv
+    assert main([*args, "--out", str(tmp_path / "h.csv")]) == 1
+    assert not (tmp_path / "h.csv").exists()
 
 
 def test_cohort_is_labelled_synthetic_human(deepmind):
