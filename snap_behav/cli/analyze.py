@@ -62,6 +62,7 @@ def analyze(
     from snap_behav.analysis.pipeline import AnalysisConfig, run_analysis
     from snap_behav.catalog import load_venue, shipped_names
     from snap_behav.errors import UsageError
+    from snap_behav.io.safe import atomic_dir
 
     fmts = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     bad = [f for f in fmts if f not in ("png", "svg", "pdf")]
@@ -99,11 +100,14 @@ def analyze(
         metrics=MetricsConfig(overlap_tolerance=tolerance, resample_step=step),
         similarity=similarity, similarity_step=similarity_step, n_boot=n_boot, seed=seed,
         figures=figures, formats=fmts)
-    res = run_analysis(samples, venues, out, config, provenance=[str(f) for f in files])
+    # the folder appears whole when the analysis is done and replaces an earlier run's whole,
+    # so no table or figure of that run is left beside the new ones
+    with atomic_dir(out) as tmp:
+        res = run_analysis(samples, venues, tmp, config, provenance=[str(f) for f in files])
     if not quiet:
         n = len(res.trials)
         flag = " (SYNTHETIC data)" if res.synthetic else ""
         typer.echo(f"{n} trials analysed{flag}; wrote {len(res.files)} files under {out}")
         for key in ("table2_path_length.md", "table3_astar_overlap.md", "rates.md"):
             if key in res.files:
-                typer.echo(f"  {res.files[key]}")
+                typer.echo(f"  {out / Path(res.files[key]).relative_to(tmp)}")

@@ -53,6 +53,11 @@ def test_cli_analyze(samples, deepmind, tmp_path, capsys):
     assert (out / "figures" / "trajectories_deepmind.png").stat().st_size > 10_000
     trials, _ = read_table(out / "trials.parquet")
     assert sorted(trials["task"].unique()) == ["T1", "T5"]
+    # a second run into the same folder replaces it whole: no figure of the first run is left
+    assert main(["analyze", "--layout", "deepmind", str(ag), "--out", str(out), "--no-figures",
+                 "--n-boot", "50", "--no-similarity", "--tasks", "T1"]) == 0
+    assert not (out / "figures").exists()
+    assert sorted(read_table(out / "trials.parquet")[0]["task"].unique()) == ["T1"]
 
 
 def test_cli_errors_are_one_line(samples, tmp_path, capsys):
