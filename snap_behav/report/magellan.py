@@ -185,6 +185,11 @@ def reproduce_magellan(
             trials = trials.merge(pd.concat(agent_trials, ignore_index=True), on=list(KEY),
                                   how="left")
         trips, towns = street_path_tables(trials, block_m)
+        # the headline says how often each side reached the store (summary is read after this)
+        rates = result.trials.groupby("source")["reached_goal"].agg(["mean", "size"])
+        summary.append("goal reached: " + "; ".join(
+            f"{'SNAP agents' if src == 'agent' else 'humans'} {100 * r['mean']:.1f}% of "
+            f"{int(r['size'])} trials" for src, r in rates.iterrows()))
         cap = (f"MAGELLAN seek trips: human vs SNAP agent vs shortest street path (medians). "
                f"Real participants (Manning et al. 2014). Metres at the stated scale of "
                f"{block_m:g} m per block; the ratios are scale-free.")

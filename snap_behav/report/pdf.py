@@ -37,10 +37,18 @@ def _renderer() -> RendererAgg:
     return RendererAgg(10, 10, 72)
 
 
-@lru_cache(maxsize=20000)
 def text_width(text: str, size: float, bold: bool = False) -> float:
-    """Width (inches) of ``text`` set in DejaVu Sans at ``size`` points."""
-    prop = FontProperties(family="DejaVu Sans", size=size, weight="bold" if bold else "normal")
+    """Width (inches) of ``text`` set in DejaVu Sans at ``size`` points.
+
+    Measured at 100 pt and scaled: at table sizes (5-7 pt) the 72-dpi raster's glyph hinting
+    misreads widths by up to 5 % either way (a long file name then ran into the next column).
+    """
+    return _width_at_100pt(text, bold) * size / 100.0
+
+
+@lru_cache(maxsize=20000)
+def _width_at_100pt(text: str, bold: bool) -> float:
+    prop = FontProperties(family="DejaVu Sans", size=100.0, weight="bold" if bold else "normal")
     w, _, _ = _renderer().get_text_width_height_descent(text, prop, ismath=False)
     return w / 72.0
 
