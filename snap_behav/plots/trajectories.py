@@ -23,6 +23,7 @@ from snap_behav.catalog import Venue
 from snap_behav.layouts.tasks import Task
 from snap_behav.plots.base import (
     AGENT_COLOUR,
+    CLOSED_DOOR,
     HUMAN_COLOUR,
     OPEN_DOOR,
     SYNTHETIC_NOTE,
@@ -47,6 +48,24 @@ def source_colour(source: str, order: Sequence[str] = ()) -> str:
     others = [s for s in order if s not in SOURCE_COLOURS]
     i = others.index(source) if source in others else 0
     return OTHER_COLOURS[i % len(OTHER_COLOURS)]
+
+
+def marker_key() -> tuple[list, list[str]]:
+    """Legend proxies for what :func:`plot_trajectories` draws besides the paths."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [
+        Line2D([], [], marker="^", ls="", color="#ff7f0e", markeredgecolor="black", ms=8),
+        Line2D([], [], marker="*", ls="", color="#9467bd", markeredgecolor="black", ms=11),
+        Patch(facecolor=OPEN_DOOR, alpha=0.55, edgecolor=OPEN_DOOR),
+        Patch(facecolor=CLOSED_DOOR, alpha=0.9, edgecolor=CLOSED_DOOR),
+        Line2D([], [], marker="x", ls="", color="black", ms=8, markeredgewidth=2.2),
+        Patch(facecolor="none", edgecolor=OPEN_DOOR, lw=2.5),
+    ]
+    labels = ["start", "goal", "door open", "door closed", "closed for this task (detour)",
+              "opened for this task (shortcut)"]
+    return handles, labels
 
 
 def mark_doors(ax: Axes, venue: Venue, task: Task) -> Axes:
@@ -124,7 +143,7 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     nrows = int(np.ceil(n / ncols))
     w, h = venue.layout.size
     pw = 3.4
-    header = 0.8  # inches above the panels for the title lines and the legend
+    header = 1.05  # inches above the panels for the title lines and the two legends
     size = (pw * ncols, (pw * h / max(w, 1e-9) + 0.75) * nrows + header)
     fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
     for k, task in enumerate(chosen):
@@ -154,6 +173,10 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     inv = fig.transFigure.inverted()
     row_top = max(inv.transform(ax.get_tightbbox().p1)[1] for ax in axes[0] if ax.axison)
     y = row_top + 0.05 / size[1]
+    key_handles, key_labels = marker_key()
+    key = fig.legend(key_handles, key_labels, loc="lower center", bbox_to_anchor=(0.5, y),
+                     ncol=len(key_handles), fontsize=7, frameon=False)
+    y += 0.25 / size[1]
     if handles:
         leg = fig.legend(list(handles.values()), list(labels.values()), loc="lower center",
                          bbox_to_anchor=(0.5, y), ncol=len(handles), fontsize=8, frameon=False)
@@ -161,6 +184,7 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
             if hd is not None and hasattr(hd, "set_alpha"):
                 hd.set_alpha(1.0)
         y += 0.3 / size[1]
+    fig.add_artist(key)
     fig.suptitle(title, fontsize=10, color="black", y=y, va="bottom")
     return fig
 

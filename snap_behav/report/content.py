@@ -129,9 +129,10 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
 )
 _FIGURE_TITLES: tuple[tuple[str, str, str], ...] = (
     (r"traj|figure_?(1|10)|paths", "Trajectories per task (paper Figures 1 and 10)",
-     "Humans red, agents blue, A* path dashed; start triangle, goal star; a blocked door is drawn "
-     "red and crossed out, an opened door highlighted; line opacity falls with the number of "
-     "paths."),
+     "Humans red, agents blue, A* path dashed; start triangle, goal star; doors green when open, "
+     "red when closed; the door closed for a detour task is also crossed out, the door opened "
+     "for the shortcut task outlined and labelled 'opened'; line opacity falls with the number "
+     "of paths."),
     (r"distribution|overlap|length", "Path length and A* overlap per trial",
      "One box per task and source with the trials as points; black diamonds are the paper's "
      "means."),
