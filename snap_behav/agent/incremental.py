@@ -461,7 +461,7 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
     if progress:
         from tqdm import tqdm
 
-        items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run")
+        items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run", disable=None)  # no TTY: off
     for name, overrides in items:
         res = incremental_learning(layout, replace(config, **overrides))
         logs.append(res.log.assign(run=name, layout=str(layout)))

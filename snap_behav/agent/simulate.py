@@ -205,7 +205,7 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(tasks, desc=f"simulate {venue.name}", unit="task")
+        it = tqdm(tasks, desc=f"simulate {venue.name}", unit="task", disable=None)  # off if no TTY
     for task in it:
         world = _world(task.test_layout(venue.layout), env)
         ts = _task_seed(task.id)

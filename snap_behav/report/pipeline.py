@@ -26,6 +26,7 @@ import contextlib
 import dataclasses
 import logging
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -87,10 +88,16 @@ class _Progress:
     def __init__(self, steps: Sequence[str], quiet: bool) -> None:
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=len(steps), disable=quiet, unit="step", leave=False,
+        # a bar on a terminal; on a log (CI, `make demo > log`) one plain line per step instead
+        self.plain = not quiet and not sys.stderr.isatty()
+        self.n, self.k = len(steps), 0
+        self.bar = tqdm(total=len(steps), disable=quiet or self.plain, unit="step", leave=False,
                         bar_format="{desc:<34} {bar} {n_fmt}/{total_fmt} [{elapsed}]")
 
     def step(self, name: str) -> None:
+        self.k += 1
+        if self.plain:
+            print(f"[{self.k}/{self.n}] {name}", file=sys.stderr, flush=True)
         self.bar.set_description_str(name)
         log.info(name)
 
