@@ -35,7 +35,8 @@ REPRODUCE_HELP = (
     "The human side of --study paper is SYNTHETIC (the shipped cohorts) and the FEP plan a "
     "stand-in; the report says so on its first page. --study magellan compares the real MAGELLAN "
     "participants with SNAP agents started where each seek trip started, and with the shortest "
-    "street path. Prints its wall time at the end."
+    "street path (480 trips x 5 agents: about 14 minutes on 2 cores; --tasks or --n-agents 1 "
+    "for a quicker look). Prints its wall time at the end."
 )
 REPRODUCE_EPILOG = (
     "Examples:\n\n"
