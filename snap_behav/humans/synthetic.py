@@ -485,8 +485,11 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
     lateral = lateral + _wander(tl, cfg, rng)
     # sway and wander fade out over the last second: the walk ends where it ended
     lateral = lateral * np.clip(t_end - tl, 0.0, 1.0)
-    ok = real.is_free_xy(np.stack([x + lateral * nx, y + lateral * ny], axis=-1)) & _clear(
-        real, x + lateral * nx, y + lateral * ny, cfg.clearance_m / 2)
+    def on_free_ground(px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        return real.is_free_xy(np.stack([px, py], axis=-1)) & _clear(real, px, py,
+                                                                    cfg.clearance_m / 2)
+
+    ok = on_free_ground(x + lateral * nx, y + lateral * ny)
     # no offset while standing, where the direction turns sharply (the normal would flip) or
     # where the displaced point leaves free ground; it fades in and out over ~0.3 s either
     # side, so dropping it never reads as a jump
@@ -500,8 +503,7 @@ def _log_samples(tr: _TrialLog, cfg: SynthConfig, rng: np.random.Generator,
         ndimage.minimum_filter1d(ok.astype(float), 2 * k + 1, mode="nearest"), 2 * k + 1,
         mode="nearest")
     wx, wy = x + fade * lateral * nx, y + fade * lateral * ny
-    inside = (fade > 0) & ~(real.is_free_xy(np.stack([wx, wy], axis=-1))
-                            & _clear(real, wx, wy, cfg.clearance_m / 2))
+    inside = (fade > 0) & ~on_free_ground(wx, wy)
     x, y = np.where(inside, x, wx), np.where(inside, y, wy)
     x = x + rng.normal(0.0, cfg.position_noise_m, len(tl))
     y = y + rng.normal(0.0, cfg.position_noise_m, len(tl))
