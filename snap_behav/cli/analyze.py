@@ -104,10 +104,12 @@ def analyze(
     # so no table or figure of that run is left beside the new ones
     with atomic_dir(out) as tmp:
         res = run_analysis(samples, venues, tmp, config, provenance=[str(f) for f in files])
+        shown = {k: out / Path(p).resolve().relative_to(tmp.resolve())
+                 for k, p in res.files.items()}
     if not quiet:
         n = len(res.trials)
         flag = " (SYNTHETIC data)" if res.synthetic else ""
         typer.echo(f"{n} trials analysed{flag}; wrote {len(res.files)} files under {out}")
         for key in ("table2_path_length.md", "table3_astar_overlap.md", "rates.md"):
             if key in res.files:
-                typer.echo(f"  {out / Path(res.files[key]).relative_to(tmp)}")
+                typer.echo(f"  {shown[key]}")

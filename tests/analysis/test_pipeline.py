@@ -40,6 +40,18 @@ def test_run_analysis_writes_every_table_and_is_deterministic(samples, deepmind,
     assert not list((tmp_path / "a").rglob("*.tmp"))
 
 
+def test_cli_analyze_into_a_relative_folder_prints_its_paths(samples, tmp_path, capsys,
+                                                            monkeypatch):
+    ag = write_trajectories(samples[samples.source == "agent"], tmp_path / "agents.parquet")
+    monkeypatch.chdir(tmp_path)
+    assert main(["analyze", "agents.parquet", "--out", "rel", "--no-figures", "--n-boot", "50",
+                 "--no-similarity", "--tasks", "T1"]) == 0
+    out = capsys.readouterr().out
+    assert "rel/tables/table2_path_length.md" in out and ".partial" not in out
+    assert (tmp_path / "rel" / "tables" / "table2_path_length.md").is_file()
+    assert ag.is_file()
+
+
 def test_cli_analyze(samples, deepmind, tmp_path, capsys):
     ag = write_trajectories(samples[samples.source == "agent"], tmp_path / "agents.parquet")
     hu = write_trajectories(samples[samples.source == "human"], tmp_path / "humans.parquet")
