@@ -191,22 +191,15 @@ def _pruned_copy(graph: TopologicalGraph, max_detour: float | None) -> Topologic
 
 
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance from point ``p`` to each segment ``a[i]``-``b[i]`` (``(m, 2)`` arrays)."""
+    """Distance from point(s) ``p`` to segment(s) ``a``-``b`` (``(2,)`` or ``(m, 2)`` arrays,
+    broadcast against each other)."""
+    p, a, b = (np.asarray(v, float) for v in (p, a, b))
     ab = b - a
-    den = (ab * ab).sum(axis=1)
-    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(den == 0, 1.0, den), 0.0, 1.0)
+    den = (ab * ab).sum(axis=-1)
+    t = np.clip(((p - a) * ab).sum(axis=-1) / np.where(den == 0, 1.0, den), 0.0, 1.0)
     t = np.where(den == 0, 0.0, t)
-    q = p - a - t[:, None] * ab
-    return np.hypot(q[:, 0], q[:, 1])
-
-
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance from point ``p`` to the segment ``a``-``b``."""
-    a = np.asarray(a, float)
-    ab = np.asarray(b, float) - a
-    den = float(ab @ ab)
-    t = 0.0 if den == 0 else min(1.0, max(0.0, float((p - a) @ ab) / den))
-    return float(np.hypot(*(p - a - t * ab)))
+    q = p - a - t[..., None] * ab
+    return np.hypot(q[..., 0], q[..., 1])
 
 
 class AdaptivePlanner:
@@ -374,7 +367,9 @@ class AdaptivePlanner:
         return out
 
     def _towards_blocked_all(self, xy: np.ndarray, to_xy: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`_towards_blocked` over targets ``(m, 2)``."""
+        """Per target ``(m, 2)``: does the line from ``xy`` pass within ``boundary_radius`` of
+        a remembered boundary (one at least ``2 * boundary_radius`` away), or head within
+        ``blocked_cone`` of a blocked heading?"""
         out = np.zeros(len(to_xy), dtype=bool)
         d = to_xy - xy
         if self.blocked_headings:
@@ -382,25 +377,16 @@ class AdaptivePlanner:
             diff = (np.asarray(self.blocked_headings)[:, None] - h + math.pi) % (2 * math.pi)
             out |= (np.abs(diff - math.pi) < self.config.blocked_cone).any(axis=0)
         r = self.config.boundary_radius
-        den = np.maximum((d * d).sum(axis=1), 1e-12)
         for b in self.boundaries:
             if math.hypot(*(b - xy)) < 2 * r:
                 continue  # next to it every leg passes it: the heading cone decides
-            t = np.clip(((b - xy) * d).sum(axis=1) / den, 0.0, 1.0)
-            out |= np.hypot(*(b - xy - t[:, None] * d).T) < r
+            out |= _seg_dists(b, xy, to_xy) < r
         return out
 
     def _towards_blocked(self, xy: np.ndarray, to_xy: np.ndarray) -> bool:
-        r = self.config.boundary_radius
-        if any(_seg_dist(b, xy, to_xy) < r and math.hypot(*(b - xy)) >= 2 * r
-               for b in self.boundaries):
-            return True
-        if not self.blocked_headings:
-            return False
-        d = np.asarray(to_xy) - xy
-        h = math.atan2(d[1], d[0])
-        diff = (np.asarray(self.blocked_headings) - h + math.pi) % (2 * math.pi) - math.pi
-        return bool(np.any(np.abs(diff) < self.config.blocked_cone))
+        """Does the straight line to ``to_xy`` pass a remembered boundary or head into a
+        blocked heading? (:meth:`_towards_blocked_all` for one target.)"""
+        return bool(self._towards_blocked_all(xy, np.asarray(to_xy, float)[None])[0])
 
     def _edge_spared(self, node: int) -> bool:
         """The RPE met a NEW boundary (free in the training map) that the current edge's
