@@ -15,13 +15,13 @@ even with vector navigation switched off; the paper's shortcuts come from vector
 
 from __future__ import annotations
 
-import math
 import weakref
 
 import numpy as np
 
 from snap_behav.cognition.arr import OptimalARR
 from snap_behav.spatial.grid import GridMap
+from snap_behav.spatial.paths import lines_of_sight
 
 __all__ = ["RouteAim", "route_aim_for"]
 
@@ -93,7 +93,8 @@ class RouteAim:
         if not path:
             out = target_state  # no remembered route from here (a learning ARR): aim at it
         else:
-            seen = self._visible(self._centres[state], self._centres[np.asarray(path)])
+            seen = lines_of_sight(self.grid, self._centres[state],
+                                  self._centres[np.asarray(path)], clearance=self.clearance)
             k = int(np.argmin(seen)) if not seen.all() else len(path)
             out = path[k - 1] if k > 0 else path[0]  # the next route cell is always aimed at
         if self._cache:
@@ -108,22 +109,6 @@ class RouteAim:
         if a == target_state:
             return np.asarray(target_xy, dtype=float).copy()
         return self._centres[a].copy()
-
-    def _visible(self, a: np.ndarray, bs: np.ndarray) -> np.ndarray:
-        """Line of sight (with clearance) from ``a`` to each of ``bs`` in the training grid."""
-        d = bs - a
-        length = np.hypot(d[:, 0], d[:, 1])
-        step = self.grid.cell_size / 10.0  # as spatial.paths.line_of_sight
-        m = max(2, int(math.ceil(float(length.max(initial=0.0)) / step)) + 1)
-        t = np.linspace(0.0, 1.0, m)[None, :, None]
-        pts = a + t * d[:, None, :]  # (K, m, 2)
-        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
-        off = (nrm * self.clearance)[:, None, :]
-        ok = self.grid.is_free_xy(pts).all(axis=1)
-        if self.clearance > 0:
-            ok &= self.grid.is_free_xy(pts + off).all(axis=1)
-            ok &= self.grid.is_free_xy(pts - off).all(axis=1)
-        return ok
 
 
 #: per optimal (immutable) ARR, the :class:`RouteAim` its maps share

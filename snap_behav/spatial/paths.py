@@ -206,6 +206,28 @@ def line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
     return bool(grid.is_free_xy(pts).all())
 
 
+def lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
+                   clearance: float = 0.0) -> np.ndarray:
+    """:func:`line_of_sight` from one point ``a`` to each of ``bs`` ``(k, 2)`` at once.
+
+    Every segment is sampled at the same number of points, a tenth of a cell apart along the
+    longest one (so shorter segments are sampled more densely); with ``clearance`` > 0 the two
+    parallel segments offset by ``clearance`` must be free too.
+    """
+    a = np.asarray(a, dtype=float)
+    d = np.asarray(bs, dtype=float) - a
+    length = np.hypot(d[:, 0], d[:, 1])
+    m = max(2, int(math.ceil(float(length.max(initial=0.0)) / (grid.cell_size / 10.0))) + 1)
+    pts = a + np.linspace(0.0, 1.0, m)[None, :, None] * d[:, None, :]  # (k, m, 2)
+    ok = grid.is_free_xy(pts).all(axis=1)
+    if clearance > 0:
+        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
+        off = (nrm * clearance)[:, None, :]
+        ok &= grid.is_free_xy(pts + off).all(axis=1)
+        ok &= grid.is_free_xy(pts - off).all(axis=1)
+    return ok
+
+
 def smooth_path(grid: GridMap, xy: np.ndarray, clearance: float = 0.0) -> np.ndarray:
     """Any-angle smoothing by line of sight (string pulling) of a world polyline.
 

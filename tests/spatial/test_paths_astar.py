@@ -20,6 +20,7 @@ from snap_behav.spatial.paths import (
     distance_field,
     grid_adjacency,
     line_of_sight,
+    lines_of_sight,
     shortest_path,
     smooth_path,
     state_distances,
@@ -103,6 +104,26 @@ def test_line_of_sight_blocked_by_wall():
     assert not line_of_sight(grid, (0.5, 1.5), (4.5, 1.5))
     assert line_of_sight(grid, (0.5, 0.5), (1.5, 2.5))
     assert shortest_path(grid, (0.5, 1.5), (4.5, 1.5)) is None
+
+
+def test_lines_of_sight_batch_equals_one_at_a_time_for_one_target():
+    """With one target the batch samples the segment as line_of_sight does: same answer, with
+    and without clearance; a wall between blocks, a room's own cells are all in sight."""
+    grid = load_venue("fourroom").grid()
+    centres = grid.xy_of_state(np.arange(grid.n_free))
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        a, b = centres[rng.integers(len(centres), size=2)]
+        for cl in (0.0, 0.25):
+            assert lines_of_sight(grid, a, b[None], clearance=cl)[0] == line_of_sight(
+                grid, a, b, clearance=cl)
+    room = centres[(centres[:, 0] < 5) & (centres[:, 1] < 5)]  # one room's interior
+    assert lines_of_sight(grid, room[0], room).all()
+    free = np.ones((3, 5), bool)
+    free[:, 2] = False
+    wall = GridMap(free)
+    got = lines_of_sight(wall, (0.5, 1.5), np.array([[4.5, 1.5], [1.5, 0.5]]))
+    assert got.tolist() == [False, True]
 
 
 def test_distance_field_one_and_many_sources():
