@@ -271,6 +271,34 @@ class BoundaryVectorCells:
         return self.boundary_signal(rates, heading, within) > threshold
 
 
+#: Version of what :class:`BVCField` tables hold; bump it whenever their contents change for the
+#: same inputs (disk caches of the tables put it in their keys). 2: blocked lattice points take
+#: the nearest free point's activity (was all zero).
+FIELD_VERSION = 2
+
+
+def _fill_blocked(table: np.ndarray, rays: np.ndarray, free: np.ndarray) -> None:
+    """Give every lattice point in a blocked grid cell the activity and rays of the nearest
+    lattice point in a free cell (in place).
+
+    The occupancy grid the rays are cast on has 1 m cells; the agent's body area is finer,
+    so an agent can stand in a cell the grid marks blocked (beside a door slab or a wall
+    corner). Rays cast from such a point would report no boundary at all (all-zero rates),
+    and an agent there saw open space in every heading and stayed in vector navigation,
+    pressed against the wall (dev plan gen:streets:2000 D1, issue 13). It senses what it
+    would sense a step away instead.
+    """
+    if free.all() or not free.any():
+        return
+    from scipy.ndimage import distance_transform_edt
+
+    iy, ix = distance_transform_edt(~free, return_distances=False, return_indices=True)
+    src = (iy * free.shape[1] + ix).ravel()
+    blocked = np.flatnonzero(~free.ravel())
+    table[blocked] = table[src[blocked]]
+    rays[blocked] = rays[src[blocked]]
+
+
 class BVCField:
     """BVC activity precomputed on a lattice over a grid, for fast look-up in batched rollouts.
 
@@ -282,10 +310,16 @@ class BVCField:
         Occupancy grid the rays are cast on (a test-time layout's grid).
     spacing
         Lattice spacing (m); a query takes the nearest lattice point.
+    base
+        A field of the same lattice over a grid with other doors: its rows are reused where no
+        change is within the rays' reach (the same numbers, less work).
+    cache
+        Read the tables from / write them to the disk cache (:mod:`snap_behav.cache`, off
+        when ``$SNAP_BEHAV_CACHE`` is ``off``); the numbers are the same either way.
     """
 
     def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, spacing: float = 0.25,
-                 base: BVCField | None = None) -> None:
+                 base: BVCField | None = None, cache: bool = False) -> None:
         self.bvc = bvc
         self.grid = grid
         self.spacing = spacing
@@ -298,6 +332,23 @@ class BVCField:
         ys = self.origin[1] + (np.arange(self.ny) + 0.5) * spacing
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx.ravel(), gy.ravel()], -1)
+        stored = _FieldStore(self, pts) if cache else None
+        hit = stored.load() if stored is not None else None
+        if hit is not None:
+            table, rays = hit
+        else:
+            table, rays = self._compute(pts, base)
+            if stored is not None:
+                stored.save(table, rays)
+        _fill_blocked(table, rays, grid.is_free_xy(pts).reshape(self.ny, self.nx))
+        self.table = table
+        self.rays = rays  # capped at max_range
+
+    def _compute(self, pts: np.ndarray, base: BVCField | None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Rays and activity at every lattice point in a free cell (others 0), cast afresh or
+        taken from ``base`` where no grid change is within reach."""
+        bvc, grid = self.bvc, self.grid
         redo = self._changed_since(base, pts)
         if redo is None:
             table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
@@ -312,8 +363,7 @@ class BVCField:
             r = bvc.ray_distances(grid, pts[free])
             rays[free] = np.minimum(r, bvc.config.max_range)
             table[free] = bvc.rates_from_rays(r)
-        self.table = table
-        self.rays = rays  # capped at max_range
+        return table, rays
 
     def _changed_since(self, base: BVCField | None, pts: np.ndarray) -> np.ndarray | None:
         """Lattice points whose rays can differ from ``base``'s (None: compute all).
@@ -358,3 +408,73 @@ class BVCField:
     def nearest_boundary(self, xy: np.ndarray) -> np.ndarray:
         """Distance (m) to the nearest wall seen by any ray (capped at ``max_range``)."""
         return self.rays[self._index(xy)].min(axis=1)
+
+
+#: Cache kind of the BVC lattice tables (:mod:`snap_behav.cache`).
+FIELD_KIND = "bvc-field"
+#: Bump when what a stored BVC table holds changes meaning (the key also hashes this module's
+#: source, so an edited ray caster or response never reads an old table).
+FIELD_FORMAT = 1
+
+
+class _FieldStore:
+    """A :class:`BVCField`'s tables on disk (issue 18): the rows of the lattice points in free
+    grid cells (every other row is 0 before :func:`_fill_blocked`), float32 as computed (the
+    controller reads these numbers; float16 would change its actions), deflate-compressed.
+
+    The key holds everything the rows depend on: the grid (cells, cell size, origin), the
+    BVC configuration, the lattice spacing, :data:`FIELD_FORMAT` and the SHA-256 of this
+    module's source (plus, through :func:`snap_behav.cache.content_key`, the package and
+    numpy versions). A ``base`` field changes how the rows are computed, not their values
+    (the rebuilt-in-part field equals a fresh one bit for bit), so it is not in the key.
+    """
+
+    def __init__(self, field: BVCField, pts: np.ndarray) -> None:
+        from dataclasses import asdict
+        from hashlib import sha256
+        from pathlib import Path
+
+        from snap_behav import cache as disk
+
+        self.disk = disk
+        self.field = field
+        self.rows = np.flatnonzero(field.grid.is_free_xy(pts))
+        self.n = len(pts)
+        g = field.grid
+        self.key = "" if disk.cache_dir() is None else disk.content_key(
+            FIELD_KIND, {"free": np.packbits(g.free, axis=None), "shape": list(g.shape),
+                         "cell_size": float(g.cell_size),
+                         "origin": [float(v) for v in g.origin]},
+            asdict(field.bvc.config), float(field.spacing), FIELD_FORMAT,
+            sha256(Path(__file__).read_bytes()).hexdigest())
+
+    def load(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The dense ``(table, rays)`` from the stored rows, or None (absent, off, unusable)."""
+        if not self.key:
+            return None
+        hit = self.disk.load(FIELD_KIND, self.key)
+        if hit is None:
+            return None
+        a, _ = hit
+        bvc = self.field.bvc
+        shapes = {"table": (len(self.rows), bvc.n_cells), "rays": (len(self.rows),
+                                                                    bvc.config.n_rays)}
+        if any(name not in a or a[name].shape != shp or a[name].dtype != np.float32
+               for name, shp in shapes.items()):
+            import logging
+
+            logging.getLogger(__name__).warning(
+                "cache: BVC table %s does not fit its grid; rebuilding", self.key[:12])
+            return None
+        table = np.zeros((self.n, bvc.n_cells), dtype=np.float32)
+        rays = np.zeros((self.n, bvc.config.n_rays), dtype=np.float32)
+        table[self.rows] = a["table"]
+        rays[self.rows] = a["rays"]
+        return table, rays
+
+    def save(self, table: np.ndarray, rays: np.ndarray) -> None:
+        if self.key:
+            self.disk.save(FIELD_KIND, self.key, {"table": table[self.rows],
+                                                  "rays": rays[self.rows]},
+                           {"lattice": [self.field.ny, self.field.nx],
+                            "rows": int(len(self.rows))}, compress=True)

@@ -152,3 +152,19 @@ def test_rays_of_a_plan_turned_by_90_degrees_are_the_turned_rays():
     d0 = grid_ray_distances(grid, xy, angles, 9.0)
     d1 = grid_ray_distances(turned, np.stack([-xy[:, 1], xy[:, 0]], axis=1), angles, 9.0)
     np.testing.assert_allclose(d1, np.roll(d0, k // 4, axis=1), atol=1e-9)
+
+
+def test_a_point_in_a_blocked_cell_senses_what_the_nearest_free_point_senses():
+    """An agent's body can reach into a 1 m cell the grid marks blocked (beside a door slab):
+    it must still sense the boundary (it used to read all-zero rates: open space everywhere)."""
+    free = np.ones((20, 20), bool)
+    free[:, 10] = False  # a wall along x = 10..11
+    grid = GridMap(free, 1.0, (0.0, 0.0))
+    bvc = BoundaryVectorCells()
+    field = BVCField(bvc, grid, spacing=0.25)
+    inside = np.array([[10.1, 5.0]])  # 0.1 m into the blocked column, from the west
+    west = np.array([[9.875, 5.125]])  # the nearest lattice point in a free cell
+    assert field.rates(inside).max() > 0.0
+    np.testing.assert_array_equal(field.rates(inside), field.rates(west))
+    assert bvc.boundary_near(field.rates(inside), np.array([0.0]))[0]
+    np.testing.assert_array_equal(field.rays_at(inside), field.rays_at(west))
