@@ -29,7 +29,8 @@ def import_command(
     on_error: str = typer.Option(ON_ERROR_DEFAULT, "--on-error",
                                  help="raise (stop at the first bad row) | quarantine (set bad "
                                       "rows aside in OUT.quarantine.csv and go on)"),
-    out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet)"),
+    out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet), or a "
+                                                "folder: a partitioned dataset"),
     max_speed: float | None = typer.Option(None, "--max-speed", help="teleport threshold, m/s"),
     wall_tolerance: float | None = typer.Option(None, "--wall-tolerance", help="metres"),
     resample_hz: float | None = typer.Option(None, "--resample-hz", help="clean: resample rate"),
@@ -48,6 +49,8 @@ def import_command(
     Examples: snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h.parquet
 
     snap-behav import --source magellan --out magellan.parquet   (the four shipped participants)
+
+    snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h/   (a dataset folder)
     """
     from snap_behav.humans.clean import CleaningConfig
     from snap_behav.humans.importer import side_paths, summary_text, write_import
@@ -63,16 +66,19 @@ def import_command(
         source = old_format
     check_on_error(on_error)
     files = list(files or [])
-    if not out.name.endswith(".parquet"):
-        raise UsageError(f"--out must name a .parquet file, got '{out}'")
+    from snap_behav.io.safe import check_folder_target
+
+    if not out.name.endswith(".parquet"):  # a folder name: a partitioned dataset (issue 16)
+        check_folder_target(out)
     max_speed = option(max_speed, "--max-speed", positive=True, maximum=1e6)
     wall_tolerance = option(wall_tolerance, "--wall-tolerance", minimum=0.0, maximum=1e3)
     resample_hz = option(resample_hz, "--resample-hz", positive=True,
                          maximum=CleaningConfig.MAX_HZ)
     smooth_s = option(smooth_s, "--smooth-s", positive=True, maximum=3600.0)
     block_m = option(block_m, "--block-m", positive=True, maximum=1e4)
-    for path in side_paths(out).values():  # refuse a device, folder or symlink before the work
-        check_file_target(path)
+    for name, path in side_paths(out).items():  # refuse a device, folder or symlink first
+        if out.name.endswith(".parquet") or name not in ("samples", "trials"):
+            check_file_target(path)
     cleaning = CleaningConfig(resample_hz=resample_hz, smooth_window_s=smooth_s,
                               trim_at_goal=trim_at_goal)
     if source == "magellan":

@@ -548,6 +548,11 @@ def side_paths(out: str | Path) -> dict[str, Path]:
             "quarantine": out.with_name(f"{stem}.quarantine.csv")}
 
 
+def out_is_dataset(out: str | Path) -> bool:
+    """An ``--out`` without ``.parquet`` names a dataset folder."""
+    return not Path(out).name.endswith(".parquet")
+
+
 def require_kept_rows(result: ImportResult) -> None:
     """Refuse an import that kept no row (e.g. a required column missing from every file).
 
@@ -587,7 +592,12 @@ def write_import(result: ImportResult, out: str | Path,
     meta = {"kind": "human-import", "report": {k: result.report[k] for k in (
         "layout", "mapping", "on_error", "validation", "cleaning", "totals")}}
     meta.update(extra_metadata or {})
-    write_trajectories(result.samples, p["samples"], result.trials, meta)
+    if out_is_dataset(out):  # a folder name: hive-partitioned study/layout/source (issue 16)
+        from snap_behav.io.dataset import write_dataset
+
+        write_dataset(result.samples, p["samples"], result.trials, meta)
+    else:
+        write_trajectories(result.samples, p["samples"], result.trials, meta)
     write_text_atomic(p["report_json"], json.dumps(result.report, indent=2, sort_keys=True,
                                                    default=str) + "\n")
     write_text_atomic(p["report_txt"], summary_text(result.report))

@@ -173,7 +173,13 @@ def write_trajectories(samples: pd.DataFrame, path: str | Path, trials: pd.DataF
 
 
 def read_trajectories(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict[str, Any]]:
-    """Read a trajectories table, its trials table if present, and the table metadata."""
+    """Read a trajectories table, its trials table if present, and the table metadata.
+
+    A folder is read as a partitioned dataset (:func:`snap_behav.io.dataset.read_dataset`)."""
+    if Path(path).is_dir():
+        from snap_behav.io.dataset import read_dataset
+
+        return read_dataset(path)
     df, meta = read_table(path)
     df = check_table(df, "trajectories", source=str(path), sort=False)
     tp = trials_path(path)
