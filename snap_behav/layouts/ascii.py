@@ -19,7 +19,8 @@ Format (schema: ``data/schemas/ascii-layout.schema.json``)::
 The map is written top row first; row ``r`` of the file (0 = top) becomes grid row ``n - 1 - r``
 (row 0 = bottom, :func:`snap_behav.layouts.ascii.file_row_to_grid_row`). Cells marked by a door,
 start, goal or region letter are walkable; a door's footprint is the union of its cells, a point is
-its cell's centre.
+its cell's centre. A door must fill a gap in a wall (walls on both sides,
+:func:`snap_behav.layouts.model.check_doors_bridge_walls`); a door letter in open floor is refused.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from shapely.geometry import box
 from snap_behav.errors import InputError, LayoutError
 from snap_behav.io import checks
 from snap_behav.io.text import parse_yaml, read_text
-from snap_behav.layouts.model import Door, Layout
+from snap_behav.layouts.model import Door, Layout, check_doors_bridge_walls
 
 WALL = frozenset("#1")
 FREE = frozenset(".0")
@@ -144,6 +145,7 @@ def parse_ascii(text: str, source: str = "<ascii>", name: str | None = None) -> 
     walkable = shapely.union_all(cells)
     walkable = shapely.make_valid(shapely.simplify(walkable, 0))
     doors, points, regions = [], {}, {}
+    door_items: list = []
     for sym, spec in legend.items():
         rr, cc = np.nonzero(chars == sym)
         if len(rr) == 0:
@@ -153,6 +155,10 @@ def parse_ascii(text: str, source: str = "<ascii>", name: str | None = None) -> 
             geom = shapely.union_all([box(c * cs, r * cs, (c + 1) * cs, (r + 1) * cs)
                                       for r, c in zip(rr, cc, strict=True)])
             doors.append(Door(nm, geom, bool(spec.get("open", True))))
+            # the door's first cell as written (top line first)
+            k = int(np.lexsort((cc, -rr))[0])
+            door_items.append((nm, geom, f"line {first + n - 1 - int(rr[k])}, column "
+                               f"{int(cc[k]) + 1}", f"legend.{sym}"))
         elif spec["role"] == "region":
             regions[nm] = shapely.union_all([box(c * cs, r * cs, (c + 1) * cs, (r + 1) * cs)
                                              for r, c in zip(rr, cc, strict=True)])
@@ -164,6 +170,8 @@ def parse_ascii(text: str, source: str = "<ascii>", name: str | None = None) -> 
                     field=f"legend.{sym}",
                 )
             points[nm] = ((cc[0] + 0.5) * cs, (rr[0] + 0.5) * cs)
+    # a door letter in open floor, or against one wall only, is refused (issue 20)
+    check_doors_bridge_walls(walkable, door_items, source)
     metadata = {
         "units": "m",
         "cell_size": cs,

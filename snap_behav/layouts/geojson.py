@@ -9,7 +9,8 @@ role       geometry            meaning
 walkable   Polygon, Multi-     floor people can stand on (features are united)
 obstacle   Polygon, Multi-     removed from the walkable area (walls, pillars, counters)
 door       Polygon, LineString doorway footprint (a line is buffered to ``door_depth``);
-                               ``name``, ``open`` (default true); added to the walkable area
+                               ``name``, ``open`` (default true); added to the walkable area;
+                               it must fill a gap in a wall (touch walls on both sides)
 start      Point               a named start (``name``)
 goal       Point               a named goal (``name``, default ``goal``)
 region     Polygon             a named region (room), optional
@@ -19,14 +20,15 @@ Coordinates are kept as given (x east, y north, metres). Top-level ``properties`
 ``metadata``) of the collection become the layout's metadata (``name``, ``provenance``,
 ``licence``, ``approximation``, ...).
 
-IMDF (Apple Indoor Mapping Data Format) is recognised when features carry ``feature_type``.
-The indoor subset read here: ``level`` (the floor outline; pick one with ``level=`` ordinal or
-id), ``unit`` (rooms, walkways, ...; categories in :data:`IMDF_BLOCKED_UNITS` are not walkable)
-and ``opening`` (doorways, LineStrings along unit boundaries). Walls are drawn along every unit
-boundary (``wall_thickness``), then cut open at each opening. Features with a snap-behav
-``properties.role`` (start, goal, region, ...) may be mixed in. Positions are WGS84 lon/lat,
-projected to local metres about the venue centroid (equirectangular tangent plane; error well
-under 0.1 % across a building) and then shifted so the plan's lower-left is (0, 0). The
+IMDF (Apple Indoor Mapping Data Format) is recognised when features carry ``feature_type``. The
+indoor subset read here: ``level`` (the floor outline; pick one with ``level=`` ordinal or id),
+``unit`` (rooms, walkways, ...; categories in :data:`IMDF_BLOCKED_UNITS` are not walkable) and
+``opening`` (doorways, LineStrings along unit boundaries). Walls are drawn along every unit
+boundary (``wall_thickness``), then cut open at each opening; openings on the building's outline
+are entrances (``metadata["imdf_entrances"]``, kept without the wall check). Features with a
+snap-behav ``properties.role`` (start, goal, region, ...) may be mixed in. Positions are WGS84
+lon/lat, projected to local metres about the venue centroid (equirectangular tangent plane; error
+well under 0.1 % across a building) and then shifted so the plan's lower-left is (0, 0). The
 georeference (centroid, offset, projection) is kept in ``metadata["georeference"]``; see
 :func:`local_to_lonlat`.
 """
@@ -48,7 +50,7 @@ from shapely.geometry.base import BaseGeometry
 from snap_behav.errors import InputError, LayoutError
 from snap_behav.io import checks
 from snap_behav.io.text import decode, parse_json, read_text
-from snap_behav.layouts.model import Door, Layout
+from snap_behav.layouts.model import Door, Layout, check_doors_bridge_walls
 
 ROLES = ("walkable", "obstacle", "door", "start", "goal", "region")
 IMDF_TYPES = frozenset({
@@ -213,8 +215,12 @@ def _assemble(name: str, walkable: BaseGeometry, obstacles: list[BaseGeometry],
               doors: list[tuple[str, BaseGeometry, bool, str]],
               points: list[tuple[str, tuple[float, float], str, str]],
               regions: dict[str, BaseGeometry], metadata: dict[str, Any],
-              source: str) -> Layout:
-    """Combine the parts; check doors touch the walkable area and points lie on free ground."""
+              source: str, entrances: frozenset[str] = frozenset()) -> Layout:
+    """Combine the parts; check doors fill gaps in walls and points lie on free ground.
+
+    ``entrances`` (IMDF openings on the building's outline, which lead outdoors) are kept
+    without the wall check: the plan holds no floor beyond them.
+    """
     _check_extent(walkable, source)
     if obstacles:
         walkable = walkable.difference(shapely.union_all(obstacles))
@@ -232,6 +238,11 @@ def _assemble(name: str, walkable: BaseGeometry, obstacles: list[BaseGeometry],
     if walkable.is_empty or walkable.area <= 0:
         raise LayoutError("no walkable area (after removing obstacles)", source=source,
                           field="role")
+    # a door standing in open floor (or leaning on one wall) is refused (issue 20)
+    check_doors_bridge_walls(walkable, [(d.name, d.geometry, item, "geometry")
+                                        for d, (_, _, _, item) in zip(door_objs, doors,
+                                                                      strict=True)
+                                        if d.name not in entrances], source)
     layout = Layout(name, walkable, tuple(door_objs), {}, regions, metadata)
     free = layout.free_area
     pts: dict[str, tuple[float, float]] = {}
@@ -481,12 +492,16 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
         floor, walls, blocked = level_m, level_m.boundary.buffer(wall_thickness / 2.0), []
     walkable = floor.difference(walls)
     doors: list[tuple[str, BaseGeometry, bool, str]] = []
+    entrances: set[str] = set()
     for k, (i, f, g) in enumerate(open_geoms):
         props = _props(f, source, _feature_item(i, f))
         gm = _project(g, proj)
         depth = max(door_depth, wall_thickness * 1.5)
-        foot = _door_footprint(gm, depth).intersection(floor)
+        whole = _door_footprint(gm, depth)
+        foot = whole.intersection(floor)
         dname = _label(props.get("name")) or f"opening{k}"
+        if whole.difference(floor).area > 0.25 * whole.area:
+            entrances.add(dname)  # on the outline: it leads outdoors
         is_open = props.get("open", True)
         if not isinstance(is_open, bool):
             raise LayoutError(f"expected true or false, got {is_open!r}", source=source,
@@ -543,9 +558,12 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
         "wall_thickness": wall_thickness,
         "extent": [0.0, 0.0, float(frame.bounds[2] - dx), float(frame.bounds[3] - dy)],
     }
+    if entrances:
+        metadata["imdf_entrances"] = sorted(entrances)
     metadata.update(meta)
     lname = str(name or meta.get("name") or Path(source).stem)
-    return _assemble(lname, walkable, obstacles, doors, points, regions, metadata, source)
+    return _assemble(lname, walkable, obstacles, doors, points, regions, metadata, source,
+                     frozenset(entrances))
 
 
 # --------------------------------------------------------------------------------------------

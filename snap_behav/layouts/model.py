@@ -47,6 +47,96 @@ def check_name(name: object, source: object | None = None) -> str:
     return name
 
 
+#: Largest gap (m) between a door's footprint and a wall that still counts as touching it.
+DOOR_WALL_TOLERANCE = 0.1
+
+
+def _door_width(geom: BaseGeometry) -> float:
+    """Shorter side of the footprint's minimum rotated rectangle (its depth or its span)."""
+    rect = shapely.minimum_rotated_rectangle(geom)
+    if not isinstance(rect, Polygon):
+        return 0.0
+    (ax, ay), (bx, by), (cx, cy) = list(rect.exterior.coords)[:3]
+    return float(min(((bx - ax) ** 2 + (by - ay) ** 2) ** 0.5,
+                     ((cx - bx) ** 2 + (cy - by) ** 2) ** 0.5))
+
+
+def door_wall_contacts(walkable: BaseGeometry, footprint: BaseGeometry) -> int:
+    """How many separate places a door footprint touches the walls (non-walkable area).
+
+    A door in a doorway bridges a gap in a wall, so it touches the wall on both sides of the gap
+    (2 places, or more for a door across a junction); a door standing in open floor touches none
+    and one leaning on a single wall touches one. "Touching" allows a gap of
+    :data:`DOOR_WALL_TOLERANCE` m, or a quarter of the footprint's width when that is smaller.
+
+    Parameters
+    ----------
+    walkable
+        The walkable area with every door open (the door footprints inside it).
+    footprint
+        The door's (or a group of touching doors') footprint.
+    """
+    x0, y0, x1, y1 = walkable.bounds
+    pad = 1.0 + 0.01 * max(x1 - x0, y1 - y0)
+    walls = shapely.box(x0 - pad, y0 - pad, x1 + pad, y1 + pad).difference(walkable)
+    tol = max(1e-6, min(DOOR_WALL_TOLERANCE, 0.25 * _door_width(footprint)))
+    near = footprint.intersection(walls.buffer(tol, join_style="mitre"))
+    return sum(1 for part in shapely.get_parts(near) if part.area > 0)
+
+
+def check_doors_bridge_walls(walkable: BaseGeometry,
+                             doors: list[tuple[str, BaseGeometry, object, str]],
+                             source: object) -> None:
+    """Refuse a door that stands in open floor or leans on one wall only.
+
+    A door is a wall when closed, so it must fill a gap between walls: its footprint (together
+    with any doors it touches, e.g. the two leaves of a double door) must touch the walls in at
+    least two separate places (:func:`door_wall_contacts`). The error names the file, the door's
+    feature (or line) and the field holding its footprint.
+
+    Parameters
+    ----------
+    walkable
+        Walkable area with every door open.
+    doors
+        ``(name, footprint, item, field)`` per door: ``item`` names its feature or line in the
+        file, ``field`` the field holding its footprint (``geometry``, ``legend.D``).
+    source
+        The file, for the message.
+    """
+    geoms = [d[1] for d in doors]
+    if not geoms:
+        return
+    tree = shapely.STRtree(geoms)
+    group = list(range(len(geoms)))
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, g in enumerate(geoms):
+        for j in tree.query(g, predicate="intersects"):
+            group[root(int(j))] = root(i)
+    members: dict[int, list[int]] = {}
+    for i in range(len(geoms)):
+        members.setdefault(root(i), []).append(i)
+    for idx in members.values():
+        foot = geoms[idx[0]] if len(idx) == 1 else shapely.union_all([geoms[i] for i in idx])
+        n = door_wall_contacts(walkable, foot)
+        if n >= 2:
+            continue
+        name, _, item, field = doors[idx[0]]
+        others = [doors[i][0] for i in idx[1:]]
+        with_ = f" (with the doors it touches: {', '.join(others)})" if others else ""
+        found = ("stands in open floor (touches no wall)" if n == 0
+                 else "touches a wall in one place only")
+        raise LayoutError(f"door '{name}'{with_} {found}; expected a door to fill a gap in a "
+                          "wall, touching walls on both sides", source=source, item=item,
+                          field=field)
+
+
 def _frozen(mapping: Mapping | None) -> Mapping:
     return MappingProxyType(dict(mapping or {}))
 
