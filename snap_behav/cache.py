@@ -126,11 +126,12 @@ def load(kind: str, key: str) -> tuple[dict[str, np.ndarray], dict[str, Any]] | 
 
 
 def save(kind: str, key: str, arrays: Mapping[str, np.ndarray],
-         info: Mapping[str, Any] | None = None) -> Path | None:
+         info: Mapping[str, Any] | None = None, *, compress: bool = False) -> Path | None:
     """Store ``arrays`` (and JSON ``info``) under ``key`` atomically; the path, or None.
 
     Object arrays are refused (they would need pickle). A folder that cannot be written is
-    logged and skipped.
+    logged and skipped. ``compress``: deflate the arrays (``np.savez_compressed``; lossless,
+    read back by :func:`load` the same way).
     """
     path = _path(kind, key)
     if path is None:
@@ -149,7 +150,7 @@ def save(kind: str, key: str, arrays: Mapping[str, np.ndarray],
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{key[:16]}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **out)
+            (np.savez_compressed if compress else np.savez)(fh, **out)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

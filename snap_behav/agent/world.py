@@ -140,11 +140,16 @@ class NavWorld:
     base
         A world of the same plan with other doors (e.g. the training layout's): its BVC table
         is reused wherever no door change is within the rays' range (same numbers, less work).
+    cache
+        Read the BVC tables and the collision raster from / write them to the disk cache
+        (:mod:`snap_behav.cache`; off when ``$SNAP_BEHAV_CACHE`` is ``off``): a plan's tables
+        are built once, by the first run that meets it. The numbers are the same either way.
     """
 
     def __init__(self, layout: Layout, config: EnvConfig | None = None,
                  gc_config: GridCellConfig | None = None,
-                 bvc_config: BVCConfig | None = None, base: NavWorld | None = None) -> None:
+                 bvc_config: BVCConfig | None = None, base: NavWorld | None = None,
+                 cache: bool = True) -> None:
         self.layout = layout
         self.config = config or EnvConfig()
         self.gc = GridCells(gc_config)
@@ -154,9 +159,11 @@ class NavWorld:
         shrunk = layout.free_area.buffer(-self.config.agent_radius, join_style="mitre")
         self.body_area = shrunk
         shapely.prepare(shrunk)
-        self.collision: GridMap = _raster(shrunk, self.grid, self.config.collision_resolution)
+        self.collision: GridMap = _collision_raster(layout, shrunk, self.grid, self.config,
+                                                    cache)
         self.bvc_field = BVCField(self.bvc, self.grid,
-                                  base=base.bvc_field if base is not None else None)
+                                  base=base.bvc_field if base is not None else None,
+                                  cache=cache)
         self.goal_dim = 3 if self.config.observation == "portable" else self.gc.n_cells + 2
         self.obs_dim = self.goal_dim + self.bvc.n_cells
 
@@ -349,6 +356,49 @@ def observe_batch(worlds: list[NavWorld], which: np.ndarray, xy: np.ndarray,
     return w0.observe(xy, target_xy, rng, bvc=bvc)
 
 
+#: Cache kind of the collision rasters (:mod:`snap_behav.cache`).
+COLLISION_KIND = "nav-collision"
+#: Bump when what a stored collision raster means changes.
+COLLISION_FORMAT = 1
+
+
+def _collision_raster(layout: Layout, shrunk, grid: GridMap, config: EnvConfig,
+                      cache: bool) -> GridMap:
+    """The body-area raster (:func:`_raster`), from the disk cache where it is there.
+
+    Stored as packed bits; keyed by the free area's exact geometry (WKB), the agent radius,
+    the raster resolution, the 1 m grid's frame, :data:`COLLISION_FORMAT`, the shapely and
+    GEOS versions (the shrinking buffer and the point test are theirs) and the SHA-256 of
+    this function's and :func:`_raster`'s source.
+    """
+    from snap_behav import cache as disk
+
+    res = config.collision_resolution
+    if not cache or disk.cache_dir() is None:
+        return _raster(shrunk, grid, res)
+    key = disk.content_key(COLLISION_KIND, shapely.to_wkb(layout.free_area), float(
+        config.agent_radius), float(res), list(grid.shape), float(grid.cell_size),
+        [float(v) for v in grid.origin], COLLISION_FORMAT, shapely.__version__,
+        shapely.geos_version_string, _code_hash())
+    rows, cols = grid.shape
+    shape = (int(round(rows * grid.cell_size / res)), int(round(cols * grid.cell_size / res)))
+    hit = disk.load(COLLISION_KIND, key)
+    if hit is not None:
+        bits = hit[0].get("free")
+        if bits is not None and bits.dtype == np.uint8 and bits.size == -(-shape[0] * shape[1]
+                                                                           // 8):
+            free = np.unpackbits(bits, count=shape[0] * shape[1]).astype(bool).reshape(shape)
+            return GridMap(free, res, grid.origin)
+        import logging
+
+        logging.getLogger(__name__).warning(
+            "cache: collision raster %s does not fit its plan; rebuilding", key[:12])
+    out = _raster(shrunk, grid, res)
+    disk.save(COLLISION_KIND, key, {"free": np.packbits(out.free, axis=None)},
+              {"shape": list(shape)}, compress=True)
+    return out
+
+
 def _raster(area, grid: GridMap, res: float) -> GridMap:
     rows, cols = grid.shape
     nr = int(round(rows * grid.cell_size / res))
@@ -357,3 +407,14 @@ def _raster(area, grid: GridMap, res: float) -> GridMap:
     ys = grid.origin[1] + (np.arange(nr) + 0.5) * res
     gx, gy = np.meshgrid(xs, ys)
     return GridMap(shapely.contains_xy(area, gx, gy), res, grid.origin)
+
+
+_CODE = (_collision_raster, _raster)  # the functions as defined (not as patched in a test)
+
+
+def _code_hash() -> str:
+    """SHA-256 of the source of the collision raster's code (part of its cache key)."""
+    import hashlib
+    import inspect
+
+    return hashlib.sha256("".join(inspect.getsource(f) for f in _CODE).encode()).hexdigest()
