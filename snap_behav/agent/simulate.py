@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import zlib
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
@@ -35,6 +36,7 @@ from snap_behav.errors import InputError
 from snap_behav.layouts.tasks import Task
 
 __all__ = ["SimConfig", "simulate_agents", "agent_maps", "make_planners", "starts_like",
+           "LikeStarts", "START_SNAP_M",
            "subgoal_count", "clear_caches", "failing_tasks", "REACHED_WARNING"]
 
 #: Below this share of agents reaching the goal, a task is named in a warning (issue 13).
@@ -330,30 +332,161 @@ def _samples_table(cols: dict[str, list], layout: str, config: SimConfig) -> pd.
         "event": data["event"]})
 
 
-def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>"
-                ) -> dict[str, list[tuple[float, float, str, int]]]:
-    """Per task, the first sample of every trial of ``venue``'s layout in a trajectories table."""
+#: Default ``snap_m`` of the comparisons (compare, reproduce, likeness): a human start off the
+#: training grid moves to the nearest free cell centre within this distance (m). At 1 m cells a
+#: sample the importer accepts (at most its 0.3 m wall tolerance inside a wall) lies within
+#: sqrt(0.8^2 + 0.5^2) = 0.94 m of a free cell's centre.
+START_SNAP_M = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class LikeStarts(Mapping):
+    """What :func:`starts_like` found: per task id, the ``(x, y, like_subject, like_trial)``
+    starts (read like a dict: ``starts[task_id]``), and every start it moved or left out.
+
+    Attributes
+    ----------
+    starts
+        Per task id, the agents' starts in trial order.
+    snapped
+        ``(task, subject, trial, x, y, to_x, to_y, distance_m)`` of every human start that lay
+        off the free grid and was moved to the nearest free cell centre within ``snap_m``.
+    skipped
+        ``(task, subject, trial, x, y, distance_m)`` of every start farther than ``snap_m`` from
+        any free cell (``skip_off_grid``): no agent starts there.
+    snap_m
+        The snapping distance used (m).
+    """
+
+    starts: dict[str, list[tuple[float, float, str, int]]]
+    snapped: tuple[tuple[str, str, int, float, float, float, float, float], ...] = ()
+    skipped: tuple[tuple[str, str, int, float, float, float], ...] = ()
+    snap_m: float = 0.0
+
+    def __getitem__(self, key: str) -> list[tuple[float, float, str, int]]:
+        return self.starts[key]
+
+    def __iter__(self):
+        return iter(self.starts)
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, LikeStarts):
+            return (self.starts, self.snapped, self.skipped, self.snap_m) == (
+                other.starts, other.snapped, other.skipped, other.snap_m)
+        return isinstance(other, Mapping) and dict(self.starts) == dict(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def per_task(self) -> dict[str, tuple[int, int, float]]:
+        """``task -> (snapped, skipped, largest snap in m)`` for the tasks with either."""
+        out: dict[str, list] = {}
+        for task, *_, d in self.snapped:
+            c = out.setdefault(task, [0, 0, 0.0])
+            c[0] += 1
+            c[2] = max(c[2], d)
+        for task, *_ in self.skipped:
+            out.setdefault(task, [0, 0, 0.0])[1] += 1
+        return {k: (v[0], v[1], v[2]) for k, v in sorted(out.items())}
+
+    def summary(self, layout: str = "") -> str:
+        """One line for a log or a report ('' when nothing was moved or left out)."""
+        if not self.snapped and not self.skipped:
+            return ""
+        where = f" of {layout}" if layout else ""
+        parts = []
+        if self.snapped:
+            parts.append(f"{len(self.snapped)} moved to the nearest free cell (up to "
+                         f"{max(s[-1] for s in self.snapped):.2f} m, within {self.snap_m:g} m)")
+        if self.skipped:
+            parts.append(f"{len(self.skipped)} skipped (more than {self.snap_m:g} m from any "
+                         "free cell: no agent starts there)")
+        return (f"human trial starts off the free training grid{where}: " + "; ".join(parts)
+                + " [per task: " + ", ".join(f"{t} {a} moved / {b} skipped" for t, (a, b, _)
+                                              in self.per_task().items()) + "]")
+
+
+def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>", *,
+                snap_m: float = 0.0, skip_off_grid: bool = False) -> LikeStarts:
+    """Per task, the first sample of every trial of ``venue``'s layout in a trajectories table:
+    the agents' starts of the ``like`` mode (agent ``i`` of a task starts at entry ``i % len``).
+
+    A first sample off the free grid of the TRAINING layout (in a wall cell, or outside the
+    grid) is moved to the centre of the nearest free cell when that centre lies within
+    ``snap_m`` metres; farther, it is skipped when ``skip_off_grid`` (no agent starts there),
+    else refused. Nothing is dropped silently: every moved or skipped start is listed in the
+    result (:attr:`LikeStarts.snapped`, :attr:`LikeStarts.skipped`) and counted in a warning.
+
+    Parameters
+    ----------
+    table
+        Trajectories table (rows of other layouts are ignored).
+    venue
+        The layout and its tasks.
+    source
+        Name of the table in messages.
+    snap_m
+        Largest move (m) of a start onto the free grid; 0 moves none.
+    skip_off_grid
+        Skip starts beyond ``snap_m`` instead of refusing them.
+
+    Raises
+    ------
+    InputError
+        No rows for the layout, a task the layout lacks, or (without ``skip_off_grid``) a start
+        farther than ``snap_m`` from the free grid, naming the trial and the distance.
+    """
+    from snap_behav.io.checks import number
+
+    snap_m = number(snap_m, source="starts_like", field="snap_m", minimum=0.0, maximum=1e6)
     rows = table[table["layout"] == venue.name]
     if rows.empty:
         raise InputError(f"has no rows for layout '{venue.name}' (layouts present: "
                          f"{sorted(table['layout'].unique())})", source=source, field="layout")
     known = {t.id for t in venue.tasks}
-    out: dict[str, list[tuple[float, float, str, int]]] = {}
     first = rows.sort_values(["task", "subject", "trial", "t"], kind="mergesort").groupby(
         ["task", "subject", "trial"], sort=True).head(1)
+    unknown = first[~first["task"].isin(known)]
+    if len(unknown):
+        rec = unknown.iloc[0]
+        raise InputError(f"names task '{rec.task}', but layout '{venue.name}' has tasks "
+                         f"{sorted(known)}", source=source, item=f"subject {rec.subject}",
+                         field="task")
     grid = venue.grid()
-    for rec in first.itertuples(index=False):
-        if rec.task not in known:
-            raise InputError(f"names task '{rec.task}', but layout '{venue.name}' has tasks "
-                             f"{sorted(known)}", source=source, item=f"subject {rec.subject}",
-                             field="task")
-        if grid.state_of_xy(np.array([[rec.x, rec.y]]))[0] < 0:
-            raise InputError(f"starts at ({rec.x:.2f}, {rec.y:.2f}), which is not on the free "
-                             "area of the training layout", source=source,
-                             item=f"subject {rec.subject} trial {rec.trial}", field="x, y")
-        out.setdefault(rec.task, []).append((float(rec.x), float(rec.y), str(rec.subject),
-                                             int(rec.trial)))
-    return out
+    xy = first[["x", "y"]].to_numpy(dtype=float)
+    off = grid.state_of_xy(xy) < 0
+    to = xy.copy()
+    dist = np.zeros(len(xy))
+    if off.any():
+        from scipy.spatial import cKDTree
+
+        centres = grid.xy_of_state(np.arange(grid.n_free))
+        dist[off], idx = cKDTree(centres).query(xy[off])
+        to[off] = centres[idx]
+    out: dict[str, list[tuple[float, float, str, int]]] = {}
+    snapped, skipped = [], []
+    for i, rec in enumerate(first.itertuples(index=False)):
+        key = (str(rec.task), str(rec.subject), int(rec.trial))
+        if off[i] and dist[i] > snap_m:
+            if not skip_off_grid:
+                raise InputError(
+                    f"starts at ({rec.x:.2f}, {rec.y:.2f}), which is not on the free area of "
+                    f"the training layout; the nearest free cell's centre is {dist[i]:.2f} m "
+                    f"away (snap_m = {snap_m:g} m)", source=source,
+                    item=f"subject {rec.subject} trial {rec.trial}", field="x, y")
+            skipped.append((*key, float(rec.x), float(rec.y), float(dist[i])))
+            continue
+        if off[i]:
+            snapped.append((*key, float(rec.x), float(rec.y), float(to[i, 0]),
+                            float(to[i, 1]), float(dist[i])))
+        out.setdefault(key[0], []).append((float(to[i, 0]), float(to[i, 1]), key[1], key[2]))
+    result = LikeStarts(out, tuple(snapped), tuple(skipped), snap_m)
+    line = result.summary(venue.name)
+    if line:
+        log.warning("%s: %s", source, line)
+    return result
 
 
 def with_study(config: SimConfig, study: str | None) -> SimConfig:

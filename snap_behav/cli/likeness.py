@@ -94,13 +94,17 @@ def _agents(paths: list[str] | None, venues: dict, humans, per_trip: int, seed: 
         side = read_side(_expand(paths), "agents")
         s = with_like_columns(side.samples, side.trials)
         return s[s["source"] != "human"].reset_index(drop=True), side.trials, False
-    from snap_behav.agent.simulate import simulate_agents, starts_like
+    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
 
     frames, trial_frames = [], []
     for name in sorted(venues):
         venue = venues[name]
         h = humans[humans["layout"] == name]
-        starts = starts_like(h, venue, source="--humans")
+        starts = starts_like(h, venue, source="--humans", snap_m=START_SNAP_M,
+                             skip_off_grid=True)
+        if not len(starts):
+            raise UsageError(f"--humans: no trial on {name} starts within {START_SNAP_M:g} m "
+                             f"of the free grid ({len(starts.skipped)} skipped)")
         tks = tuple(t for t in venue.tasks if t.id in starts)
         n = per_trip * max(len(v) for v in starts.values())
         s, t = simulate_agents(venue, tks, n=n, seed=seed, starts=starts, progress=not quiet)
@@ -153,6 +157,38 @@ def _figure(venue, points, subgoals, path: Path) -> None:
     plt.close(fig)
 
 
+#: Upper bounds of the numeric options (a typo such as --n-boot 4000000000 is refused up front
+#: instead of running for days); agents per human trial at most MAX_PER_TRIAL.
+MAX_PER_TRIAL = 1000
+MAX_RESAMPLES = 1_000_000
+
+
+def check_options(*, n_per_trial: int, n_routes: int | None, n_boot: int, step: float,
+                  subgoals_k: int, n_perm: int, turn_deg: float, turn_window: float | None,
+                  diverge: float | None, coverage_reps: int, simulate: bool) -> None:
+    """Refuse a bad numeric option of ``likeness`` before anything is loaded or simulated
+    (:func:`snap_behav.io.checks.option`: one line naming the option and the expectation).
+
+    With agents simulated here, ``--n-routes`` may not exceed ``--n-per-trial`` (each trial
+    would then be left unscored after the whole simulation).
+    """
+    from snap_behav.io.checks import option
+
+    option(n_per_trial, "--n-per-trial", minimum=2, maximum=MAX_PER_TRIAL)
+    option(n_routes, "--n-routes", minimum=1, maximum=MAX_PER_TRIAL)
+    option(n_boot, "--n-boot", minimum=100, maximum=MAX_RESAMPLES)
+    option(step, "--step", positive=True, maximum=1000.0)
+    option(subgoals_k, "--subgoals-k", minimum=0, maximum=10_000)
+    option(n_perm, "--n-perm", minimum=99, maximum=MAX_RESAMPLES)
+    option(turn_deg, "--turn-deg", positive=True, maximum=180.0)
+    option(turn_window, "--turn-window-m", positive=True, maximum=1e4)
+    option(diverge, "--diverge-m", positive=True, maximum=1e4)
+    option(coverage_reps, "--coverage-reps", minimum=10, maximum=100_000)
+    if simulate and n_routes is not None and n_routes > n_per_trial:
+        raise UsageError(f"--n-routes {n_routes} exceeds the {n_per_trial} agents simulated per "
+                         "human trial (--n-per-trial); no trial could be scored")
+
+
 @app.command("likeness", help=HELP, epilog=EPILOG)
 def likeness_command(
     layout: str = typer.Option(..., "--layout", "-l",
@@ -163,23 +199,23 @@ def likeness_command(
     agents: list[str] | None = typer.Option(None, "--agents", help="agent route table(s) with "
                                             "like_subject/like_trial (trials table) or starts "
                                             "matching the humans'; simulated when absent"),
-    n_per_trial: int = typer.Option(5, "--n-per-trial", min=2,
+    n_per_trial: int = typer.Option(5, "--n-per-trial",
                                     help="agents simulated per human trial (without --agents)"),
     tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids"),
     step: float = typer.Option(1.0, "--step", help="arc step (m) of the resampled routes"),
-    n_routes: int | None = typer.Option(None, "--n-routes", min=1, help="routes per model per "
+    n_routes: int | None = typer.Option(None, "--n-routes", help="routes per model per "
                                         "trial (default: the fewest a stochastic model has)"),
     estimator: str = typer.Option("fair", "--estimator", help="energy score: fair or plain"),
-    n_boot: int = typer.Option(4000, "--n-boot", min=100, help="bootstrap resamples"),
-    subgoals_k: int = typer.Option(16, "--subgoals-k", min=0, help="subgoals per layout for "
+    n_boot: int = typer.Option(4000, "--n-boot", help="bootstrap resamples (100 or more)"),
+    subgoals_k: int = typer.Option(16, "--subgoals-k", help="subgoals per layout for "
                                    "the decision-point test (paper: 16 DeepMind); 0 skips it"),
-    n_perm: int = typer.Option(2000, "--n-perm", min=99, help="permutations of that test"),
+    n_perm: int = typer.Option(2000, "--n-perm", help="permutations of that test"),
     turn_deg: float = typer.Option(45.0, "--turn-deg", help="smallest turn (degrees)"),
     turn_window: float | None = typer.Option(None, "--turn-window-m", help="arc (m) either side "
                                              "of a turn (default 2 m; MAGELLAN 0.3 block)"),
     diverge: float | None = typer.Option(None, "--diverge-m", help="together within (m) "
                                          "(default 2 m; MAGELLAN 0.5 block)"),
-    coverage_reps: int = typer.Option(1000, "--coverage-reps", min=10, help="synthetic "
+    coverage_reps: int = typer.Option(1000, "--coverage-reps", help="synthetic "
                                       "replicates of the bootstrap-coverage check"),
     seed: int = typer.Option(0, "--seed", help="seed of agents, subsampling, bootstrap, tests"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar, no summary"),
@@ -196,11 +232,16 @@ def likeness_command(
     )
     from snap_behav.analysis.writers import write_csv
     from snap_behav.cli.compare import _command_line, _quiet_logging
-    from snap_behav.io.safe import atomic_dir, write_text_atomic
+    from snap_behav.io.safe import atomic_dir, check_folder_target, write_text_atomic
     from snap_behav.io.tables import write_trajectories
 
     _quiet_logging(quiet)
     t0 = time.perf_counter()
+    check_options(n_per_trial=n_per_trial, n_routes=n_routes, n_boot=n_boot, step=step,
+                  subgoals_k=subgoals_k, n_perm=n_perm, turn_deg=turn_deg,
+                  turn_window=turn_window, diverge=diverge, coverage_reps=coverage_reps,
+                  simulate=not agents)
+    check_folder_target(out)
     cfg = LikenessConfig(step_m=step, n_routes=n_routes, estimator=estimator, n_boot=n_boot,
                          seed=seed)
     venues, people, block_m = _load(layout, humans, tasks)

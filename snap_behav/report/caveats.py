@@ -51,6 +51,14 @@ class CaveatInputs:
     agent_starts
         ``(layout, task) -> "human"`` for the tasks whose agents started at the human trials'
         own first samples; other tasks started at the task's start.
+    start_adjustments
+        ``(layout, task) -> (moved, skipped, largest move in m)``: human first samples off the
+        free training grid that the agents' starts moved onto it or skipped
+        (``snap_behav.agent.simulate.starts_like``).
+    human_trials
+        The humans' own trials table (the importer's, or the one stored beside a trajectories
+        table), when there is one; its ``task_by_rule`` flag marks trials whose task came from
+        the mapping's ``ids.task_by_goal`` rule.
     """
 
     trials: pd.DataFrame | None
@@ -61,6 +69,9 @@ class CaveatInputs:
     overlap_tolerance: float | None = None
     agents_simulated: bool = False
     agent_starts: dict[tuple[str, str], str] = field(default_factory=dict)
+    start_adjustments: dict[tuple[str, str], tuple[int, int, float]] = field(
+        default_factory=dict)
+    human_trials: pd.DataFrame | None = None
 
 
 def _tasks_text(items: Sequence[str]) -> str:
@@ -208,15 +219,45 @@ def _caveat_off_area(d: CaveatInputs) -> list[str]:
 
 
 def _caveat_starts(d: CaveatInputs) -> list[str]:
-    if not d.agent_starts:
-        return []
+    out = []
     items = [f"{lay} {task}" for (lay, task), how in sorted(d.agent_starts.items())
              if how == "human"]
-    if not items:
+    if items:
+        out.append(f"Agents started at the human trials' own first samples on "
+                   f"{_tasks_text(items)} (the humans' starts differ from the task's start by "
+                   "more than the goal radius); on the other tasks at the task's start.")
+    adj = sorted(d.start_adjustments.items())
+    moved = sum(v[0] for _, v in adj)
+    skipped = sum(v[1] for _, v in adj)
+    if moved or skipped:
+        largest = max((v[2] for _, v in adj if v[0]), default=0.0)
+        out.append(
+            f"{moved + skipped} human trial start(s) lie off the free grid of the training "
+            f"layout: {moved} moved to the nearest free cell centre (up to {largest:.2f} m), "
+            f"{skipped} skipped (no agent starts there; farther than the snap distance) - per "
+            "task: " + _tasks_text([f"{lay} {task} {a} moved / {b} skipped"
+                                    for (lay, task), (a, b, _) in adj]) + ".")
+    return out
+
+
+def _caveat_task_rule(d: CaveatInputs) -> list[str]:
+    """Trials whose task was assigned by ``ids.task_by_goal`` (issue 15 item 4)."""
+    ht = d.human_trials
+    rule = (d.import_report or {}).get("task_by_goal") or {}
+    if ht is None or "task_by_rule" not in ht or not ht["task_by_rule"].astype(bool).any():
         return []
-    return [f"Agents started at the human trials' own first samples on {_tasks_text(items)} "
-            "(the humans' starts differ from the task's start by more than the goal radius); "
-            "on the other tasks at the task's start."]
+    flagged = ht[ht["task_by_rule"].astype(bool)]
+    per = [f"{lay} {task} {len(g)}" for (lay, task), g in _by_task(flagged)]
+    within = (f", within {float(rule['within_m']):g} m" if rule.get("within_m") is not None
+              else "")
+    aside = int(rule.get("rows_without_goal", 0) or 0)
+    return [f"{len(flagged)} of {len(ht)} human trials had no task id: their task was assigned "
+            f"by a rule (the task whose goal is nearest to the trial's last sample{within}) on "
+            f"{_tasks_text(per)}. Their reached-goal rate is high by construction (a trial is "
+            "kept only where it ended near a goal) and says nothing about wayfinding success; "
+            "their starts are their own first samples."
+            + (f" {aside} sample row(s) of trials that ended near no goal were set aside."
+               if aside else "")]
 
 
 def _caveat_paper(d: CaveatInputs) -> list[str]:
@@ -245,12 +286,13 @@ def _caveat_paper(d: CaveatInputs) -> list[str]:
 #: The caveat builders, in report order.
 CAVEAT_BUILDERS: tuple[Callable[[CaveatInputs], list[str]], ...] = (
     _caveat_synthetic, _caveat_stand_in, _caveat_agent_goal, _caveat_timeouts,
-    _caveat_few_trials, _caveat_starts, _caveat_after_goal, _caveat_off_area, _caveat_import,
-    _caveat_paper,
+    _caveat_few_trials, _caveat_task_rule, _caveat_starts, _caveat_after_goal, _caveat_off_area,
+    _caveat_import, _caveat_paper,
 )
 
 
-_WITHOUT_TRIALS = (_caveat_stand_in, _caveat_import, _caveat_starts, _caveat_agent_goal)
+_WITHOUT_TRIALS = (_caveat_stand_in, _caveat_import, _caveat_starts, _caveat_agent_goal,
+                   _caveat_task_rule)
 
 
 def data_caveats(inputs: CaveatInputs) -> list[str]:

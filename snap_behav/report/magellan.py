@@ -46,12 +46,20 @@ def simulate_like_trips(venue: Venue, humans: pd.DataFrame, per_trip: int, seed:
                         quiet: bool = True) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
     ``per_trip`` agents per human trial of each task."""
-    from snap_behav.agent.simulate import simulate_agents, starts_like
+    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
 
-    starts = starts_like(humans, venue, source="MAGELLAN seek trips")
+    starts = starts_like(humans, venue, source="MAGELLAN seek trips", snap_m=START_SNAP_M,
+                         skip_off_grid=True)
+    if not len(starts):
+        raise UsageError(f"no seek trip of {venue.name} starts within {START_SNAP_M:g} m of the "
+                         f"free grid ({len(starts.skipped)} skipped)")
     tasks = tuple(t for t in venue.tasks if t.id in starts)
     n = per_trip * max(len(v) for v in starts.values())
-    return simulate_agents(venue, tasks, n=n, seed=seed, starts=starts, progress=not quiet)
+    samples, trials = simulate_agents(venue, tasks, n=n, seed=seed, starts=starts,
+                                      progress=not quiet)
+    # the starts moved onto the grid or skipped, for the report's methods and caveats
+    trials.attrs["start_adjustments"] = starts.per_task()
+    return samples, trials
 
 
 def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -159,9 +167,11 @@ def reproduce_magellan(
         samples = samples[samples["layout"].isin(names)].reset_index(drop=True)
     layouts = sorted(samples["layout"].unique())
     venues = [venues_map[name] for name in layouts]
+    role, note = (("humans (MAGELLAN participant file)", "given with --humans, seek trips")
+                  if participants else ("humans (MAGELLAN, real)", "real participant, seek trips"))
     humans = Side(samples, None, tuple(InputRecord.from_file(
-        "humans (MAGELLAN, real)", p, note="real participant, seek trips",
-        shown_as=display_path(p)) for p in files), parameters={"block_m (stated scale)": block_m})
+        role, p, note=note, shown_as=display_path(p)) for p in files),
+        parameters={"block_m (stated scale)": block_m})
     like = simulate_like or (lambda v, h, k, sd: simulate_like_trips(v, h, k, sd, quiet=quiet))
     selected = {v.name: v.select(tasks) for v in venues}
 
@@ -179,7 +189,10 @@ def reproduce_magellan(
                           False, f"simulated here: {n} SNAP agents per seek trip, seed {seed}")
         return Side(s, t, (rec,), parameters=config_dict(default_agent_config()),
                     seeds={f"agents:{v.name}": seed}, simulated=True,
-                    starts={(v.name, tid): "human" for tid in sorted(h["task"].unique())})
+                    starts={(v.name, tid): "human" for tid in sorted(h["task"].unique())},
+                    start_adjustments={(v.name, k): a for k, a in (
+                        (t.attrs.get("start_adjustments") or {}) if t is not None
+                        else {}).items()})
 
     def extra(tmp: Path, result: Any) -> list:
         trials = result.trials

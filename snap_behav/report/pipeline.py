@@ -77,6 +77,10 @@ class Side:
     #: ``(layout, task) -> "human"`` where agents started at the human trials' own first
     #: samples, ``"task"`` where at the task's start (simulated agents only)
     starts: dict[tuple[str, str], str] = field(default_factory=dict)
+    #: ``(layout, task) -> (moved, skipped, largest move in m)``: human starts off the free
+    #: training grid moved onto it or skipped (``starts_like``; simulated agents only)
+    start_adjustments: dict[tuple[str, str], tuple[int, int, float]] = field(
+        default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -228,6 +232,8 @@ def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int,
     if config is None and simulate is None:
         config = default_agent_config()
     starts, how = agent_starts(venue, tasks, humans) if humans is not None else (None, {})
+    adjust = ({(venue.name, t): v for t, v in starts.per_task().items()}
+              if starts is not None else {})
     if starts:
         samples, trials = fn(venue, tuple(tasks), n_agents, seed, config=config, starts=starts)
     else:
@@ -239,7 +245,8 @@ def simulate_side(venue: Venue, tasks: Sequence[Task], n_agents: int, seed: int,
                       False, f"simulated here: {n_agents} SNAP agents x {len(tasks)} tasks, "
                              f"seed {seed}")
     return Side(samples, trials, (rec,), parameters=config_dict(config),
-                seeds={f"agents:{venue.name}": seed}, simulated=True, starts=how)
+                seeds={f"agents:{venue.name}": seed}, simulated=True, starts=how,
+                start_adjustments=adjust)
 
 
 def human_start_offsets(venue: Venue, humans: pd.DataFrame) -> pd.DataFrame:
@@ -259,17 +266,19 @@ def human_start_offsets(venue: Venue, humans: pd.DataFrame) -> pd.DataFrame:
 
 
 def agent_starts(venue: Venue, tasks: Sequence[Task], humans: pd.DataFrame
-                 ) -> tuple[dict[str, list] | None, dict[tuple[str, str], str]]:
+                 ) -> tuple[Any, dict[tuple[str, str], str]]:
     """Where the agents of each task start: the human trials' own first samples when any of
     them lies farther than the task's goal radius from the task's start, else the task's start.
 
-    Returns the ``starts`` argument of ``simulate_agents`` (built by the agent package's
-    ``starts_like``, the ``simulate --like`` mode; only the tasks that need it; None when none
-    does) and ``(layout, task) -> "human" | "task"``. Human trials whose first sample is off
-    the training layout's free grid are left out of the starts (``starts_like`` refuses them),
-    with a warning.
+    Returns the ``starts`` argument of ``simulate_agents`` (the agent package's ``starts_like``,
+    the ``simulate --like`` mode, a :class:`~snap_behav.agent.simulate.LikeStarts`; only the
+    tasks that need it; None when none does) and ``(layout, task) -> "human" | "task"``. A human
+    first sample off the training layout's free grid starts its agents at the nearest free cell
+    centre within :data:`~snap_behav.agent.simulate.START_SNAP_M` (1 m); farther ones are
+    skipped; both are listed in the returned starts (``snapped``, ``skipped``), logged, and
+    counted in the report's methods and caveats.
     """
-    from snap_behav.agent.simulate import starts_like
+    from snap_behav.agent.simulate import START_SNAP_M, starts_like
 
     off = human_start_offsets(venue, humans)
     how: dict[tuple[str, str], str] = {}
@@ -283,23 +292,25 @@ def agent_starts(venue: Venue, tasks: Sequence[Task], humans: pd.DataFrame
     if not need:
         return None, how
     h = humans[(humans["layout"] == venue.name) & humans["task"].isin(need)]
-    sel = off[off["task"].isin(need)]
-    grid = venue.grid()
-    on_grid = grid.state_of_xy(sel[["x", "y"]].to_numpy(dtype=float)) >= 0
-    if not on_grid.all():
-        bad = sel[~on_grid]
-        log.warning("%d human trial(s) start off the free grid of %s; the agents do not start "
-                    "there", len(bad), venue.name)
-        drop = pd.MultiIndex.from_frame(bad[["task", "subject", "trial"]])
-        keys = pd.MultiIndex.from_frame(h[["task", "subject", "trial"]])
-        h = h[~keys.isin(drop)]
-    if not len(h):
-        return None, {k: "task" for k in how}
-    starts = starts_like(h, venue, source="human trajectories")
+    starts = starts_like(h, venue, source="human trajectories", snap_m=START_SNAP_M,
+                         skip_off_grid=True)
     for tid in need:
         if tid not in starts:
             how[(venue.name, tid)] = "task"
+    if not len(starts) and not starts.skipped:
+        return None, how
     return starts, how
+
+
+def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
+    """The Methods entry of one task's agent starts."""
+    text = ("each human trial's own first sample (simulate --like)" if how == "human"
+            else "the task's start")
+    if adjust:
+        moved, skipped, largest = adjust
+        text += (f"; {moved} human start(s) off the free grid moved to the nearest free cell "
+                 f"(up to {largest:.2f} m), {skipped} skipped (farther than the snap distance)")
+    return text
 
 
 def config_dict(config: Any) -> dict[str, Any]:
@@ -469,11 +480,13 @@ def run_comparison(
             if agent_params:
                 methods.append(("SNAP agent (paper sections 3.1-3.5, 5)", flatten(agent_params)))
             start_modes = {k: v for a in agent_sides for k, v in a.starts.items()}
-            if start_modes:
+            start_adjust = {k: v for a in agent_sides
+                            for k, v in a.start_adjustments.items()}
+            if start_modes or start_adjust:
                 methods.append(("Agent starts (per task)", {
-                    f"{lay} {task}": ("each human trial's own first sample (simulate --like)"
-                                      if how == "human" else "the task's start")
-                    for (lay, task), how in sorted(start_modes.items())}))
+                    f"{lay} {task}": _start_text(how, start_adjust.get((lay, task)))
+                    for (lay, task), how in sorted(
+                        {**dict.fromkeys(start_adjust, "task"), **start_modes}.items())}))
             if analysis_params:
                 methods.append(("Analysis (metrics and statistics)", flatten(analysis_params)))
             if humans.parameters:
@@ -491,7 +504,8 @@ def run_comparison(
                 overlap_tolerance=getattr(getattr(cfg, "metrics", None), "overlap_tolerance",
                                           None),
                 agents_simulated=any(a.simulated for a in agent_sides),
-                agent_starts=start_modes)
+                agent_starts=start_modes, start_adjustments=start_adjust,
+                human_trials=humans.trials)
             shortfalls = tuple(agent_goal_shortfalls(cav.trials, cav.agent_trials))
             report = build_report(title=title, manifest=manifest, analysis_dir=tmp,
                                   layouts=[v.layout for v in venues],
