@@ -46,7 +46,9 @@ REPRODUCE_EPILOG = (
     "Examples:\n\n"
     "snap-behav reproduce --out out/demo\n\n"
     "snap-behav reproduce --n-agents 20 --quiet --out out/quick\n\n"
-    "snap-behav reproduce --study magellan --out out/magellan"
+    "snap-behav reproduce --study magellan --out out/magellan\n\n"
+    "snap-behav reproduce --study magellan --humans 'raw/MAG*.json' --towns A,C "
+    "--out out/magellan-mine"
 )
 
 
@@ -160,6 +162,13 @@ def reproduce_command(
     tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (default: "
                                                             "T1-T5)"),
     seed: int = typer.Option(0, "--seed", help="seed of the agents and the bootstrap"),
+    humans: list[str] | None = typer.Option(
+        None, "--humans", help="--study magellan only: MAGELLAN participant files (the "
+        "published JSON or the shipped Parquet) instead of the four shipped participants; "
+        "repeat or quote a glob"),
+    towns: str | None = typer.Option(None, "--towns", help="--study magellan only: "
+                                     "comma-separated town letters (default: every town the "
+                                     "participants drove)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Reproduce the paper's behavioural study (see ``REPRODUCE_HELP``)."""
@@ -172,11 +181,19 @@ def reproduce_command(
     if n_agents is not None:
         n_agents = int(option(n_agents, "--n-agents", minimum=1, maximum=MAX_AGENTS))
     check_folder_target(out)
+    if study != "magellan" and (humans or towns):
+        raise UsageError(f"--humans and --towns are for --study magellan (the paper study's "
+                         f"human side is the shipped synthetic cohorts), got --study {study}")
+    files = _expand(list(humans)) if humans else None
+    for f in files or ():
+        if not f.is_file():
+            raise UsageError(f"--humans: no such file {f}")
     if n_agents is None:   # record the effective value (per task, or per seek trip)
         from snap_behav.report.magellan import MAGELLAN_N_AGENTS
 
         n_agents = MAGELLAN_N_AGENTS if study == "magellan" else pipeline.PAPER_N_AGENTS
-    cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed)
+    cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed,
+                        humans=[str(f) for f in files] if files else None, towns=towns)
     if study == "paper":
         res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
                                  command=cmd)
@@ -185,8 +202,10 @@ def reproduce_command(
         from snap_behav.report.magellan import reproduce_magellan
 
         res = reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
-                                 command=cmd)
-        typer.echo("the human side is the real MAGELLAN participants")
+                                 participants=files, towns=towns, command=cmd)
+        typer.echo(f"the human side is {len(files)} MAGELLAN participant file(s) given with "
+                   "--humans" if files else "the human side is the four shipped MAGELLAN "
+                   "participants (real)")
     if study in ("paper", "magellan"):
         _warn_shortfalls(res)
     else:
