@@ -39,7 +39,7 @@ import numpy as np
 
 from snap_behav.agent.route import route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
-from snap_behav.cognition.topograph import TopologicalGraph, dijkstra_path
+from snap_behav.cognition.topograph import TopologicalGraph, bridge_components, dijkstra_path
 
 __all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "VECTOR",
            "TOPOLOGICAL"]
@@ -129,6 +129,12 @@ class PlannerConfig:
         (:class:`~snap_behav.agent.route.RouteAim`) instead of on the subgoal itself: conditioned
         on a subgoal round a corner the controller took an opened door beside the corridor, a
         shortcut without vector navigation (deepmind T5, vector navigation off: 22 % of trials).
+    bridge
+        Join the graph's components by their shortest ARR links
+        (:func:`~snap_behav.cognition.topograph.bridge_components`), and a start or goal that
+        no subgoal reaches under the edge rule to its nearest subgoal (ARR): the tau rule left
+        2-6 pieces on most dev plans, and agents whose start and goal lay in different pieces
+        wandered in the ARR-sum fallback until time-out.
     max_detour
         On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
         times their straight distance: a leg may bend around a corner but never goes around a
@@ -158,6 +164,7 @@ class PlannerConfig:
     dwell_steps: int = 6
     max_detour: float | None = 1.5
     route_aim: bool = True
+    bridge: bool = True
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -244,6 +251,11 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "Edges whose ARR distance exceeds 1.5x their straight distance are dropped: a leg "
               "may bend round a corner but not go round a wall (3.5: 'otherwise there is a "
               "risk that an obstacle exists between subgoals')."),
+    Extension("bridge", {"bridge": False},
+              "The graph's components are joined by their shortest ARR links, and a start or "
+              "goal that no subgoal reaches under the edge rule by its nearest subgoal: the tau "
+              "rule leaves mazes, street grids and long corridors in pieces, and an agent "
+              "whose start and goal lie in different pieces can only wander (3.3 fallback)."),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -257,15 +269,20 @@ def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
     return d <= max_detour * float(np.hypot(*(np.asarray(b_xy) - np.asarray(a_xy)))) + 1e-9
 
 
-def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> TopologicalGraph:
+def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
+               bridge: bool = False) -> TopologicalGraph:
     """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR).
 
-    With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out.
+    With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out;
+    with ``bridge``, the components left are then joined by their shortest ARR links
+    (:func:`~snap_behav.cognition.topograph.bridge_components`).
     """
     g = graph.copy()
     for i, j, w in graph.edges:
         if not _straight_enough(graph.xy[i], graph.xy[j], w, max_detour):
             g.remove_edge(i, j)
+    if bridge:
+        bridge_components(g)
     return g
 
 
@@ -273,13 +290,14 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None) -> Topo
 _PRUNED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _pruned_copy(graph: TopologicalGraph, max_detour: float | None) -> TopologicalGraph:
+def _pruned_copy(graph: TopologicalGraph, max_detour: float | None,
+                 bridge: bool) -> TopologicalGraph:
     """:func:`copy_graph` of ``graph``, pruned once per graph and copied for each planner (a map's
     graph is never changed in place: planners remove edges from their own copies)."""
     per = _PRUNED.setdefault(graph, {})
-    if max_detour not in per:
-        per[max_detour] = copy_graph(graph, max_detour)
-    return per[max_detour].copy()
+    if (max_detour, bridge) not in per:
+        per[max_detour, bridge] = copy_graph(graph, max_detour, bridge)
+    return per[max_detour, bridge].copy()
 
 
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -313,7 +331,7 @@ class AdaptivePlanner:
                  step_length: float = 0.5) -> None:
         self.cmap = cmap
         self.config = config or PlannerConfig()
-        self.graph = _pruned_copy(cmap.graph, self.config.max_detour)
+        self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge)
         self.arr = cmap.arr
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
@@ -386,10 +404,12 @@ class AdaptivePlanner:
             blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
             via = self._via_boundary(s, g.states, d) if k else np.zeros(0, bool)
             blocked = blocked | via
+            rule = np.array([g.edge_rule(xy, g.xy[i], d[i]) and _straight_enough(
+                xy, g.xy[i], d[i], md) for i in range(k)], dtype=bool)
+            if self.config.bridge and k and not rule.any() and np.isfinite(d).any():
+                rule[int(np.argmin(d))] = True  # no subgoal within the rule: the nearest
             adj[S] = {i: float(d[i]) for i in range(k)
-                      if i not in self.leg_bans and not blocked[i]
-                      and g.edge_rule(xy, g.xy[i], d[i])
-                      and _straight_enough(xy, g.xy[i], d[i], md)}
+                      if i not in self.leg_bans and not blocked[i] and rule[i]}
             dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
@@ -402,6 +422,9 @@ class AdaptivePlanner:
                 i: float(dgoal[i]) for i in range(k)
                 if g.edge_rule(self.goal, g.xy[i], dgoal[i])
                 and _straight_enough(self.goal, g.xy[i], dgoal[i], self.config.max_detour)}
+            if self.config.bridge and k and not self._goal_edges and np.isfinite(dgoal).any():
+                i = int(np.argmin(dgoal))  # no subgoal within the rule: the nearest
+                self._goal_edges = {i: float(dgoal[i])}
         goal_edges = {i: w for i, w in self._goal_edges.items() if i not in self.goal_bans}
 
         def neighbours(u: int) -> dict[int, float]:

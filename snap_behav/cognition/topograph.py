@@ -36,7 +36,7 @@ from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import line_of_sight
 
 __all__ = ["AUTO_FACTOR", "DEFAULT_TAU", "TAU_RULES", "ARRLike", "Route", "TopologicalGraph",
-           "relative_neighbourhood"]
+           "relative_neighbourhood", "bridge_components"]
 
 #: The named edge rules besides a numeric tau.
 TAU_RULES = ("auto", "los")
@@ -240,6 +240,31 @@ class TopologicalGraph:
         self._removed = self._removed | {(min(a, b), max(a, b))}
         return had
 
+    def add_edge(self, a: int, b: int, w: float) -> None:
+        """Join subgoals ``a`` and ``b`` with an edge of weight ``w`` (m)."""
+        if a == b or not math.isfinite(w):
+            raise ValueError(f"add_edge: expected two subgoals and a finite weight, got "
+                             f"{a}, {b}, {w}")
+        self._adj[a][b] = self._adj[b][a] = float(w)
+
+    def components(self) -> np.ndarray:
+        """``(k,)`` connected-component label of each subgoal (0 for the first subgoal's)."""
+        lab = np.full(self.k, -1, dtype=np.int64)
+        c = 0
+        for s in range(self.k):
+            if lab[s] >= 0:
+                continue
+            lab[s] = c
+            stack = [s]
+            while stack:
+                u = stack.pop()
+                for v in self._adj[u]:
+                    if lab[v] < 0:
+                        lab[v] = c
+                        stack.append(v)
+            c += 1
+        return lab
+
     def copy(self) -> TopologicalGraph:
         """A copy whose edges can be removed independently (shares grid, ARR and distances)."""
         g = copy.copy(self)
@@ -350,3 +375,47 @@ def relative_neighbourhood(d: np.ndarray) -> list[tuple[int, int]]:
             if not (other < dij).any():
                 out.append((i, j))
     return out
+
+
+def bridge_components(graph: TopologicalGraph) -> list[tuple[int, int, float]]:
+    """Join the graph's connected components by their shortest ARR links (in place).
+
+    The tau rule of 3.5 leaves a graph in pieces wherever neighbouring subgoals lie more than
+    tau apart along the ARR (mazes, street grids, long corridors: 2-6 components on most dev
+    plans of issue 13), and an agent whose start and goal lie in different pieces can only
+    fall back on the ARR-sum order (3.3). Kruskal's rule on the ARR distances: while there are
+    several components, the smallest one (ties: lowest label) is joined to another by its
+    shortest ARR link. The added edges form a minimum spanning forest between the components,
+    so no link longer than needed is added.
+
+    Returns
+    -------
+    list of (i, j, weight)
+        The edges added (``i < j``), in the order added.
+    """
+    added: list[tuple[int, int, float]] = []
+    k = graph.k
+    apart: set[int] = set()  # subgoals of components no ARR route leaves (separate areas)
+    while k >= 2:
+        lab = graph.components()
+        n = int(lab.max()) + 1
+        sizes = np.bincount(lab, minlength=n).astype(float)
+        sizes[[int(lab[a]) for a in apart]] = np.inf
+        if n == 1 or not np.isfinite(sizes).any():
+            break
+        small = int(np.argmin(sizes))
+        inside = np.flatnonzero(lab == small)
+        d = np.array(graph.distances[inside], dtype=float)
+        if not np.isfinite(d[:, lab != small]).any():  # large plans: only d <= tau is known
+            d = np.asarray(graph.arr.distance(graph.states[inside], graph.states), dtype=float)
+            d = d.reshape(len(inside), k)
+        d[:, lab == small] = np.inf
+        r, j = divmod(int(np.argmin(d)), k)
+        w = float(d[r, j])
+        if not math.isfinite(w):
+            apart.add(int(inside[0]))
+            continue
+        i = int(inside[r])
+        graph.add_edge(i, j, w)
+        added.append((min(i, j), max(i, j), w))
+    return added

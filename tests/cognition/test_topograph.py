@@ -158,3 +158,23 @@ def test_map_from_a_replay_buffer_uses_only_experience():
     inside = grid.xy_of_state(room[-1])
     assert cmap.plan(grid.xy_of_state(room[0]), inside).connected
     assert not cmap.plan(grid.xy_of_state(room[0]), venue.layout.point("goal")).connected
+
+
+def test_bridging_joins_the_pieces_the_tau_rule_leaves_by_their_shortest_arr_link():
+    """A 30 m corridor, subgoals at x = 0.5, 2.5, 4.5 and 20.5, 22.5, 29.5, tau = 5 m: three
+    pieces; bridging adds exactly the two shortest links between pieces (22.5-29.5: 7 m first,
+    the smallest piece; then 4.5-20.5: 16 m) and nothing else."""
+    from snap_behav.cognition.topograph import bridge_components
+    from snap_behav.spatial.grid import GridMap
+
+    grid = GridMap(np.ones((1, 30), bool), 1.0, (0.0, 0.0))
+    states = [0, 2, 4, 20, 22, 29]
+    graph = TopologicalGraph(grid, states, OptimalARR(grid), tau=5.0)
+    before = sorted((i, j) for i, j, _ in graph.edges)
+    assert len(set(graph.components().tolist())) == 3
+    added = bridge_components(graph)
+    assert [(i, j) for i, j, _ in added] == [(4, 5), (2, 3)]
+    assert [w for _, _, w in added] == pytest.approx([7.0, 16.0])
+    assert set(graph.components().tolist()) == {0}
+    assert sorted((i, j) for i, j, _ in graph.edges) == sorted(before + [(2, 3), (4, 5)])
+    assert bridge_components(graph) == []  # already whole: nothing added
