@@ -249,7 +249,8 @@ class NavWorld:
         ``rng`` draws the grid-cell rate noise (:meth:`goal_vector`; unused by ``"paper"``).
         """
         xy = np.atleast_2d(np.asarray(xy, float))
-        target_xy = np.broadcast_to(np.asarray(target_xy, float), xy.shape)
+        target_xy = within_range(xy, np.broadcast_to(np.asarray(target_xy, float), xy.shape),
+                                 self.config.goal_scale)
         if bvc is None:
             bvc = self.bvc_field.rates(xy)
         bvc = np.clip(bvc, 0.0, 5.0)
@@ -296,6 +297,26 @@ class NavWorld:
             out[ok] = cand[ok]
             todo &= ~ok
         return out
+
+
+def within_range(xy: np.ndarray, target_xy: np.ndarray, reach: float) -> np.ndarray:
+    """Targets farther than ``reach`` m brought to ``reach`` m along the straight line.
+
+    The grid-cell read-out (Eq. 7) is unambiguous only within the large modules' range: a
+    target 45 m west decoded as 1 m *east* (issue 13, dev gen:corridors:2001 D2, where a
+    bridged 50 m graph edge sent agents into a dead end), and the controller only ever saw
+    targets within ``goal_scale`` (= tau, 16 m) in training, where the length input saturates.
+    The grid cells are therefore given the point ``reach`` m along the line to a farther
+    target: same direction, same saturated length, no aliasing.
+    """
+    v = target_xy - xy
+    d = np.hypot(v[..., 0], v[..., 1])
+    far = d > reach
+    if not far.any():
+        return target_xy
+    out = np.array(target_xy, dtype=float)
+    out[far] = xy[far] + v[far] * (reach / d[far])[:, None]
+    return out
 
 
 def symmetry(obs: np.ndarray, action: np.ndarray | None, quarter_turns: int, mirror: bool,

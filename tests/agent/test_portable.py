@@ -89,3 +89,16 @@ def test_observation_kind_is_checked():
         EnvConfig(observation="absolute")
     with pytest.raises(ValueError, match="rate_noise"):
         EnvConfig(rate_noise=float("nan"))
+
+
+def test_a_far_target_is_read_out_in_its_true_direction():
+    """The grid read-out aliases beyond its range (45 m west decoded as east): the observation
+    takes the point goal_scale m along the line instead, so any target farther than goal_scale
+    gives the same observation as one at goal_scale (issue 13, dev corridors D2)."""
+    world = NavWorld(load_venue("deepmind").layout, EnvConfig(observation="portable"))
+    p = np.array([[5.5, 5.5]])
+    near = world.observe(p, p + [[-16.0, 0.0]])
+    for far in (20.0, 45.0, 60.0, 200.0):
+        obs = world.observe(p, p + [[-far, 0.0]])
+        np.testing.assert_allclose(obs, near, atol=1e-6)
+        assert obs[0, 0] == pytest.approx(-1.0, abs=1e-6)
