@@ -49,6 +49,12 @@ class Canonical:
     block_codes: dict[str, np.ndarray] = field(default_factory=dict)
     block_trial: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     block_bad: dict[str, np.ndarray] = field(default_factory=dict)
+    #: ``ids.task_by_goal``: runs whose trial ended farther than ``within_m`` from every
+    #: candidate goal (set aside as ``no_task_goal``), with that distance and the nearest task
+    task_miss: np.ndarray | None = None
+    task_miss_m: np.ndarray | None = None
+    task_nearest: np.ndarray | None = None
+    task_within_m: float | None = None
     study: str = ""
     _texts: dict[str, Callable[[], pd.Series]] = field(default_factory=dict, repr=False)
     _frame: pd.DataFrame | None = field(default=None, repr=False)
@@ -171,6 +177,9 @@ def _ids(raw: pd.DataFrame, m: ColumnMapping, path: Path, n: int, can: Canonical
                 lambda k, v=v: pd.Series(np.full(k, v)))
         elif name == "trial":
             sources[name] = lambda k: pd.Series(np.ones(k, dtype=np.int64))
+        elif name == "task" and m.task_by_goal is not None:
+            # set per trial from its last sample by assign_tasks_by_goal
+            sources[name] = lambda k: _constant("", k)
         else:
             can.missing.append(col or name)
             sources[name] = lambda k: pd.Series([None] * k, dtype=object)
@@ -308,3 +317,51 @@ def to_canonical(raw: pd.DataFrame, m: ColumnMapping, path: Path) -> Canonical:
         can.cols["event"] = raw[ecol].fillna("").astype(str).reset_index(drop=True)
     can.missing = list(dict.fromkeys(can.missing))
     return can
+
+
+def assign_tasks_by_goal(can: Canonical, goals: dict[str, tuple[float, float]],
+                         within_m: float) -> None:
+    """``ids.task_by_goal``: give every trial (subject, trial) the task whose goal lies nearest
+    to the trial's last sample with finite coordinates (in file order), when within
+    ``within_m`` metres; the runs of other trials get no task (``task_miss``: validation sets
+    them aside as ``no_task_goal``). Trials with no finite sample get no task either (their rows
+    fail the coordinate checks first). Ties between equally near goals go to the first task
+    in ``goals`` order (the caller refuses coinciding goals).
+    """
+    nb = len(can.starts)
+    ids = list(goals)
+    can.task_within_m = float(within_m)
+    can.uniques["task"] = np.asarray(ids, dtype=object)
+    if nb == 0 or not ids:
+        can.block_codes["task"] = np.full(nb, -1, dtype=np.int64)
+        can.block_bad["task"] = np.zeros(nb, dtype=bool)
+        can.task_miss = np.zeros(nb, dtype=bool)
+        can.task_miss_m = np.full(nb, np.nan)
+        can.task_nearest = np.zeros(nb, dtype=np.int64)
+        return
+    x, y = can.cols["x"], can.cols["y"]
+    finite = np.isfinite(x) & np.isfinite(y)
+    row = np.where(finite, np.arange(can.n), -1)
+    last_b = np.maximum.reduceat(row, can.starts)  # last finite row of each run (-1: none)
+    # one trial = one (subject, trial) however many runs it spans: its last run's last row
+    key = pd.DataFrame({"s": can.block_codes["subject"], "t": can.block_trial, "r": last_b})
+    last_t = key.groupby(["s", "t"], sort=False)["r"].transform("max").to_numpy()
+    g = np.asarray([goals[k] for k in ids], dtype=float)
+    has = last_t >= 0
+    px = np.where(has, x[np.maximum(last_t, 0)], np.nan)
+    py = np.where(has, y[np.maximum(last_t, 0)], np.nan)
+    d = np.hypot(px[:, None] - g[None, :, 0], py[:, None] - g[None, :, 1])
+    nearest = np.argmin(np.where(np.isfinite(d), d, np.inf), axis=1)
+    dist = d[np.arange(nb), nearest]
+    ok = has & (dist <= within_m)
+    codes = np.where(ok, nearest, -1).astype(np.int64)
+    can.block_codes["task"] = codes
+    can.block_bad["task"] = np.zeros(nb, dtype=bool)
+    can.task_miss = has & ~ok
+    can.task_miss_m = dist
+    can.task_nearest = nearest.astype(np.int64)
+    pool = pd.Series([*ids, ""], dtype="str")
+    lengths = can.lengths
+    can._texts["task"] = lambda: pool.take(np.repeat(np.where(codes >= 0, codes, len(ids)),
+                                                     lengths)).reset_index(drop=True)
+    can._frame = None

@@ -26,7 +26,7 @@ import pyarrow.compute as pc
 from snap_behav.catalog import Venue
 from snap_behav.errors import InputError, ValidationError
 from snap_behav.humans.clean import CleaningConfig, apply_cleaning
-from snap_behav.humans.frame import to_canonical
+from snap_behav.humans.frame import assign_tasks_by_goal, to_canonical
 from snap_behav.humans.mapping import ColumnMapping, load_mapping
 from snap_behav.humans.readers import expand_files, read_log
 from snap_behav.humans.validate import RASTERS, REASONS, ValidationConfig, check_file, describe
@@ -82,10 +82,13 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
     quarantine_parts: list[pd.DataFrame] = []
     file_reports = []
     empty_trials: list[dict] = []
+    rule_goals = task_goals(venue, m)  # ids.task_by_goal candidates (None without the rule)
     for path in paths:
         raw = read_log(path, m.format, m.delimiter, text_columns=m.text_columns(), names=m.names,
                        comment=m.comment)
         can = to_canonical(raw, m, path)
+        if rule_goals is not None:
+            assign_tasks_by_goal(can, rule_goals, m.task_by_goal.within_m)
         chk = check_file(can, path, venue, m, cfg, seen, cache)
         bad = np.flatnonzero(chk.code != 0)
         if on_error == "raise" and len(bad):
@@ -134,12 +137,51 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
         trials = goal_facts(samples, venue)
     quarantine = pd.concat(quarantine_parts, ignore_index=True) if quarantine_parts else \
         pd.DataFrame(columns=["file", "row", "reason", "column", "detail"])
+    if rule_goals is not None:
+        trials["task_by_rule"] = True
     report = _report(file_reports, trials, empty_trials, venue, m, cfg, cleaning, on_error)
+    if rule_goals is not None:
+        report["task_by_goal"] = {
+            "within_m": m.task_by_goal.within_m, "tasks": list(rule_goals),
+            "trials_assigned": int(len(trials)),
+            "per_task": {str(k): int(v) for k, v in trials.groupby("task").size().items()},
+            "rows_without_goal": int(report["reasons"].get("no_task_goal", 0))}
     record_written(report, n_validated, len(samples), cleaning.active)
     hint = frame_rate_hint(samples, m)
     if hint:
         report["hints"].append(hint)
     return ImportResult(samples, trials, report, quarantine)
+
+
+def task_goals(venue: Venue, m: ColumnMapping) -> dict[str, tuple[float, float]] | None:
+    """The candidate goals of ``ids.task_by_goal`` (task id -> goal), None without the rule.
+
+    Raises
+    ------
+    InputError
+        A listed task the layout lacks, or two candidate tasks with the same goal (one task per
+        destination: the rule could not tell them apart), naming the mapping field.
+    """
+    rule = m.task_by_goal
+    if rule is None:
+        return None
+    known = {t.id: t for t in venue.tasks}
+    ids = list(rule.tasks) if rule.tasks else list(known)
+    unknown = [t for t in ids if t not in known]
+    if unknown:
+        raise InputError(f"task {unknown[0]!r} is not a task of layout '{venue.name}'; expected "
+                         f"some of {list(known)}", source=m.source, field="ids/task_by_goal/tasks")
+    goals = {t: (float(known[t].goal[0]), float(known[t].goal[1])) for t in ids}
+    seen: dict[tuple[float, float], str] = {}
+    for t, g in goals.items():
+        key = (round(g[0], 6), round(g[1], 6))
+        if key in seen:
+            raise InputError(f"tasks {seen[key]} and {t} share the goal ({g[0]:g}, {g[1]:g}); "
+                             "the rule needs one task per destination: list one of them in "
+                             "ids.task_by_goal.tasks", source=m.source,
+                             field="ids/task_by_goal/tasks")
+        seen[key] = t
+    return goals
 
 
 #: Walking speeds (m/s) a ``time: {unit: frames}`` import is expected to give; outside them the
@@ -533,6 +575,14 @@ def summary_text(report: dict[str, Any]) -> str:
         lines.append(f"Written after cleaning: {cr['rows_written']} rows from "
                      f"{cr['rows_validated']} kept ({cr['rows_removed']} removed, "
                      f"{cr['rows_added']} added by the cleaning steps)")
+    tb = report.get("task_by_goal")
+    if tb:
+        per = ", ".join(f"{k} {v}" for k, v in tb["per_task"].items()) or "none"
+        lines.append(f"Tasks assigned by rule (ids.task_by_goal: the task whose goal is nearest "
+                     f"to a trial's last sample, within {tb['within_m']:g} m): "
+                     f"{tb['trials_assigned']} trials ({per}), flagged task_by_rule; "
+                     f"{tb['rows_without_goal']} rows set aside (no_task_goal). Their "
+                     "reached-goal rate is high by construction.")
     for h in report.get("hints", []):
         lines.append(f"Hint: {h}")
     return "\n".join(lines) + "\n"

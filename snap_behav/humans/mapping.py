@@ -30,6 +30,22 @@ ID_FIELDS = ("subject", "task", "trial", "study")
 
 
 @dataclass(frozen=True)
+class TaskByGoal:
+    """``ids.task_by_goal``: tasks assigned by a rule, for logs without task ids.
+
+    A trial (subject, trial) gets the task whose goal lies nearest to its last sample with
+    finite coordinates, when that goal is within ``within_m`` metres; otherwise its rows are set
+    aside (reason ``no_task_goal``). One task per destination: candidate tasks whose goals
+    coincide are refused at import (narrow ``tasks``). A trial's start always comes from its
+    data. Trials assigned this way are flagged (``task_by_rule`` in the trials table): their
+    reached-goal rate is high by construction (they were chosen for ending near a goal).
+    """
+
+    within_m: float
+    tasks: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
 class ColumnMapping:
     """A parsed, checked column mapping (see the module docstring and ``docs/humans.md``).
 
@@ -61,6 +77,7 @@ class ColumnMapping:
     filename_pattern: str | None = None
     id_defaults: dict[str, Any] = field(default_factory=dict)
     task_map: dict[str, str] = field(default_factory=dict)
+    task_by_goal: TaskByGoal | None = None
     max_speed: float | None = None
     wall_tolerance: float | None = None
     source: str = "<mapping>"
@@ -171,6 +188,24 @@ def parse_mapping(data: Any, source: str = "<mapping>") -> ColumnMapping:
     cols = {"t": "t", "subject": "subject", "task": "task", "trial": "trial"}
     if "columns" in data:
         cols = dict(data["columns"])
+    rule = ids.get("task_by_goal")
+    task_by_goal = None
+    if rule is not None:
+        if "task" in data.get("columns", {}):
+            raise InputError("ids.task_by_goal assigns the tasks; remove the task column "
+                             "mapping", source=source, field="columns/task")
+        for where, present in (("ids/defaults/task", "task" in ids.get("defaults", {})),
+                               ("ids/task_map", bool(ids.get("task_map"))),
+                               ("ids/filename", pattern is not None
+                                and "task" in checks.regex(pattern, source=source,
+                                                           field="ids/filename").groupindex)):
+            if present:
+                raise InputError("ids.task_by_goal assigns the tasks; it cannot be combined "
+                                 f"with {where.replace('/', '.')}", source=source, field=where)
+        cols.pop("task", None)
+        within = checks.number(rule["within_m"], source=source,
+                               field="ids/task_by_goal/within_m", positive=True, maximum=1e6)
+        task_by_goal = TaskByGoal(within, tuple(rule["tasks"]) if "tasks" in rule else None)
     head = data.get("heading", {})
     tr = data.get("transform", {})
     val = data.get("validation", {})
@@ -219,6 +254,7 @@ def parse_mapping(data: Any, source: str = "<mapping>") -> ColumnMapping:
         filename_pattern=pattern,
         id_defaults=dict(ids.get("defaults", {})),
         task_map={str(k): str(v) for k, v in ids.get("task_map", {}).items()},
+        task_by_goal=task_by_goal,
         max_speed=max_speed,
         wall_tolerance=wall_tol,
         source=source,

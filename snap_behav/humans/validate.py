@@ -13,6 +13,10 @@ a row's reason; ``REASONS`` below):
     NaN or infinite time or coordinate.
 ``unknown_task``
     a task id the layout does not define.
+``no_task_goal``
+    with ``ids.task_by_goal``: a trial whose last sample lies farther than ``within_m`` from
+    every candidate task's goal (checked after ``non_finite``; listed last in ``REASONS`` so the
+    older codes keep their numbers).
 ``trial_repeated``
     a trial (subject, task, trial) already read from an earlier file.
 ``duplicate``
@@ -53,7 +57,7 @@ from snap_behav.spatial.grid import GridMap, rasterize
 
 REASONS = ("ok", "missing_column", "bad_value", "non_finite", "unknown_task", "trial_repeated",
            "duplicate", "time_not_increasing", "outside_layout", "inside_wall", "teleport",
-           "short_trial")
+           "short_trial", "no_task_goal")
 CODE = {name: i for i, name in enumerate(REASONS)}
 _EXPECT = {"t": "a number (time)", "x": "a number (position)", "y": "a number (position)",
            "subject": "a participant id", "task": "a task id", "trial": "an integer trial number"}
@@ -322,6 +326,10 @@ def check_file(can: Canonical, path: Path, venue: Venue, m: ColumnMapping, cfg: 
             mask = ~np.isfinite(arr) & (code == 0)
             code[mask] = CODE["non_finite"]
             _set_bad_field(chk, mask, name)
+    if can.task_miss is not None and can.task_miss.any():  # ids.task_by_goal found no goal
+        mask = (code == 0) & np.repeat(can.task_miss, lens)
+        code[mask] = CODE["no_task_goal"]
+        chk.fields[CODE["no_task_goal"]] = f"{gx},{gy}"
     known = {tk.id for tk in venue.tasks}
     known_u = np.array([u in known for u in can.uniques["task"]] + [False], dtype=bool)
     tcode_b = can.block_codes["task"]
@@ -669,6 +677,13 @@ def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue:
     if reason == "unknown_task":
         return chk.fields[c], (f"task {can.text('task', row)!r} is not a task of layout "
                               f"'{venue.name}'; expected one of {[t.id for t in venue.tasks]}")
+    if reason == "no_task_goal":
+        b = can.block_of(row)
+        return chk.fields[c], (
+            f"trial (subject {can.text('subject', row)!r}, trial {can.trial(row)}) ends "
+            f"{can.task_miss_m[b]:.2f} m from the nearest task goal (task "
+            f"{can.uniques['task'][can.task_nearest[b]]}); ids.task_by_goal assigns a task only "
+            f"within {can.task_within_m:g} m")
     t, x, y = can.cols["t"][row], can.cols["x"][row], can.cols["y"][row]
     key = (can.text("subject", row), can.text("task", row), can.trial(row))
     who = f"trial (subject {key[0]!r}, task {key[1]!r}, trial {key[2]})"
