@@ -40,7 +40,8 @@ from snap_behav.catalog import Venue
 from snap_behav.errors import UsageError
 
 __all__ = ["EvalConfig", "EvalResult", "evaluate", "summary_table", "local_table",
-           "BASE_AGENTS", "agent_names", "plan_kind", "targets_report"]
+           "BASE_AGENTS", "agent_names", "plan_kind", "targets_report", "ablation_table",
+           "KEEP_POINTS"]
 
 log = logging.getLogger(__name__)
 
@@ -222,6 +223,71 @@ def summary_table(trials: pd.DataFrame, by: tuple[str, ...] = ("agent", "plan_ki
     return pd.DataFrame(rows)
 
 
+#: An extension is kept when the full agent's score beats the agent without it by at least
+#: this many points on dev (the rule was fixed before the dev ablation was run; ties go to the
+#: paper's mechanism, i.e. the extension is dropped).
+KEEP_POINTS = 1.0
+
+
+def _task_scores(g: pd.DataFrame) -> pd.DataFrame:
+    """Per (plan, task): trials, reached %, and the task's kind measure (% of detour success
+    on detours, of shortcut taken on shortcuts, of reached on shortest tasks)."""
+    rows = []
+    for (plan, task), t in g.groupby(["plan", "task"], sort=True):
+        kind = str(t["kind"].iloc[0])
+        col = {"detour": "detour_success", "shortcut": "shortcut_taken"}.get(kind,
+                                                                          "reached_goal")
+        rows.append({"plan": plan, "task": task, "kind": kind,
+                     "reached": _pct(t["reached_goal"]), "measure": _pct(t[col])})
+    return pd.DataFrame(rows)
+
+
+def _score(ts: pd.DataFrame) -> float:
+    """The ablation score: mean of (reached % over all tasks, detour success %, shortcut
+    taken %), each the mean over its tasks (tasks weigh equally)."""
+    parts = [ts["reached"].mean()]
+    for kind in ("detour", "shortcut"):
+        m = ts.loc[ts["kind"] == kind, "measure"]
+        if len(m):
+            parts.append(m.mean())
+    return float(np.mean(parts))
+
+
+def ablation_table(trials: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
+    """The planner extensions' ablation: per ``snap-no-<extension>`` agent, its measures beside
+    the full agent's on the same tasks, the score difference (full minus ablated, points) with
+    a 95 % bootstrap interval over tasks (tasks resampled, both agents' values of a task kept
+    together: paired), and whether the extension is kept (difference >= :data:`KEEP_POINTS`).
+
+    Score: the mean of reached % over all tasks, detour success % and shortcut taken % (each a
+    mean over its tasks). Rows for agents that are not ``snap-no-*`` are left out.
+    """
+    cols = ["extension", "tasks", "reached_pct", "detour_success_pct", "shortcut_taken_pct",
+            "score", "full_score", "difference", "ci_low", "ci_high", "kept"]
+    if trials.empty or "snap" not in set(trials["agent"]):
+        return pd.DataFrame(columns=cols)
+    full = _task_scores(trials[trials["agent"] == "snap"]).set_index(["plan", "task"])
+    rng = np.random.default_rng(seed)
+    rows = []
+    for agent in sorted(a for a in set(trials["agent"]) if str(a).startswith("snap-no-")):
+        ab = _task_scores(trials[trials["agent"] == agent]).set_index(["plan", "task"])
+        common = full.index.intersection(ab.index)
+        f, a = full.loc[common].reset_index(), ab.loc[common].reset_index()
+        diff = _score(f) - _score(a)
+        idx = rng.integers(0, len(common), size=(n_boot, len(common))) if len(common) else None
+        boots = ([_score(f.iloc[i]) - _score(a.iloc[i]) for i in idx] if idx is not None
+                 else [np.nan])
+        lo, hi = np.nanpercentile(boots, [2.5, 97.5])
+        rows.append({"extension": agent[len("snap-no-"):], "tasks": len(common),
+                     "reached_pct": a["reached"].mean(),
+                     "detour_success_pct": a.loc[a["kind"] == "detour", "measure"].mean(),
+                     "shortcut_taken_pct": a.loc[a["kind"] == "shortcut", "measure"].mean(),
+                     "score": _score(a), "full_score": _score(f), "difference": diff,
+                     "ci_low": float(lo), "ci_high": float(hi),
+                     "kept": bool(diff >= KEEP_POINTS)})
+    return pd.DataFrame(rows, columns=cols)
+
+
 def local_table(local: pd.DataFrame) -> pd.DataFrame:
     """Local targets within tau, per controller: reached % in sight and hidden, episodes."""
     if local.empty:
@@ -340,9 +406,12 @@ def write_evaluation(result: EvalResult, out: str | Path, *, title: str, command
         tg = pd.DataFrame(targets_report(tr, result.local),
                           columns=["what", "value", "target", "met"])
         tg.to_csv(tmp / "targets.csv", index=False, float_format="%.4f")
+        ab = ablation_table(tr)
+        if len(ab):
+            ab.to_csv(tmp / "ablation.csv", index=False, float_format="%.4f")
         _figure(overall, lt, tmp / "evaluate.png", title)
         (tmp / "summary.md").write_text(_markdown(title, command, overall, summ, lt, tg,
-                                                  result))
+                                                  result, ab))
         written = [out / p.name for p in sorted(tmp.iterdir()) if not p.name.startswith(".")]
     return written
 
@@ -360,7 +429,7 @@ def _md_table(df: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _markdown(title, command, overall, summ, lt, tg, result) -> str:
+def _markdown(title, command, overall, summ, lt, tg, result, ab=None) -> str:
     secs = result.seconds
     tr = result.trials
     n_tasks = 0 if tr.empty else tr[["plan", "task"]].drop_duplicates().shape[0]
@@ -370,6 +439,10 @@ def _markdown(title, command, overall, summ, lt, tg, result) -> str:
             "\n## By agent and task kind\n\n" + _md_table(overall) +
             "\n## Controller alone on local targets within tau (no planner)\n\n" +
             _md_table(lt) +
+            ("" if ab is None or ab.empty else
+             "\n## Planner extensions ablated (full agent minus agent without it; score = "
+             "mean of reached % over all tasks, detour success %, shortcut taken %; 95 % "
+             f"bootstrap over tasks; kept when >= {KEEP_POINTS:g} point)\n\n" + _md_table(ab)) +
             "\n## By agent, plan kind and task kind\n\n" + _md_table(summ))
 
 

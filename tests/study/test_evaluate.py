@@ -1,6 +1,7 @@
 """`snap-behav evaluate`: agents and stand-ins on plans, trips measured alike (tiny runs)."""
 
 import pandas as pd
+import pytest
 
 from snap_behav.catalog import load_venue
 from snap_behav.cli import main
@@ -55,3 +56,37 @@ def test_summary_counts_time_outs_and_targets_fail_when_missed():
 def test_evaluate_needs_one_source_of_plans(tmp_path, capsys):
     assert main(["evaluate", "--out", str(tmp_path / "x")]) == 1
     assert "exactly one of --suite or --layout" in capsys.readouterr().err
+
+
+def test_ablation_scores_pair_tasks_and_keep_only_what_earns_its_place():
+    """Hand-built trials: three tasks, two trials each, per agent. The score is the mean of
+    reached % over all tasks, detour success % and shortcut taken %; a tie drops the
+    extension."""
+    from snap_behav.study.evaluate import KEEP_POINTS, ablation_table
+
+    def rows(agent, reached, detour, shortcut):
+        out = []
+        for kind, task, vals, col in (("shortest", "S1", reached, None),
+                                      ("detour", "D1", detour, "detour_success"),
+                                      ("shortcut", "C1", shortcut, "shortcut_taken")):
+            for i, v in enumerate(vals):
+                r = {"agent": agent, "plan": "p", "task": task, "kind": kind,
+                     "subject": f"a{i}", "reached_goal": True if col else v,
+                     "detour_success": None, "shortcut_taken": None}
+                if col:
+                    r[col] = v
+                out.append(r)
+        return out
+
+    t = pd.DataFrame(rows("snap", [1, 1], [1, 0], [1, 1])
+                     + rows("snap-no-a", [1, 0], [0, 0], [1, 1])
+                     + rows("snap-no-b", [1, 1], [1, 0], [1, 1]))
+    ab = ablation_table(t, n_boot=50).set_index("extension")
+    # full: reached over tasks (100 + 100 + 100) / 3 = 100, detour 50, shortcut 100 -> 83.33
+    # no-a: reached (50 + 100 + 100) / 3 = 83.33, detour 0, shortcut 100 -> 61.11
+    assert ab.loc["a", "full_score"] == pytest.approx(250 / 3)
+    assert ab.loc["a", "score"] == pytest.approx((250 / 3 + 100) / 3)
+    assert ab.loc["a", "difference"] == pytest.approx(250 / 3 - (250 / 3 + 100) / 3)
+    assert bool(ab.loc["a", "kept"])
+    assert ab.loc["b", "difference"] == 0.0 and not bool(ab.loc["b", "kept"])  # a tie: dropped
+    assert KEEP_POINTS > 0
