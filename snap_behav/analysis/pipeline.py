@@ -88,13 +88,40 @@ class AnalysisResult:
         return bool(self.trials["synthetic"].any())
 
 
-def analyse(samples: pd.DataFrame, venues: Mapping[str, Venue],
-            config: AnalysisConfig = AnalysisConfig()) -> AnalysisResult:
-    """Compute everything of :func:`run_analysis` without writing files."""
-    trials = trial_metrics(samples, venues, config.metrics)
+def per_trial(samples: pd.DataFrame, venues: Mapping[str, Venue],
+              config: AnalysisConfig = AnalysisConfig(), *, source: str = "<samples>"
+              ) -> pd.DataFrame:
+    """The per-trial table of :func:`analyse`: metrics (+ similarity to A*), sorted by key.
+
+    Each trial's row depends on that trial's samples only, so the table of a set of trials is
+    the concatenation of the tables of any split of it into whole trials (the work units of
+    ``analyze --engine dask``, :mod:`snap_behav.study.kernels`)."""
+    trials = trial_metrics(samples, venues, config.metrics, source=source)
     if config.similarity:
         sim = similarity_to_astar(samples, venues, config.metrics, step=config.similarity_step)
         trials = trials.merge(sim, on=list(KEY), how="left", validate="one_to_one")
+    return trials
+
+
+def analyse(samples: pd.DataFrame, venues: Mapping[str, Venue],
+            config: AnalysisConfig = AnalysisConfig()) -> AnalysisResult:
+    """Compute everything of :func:`run_analysis` without writing files."""
+    trials = per_trial(samples, venues, config)
+    sources_sim = None
+    if config.similarity and trials["source"].nunique() >= 1:
+        sources_sim = source_similarity(samples, step=config.similarity_step,
+                                        max_pairs=SOURCE_PAIRS, seed=config.seed)
+    return summarise(trials, config, sources_sim)
+
+
+#: Trial pairs drawn per (layout, task, pair of sources) for the between-source similarity.
+SOURCE_PAIRS = 200
+
+
+def summarise(trials: pd.DataFrame, config: AnalysisConfig = AnalysisConfig(),
+              sources_sim: pd.DataFrame | None = None) -> AnalysisResult:
+    """Tables 2-3, rates, statistics and mixed models from the per-trial table alone, plus the
+    between-source similarity table ``sources_sim`` (:func:`source_similarity`) when given."""
     res = AnalysisResult(trials)
     for table in (tb.table2(trials), tb.table3(trials), tb.rates(trials)):
         res.tables[table.name] = table
@@ -120,9 +147,8 @@ def analyse(samples: pd.DataFrame, venues: Mapping[str, Venue],
             res.tables[name] = tb.ResultTable(name, df, tb._caption(
                 f"Linear mixed model {mm.formula} on {layout} ({_fit_text(mm)}); "
                 f"{_baselines_text(mm)}.", df))
-    if config.similarity and trials["source"].nunique() >= 1:
-        df = source_similarity(samples, step=config.similarity_step, max_pairs=200,
-                               seed=config.seed)
+    if sources_sim is not None:
+        df = sources_sim
         if len(df):
             syn = trials.groupby(["layout", "task"])["synthetic"].any().rename("synthetic")
             df = df.merge(syn.reset_index(), on=["layout", "task"], how="left")
@@ -172,6 +198,16 @@ def run_analysis(samples: pd.DataFrame, venues: Mapping[str, Venue], out_dir: st
     """
     out = Path(out_dir)
     res = analyse(samples, venues, config)
+    return write_analysis(res, samples, venues, out, config, provenance=provenance)
+
+
+def write_analysis(res: AnalysisResult, samples: pd.DataFrame, venues: Mapping[str, Venue],
+                   out_dir: str | Path, config: AnalysisConfig = AnalysisConfig(), *,
+                   provenance: Sequence[str] = ()) -> AnalysisResult:
+    """Write what :func:`analyse` / :func:`summarise` computed: the trials table, the tables and
+    (with ``config.figures``) the figures, drawn from ``samples`` (all trials, or the subset
+    the dask engine gathers for them)."""
+    out = Path(out_dir)
     meta = {"definitions": METRIC_DEFINITIONS, "config": repr(config),
             "inputs": list(provenance), "synthetic": res.synthetic}
     res.files["trials"] = write_table(res.trials, out / "trials.parquet", meta)

@@ -15,7 +15,7 @@ Definitions (``d(p, q)`` the Euclidean distance in metres):
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -171,9 +171,20 @@ def source_similarity(samples: pd.DataFrame, *, step: float = 0.5, max_pairs: in
     source with itself as a baseline), up to ``max_pairs`` trial pairs are drawn without
     replacement (seeded) and the three measures are summarised by their mean and median.
     """
-    rng = np.random.default_rng(seed)
     keys, curves = trial_curves(samples, step)
-    rows = []
+    return pair_similarity(draw_source_pairs(keys, max_pairs=max_pairs, seed=seed),
+                           curves.__getitem__)
+
+
+def draw_source_pairs(keys: pd.DataFrame, *, max_pairs: int = 400, seed: int = 0
+                      ) -> list[tuple[str, str, str, str, np.ndarray]]:
+    """The trial pairs :func:`source_similarity` compares: ``(layout, task, a, b, pairs)``
+    with ``pairs`` a ``(k, 2)`` array of row positions in ``keys`` (one trial per row, in the
+    order the trials table lists them). Draws come from one generator seeded by ``seed``, in
+    sorted (layout, task, a, b) order, so the same keys give the same pairs."""
+    rng = np.random.default_rng(seed)
+    keys = keys.reset_index(drop=True)
+    out = []
     for (layout, task), grp in keys.groupby(["layout", "task"], sort=True):
         by_src = {s: g.index.to_numpy() for s, g in grp.groupby("source", sort=True)}
         names = sorted(by_src)
@@ -181,8 +192,7 @@ def source_similarity(samples: pd.DataFrame, *, step: float = 0.5, max_pairs: in
             for b in names[ai:]:
                 ia, ib = by_src[a], by_src[b]
                 if a == b:
-                    u, v = np.triu_indices(len(ia), 1)
-                    n_all = len(u)
+                    n_all = len(ia) * (len(ia) - 1) // 2
                 else:
                     n_all = len(ia) * len(ib)
                 if not n_all:
@@ -190,14 +200,44 @@ def source_similarity(samples: pd.DataFrame, *, step: float = 0.5, max_pairs: in
                 flat = (np.arange(n_all) if n_all <= max_pairs
                         else np.sort(rng.choice(n_all, max_pairs, replace=False)))
                 if a == b:
-                    pairs = np.column_stack([ia[u[flat]], ia[v[flat]]])
+                    u, v = _upper_pair(flat, len(ia))
+                    pairs = np.column_stack([ia[u], ia[v]])
                 else:
                     pairs = np.column_stack([ia[flat // len(ib)], ib[flat % len(ib)]])
-                vals = similarity([curves[u] for u in pairs[:, 0]],
-                                  [curves[v] for v in pairs[:, 1]])
-                row = {"layout": layout, "task": task, "pair": f"{a}-{b}", "n_pairs": len(pairs)}
-                for k, name in enumerate(MEASURES):
-                    row[f"{name}_mean"] = float(np.mean(vals[:, k]))
-                    row[f"{name}_median"] = float(np.median(vals[:, k]))
-                rows.append(row)
+                out.append((layout, task, a, b, pairs))
+    return out
+
+
+def _upper_pair(flat: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of the ``flat``-th cell (row-major) of the strict upper triangle of an
+    ``n x n`` matrix: ``np.triu_indices(n, 1)[.][flat]`` without building the n^2 / 2 indices
+    (100,000 trials of one source on one task would need 80 GB)."""
+    f = np.asarray(flat, dtype=np.int64)
+    if n < 2 or not len(f):
+        return f[:0], f[:0]
+
+    def offset(i):  # first flat index of row i
+        return i * (2 * n - i - 1) // 2
+
+    b = 2 * n - 1
+    i = np.floor((b - np.sqrt(np.maximum(b * b - 8.0 * f, 0.0))) / 2).astype(np.int64)
+    i = np.clip(i, 0, n - 2)
+    for _ in range(4):  # float rounding: settle on the exact row
+        i = np.where(offset(i) > f, i - 1, i)
+        i = np.where(offset(i + 1) <= f, i + 1, i)
+    return i, f - offset(i) + i + 1
+
+
+def pair_similarity(groups: Sequence[tuple[str, str, str, str, np.ndarray]],
+                    curve: Callable[[int], np.ndarray]) -> pd.DataFrame:
+    """The rows of :func:`source_similarity` from :func:`draw_source_pairs`'s pairs and each
+    trial's resampled curve (``curve(row)``)."""
+    rows = []
+    for layout, task, a, b, pairs in groups:
+        vals = similarity([curve(u) for u in pairs[:, 0]], [curve(v) for v in pairs[:, 1]])
+        row = {"layout": layout, "task": task, "pair": f"{a}-{b}", "n_pairs": len(pairs)}
+        for k, name in enumerate(MEASURES):
+            row[f"{name}_mean"] = float(np.mean(vals[:, k]))
+            row[f"{name}_median"] = float(np.median(vals[:, k]))
+        rows.append(row)
     return pd.DataFrame(rows)

@@ -37,17 +37,39 @@ def bootstrap_diff_ci(a: np.ndarray, b: np.ndarray, *, n_boot: int = 10_000, lev
                       seed: int = 0) -> tuple[float, float]:
     """Percentile bootstrap CI of ``mean(a) - mean(b)``, resampling each group with replacement.
 
-    Vectorised: all ``n_boot`` resamples at once from one seeded ``numpy.random.Generator``.
+    One seeded ``numpy.random.Generator`` draws every resample of ``a``, then every resample of
+    ``b``, in blocks of about :data:`BOOT_BLOCK` indices (an even count each), so memory stays
+    bounded by the block, not ``n_boot x n`` (a 100,000-trial group at 10,000 resamples would
+    need 8 GB of indices), and the numbers are those of drawing all resamples at once.
     """
     a, b = np.asarray(a, float), np.asarray(b, float)
     if not len(a) or not len(b):
         return (np.nan, np.nan)
     rng = np.random.default_rng(seed)
-    ma = a[rng.integers(0, len(a), (n_boot, len(a)))].mean(axis=1)
-    mb = b[rng.integers(0, len(b), (n_boot, len(b)))].mean(axis=1)
+    ma = _boot_means(a, n_boot, rng)
+    mb = _boot_means(b, n_boot, rng)
     q = (1 - level) / 2
     lo, hi = np.quantile(ma - mb, [q, 1 - q])
     return float(lo), float(hi)
+
+
+#: Indices drawn at once by the bootstrap (8 MB of int64).
+BOOT_BLOCK = 1 << 20
+
+
+def _boot_means(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
+    """Means of ``n_boot`` resamples of ``x`` drawn in row blocks. Each block holds an even
+    number of indices: numpy fills bounded integers below 2**32 from 64-bit draws split in two
+    halves, and an odd block would drop a half and shift every later draw."""
+    n = len(x)
+    rows = max(1, BOOT_BLOCK // n)
+    if (rows * n) % 2:
+        rows += 1
+    out = np.empty(n_boot)
+    for lo in range(0, n_boot, rows):
+        hi = min(n_boot, lo + rows)
+        out[lo:hi] = x[rng.integers(0, n, (hi - lo, n))].mean(axis=1)
+    return out
 
 
 def compare_sources(trials: pd.DataFrame, metric: str = "path_length_m", *, a: str = "agent",
