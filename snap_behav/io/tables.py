@@ -31,7 +31,26 @@ def load_schema(name: str) -> dict[str, Any]:
     return json.loads((resource_dir("schemas") / f"{name}.schema.json").read_text())
 
 
+#: The pandas dtype ``astype(str)`` gives (pandas >= 3: the default string dtype).
+_STR = pd.Series([], dtype=str).dtype
+
+
+def _already(col: pd.Series, dtype: str) -> bool:
+    """Whether ``col`` is already what :func:`_coerce` would make of it."""
+    want = _CANONICAL.get(dtype)
+    if want is None or col.dtype != want:
+        return False
+    if dtype == "string":  # text, no missing value (pandas < 3: object columns checked)
+        return not col.hasnans and (want != np.dtype(object) or pd.api.types.infer_dtype(
+            col, skipna=False) == "string")
+    return True
+
+
 def _coerce(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
+    """``col`` as the schema's ``dtype``; a column that already has it is returned as it is
+    (a table read from Parquet, whose schema carries the types: no copy, no per-value pass)."""
+    if _already(col, dtype):
+        return col
     try:
         if dtype == "string":
             if col.isna().any():
@@ -62,6 +81,12 @@ def _coerce(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
         raise SchemaError(f"expected {dtype}: {exc}", source=source, field=name) from None
     raise SchemaError(f"schema names unknown dtype {dtype!r}", source=source, field=name)
 
+
+_COPY_ON_WRITE = int(pd.__version__.split(".")[0]) >= 3
+
+#: Schema dtype -> the pandas dtype :func:`_coerce` returns (a column already of it is kept).
+_CANONICAL = {"string": _STR, "int64": np.dtype(np.int64), "float64": np.dtype(np.float64),
+              "bool": np.dtype(bool)}
 
 #: Columns of a trajectories table that must hold finite numbers, and their largest magnitude
 #: (metres for x, y: the largest plan extent a layout accepts; seconds for t: file times kept as
@@ -97,18 +122,24 @@ def check_table(df: pd.DataFrame, kind: str = "trajectories", source: str = "<ta
     if missing:
         raise SchemaError(f"missing required column(s) {missing}; columns present: "
                           f"{list(df.columns)}", source=source, field=missing[0])
+    plain = isinstance(df.index, pd.RangeIndex) and df.index.start == 0 and df.index.step == 1
+
+    def column(c: str) -> pd.Series:
+        return df[c] if plain else df[c].reset_index(drop=True)
+
     out = {}
     for c, spec in cols.items():
         if c in df.columns:
-            out[c] = _coerce(df[c].reset_index(drop=True), spec["dtype"], source, c)
+            out[c] = _coerce(column(c), spec["dtype"], source, c)
     for c in df.columns:
         if c not in cols:
-            out[c] = df[c].reset_index(drop=True)
+            out[c] = column(c)
     if kind == "trajectories":
         for c, limit in FINITE_LIMITS.items():
             if c in out:
                 _check_finite(out[c], c, limit, source)
-    table = pd.DataFrame(out)
+    # pandas >= 3 copies on write: the kept columns need no copy (the caller's df is safe)
+    table = pd.DataFrame(out, copy=not _COPY_ON_WRITE)
     if sort:
         order = [c for c in schema["x-order"] if c in table.columns]
         table = table.sort_values(order, kind="mergesort").reset_index(drop=True)
