@@ -159,7 +159,7 @@ def simulate(
     out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet)"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
     max_cells: int = typer.Option(
-        250_000, "--max-cells",
+        100_000, "--max-cells",
         help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
              "world is built)"),
 ) -> None:

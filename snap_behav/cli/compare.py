@@ -120,7 +120,7 @@ def compare_command(
                                       "the default, as for import)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
     max_cells: int = typer.Option(
-        250_000, "--max-cells",
+        100_000, "--max-cells",
         help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
              "grid or agent world is built)"),
 ) -> None:

@@ -35,9 +35,10 @@ from snap_behav.layouts.model import Layout
 MAX_CELLS = 4_000_000
 #: Largest plan ``simulate`` / ``compare`` accept, in 1 m cells (``--max-cells``): an agent's
 #: world holds a 0.05 m collision raster (400 cells per 1 m cell) and a 0.25 m lattice of BVC
-#: rates (16 points x 84 cells), which grow with the plan's area; 250,000 cells (500 m x 500 m)
-#: need a few GB.
-MAX_SIMULATE_CELLS = 250_000
+#: rates (16 points x 84 cells), which grow with the plan's area -- building the world of a
+#: 100 m x 100 m plan took 440 MB more (peak RSS), ~45 KB per cell, so 100,000 cells
+#: (316 m x 316 m; the generated plans are at most 150 m x 150 m) need about 4.5 GB.
+MAX_SIMULATE_CELLS = 100_000
 #: Most cells of any one grid, whatever its resolution (a 1 mm grid over a 100 m plan is refused;
 #: fine rasters such as the 0.1 m wall raster of log validation size themselves below it).
 MAX_GRID_CELLS = 16_000_000

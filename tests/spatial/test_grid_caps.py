@@ -136,14 +136,14 @@ def _one_line_refusal(capsys, rc: int, *expected: str) -> None:
 
 
 def test_simulate_refuses_a_plan_over_its_lower_cap(tmp_path, capsys):
-    plan = _big_geojson(tmp_path, 600.0)  # 360,000 m^2: fine for analysis, not for simulate
+    plan = _big_geojson(tmp_path, 400.0)  # 160,000 m^2: fine for analysis, not for simulate
     out = tmp_path / "a.parquet"
     rc = main(["simulate", "--layout", plan, "--n", "1", "--out", str(out), "--quiet"])
-    _one_line_refusal(capsys, rc, "square: field 'extent': the plan spans 600 x 600 m, 360,000 "
-                      "cells of 1 m; at most 250,000 are accepted for simulate",
+    _one_line_refusal(capsys, rc, "square: field 'extent': the plan spans 400 x 400 m, 160,000 "
+                      "cells of 1 m; at most 100,000 are accepted for simulate",
                       "--max-cells")
     assert not out.exists()
-    assert G.MAX_SIMULATE_CELLS == 250_000 < 360_000 <= G.MAX_CELLS
+    assert G.MAX_SIMULATE_CELLS == 100_000 < 160_000 <= G.MAX_CELLS
 
 
 def test_simulate_and_analyze_max_cells_flags(tmp_path, capsys):
