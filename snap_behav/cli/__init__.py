@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "agent",
     "compare",
     "likeness",
+    "fit",
     "section4",
 )
 

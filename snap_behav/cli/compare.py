@@ -14,7 +14,6 @@ from pathlib import Path
 import typer
 
 from snap_behav.cli.app import app
-from snap_behav.cli.caps import capped
 from snap_behav.errors import UsageError
 from snap_behav.io.checks import ON_ERROR_DEFAULT, check_on_error
 
@@ -92,7 +91,6 @@ def _expand(paths: list[str]) -> list[Path]:
 
 
 @app.command("compare", help=COMPARE_HELP, epilog=COMPARE_EPILOG)
-@capped("compare")
 def compare_command(
     layout: str = typer.Option(..., "--layout", "-l",
                                help="shipped layout name, layout file or folder, generated "
@@ -118,11 +116,11 @@ def compare_command(
                                  help="raw-log import: raise (stop at the first bad row) or "
                                       "quarantine (set bad rows aside, counted in the report; "
                                       "the default, as for import)"),
+    likeness: int | None = typer.Option(
+        None, "--likeness", help="add the human-likeness section: score each human trial "
+        "against this many SNAP routes and the A* route (energy score, Frechet and DTW; issue "
+        "19); each task needs at least this many agents starting at the trial's start"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
-    max_cells: int = typer.Option(
-        100_000, "--max-cells",
-        help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
-             "grid or agent world is built)"),
 ) -> None:
     """Compare humans with SNAP agents on one layout (see ``COMPARE_HELP``)."""
     from snap_behav.io.checks import option
@@ -132,14 +130,20 @@ def compare_command(
     _quiet_logging(quiet)
     check_on_error(on_error)
     n_agents = int(option(n_agents, "--n-agents", minimum=1, maximum=MAX_AGENTS))
+    if likeness is not None:
+        likeness = int(option(likeness, "--likeness", minimum=2, maximum=1000))
+        if not agents and likeness > n_agents:
+            raise UsageError(f"--likeness {likeness} exceeds the {n_agents} agents simulated "
+                             "per task (--n-agents); no trial could be scored")
     check_folder_target(out)
     res = compare(layout, _expand(humans), out, agents=_expand(agents) if agents else None,
                   n_agents=n_agents, tasks=tasks, seed=seed, mapping=mapping, on_error=on_error,
-                  quiet=quiet,
+                  quiet=quiet, likeness_routes=likeness,
                   command=_command_line("compare", layout=layout, humans=humans, agents=agents,
                                         n_agents=None if agents else n_agents, tasks=tasks,
                                         seed=seed, mapping=mapping,
-                                        on_error=on_error if mapping else None))
+                                        on_error=on_error if mapping else None,
+                                        likeness=likeness))
     _warn_shortfalls(res)
     typer.echo(f"wrote {res.out}/ ({len(res.files)} files): report.html, report.pdf, "
                f"manifest.json, tables/, figures/")

@@ -121,6 +121,10 @@ def synth_humans_command(
     seed: int = typer.Option(0, "--seed", help="random seed (same seed, same bytes)"),
     tasks: str | None = typer.Option(None, "--tasks", help="comma-separated task ids (all)"),
     rate_hz: float = typer.Option(10.0, "--rate-hz", help="logging rate of the synthetic VR log"),
+    params: str = typer.Option("indoor", "--params", help="parameter set: indoor (the stated "
+                               "defaults), fitted-magellan (route noise, wrong-turn rate and "
+                               "ability spread fitted to MAGELLAN drivers; speed and doors "
+                               "indoor) or a fit-humans JSON file"),
     out: Path = typer.Option(..., "--out", help="output trajectories table (.parquet)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="print nothing but errors"),
 ) -> None:
@@ -138,8 +142,13 @@ def synth_humans_command(
         raise UsageError(f"--out must name a .parquet file, got '{out}'")
     rate_hz = option(rate_hz, "--rate-hz", positive=True, maximum=1000.0)
     check_file_target(out)
+    from snap_behav.study.humanfit import config_with, load_params
+
+    name, fitted = load_params(params)
     venue = load_venue(layout)
-    cfg = SynthConfig(rate_hz=rate_hz)
-    path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout)
+    cfg = config_with(fitted, SynthConfig(rate_hz=rate_hz))
+    path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout,
+                        parameter_set=name)
     if not quiet:
-        typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed})")
+        typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed}, "
+                   f"parameter set {name})")

@@ -593,24 +593,31 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
 
 
 def cohort_metadata(venue: Venue, n: int, seed: int, tasks, cfg: SynthConfig,
-                    layout_spec: str | None = None) -> dict:
-    """Metadata written with a cohort: the label, the seed, the config, the command.
+                    layout_spec: str | None = None, parameter_set: str = "indoor") -> dict:
+    """Metadata written with a cohort: the label, the seed, the config, the parameter set
+    (``indoor``: the stated defaults; ``fitted-magellan`` or a file: ``synth-humans
+    --params``), the command.
 
     The command omits ``--out`` so that the file's bytes do not depend on where it was written.
     """
     ids = [t.id for t in venue.select(tasks)]
     cmd = (f"snap-behav synth-humans --layout {layout_spec or venue.name} --n {n} --seed {seed}"
            + (f" --tasks {','.join(ids)}" if tasks else "")
-           + (f" --rate-hz {cfg.rate_hz:g}" if cfg.rate_hz != SynthConfig().rate_hz else ""))
-    return {"kind": "synthetic-cohort", "synthetic": True, "label": SYNTHETIC_LABEL,
+           + (f" --rate-hz {cfg.rate_hz:g}" if cfg.rate_hz != SynthConfig().rate_hz else "")
+           + (f" --params {parameter_set}" if parameter_set != "indoor" else ""))
+    meta = {"kind": "synthetic-cohort", "synthetic": True, "label": SYNTHETIC_LABEL,
             "generator": "snap_behav.humans.synthetic", "layout": venue.name, "n": n,
             "seed": seed, "tasks": ids, "config": asdict(cfg), "command": cmd}
+    if parameter_set != "indoor":  # absent = indoor (the shipped cohorts' bytes stay the same)
+        meta["parameter_set"] = parameter_set
+    return meta
 
 
 def write_cohort(venue: Venue, out: str | Path, n: int = 27, seed: int = 0, tasks=None,
-                 config: SynthConfig | None = None, layout_spec: str | None = None) -> Path:
+                 config: SynthConfig | None = None, layout_spec: str | None = None,
+                 parameter_set: str = "indoor") -> Path:
     """Generate and write a cohort (``OUT.parquet`` + ``OUT.trials.parquet``)."""
     cfg = config or SynthConfig()
     samples, trials = synth_cohort(venue, n, seed, tasks, cfg)
-    meta = cohort_metadata(venue, n, seed, tasks, cfg, layout_spec)
+    meta = cohort_metadata(venue, n, seed, tasks, cfg, layout_spec, parameter_set)
     return write_trajectories(samples, out, trials, meta)

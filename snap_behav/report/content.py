@@ -50,7 +50,7 @@ class ReportTable:
     frame
         The values; every cell is rendered as text (escaped in HTML).
     kind
-        ``results`` or ``statistics``: the section the table belongs to.
+        ``results``, ``statistics`` or ``likeness``: the section the table belongs to.
     """
 
     key: str
@@ -96,6 +96,11 @@ class Report:
     def statistics_tables(self) -> tuple[ReportTable, ...]:
         return tuple(t for t in self.tables if t.kind == "statistics")
 
+    @property
+    def likeness_tables(self) -> tuple[ReportTable, ...]:
+        """The human-likeness section (issue 19), when the run computed it."""
+        return tuple(t for t in self.tables if t.kind == "likeness")
+
 
 # Reader-facing titles of the analysis's tables and figures, matched on the file stem.
 _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
@@ -113,6 +118,9 @@ _TABLE_TITLES: tuple[tuple[str, str, str, str], ...] = (
      "Detour success: T3/T4 trials that reached the goal with the door blocked. Shortcut: T5 "
      "trials whose path crosses the opened door. Paper: agent 99% (barrier) and 99.5% (shortcut);"
      " humans 64.28% shortcut.", "results"),
+    (r"likeness_summary", "Human-likeness: how well SNAP and A* predict each person's route",
+     "", "likeness"),
+    (r"likeness_difference", "Human-likeness: SNAP - A* per participant", "", "likeness"),
     (r"mixed|lmm", "Linear mixed model: path length ~ source * task, random intercept per subject",
      "", "statistics"),
     (r"similarity", "Path similarity between sources (Frechet, DTW, Hausdorff)", "",

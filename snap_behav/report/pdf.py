@@ -281,6 +281,10 @@ def write_pdf(report: Report, path: str | Path) -> Path:
             flow.table(t.title, list(t.frame.columns), table_rows(t), t.caption)
         if not report.statistics_tables:
             flow.text("No statistics were produced.")
+        if report.likeness_tables:
+            flow.heading("4b. Human-likeness (route prediction)")
+            for t in report.likeness_tables:
+                flow.table(t.title, list(t.frame.columns), table_rows(t), t.caption)
         for f in report.figures:
             flow.image(f.path, f"5. Figure: {f.title}", f.caption)
         flow.new_page()

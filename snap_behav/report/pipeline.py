@@ -133,7 +133,7 @@ def read_side(paths: Sequence[str | Path], role: str) -> Side:
         p = Path(p)
         if not p.exists():
             raise UsageError(f"{role} file not found: {p}")
-        if p.suffix.lower() != ".parquet" and not p.is_dir():  # a folder: a dataset
+        if p.suffix.lower() != ".parquet":
             raise InputError("expected a trajectories table (.parquet); for raw logs pass a "
                              "column mapping with --mapping", source=p)
         s, t, meta = read_trajectories(p)
@@ -145,6 +145,8 @@ def read_side(paths: Sequence[str | Path], role: str) -> Side:
         if "seed" in meta:
             seeds[f"{role}:{p.name}"] = int(meta["seed"])
             note += f", generated with seed {meta['seed']}"
+        if meta.get("kind") == "synthetic-cohort":  # which parameter set made the cohort
+            note += f", parameter set {meta.get('parameter_set', 'indoor')}"
         inputs.append(InputRecord.from_file(role, p, synthetic=synthetic, note=note))
     return Side(pd.concat(samples, ignore_index=True),
                 pd.concat(trials, ignore_index=True) if trials else None,
@@ -587,6 +589,7 @@ def compare(
     analysis_overrides: dict[str, Any] | None = None,
     simulate: SimulateFn | None = None,
     command: str | None = None,
+    likeness_routes: int | None = None,
 ) -> ComparisonResult:
     """Compare humans with SNAP agents on one layout and write tables, figures and the report.
 
@@ -614,6 +617,9 @@ def compare(
     analysis_overrides
         Fields of :class:`snap_behav.analysis.pipeline.AnalysisConfig` to change (e.g.
         ``{"n_boot": 1000}``); ``seed`` is always ``seed``.
+    likeness_routes
+        When given, the report's human-likeness section (:func:`likeness_tables`): each human
+        trial scored against this many SNAP routes and the A* route (issue 19); off when None.
     """
     out = Path(out)
     venue = _load_venue(layout)
@@ -636,11 +642,75 @@ def compare(
     params = {"layout": venue.name, "tasks": ",".join(t.id for t in selected), "seed": seed,
               "n_agents": n_agents if not agents else "from file",
               "agent speed (m/s)": 1.0}
+    extra = None
+    if likeness_routes is not None:
+        params["likeness routes per model"] = likeness_routes
+        made: list[Side] = []
+        inner = agents_for
+
+        def agents_for(v: Venue, tmp: Path) -> Side:  # noqa: F811 - keeps the side for below
+            made.append(inner(v, tmp))
+            return made[-1]
+
+        def extra(tmp: Path, result: Any) -> list:
+            return likeness_tables(side.samples, made, {venue.name: venue}, likeness_routes,
+                                   seed, tmp / "tables")
     return run_comparison(
         out=out, command=command or "compare", title=f"Humans vs SNAP agents: {venue.name}",
         venues=[venue], layout_records=layout_inputs(layout, venue),
         tasks={venue.name: selected}, humans=side, agents_for=agents_for, seed=seed,
-        parameters=params, analysis=analysis, analysis_overrides=analysis_overrides, quiet=quiet)
+        parameters=params, analysis=analysis, analysis_overrides=analysis_overrides, quiet=quiet,
+        extra_tables=extra)
+
+
+def likeness_tables(humans: pd.DataFrame, agent_sides: Sequence[Side],
+                    venues: dict[str, Venue], n_routes: int, seed: int,
+                    folder: Path | None = None) -> list:
+    """The human-likeness section of a comparison (issue 19): every human trial scored against
+    ``n_routes`` SNAP routes on its own start and goal and against the A* route
+    (:func:`snap_behav.analysis.likeness.likeness`: energy score, Frechet and DTW), as two
+    :class:`~snap_behav.analysis.tables.ResultTable` s (``likeness_summary``,
+    ``likeness_difference``), written to ``folder`` when given. The report only renders them.
+    """
+    from snap_behav.analysis.likeness import LikenessConfig, astar_routes, likeness
+    from snap_behav.analysis.tables import ResultTable
+    from snap_behav.analysis.writers import write_result_table
+
+    agents = pd.concat([with_like(a) for a in agent_sides], ignore_index=True)
+    people = humans[humans["source"] == "human"] if "source" in humans else humans
+    cfg = LikenessConfig(n_routes=n_routes, seed=seed, n_boot=2000)
+    res = likeness(people, {"snap": agents[agents["source"] != "human"],
+                            "astar": astar_routes(people, venues)}, venues, cfg)
+    n_part = int(people["subject"].nunique())
+    summary = res.summary.assign(win_pct=100.0 * res.summary["win_share"]).drop(
+        columns="win_share")
+    tabs = [ResultTable(
+        "likeness_summary", summary,
+        f"Energy score (m, lower is better) of each model's routes against each person's route "
+        f"(discrete Frechet and DTW on routes resampled every {cfg.step_m:g} m, cut at the goal "
+        f"radius), {res.scores.attrs.get('n_routes', n_routes)} routes per model (A*: its one "
+        "route repeated); mean over the trials every model scored; win_pct: share of trials "
+        "where the model scored best (ties split).")]
+    if len(res.difference):
+        diff = res.difference.copy()
+        tabs.append(ResultTable(
+            "likeness_difference", diff,
+            f"Paired difference SNAP - A* of the per-participant mean scores (negative: SNAP "
+            f"predicts people's routes better), with a percentile bootstrap over participants "
+            f"and a t interval on participant means; {n_part} participants give "
+            f"{int(diff['boot_distinct_resamples'].iloc[0])} distinct bootstrap resamples "
+            "(with fewer than about 20 participants read the t interval)."))
+    if folder is not None:
+        for t in tabs:
+            write_result_table(t, folder)
+    return tabs
+
+
+def with_like(side: Side) -> pd.DataFrame:
+    """An agent side's samples with ``like_subject`` / ``like_trial`` from its trials table."""
+    from snap_behav.analysis.likeness import with_like_columns
+
+    return with_like_columns(side.samples, side.trials)
 
 
 def shipped_cohort(layout: str) -> Path:

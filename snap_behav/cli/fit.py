@@ -1,0 +1,118 @@
+"""``snap-behav fit-humans``: fit the synthetic cohort's scale-free parameters to real trips.
+
+Issue 19 item 3: simulated method of moments (:mod:`snap_behav.study.humanfit`) on two of the
+shipped MAGELLAN participants, checked on the other two (KS statistic and median difference of
+the excess ratios). The written JSON is what ``synth-humans --params FILE`` reads; the shipped
+one (``data/magellan/fitted-humans.json``) is ``--params fitted-magellan``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+from snap_behav.cli.app import app
+from snap_behav.errors import UsageError
+
+HELP = (
+    "Fit the synthetic human model's scale-free parameters (route noise, wrong-turn rate, "
+    "ability spread) to real MAGELLAN trips by the simulated method of moments, and check the "
+    "fit on held-out participants.\n\n"
+    "Writes OUT (JSON: the parameters, the moments, every evaluated grid point's distance, "
+    "the held-out KS statistic and median difference, the command); synth-humans --params OUT "
+    "uses them. Walking speed, door behaviour and lengths stay the indoor model's."
+)
+EPILOG = (
+    "Examples:\n\n"
+    "snap-behav fit-humans --study magellan --out fitted-humans.json\n\n"
+    "snap-behav fit-humans --study magellan --fit MAG003,MAG020 --test MAG093,MAG099 "
+    "--towns A,B --replicas 2 --out fit-AB.json"
+)
+#: Participants fitted on and held out by default (the four shipped, sorted ids: two and two).
+DEFAULT_FIT = ("MAG003", "MAG020")
+DEFAULT_TEST = ("MAG093", "MAG099")
+
+
+def _ids(text: str | None, default: tuple[str, ...]) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()] if text else list(default)
+
+
+@app.command("fit-humans", help=HELP, epilog=EPILOG)
+def fit_humans_command(
+    out: Path = typer.Option(..., "--out", "-o", help="output parameter file (.json)"),
+    study: str = typer.Option("magellan", "--study", help="magellan (the shipped participants)"),
+    fit_on: str | None = typer.Option(None, "--fit", help="participants fitted on "
+                                      f"(default {','.join(DEFAULT_FIT)})"),
+    test_on: str | None = typer.Option(None, "--test", help="held-out participants "
+                                       f"(default {','.join(DEFAULT_TEST)})"),
+    towns: str | None = typer.Option(None, "--towns", help="comma-separated town letters "
+                                     "(default all 8)"),
+    replicas: int = typer.Option(1, "--replicas", help="simulated trips per real trip"),
+    max_cycles: int = typer.Option(3, "--max-cycles", help="coordinate-descent cycles at most"),
+    turns: bool = typer.Option(True, "--turns/--no-turns", help="fit turns per 100 m too"),
+    seed: int = typer.Option(0, "--seed", help="seed of the simulated trips and bootstrap"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress lines"),
+) -> None:
+    """Fit the human model (see ``HELP``)."""
+    from snap_behav.cli.compare import _command_line
+    from snap_behav.io.checks import option
+    from snap_behav.io.safe import check_file_target
+    from snap_behav.study.humanfit import FitConfig, fit, held_out_check, write_params
+
+    t0 = time.perf_counter()
+    if study != "magellan":
+        raise UsageError(f"--study must be magellan (the only real trips shipped), got {study!r}")
+    if not out.name.endswith(".json"):
+        raise UsageError(f"--out must name a .json file, got '{out}'")
+    option(replicas, "--replicas", minimum=1, maximum=100)
+    option(max_cycles, "--max-cycles", minimum=1, maximum=20)
+    check_file_target(out)
+    fit_ids, test_ids = _ids(fit_on, DEFAULT_FIT), _ids(test_on, DEFAULT_TEST)
+    both = sorted(set(fit_ids) & set(test_ids))
+    if both:
+        raise UsageError(f"--fit and --test share participants {both}; hold out others")
+
+    from snap_behav.humans.magellan import load_magellan, shipped_participants
+    from snap_behav.report.magellan import MAGELLAN_BLOCK_M
+
+    files = {p.stem: p for p in shipped_participants()}
+    unknown = sorted(set(fit_ids + test_ids) - set(files))
+    if unknown:
+        raise UsageError(f"unknown participants {unknown}; shipped: {sorted(files)}")
+    venues, samples = load_magellan([files[i] for i in sorted(set(fit_ids + test_ids))],
+                                    block_m=MAGELLAN_BLOCK_M)
+    if towns:
+        names = {f"magellan-{t.strip().upper()}" for t in towns.split(",") if t.strip()}
+        bad = sorted(names - set(venues))
+        if bad:
+            raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
+        samples = samples[samples["layout"].isin(names)]
+    cfg = FitConfig(replicas=replicas, seed=seed, max_cycles=max_cycles, turns=turns,
+                    turn_window_m=0.3 * MAGELLAN_BLOCK_M)
+    fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
+    test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
+    if not len(fit_s) or not len(test_s):
+        raise UsageError("no seek trip of the --fit or the --test participants in those towns")
+    res = fit(venues, fit_s, cfg, progress=not quiet)
+    held = held_out_check(venues, test_s, res.best, cfg)
+    fit_trips = int(fit_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
+    test_trips = int(test_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
+    cmd = _command_line("fit-humans", study=study, fit=",".join(fit_ids),
+                        test=",".join(test_ids), towns=towns, replicas=replicas,
+                        max_cycles=max_cycles, no_turns=not turns, seed=seed)
+    write_params(out, res, held=held, config=cfg, fit_on=fit_ids, test_on=test_ids,
+                 command=cmd, extra={"study": "MAGELLAN (Manning et al. 2014), real",
+                                     "block_m": MAGELLAN_BLOCK_M, "fit_trips": fit_trips,
+                                     "test_trips": test_trips,
+                                     "towns": sorted(set(samples["layout"]))})
+    b = res.best
+    typer.echo(f"fitted on {fit_trips} trips of {','.join(fit_ids)}: cost_noise_sd "
+               f"{b['cost_noise_sd']:g}, p_wrong_turn {b['p_wrong_turn']:g}, ability_sd "
+               f"{b['ability_sd']:g} (distance {res.table['distance'].iloc[0]:.3f}, "
+               f"{len(res.table)} grid points)")
+    typer.echo(f"held out {test_trips} trips of {','.join(test_ids)}: KS {held['ks']:.3f} "
+               f"(p = {held['ks_p']:.3g}), median excess ratio model {held['median_model']:.3f}"
+               f" vs people {held['median_observed']:.3f} (diff {held['median_diff']:+.3f})")
+    typer.echo(f"wrote {out}; wall time {time.perf_counter() - t0:.1f} s")

@@ -1,0 +1,120 @@
+"""The human-model fit (issue 19 item 3): recovery of a known wrong-turn rate from a SYNTHETIC
+cohort simulated with it, common random numbers, and the parameter files."""
+
+from __future__ import annotations
+
+import json
+
+import pandas as pd
+import pytest
+
+from snap_behav.catalog import load_venue
+from snap_behav.errors import InputError, UsageError
+from snap_behav.study.humanfit import (
+    FitConfig,
+    config_with,
+    fit,
+    load_params,
+    simulate_like,
+    write_params,
+)
+
+
+@pytest.fixture(scope="module")
+def venues():
+    v = load_venue("fourroom")
+    return {v.name: v}
+
+
+@pytest.fixture(scope="module")
+def trips():
+    """SYNTHETIC hand-built trips: 8 people x 5 starts in the four-room plan, to T1's goal."""
+    starts = [(1.5, 11.5), (2.5, 10.5), (4.5, 11.5), (1.5, 8.5), (3.5, 8.5)]
+    rows = []
+    for s in range(8):
+        for j, (x, y) in enumerate(starts):
+            for t, (px, py) in ((0.0, (x, y)), (1.0, (11.5, 1.5))):
+                rows.append({"study": "hand", "layout": "fourroom", "task": "T1",
+                             "source": "human", "subject": f"s{s}", "trial": j, "t": t,
+                             "x": px, "y": py, "synthetic": True})
+    return pd.DataFrame(rows)
+
+
+def test_fit_recovers_the_wrong_turn_rate_a_cohort_was_simulated_with(venues, trips):
+    truth = {"p_wrong_turn": 0.3, "ability_sd": 0.0, "cost_noise_sd": 0.25}
+    people = simulate_like(venues, trips, truth, seed=100)  # another seed than the fit's
+    cfg = FitConfig(grid={"p_wrong_turn": (0.0, 0.15, 0.3, 0.6), "ability_sd": (0.0,),
+                          "cost_noise_sd": (0.25,)}, n_boot=50)
+    res = fit(venues, people, cfg)
+    # tolerance: the true grid point itself (neighbours 0.15 and 0.6 are one step away)
+    assert res.best == truth
+    assert len(res.table) == 4 and res.table["distance"].is_monotonic_increasing
+    worst = res.table.set_index("p_wrong_turn")["distance"]
+    assert worst[0.0] > worst[0.15] > worst[0.3] and worst[0.6] > worst[0.3]
+    assert set(res.observed.index) == set(res.scales.index) and "turns_per_100m" in res.observed
+
+
+def test_simulated_trips_use_common_random_numbers(venues, trips):
+    sub = trips[trips["subject"].isin(["s0", "s1"])]
+    a = simulate_like(venues, sub, {"p_wrong_turn": 0.0}, seed=3, replicas=2)
+    b = simulate_like(venues, sub, {"p_wrong_turn": 0.0}, seed=3, replicas=2)
+    pd.testing.assert_frame_equal(a, b)
+    assert a["synthetic"].all() and sorted(a["subject"].unique()) == [
+        "s0~r0", "s0~r1", "s1~r0", "s1~r1"]
+    first = a.groupby(["subject", "trial"]).head(1)
+    assert first[["x", "y"]].round(1).drop_duplicates().shape[0] == 5  # the trips' own starts
+
+
+def test_only_scale_free_parameters_are_fitted_and_set():
+    with pytest.raises(UsageError, match="scale-free"):
+        FitConfig(grid={"speed_mean": (1.0,)})
+    with pytest.raises(InputError, match="p_wrong_turn"):
+        FitConfig(grid={"p_wrong_turn": (float("nan"),)})
+    with pytest.raises(UsageError, match="only"):
+        config_with({"view_distance_m": 2.0})
+    assert config_with({"p_wrong_turn": 0.2}).p_wrong_turn == 0.2
+
+
+def test_parameter_files_round_trip_and_are_checked(venues, trips, tmp_path):
+    from snap_behav.study.humanfit import FitResult
+
+    res = FitResult({"cost_noise_sd": 0.5, "p_wrong_turn": 0.16, "ability_sd": 0.25},
+                    pd.DataFrame({"distance": [1.25]}), pd.Series({"m": 1.0}),
+                    pd.Series({"m": 0.1}))
+    path = write_params(tmp_path / "p.json", res, held={"ks": 0.2}, config=FitConfig(),
+                        fit_on=["a"], test_on=["b"], command="snap-behav fit-humans")
+    name, params = load_params(str(path))
+    assert name == str(path) and params == res.best
+    assert load_params("indoor") == ("indoor", {})
+    doc = json.loads(path.read_text())
+    doc["parameters"]["speed_mean"] = 1.0
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="unknown parameter 'speed_mean'"):
+        load_params(str(tmp_path / "bad.json"))
+    (tmp_path / "kind.json").write_text(json.dumps({"kind": "other"}))
+    with pytest.raises(InputError, match="fitted-human-parameters"):
+        load_params(str(tmp_path / "kind.json"))
+    with pytest.raises(UsageError, match="--params: expected indoor or fitted-magellan"):
+        load_params("nonsense")
+
+
+def test_synth_humans_records_the_parameter_set(tmp_path):
+    from snap_behav.cli import main
+    from snap_behav.io.tables import read_trajectories
+    from snap_behav.study.humanfit import FitResult
+
+    res = FitResult({"cost_noise_sd": 0.5, "p_wrong_turn": 0.16, "ability_sd": 0.25},
+                    pd.DataFrame({"distance": [1.0]}), pd.Series(dtype=float),
+                    pd.Series(dtype=float))
+    p = write_params(tmp_path / "p.json", res, held=None, config=FitConfig(), fit_on=[],
+                     test_on=[], command="x")
+    out = tmp_path / "c.parquet"
+    assert main(["synth-humans", "--layout", "fourroom", "--n", "2", "--params", str(p),
+                 "--quiet", "--out", str(out)]) == 0
+    _, _, meta = read_trajectories(out)
+    assert meta["parameter_set"] == str(p) and meta["config"]["p_wrong_turn"] == 0.16
+    assert f"--params {p}" in meta["command"]
+    plain = tmp_path / "d.parquet"
+    assert main(["synth-humans", "--layout", "fourroom", "--n", "2", "--quiet", "--out",
+                 str(plain)]) == 0
+    assert "parameter_set" not in read_trajectories(plain)[2]
