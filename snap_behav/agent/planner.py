@@ -41,7 +41,7 @@ from snap_behav.agent.route import route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
 from snap_behav.cognition.topograph import TopologicalGraph, bridge_components, dijkstra_path
 
-__all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "VECTOR",
+__all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "KEPT", "VECTOR",
            "TOPOLOGICAL"]
 
 VECTOR = "vector"
@@ -52,6 +52,11 @@ _GOAL = -2
 @dataclass(frozen=True)
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
+
+    The default is section 3.5 plus the four :data:`EXTENSIONS` that earned their place in the
+    ablation on the dev suite (:data:`KEPT`: open_line, route_memory, route_aim, bridge); the
+    other six are off (their settings at their off values) and can be switched back on with
+    :meth:`with_extensions`.
 
     Attributes
     ----------
@@ -145,24 +150,24 @@ class PlannerConfig:
     vector_navigation: bool = True
     bvc_within: float = 4.5
     switch_on: float = 0.6
-    switch_off: float = 0.45
+    switch_off: float = 0.6
     open_line_upper: bool = True
-    retry_margin: float = 1.0
+    retry_margin: float = 0.0
     retry_clear: float | None = 9.0
     retry_radius: float = 3.0
-    vector_lookahead: float = 4.0
+    vector_lookahead: float = 1e9
     rpe_signal: float = 0.5
     rpe_efficiency: float = 0.5
     rpe_threshold: float = 2.0
-    blocked_cone: float = math.radians(35)
+    blocked_cone: float = 0.0
     boundary_radius: float = 1.0
     route_slack: float | None = 1.5
-    leg_step_factor: float = 3.0
+    leg_step_factor: float = 1e9
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
-    dwell_radius: float | None = 2.5
+    dwell_radius: float | None = None
     dwell_steps: int = 6
-    max_detour: float | None = 1.5
+    max_detour: float | None = None
     route_aim: bool = True
     bridge: bool = True
 
@@ -176,6 +181,18 @@ class PlannerConfig:
         edge past ``rpe_threshold``, replan from where the agent stands, the ARR-sum fallback.
         Every :data:`EXTENSIONS` entry is off."""
         return cls().without(*EXTENSIONS)
+
+    def with_extensions(self, *names: str) -> PlannerConfig:
+        """This configuration with the named extensions (:data:`EXTENSIONS`) switched on at
+        the values they had before the dev ablation (:attr:`Extension.on`)."""
+        from dataclasses import replace
+
+        over: dict = {}
+        for n in names:
+            if n not in EXTENSIONS:
+                raise ValueError(f"unknown planner extension {n!r}; known: {sorted(EXTENSIONS)}")
+            over.update(EXTENSIONS[n].on)
+        return replace(self, **over)
 
     def without(self, *names: str) -> PlannerConfig:
         """This configuration with the named extensions (:data:`EXTENSIONS`) switched off."""
@@ -209,58 +226,80 @@ class Extension:
         :class:`PlannerConfig` field values that switch it off (the paper's behaviour).
     rationale
         One paragraph: what failure it addresses.
+    on
+        The values that switch it on (those it had when it was ablated).
     """
 
     name: str
     off: dict
     rationale: str
+    on: dict
 
 
-#: The planner's additions beyond section 3.5, by name.
+#: The planner's additions beyond section 3.5, by name (all of them, kept or not).
 EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
     Extension("hysteresis", {"switch_off": 0.6},
               "Two thresholds for the BVC boundary signal (back to vector navigation only below "
-              "switch_off): with one, an agent beside a door frame flips mode every step."),
+              "switch_off): with one, an agent beside a door frame flips mode every step.",
+              on={"switch_off": 0.45}),
     Extension("vector_lookahead", {"vector_lookahead": 1e9},
               "In vector navigation the controller is conditioned on a point at most 4 m along "
               "the straight line to the goal: the controller was trained on targets within tau "
-              "and the grid-cell read-out aliases beyond its range (40 m)."),
+              "and the grid-cell read-out aliases beyond its range (40 m).",
+              on={"vector_lookahead": 4.0}),
     Extension("retry_margin", {"retry_margin": 0.0},
               "After a vector attempt met a boundary r m from the goal, vector navigation is "
               "retried only closer than r - 1 m: without it the agent oscillates between the "
-              "wall and the graph."),
+              "wall and the graph.",
+              on={"retry_margin": 1.0}),
     Extension("open_line", {"retry_clear": None, "open_line_upper": False},
               "Vector navigation is retried whenever the BVC ray in the goal heading sees no "
               "boundary up to the goal or its range, past earlier failures: a newly opened door "
               "on the straight line to the goal is taken (the paper's shortcut mechanism, "
-              "3.5's 'in the absence of any obstacles ... move directly towards it')."),
+              "3.5's 'in the absence of any obstacles ... move directly towards it').",
+              on={"retry_clear": 9.0, "open_line_upper": True}),
     Extension("blocked_cone", {"blocked_cone": 0.0},
               "After an edge removal, hops from the agent's position within 35 degrees of the "
-              "blocked heading are not planned: the BVCs sensed the boundary there."),
+              "blocked heading are not planned: the BVCs sensed the boundary there.",
+              on={"blocked_cone": math.radians(35)}),
     Extension("route_memory", {"boundary_radius": 0.0, "route_slack": None},
               "On a removal, the boundary the BVC ray met is remembered; every edge whose "
               "straight leg or training route runs through it is removed too (a blocked door "
-              "cuts every route through it, not just the one edge of 3.5)."),
+              "cuts every route through it, not just the one edge of 3.5).",
+              on={"boundary_radius": 1.0, "route_slack": 1.5}),
     Extension("leg_budget", {"leg_step_factor": 1e9},
               "A leg taking more than 3x its predicted steps (+10) has its edge removed: a "
-              "stuck controller is an RPE too, even with no boundary signal."),
+              "stuck controller is an RPE too, even with no boundary signal.",
+              on={"leg_step_factor": 3.0}),
     Extension("dwell", {"dwell_radius": None},
               "A subgoal in view also counts as reached after 6 steps within 2.5 m: the "
-              "controller circled subgoals next to wall ends."),
+              "controller circled subgoals next to wall ends.",
+              on={"dwell_radius": 2.5}),
     Extension("max_detour", {"max_detour": None},
               "Edges whose ARR distance exceeds 1.5x their straight distance are dropped: a leg "
               "may bend round a corner but not go round a wall (3.5: 'otherwise there is a "
-              "risk that an obstacle exists between subgoals')."),
+              "risk that an obstacle exists between subgoals').",
+              on={"max_detour": 1.5}),
     Extension("bridge", {"bridge": False},
               "The graph's components are joined by their shortest ARR links, and a start or "
               "goal that no subgoal reaches under the edge rule by its nearest subgoal: the tau "
               "rule leaves mazes, street grids and long corridors in pieces, and an agent "
-              "whose start and goal lie in different pieces can only wander (3.3 fallback)."),
+              "whose start and goal lie in different pieces can only wander (3.3 fallback).",
+              on={"bridge": True}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
-              "round a corner."),
+              "round a corner.",
+              on={"route_aim": True}),
 )}
+
+#: The extensions on by default: those whose removal cost the full agent at least one point of
+#: the ablation score on the dev suite (``snap-behav evaluate --suite dev --ablation``,
+#: 2026-12-17, 15 plans, 89 tasks, 5 agents each; :func:`snap_behav.study.evaluate.ablation_table`):
+#: route_memory +21.1 points (95 % CI 14.0-28.0), open_line +6.0 (1.6-11.2), route_aim +5.5
+#: (-0.6-12.0), bridge +4.0 (-0.2-9.5). Dropped: retry_margin +0.7, hysteresis +0.5,
+#: vector_lookahead +0.4, dwell 0.0, leg_budget 0.0, blocked_cone -0.6, max_detour -1.2.
+KEPT: tuple[str, ...] = ("open_line", "route_memory", "route_aim", "bridge")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

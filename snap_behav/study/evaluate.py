@@ -14,7 +14,10 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``paper-observation``: a controller with the paper's observation (Eq. 7 code + location +
   BVCs) trained on the train suite (when named in ``agents``; given one, it is always run on
   the local targets);
-- ``snap-no-<extension>`` (``--ablation``): the full agent with one planner extension off.
+- ``snap-no-<extension>`` (``--ablation``): the full agent with one of its planner extensions
+  off (those on by default, :data:`~snap_behav.agent.planner.KEPT`);
+- ``snap-all-extensions``: the full agent with every named extension on (the default before
+  the dev ablation dropped six of them).
 
 Trips are measured with the analysis layer's one definition for humans and agents
 (:func:`snap_behav.analysis.metrics.trial_metrics`). Each controller is also run alone on local
@@ -78,7 +81,8 @@ class EvalConfig:
             raise UsageError(f"--n: expected at least 1 agent per task, got {self.n}")
         if self.local_n < 0:
             raise UsageError(f"local_n: expected >= 0, got {self.local_n}")
-        known = set(agent_names(ablation=True)) | {"paper-observation"}
+        known = (set(agent_names(ablation=True)) | {"paper-observation", "snap-all-extensions"}
+                 | {f"snap-no-{e}" for e in EXTENSIONS})
         bad = [a for a in self.agents if a not in known]
         if bad:
             raise UsageError(f"--agents: unknown {bad}; known: {sorted(known)}")
@@ -86,7 +90,7 @@ class EvalConfig:
 
 def agent_names(ablation: bool = False) -> tuple[str, ...]:
     """The base agents, and with ``ablation`` one ``snap-no-<extension>`` per extension."""
-    extra = tuple(f"snap-no-{e}" for e in EXTENSIONS) if ablation else ()
+    extra = tuple(f"snap-no-{e}" for e in PlannerConfig().extensions_on()) if ablation else ()
     return BASE_AGENTS + extra
 
 
@@ -124,6 +128,8 @@ def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
         if paper_controller is None:
             raise UsageError("agent 'paper-observation' needs --paper-controller FILE")
         return paper_controller, sim
+    if name == "snap-all-extensions":
+        return controller, replace(sim, planner=sim.planner.with_extensions(*EXTENSIONS))
     if name.startswith("snap-no-"):
         ext = name[len("snap-no-"):]
         return controller, replace(sim, planner=sim.planner.without(ext))

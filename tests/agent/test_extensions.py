@@ -5,23 +5,27 @@ import math
 import pandas as pd
 import pytest
 
-from snap_behav.agent.planner import EXTENSIONS, PlannerConfig
+from snap_behav.agent.planner import EXTENSIONS, KEPT, PlannerConfig
 from snap_behav.agent.simulate import failing_tasks, failure_warning
 
 
-def test_paper_planner_has_every_extension_off_and_the_default_has_all_on():
+def test_paper_planner_has_every_extension_off_and_the_default_only_the_kept_ones():
     assert PlannerConfig.paper().extensions_on() == ()
-    assert set(PlannerConfig().extensions_on()) == set(EXTENSIONS)
+    assert set(PlannerConfig().extensions_on()) == set(KEPT)
+    assert set(KEPT) < set(EXTENSIONS)
     p = PlannerConfig.paper()
     assert p.switch_off == p.switch_on  # one threshold
     assert p.retry_clear is None and p.route_slack is None and not p.route_aim
     assert p.boundary_radius == 0.0 and p.max_detour is None and p.dwell_radius is None
+    assert not p.bridge
 
 
 @pytest.mark.parametrize("name", sorted(EXTENSIONS))
-def test_without_switches_off_exactly_one_extension(name):
-    on = set(PlannerConfig().without(name).extensions_on())
-    assert on == set(EXTENSIONS) - {name}
+def test_without_and_with_switch_exactly_one_extension(name):
+    base = set(PlannerConfig().extensions_on())
+    assert set(PlannerConfig().without(name).extensions_on()) == base - {name}
+    assert set(PlannerConfig().with_extensions(name).extensions_on()) == base | {name}
+    assert set(PlannerConfig.paper().with_extensions(name).extensions_on()) == {name}
     assert EXTENSIONS[name].rationale
 
 

@@ -55,7 +55,7 @@ def test_a_known_wall_removes_only_the_edge_towards_the_target(deepmind):
 def test_open_line_retry_needs_the_ray_to_see_past_earlier_failures(deepmind):
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
     goal = np.array([15.5, 11.5])
-    pl = AdaptivePlanner(cmap, goal, PlannerConfig())
+    pl = AdaptivePlanner(cmap, goal, PlannerConfig().with_extensions("retry_margin"))
     xy = goal + np.array([0.0, 12.0])
     assert pl._sees_past_failures(xy, 12.0, 9.0)
     pl.vector_fail_points.append(goal + np.array([0.3, 4.5]))  # 7.5 m ahead, on the line
