@@ -11,6 +11,11 @@ class SnapBehavError(Exception):
     """Base class of every error this package raises on bad input or usage."""
 
 
+def one_line(text: object) -> str:
+    """``text`` with its line breaks (and the blanks around them) folded into single spaces."""
+    return " ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
 def _where(source: object | None, item: object | None, field: object | None) -> str:
     parts = []
     if source is not None:
@@ -48,8 +53,11 @@ class InputError(SnapBehavError):
         self.source = source
         self.item = item
         self.field = field
+        # one line, whatever a library's message (pyarrow, trimesh, yaml) held: the CLI prints
+        # errors as one line, and a refusal that spans several reads like a traceback
+        message = one_line(message)
         self.detail = message
-        where = _where(source, item, field)
+        where = one_line(_where(source, item, field))
         super().__init__(f"{where}: {message}" if where else message)
 
 

@@ -227,7 +227,7 @@ def read_log(path: Path, fmt: str = "auto", delimiter: str | None = None,
                     if not text.strip():
                         return pd.DataFrame()
                     src = io.StringIO(text)
-                return pd.read_json(src, lines=True, dtype=False)
+                return _scalars_only(pd.read_json(src, lines=True, dtype=False), path)
     except InputError:
         raise
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OSError, TypeError,
@@ -239,6 +239,20 @@ def read_log(path: Path, fmt: str = "auto", delimiter: str | None = None,
             raise InputError(f"cannot be read as {_NAMES[fmt]}: {exc}", source=path) from None
         raise
     raise InputError(f"unknown format {fmt!r}", source=path)
+
+
+def _scalars_only(df: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """Refuse a JSON Lines value that is an array or object (a log cell holds one value)."""
+    for col in df.columns:
+        if df[col].dtype != object:
+            continue
+        nested = df[col].map(lambda v: isinstance(v, list | dict)).to_numpy(dtype=bool)
+        if nested.any():
+            row = int(nested.argmax())
+            kind = "an array" if isinstance(df[col].iat[row], list) else "an object"
+            raise InputError(f"expected a JSON string, number or null, got {kind}",
+                             source=path, item=f"row {row + 1}", field=str(col))
+    return df
 
 
 def _read_delimited(path: Path, fmt: str, delimiter: str | None, text_columns,

@@ -45,6 +45,10 @@ def _load(path: Path):
         raise LayoutError("the file holds no triangles; expected a surface mesh", source=path)
     # check the vertices as written (processing would drop a NaN vertex silently)
     v = np.asarray(mesh.vertices, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 3:  # e.g. OBJ "v x y" lines: a 2D drawing, not a mesh
+        raise LayoutError(f"the vertices have {v.shape[1] if v.ndim == 2 else v.ndim} "
+                          "coordinates; expected 3D vertices (x y z)", source=path,
+                          field="vertices")
     bad = ~np.isfinite(v).all(axis=1) | (np.abs(v) > MAX_COORD_M).any(axis=1)
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
