@@ -10,6 +10,7 @@ from pathlib import Path
 import typer
 
 from snap_behav.cli.app import app
+from snap_behav.cli.caps import capped
 
 log = logging.getLogger(__name__)
 
@@ -141,6 +142,7 @@ def train(
 
 
 @app.command("simulate")
+@capped("simulate")
 def simulate(
     layout: str = typer.Option(..., "--layout", help="shipped layout name or layout file/folder"),
     tasks: str | None = typer.Option(None, "--tasks", help="task ids, e.g. T1,T3 (default all)"),
@@ -156,6 +158,10 @@ def simulate(
                                    help="ablation: topological navigation only"),
     out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet)"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
+    max_cells: int = typer.Option(
+        100_000, "--max-cells",
+        help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
+             "world is built)"),
 ) -> None:
     """Simulate the optimal SR/ARR SNAP agent (paper 5) and write the trajectories table.
 

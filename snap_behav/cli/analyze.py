@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from snap_behav.cli.app import app
+from snap_behav.cli.caps import capped
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +42,7 @@ def load_tables(files: list[Path], scales: dict[str, float] | None = None):
 
 
 @app.command("analyze")
+@capped("analysis")
 def analyze(
     files: list[Path] = typer.Argument(..., help="trajectories tables (.parquet), humans and/or "
                                                  "agents", exists=True, dir_okay=False),
@@ -62,6 +64,9 @@ def analyze(
     n_boot: int = typer.Option(10_000, "--n-boot", help="bootstrap resamples"),
     seed: int = typer.Option(0, "--seed", help="seed of the bootstrap, pair sampling, jitter"),
     quiet: bool = typer.Option(False, "--quiet", help="print nothing but errors"),
+    max_cells: int = typer.Option(
+        4_000_000, "--max-cells",
+        help="largest grid of a layout, in cells (a larger plan is refused before any grid)"),
 ) -> None:
     """Analyse trajectories: DIR/trials.parquet, DIR/tables/ (csv, md, tex), DIR/figures/.
 

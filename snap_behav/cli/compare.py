@@ -14,6 +14,7 @@ from pathlib import Path
 import typer
 
 from snap_behav.cli.app import app
+from snap_behav.cli.caps import capped
 from snap_behav.errors import UsageError
 from snap_behav.io.checks import ON_ERROR_DEFAULT, check_on_error
 
@@ -91,6 +92,7 @@ def _expand(paths: list[str]) -> list[Path]:
 
 
 @app.command("compare", help=COMPARE_HELP, epilog=COMPARE_EPILOG)
+@capped("compare")
 def compare_command(
     layout: str = typer.Option(..., "--layout", "-l",
                                help="shipped layout name, layout file or folder, generated "
@@ -121,6 +123,10 @@ def compare_command(
         "against this many SNAP routes and the A* route (energy score, Frechet and DTW; issue "
         "19); each task needs at least this many agents starting at the trial's start"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+    max_cells: int = typer.Option(
+        100_000, "--max-cells",
+        help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
+             "grid or agent world is built)"),
 ) -> None:
     """Compare humans with SNAP agents on one layout (see ``COMPARE_HELP``)."""
     from snap_behav.io.checks import option

@@ -33,8 +33,15 @@ def fixed_time() -> datetime:
 
 
 def sha256_file(path: str | Path, chunk: int = 1 << 20) -> str:
-    """Hex sha256 of a file's bytes."""
+    """Hex sha256 of a file's bytes (of a dataset folder: of its files' paths and bytes, in
+    sorted order)."""
     h = hashlib.sha256()
+    if Path(path).is_dir():
+        for f in sorted(p for p in Path(path).rglob("*") if p.is_file()
+                        and p.name != ".snap-behav-output"):
+            h.update(f.relative_to(path).as_posix().encode() + b"\x00")
+            h.update(sha256_file(f, chunk).encode())
+        return h.hexdigest()
     with open(path, "rb") as fh:
         while block := fh.read(chunk):
             h.update(block)

@@ -133,7 +133,7 @@ def read_side(paths: Sequence[str | Path], role: str) -> Side:
         p = Path(p)
         if not p.exists():
             raise UsageError(f"{role} file not found: {p}")
-        if p.suffix.lower() != ".parquet":
+        if p.suffix.lower() != ".parquet" and not p.is_dir():  # a folder: a dataset
             raise InputError("expected a trajectories table (.parquet); for raw logs pass a "
                              "column mapping with --mapping", source=p)
         s, t, meta = read_trajectories(p)

@@ -18,13 +18,123 @@ row-major order (:attr:`GridMap.free_cells`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 import shapely
 
+from snap_behav.errors import LayoutError
 from snap_behav.layouts.model import Layout
+
+#: Largest plan :func:`rasterize` accepts unless told otherwise, in 1 m cells (analysis grids;
+#: ``analyze --max-cells`` raises it): 4 M cells are 2 km x 2 km, ~100 MB while rasterising.
+MAX_CELLS = 4_000_000
+#: Largest plan ``simulate`` / ``compare`` accept, in 1 m cells (``--max-cells``): an agent's
+#: world holds a 0.05 m collision raster (400 cells per 1 m cell) and a 0.25 m lattice of BVC
+#: rates (16 points x 84 cells), which grow with the plan's area -- building the world of a
+#: 100 m x 100 m plan took 440 MB more (peak RSS), ~45 KB per cell, so 100,000 cells
+#: (316 m x 316 m; the generated plans are at most 150 m x 150 m) need about 4.5 GB.
+MAX_SIMULATE_CELLS = 100_000
+#: Most cells of any one grid, whatever its resolution (a 1 mm grid over a 100 m plan is refused;
+#: fine rasters such as the 0.1 m wall raster of log validation size themselves below it).
+MAX_GRID_CELLS = 16_000_000
+
+#: (cap, what it is for, the option that raises it) in force for :func:`rasterize`.
+_CAP: ContextVar[tuple[int, str, str]] = ContextVar(
+    "snap_behav_grid_cap", default=(MAX_CELLS, "analysis", "--max-cells"))
+
+
+@contextmanager
+def cell_cap(max_cells: int, purpose: str = "analysis",
+             option: str = "--max-cells") -> Iterator[None]:
+    """Within the block, :func:`rasterize` refuses grids of more than ``max_cells`` cells.
+
+    Parameters
+    ----------
+    max_cells
+        The cap (cells of one grid).
+    purpose, option
+        Named in the refusal: what the grid is for and the option that raises the cap.
+    """
+    token = _CAP.set((int(max_cells), purpose, option))
+    try:
+        yield
+    finally:
+        _CAP.reset(token)
+
+
+def grid_frame(layout: Layout, cell_size: float) -> tuple[float, float, int, int]:
+    """``(x0, y0, rows, cols)`` of the grid :func:`rasterize` would build, without building it.
+
+    Raises
+    ------
+    LayoutError
+        When ``cell_size`` is not a positive finite number or ``metadata["extent"]`` is not four
+        finite numbers.
+    """
+    if (isinstance(cell_size, bool) or not isinstance(cell_size, int | float | np.number)
+            or not math.isfinite(cell_size) or cell_size <= 0):
+        raise LayoutError(f"expected a positive finite cell size (m), got {cell_size!r}",
+                          source=layout.name, field="cell_size")
+    xmin, ymin, xmax, ymax = layout.walkable.bounds
+    if "extent" in layout.metadata:  # the plan's full drawn extent, outer walls included
+        ex = layout.metadata["extent"]
+        ok = (isinstance(ex, list | tuple) and len(ex) == 4
+              and all(isinstance(v, int | float) and not isinstance(v, bool)
+                      and math.isfinite(v) for v in ex))
+        if not ok:
+            raise LayoutError(f"expected [xmin, ymin, xmax, ymax], four finite numbers (m), got "
+                              f"{str(ex)[:80]}", source=layout.name, field="metadata.extent")
+        xmin, ymin = min(xmin, ex[0]), min(ymin, ex[1])
+        xmax, ymax = max(xmax, ex[2]), max(ymax, ex[3])
+    x0 = math.floor(xmin / cell_size) * cell_size
+    y0 = math.floor(ymin / cell_size) * cell_size
+    span = max(xmax - x0, ymax - y0) / cell_size
+    if not math.isfinite(span) or span > 1e12:
+        raise LayoutError(f"the plan spans {xmax - xmin:.4g} x {ymax - ymin:.4g} m, "
+                          f"{span:.4g} cells of {cell_size:g} m a side; expected a plan of "
+                          "sane size", source=layout.name, field="cell_size")
+    cols = int(math.ceil((xmax - x0) / cell_size - 1e-9))
+    rows = int(math.ceil((ymax - y0) / cell_size - 1e-9))
+    return x0, y0, rows, cols
+
+
+def check_cells(layout: Layout, cell_size: float = 1.0, max_cells: int | None = None, *,
+                purpose: str | None = None, option: str | None = None) -> tuple[int, int]:
+    """``(rows, cols)`` of ``layout``'s grid at ``cell_size``, refusing an oversized plan.
+
+    Two limits, both checked before any array is made, each refused in one line naming the
+    layout, the count, the limit and how to get past it:
+
+    * the plan's size in 1 m cells (its grid frame's area in m^2; for cells coarser than 1 m,
+      the grid's own cell count) at most ``max_cells`` -- by default the cap in force
+      (:func:`cell_cap`; :data:`MAX_CELLS` for analysis), raised with ``option``;
+    * the grid's own cell count at most :data:`MAX_GRID_CELLS` (or the cap, if larger): a
+      resolution absurdly fine for the plan.
+    """
+    cap, what, opt = _CAP.get()
+    cap = cap if max_cells is None else int(max_cells)
+    what, opt = purpose or what, option or opt
+    _, _, rows, cols = grid_frame(layout, cell_size)
+    cells = rows * cols
+    plan = cells * min(1.0, float(cell_size) ** 2)  # in 1 m cells
+    if plan > cap:
+        w, h = cols * cell_size, rows * cell_size
+        raise LayoutError(
+            f"the plan spans {w:,.0f} x {h:,.0f} m, {plan:,.0f} cells of 1 m; at most {cap:,} "
+            f"are accepted for {what} (a smaller plan, or raise the cap with {opt})",
+            source=layout.name, field="extent")
+    limit = max(MAX_GRID_CELLS, cap)
+    if cells > limit:
+        raise LayoutError(
+            f"at {cell_size:g} m cells the plan's grid would be {cols:,} x {rows:,} = {cells:,} "
+            f"cells; at most {limit:,} are built (expected a coarser cell size)",
+            source=layout.name, field="cell_size")
+    return rows, cols
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +242,8 @@ class GridMap:
         return self.cell_to_world(self.free_cells[np.asarray(s)])
 
 
-def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True) -> GridMap:
+def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True,
+              max_cells: int | None = None) -> GridMap:
     """Rasterise ``layout`` (its free area: closed doors are walls) into a :class:`GridMap`.
 
     The grid covers the plan's ``metadata["extent"]`` when given (ASCII maps: the whole drawing,
@@ -140,17 +251,12 @@ def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True) -> G
     down to a multiple of the cell size, wherever the plan lies (a plan 5 km from the world
     origin gets a grid of its own size, and cells stay aligned to the world's metre lines, so
     shifting a plan by whole metres shifts its grid with it). ``seal`` runs
-    :func:`seal_thin_walls` (default on; see the module docstring for the rule).
+    :func:`seal_thin_walls` (default on; see the module docstring for the rule). A grid of more
+    than ``max_cells`` cells (default: the cap in force, :func:`cell_cap`, else
+    :data:`MAX_CELLS`) is refused before it is built (:func:`check_cells`).
     """
-    xmin, ymin, xmax, ymax = layout.walkable.bounds
-    if "extent" in layout.metadata:  # the plan's full drawn extent, outer walls included
-        ex = layout.metadata["extent"]
-        xmin, ymin = min(xmin, ex[0]), min(ymin, ex[1])
-        xmax, ymax = max(xmax, ex[2]), max(ymax, ex[3])
-    x0 = math.floor(xmin / cell_size) * cell_size
-    y0 = math.floor(ymin / cell_size) * cell_size
-    cols = int(math.ceil((xmax - x0) / cell_size - 1e-9))
-    rows = int(math.ceil((ymax - y0) / cell_size - 1e-9))
+    check_cells(layout, cell_size, max_cells)
+    x0, y0, rows, cols = grid_frame(layout, cell_size)
     xs = x0 + (np.arange(cols) + 0.5) * cell_size
     ys = y0 + (np.arange(rows) + 0.5) * cell_size
     gx, gy = np.meshgrid(xs, ys)

@@ -111,3 +111,17 @@ def test_foreign_folders_are_refused(tmp_path):
                                              '"files": [{"path": "../x.parquet"}]}')
     with pytest.raises(Exception, match="leaves the output folder"):
         list_dataset(tmp_path / "bad")
+
+
+def test_compare_reads_a_dataset_and_records_its_hash(tmp_path):
+    from snap_behav.report.pipeline import read_side
+
+    df = table(n_subjects=2)
+    out = write_dataset(df, tmp_path / "ds", trials_per_file=3)
+    side = read_side([out], "humans")
+    pd.testing.assert_frame_equal(check_table(side.samples), check_table(df))
+    again = read_side([write_dataset(df, tmp_path / "ds2", trials_per_file=3)], "humans")
+    assert side.inputs[0].sha256 == again.inputs[0].sha256
+    smaller = read_side([write_dataset(df.iloc[:-1], tmp_path / "ds3", trials_per_file=3)],
+                        "humans")
+    assert smaller.inputs[0].sha256 != side.inputs[0].sha256
