@@ -148,8 +148,118 @@ def snap_table1(out: Path, n_goals: int, seed: int) -> None:
     print(pd.DataFrame(rows).to_string(index=False))
 
 
+#: Subgoals per plan (paper 4.2: Four Room 10, Ant Maze 10, DeepMind 16).
+PAPER_K = {"fourroom": 10, "antmaze": 10, "deepmind": 16}
+#: The three Algorithm 1 runs (Figures 5, 8, 9); the first also gives Figure 7 and Table 1.
+SNAP_RUNS = ("sr-entropy", "sr-options", "sr-entropy, no planner")
+RUN_ALIASES = {"sr-entropy": SNAP_RUNS[0], "sr-options": SNAP_RUNS[1],
+               "no-planner": SNAP_RUNS[2]}
+
+
+def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
+                 ppo_steps: int, eval_every: int, eval_max_steps: int, table1: bool,
+                 n_goals: int, table1_at: int, runs: tuple[str, ...],
+                 agent_out: Path | None) -> None:
+    """SNAP learning its plan from scratch (Algorithm 1, paper observation, a fresh PPO
+    policy, no true map): the Figure 7 curve (ten test goals every ``eval_every`` episodes,
+    steps = exploration + PPO environment steps), the per-episode logs of Figures 5, 8, 9 and,
+    with ``table1``, Table 1's Ant Maze goals at the last checkpoint at or below ``table1_at``
+    steps (the baselines' budget) and after the last episode. Every row ``learned-map``."""
+    import torch
+
+    from snap_behav.agent.goalenv import GoalNavEnv
+    from snap_behav.agent.her import test_goals
+    from snap_behav.agent.incremental import RUNS
+    from snap_behav.agent.perplan import PlanAgent, plan_agent_config, train_plan_agent
+    from snap_behav.agent.world import EnvConfig, NavWorld
+
+    torch.set_num_threads(1)
+    genv = GoalNavEnv(plan)
+    goals = test_goals(genv, 10, seed + 10_000)  # the baselines' test goals
+    world = NavWorld(genv.world.layout, EnvConfig(observation="paper"))  # built once
+    t1_goals = distance_goals(genv, n_goals, seed=1234) if table1 else {}
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"snap_{plan}_s{seed}"
+    logs, curve, t1_rows, metas = [], [], [], {}
+    for run in runs:
+        cfg = plan_agent_config(episodes=episodes, max_steps=max_steps, ppo_steps=ppo_steps,
+                                k=PAPER_K.get(plan, 16), seed=seed, **RUNS[run])
+        main = run == SNAP_RUNS[0]
+        t0 = time.perf_counter()
+        state: dict = {"eval_s": 0.0, "at_budget": None}
+
+        def table1_rows(agent: PlanAgent, steps: int, when: str) -> None:
+            cmap = agent.cognitive_map(world.grid)
+            for D, g in t1_goals.items():
+                ok, _ = agent.run(genv.world.layout, g, start=genv.start,
+                                  max_steps=eval_max_steps, seed=seed, world=world, cmap=cmap)
+                t1_rows.append({"method": "snap", "map": "learned-map", "distance_m": D,
+                                "mean": float(ok.mean()), "std": float(ok.std()),
+                                "n": len(ok), "train_steps": steps,
+                                "max_steps": eval_max_steps, "seed": seed, "when": when})
+
+        def on_knowledge(ep, controller, k, cfg=cfg, main=main, t0=t0, state=state, run=run):
+            if not main or (ep + 1) % eval_every:
+                return
+            t = time.perf_counter()
+            agent = PlanAgent(controller, k, cfg, controller.env_config(None))
+            steps = int(k.explore_steps + controller.meta.get("timesteps", 0))
+            ok, _ = agent.run(genv.world.layout, goals, start=genv.start,
+                              max_steps=eval_max_steps, seed=seed, world=world)
+            curve.append({"method": "snap", "layout": plan, "seed": seed, "steps": steps,
+                          "success": float(ok.mean()),
+                          "wall_s": round(time.perf_counter() - t0, 2), "episode": ep + 1})
+            if table1 and steps <= table1_at:  # the last checkpoint within the baselines' budget
+                state["at_budget"] = (agent, steps)
+            state["eval_s"] += time.perf_counter() - t
+            print(f"{run} ep {ep + 1}: {steps} steps, success {ok.mean():.1f}", flush=True)
+
+        agent, log = train_plan_agent(plan, cfg, on_knowledge=on_knowledge)
+        wall = time.perf_counter() - t0
+        steps = int(agent.knowledge.explore_steps + agent.controller.meta.get("timesteps", 0))
+        if main and table1:
+            t = time.perf_counter()
+            if state["at_budget"] is not None:
+                table1_rows(*state["at_budget"], f"last checkpoint <= {table1_at} steps")
+            table1_rows(agent, steps, "final")
+            state["eval_s"] += time.perf_counter() - t
+        logs.append(log.assign(run=run, layout=plan, seed=seed))
+        metas[run] = {"wall_s": round(wall, 1), "eval_s": round(state["eval_s"], 1),
+                      "steps": steps, "explore_steps": int(agent.knowledge.explore_steps),
+                      "ppo_steps": int(agent.controller.meta.get("timesteps", 0)),
+                      "incremental_config": json.loads(json.dumps(
+                          agent.controller.meta["incremental_config"], default=str))}
+        if agent_out is not None:
+            from snap_behav.io.safe import safe_child
+
+            agent.save(safe_child(agent_out / stem, run))
+        print(f"{stem} {run}: {steps} steps in {wall:.0f} s", flush=True)
+    # one log per run (runs can be made in separate sittings)
+    for log in logs:
+        tag = str(log["run"].iloc[0]).replace(", ", "_").replace(" ", "_")
+        log.to_csv(out / f"alg1log_{stem}_{tag}.csv", index=False)
+    if curve:
+        pd.DataFrame(curve).to_csv(out / f"curve_{stem}.csv", index=False)
+    if t1_rows:
+        pd.DataFrame(t1_rows).to_csv(out / f"table1_{stem}.csv", index=False)
+    meta = {"method": "snap", "map": "learned-map", "plan": plan, "seed": seed,
+            "controller_init": "scratch", "observation": "paper",
+            "episodes": episodes, "max_steps_per_episode": max_steps,
+            "ppo_steps_per_episode": ppo_steps, "eval_every_episodes": eval_every,
+            "eval_max_steps": eval_max_steps, "test_goal_seed": seed + 10_000,
+            "steps_counted": "exploration episodes + PPO environment steps (evaluation not "
+                             "counted, as for HER / MAP-UGR)",
+            "runs": metas, "commit": _commit()}
+    if table1:
+        meta["table1_goal_seed"] = 1234
+        meta["table1_at"] = table1_at
+    name = f"meta_{stem}.json" if SNAP_RUNS[0] in runs else f"meta_{stem}_extra_runs.json"
+    (out / name).write_text(json.dumps(meta, indent=2, default=str))
+
+
 def assemble(out: Path) -> None:
-    curves = [pd.read_csv(p) for p in sorted(out.glob("curve_*.csv"))]
+    cols = ["method", "layout", "seed", "steps", "success", "wall_s"]
+    curves = [pd.read_csv(p)[cols] for p in sorted(out.glob("curve_*.csv"))]
     if curves:
         fig7 = pd.concat(curves, ignore_index=True)
         fig7.insert(2, "map", "learned-map")
@@ -175,11 +285,31 @@ def main() -> None:
     ap.add_argument("--table1", action="store_true", help="also evaluate Table 1's goals")
     ap.add_argument("--snap-table1", action="store_true")
     ap.add_argument("--n-goals", type=int, default=10)
+    ap.add_argument("--snap-learned", action="store_true",
+                    help="SNAP from scratch on --plan (Algorithm 1, paper observation)")
+    ap.add_argument("--episodes", type=int, default=16)
+    ap.add_argument("--max-steps", type=int, default=1500, help="epsilon per training episode")
+    ap.add_argument("--ppo-steps", type=int, default=2048, help="PPO steps per episode")
+    ap.add_argument("--eval-every", type=int, default=2, help="episodes between checkpoints")
+    ap.add_argument("--eval-max-steps", type=int, default=1200)
+    ap.add_argument("--table1-at", type=int, default=20_000)
+    ap.add_argument("--runs", default=",".join(RUN_ALIASES),
+                    help="Algorithm 1 runs, comma-separated (sr-entropy gives the curve)")
+    ap.add_argument("--agent-out", type=Path, default=None,
+                    help="also save the per-plan agents here (not shipped)")
     ap.add_argument("--assemble", action="store_true")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/section4"))
     a = ap.parse_args()
     if a.assemble:
         assemble(a.out)
+    elif a.snap_learned:
+        names = [r.strip() for r in a.runs.split(",") if r.strip()]
+        bad = [r for r in names if r not in RUN_ALIASES]
+        if bad or not names:
+            ap.error(f"--runs: expected some of {', '.join(RUN_ALIASES)}, got {a.runs!r}")
+        runs = tuple(RUN_ALIASES[r] for r in names)
+        snap_learned(a.plan, a.out, a.seed, a.episodes, a.max_steps, a.ppo_steps, a.eval_every,
+                     a.eval_max_steps, a.table1, a.n_goals, a.table1_at, runs, a.agent_out)
     elif a.snap_table1:
         snap_table1(a.out, a.n_goals, a.seed)
     elif a.method:

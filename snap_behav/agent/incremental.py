@@ -49,8 +49,8 @@ from snap_behav.cognition.arr import ARR, arr_mse, optimal_arr
 from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
 from snap_behav.errors import InputError
 
-__all__ = ["IncrementalConfig", "IncrementalResult", "ExperienceTargets", "incremental_learning",
-           "incremental_log", "run_incremental", "CONTROLLER_INITS"]
+__all__ = ["IncrementalConfig", "IncrementalResult", "Knowledge", "ExperienceTargets",
+           "incremental_learning", "incremental_log", "run_incremental", "CONTROLLER_INITS"]
 
 #: Where the in-loop PPO starts from.
 CONTROLLER_INITS = ("shipped", "scratch")
@@ -131,12 +131,49 @@ class IncrementalConfig:
                                  field=name)
 
 
+@dataclass(frozen=True, eq=False)
+class Knowledge:
+    """What one Algorithm 1 run learnt of its plan besides the controller (Algorithm 1, lines
+    14-24): everything :func:`~snap_behav.agent.perplan.PlanAgent.cognitive_map` needs to
+    rebuild the agent's own map. Nothing here comes from the true map.
+
+    Attributes
+    ----------
+    layout, geometry_key
+        The plan's name and the fingerprint of its free area
+        (:func:`~snap_behav.agent.simulate._geometry_key`).
+    D
+        The incremental ARR (Eqs. 1-2), dense ``(n_free, n_free)``.
+    transitions
+        ``(m, 2)`` state transitions of the replay buffers (the SR's input, Eq. 5).
+    visited
+        State ids visited.
+    start
+        The fixed start (bottom-left free cell centre, 3.3).
+    explore_steps
+        Environment steps walked in the episodes (PPO steps not counted).
+    episodes
+        Episodes run.
+    """
+
+    layout: str
+    geometry_key: str
+    D: np.ndarray
+    transitions: np.ndarray
+    visited: np.ndarray
+    start: np.ndarray
+    explore_steps: int
+    episodes: int
+
+
 @dataclass(frozen=True)
 class IncrementalResult:
-    """One Algorithm 1 run: the per-episode log and the final controller."""
+    """One Algorithm 1 run: the per-episode log, the final controller and what the run learnt
+    of its plan (:class:`Knowledge`)."""
 
     log: pd.DataFrame
     controller: Controller
+    knowledge: Knowledge | None = None
 
 
 class ExperienceTargets(LocalTargets):
@@ -277,7 +314,8 @@ class _InLoopPPO:
 
 def incremental_learning(layout, config: IncrementalConfig, controller: Controller | None = None,
                          env: EnvConfig | None = None, *,
-                         on_episode: Callable[[int, Controller], None] | None = None
+                         on_episode: Callable[[int, Controller], None] | None = None,
+                         on_knowledge: Callable[[int, Controller, Knowledge], None] | None = None
                          ) -> IncrementalResult:
     """Run Algorithm 1 on one layout: the per-episode log and the final controller.
 
@@ -295,18 +333,24 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
     on_episode
         Called after each episode's update with the episode number and the controller the next
         episode navigates with.
+    on_knowledge
+        As ``on_episode``, with the run's :class:`Knowledge` so far as a third argument (a
+        learning curve's checkpoints evaluate the agent as it is then).
 
     Returns
     -------
     IncrementalResult
         ``log``: one row per episode, columns episode, goal_x, goal_y, success,
         cumulative_reward, length (steps), arr_mse, n_visited, n_subgoals, ppo_steps_total
-        (cumulative PPO steps after that episode's update), controller_success (share of the PPO
-        training episodes of that update that reached their local target; NaN when none ended or
-        when the controller is not trained). ``controller``: the controller after the last update.
+        (cumulative PPO steps after that episode's update), explore_steps_total (cumulative
+        steps walked in the episodes), controller_success (share of the PPO training episodes of
+        that update that reached their local target; NaN when none ended or when the controller
+        is not trained). ``controller``: the controller after the last update. ``knowledge``:
+        :class:`Knowledge` (ARR, transitions, visited states) after the last episode.
     """
     from threadpoolctl import threadpool_limits
 
+    from snap_behav.agent.simulate import _geometry_key
     from snap_behav.catalog import load_layout
 
     if isinstance(layout, str):
@@ -327,7 +371,17 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
     start = centres[usable[np.lexsort((centres[usable, 0], centres[usable, 1]))[0]]]
     cmap = None
     rows = []
+    geometry_key = _geometry_key(layout)
+    explore_steps = 0
+
+    def knowledge(episodes: int) -> Knowledge:
+        trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
+        seen = np.unique(trans) if len(trans) else np.zeros(0, dtype=np.int64)
+        return Knowledge(str(layout.name), geometry_key, arr.toarray(), trans, seen,
+                         start.copy(), explore_steps, episodes)
+
     meta = {"source": "snap-behav train --incremental", "layout": str(layout.name),
+            "plan_geometry_key": geometry_key,
             "incremental_config": asdict(config), "env_config": asdict(env),
             "obs_dim": world.obs_dim, "activation": "tanh", "action": "direction vector (2,)"}
     with _torch_scope():
@@ -364,16 +418,20 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
                 with threadpool_limits(1):
                     c_success = ppo.update(visited, ep)
                 controller = ppo.controller(ep)
+            explore_steps += len(path) - 1
             if on_episode is not None:
                 on_episode(ep, controller)
+            if on_knowledge is not None:
+                on_knowledge(ep, controller, knowledge(ep + 1))
             rows.append({"episode": ep, "goal_x": float(goal[0]), "goal_y": float(goal[1]),
                          "success": success, "cumulative_reward": reward,
                          "length": len(path) - 1, "arr_mse": arr_mse(arr.D, d_opt),
                          "n_visited": int(len(visited)),
                          "n_subgoals": int(len(cmap.subgoals)) if cmap is not None else 0,
                          "ppo_steps_total": ppo.steps if ppo is not None else 0,
+                         "explore_steps_total": explore_steps,
                          "controller_success": c_success})
-    return IncrementalResult(pd.DataFrame(rows), controller)
+    return IncrementalResult(pd.DataFrame(rows), controller, knowledge(config.episodes))
 
 
 def incremental_log(layout, config: IncrementalConfig, controller: Controller | None = None,
@@ -443,14 +501,16 @@ RUNS = {"sr-entropy": {"method": "sr-entropy", "planner": True},
 
 
 def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
-                    progress: bool = False) -> pd.DataFrame:
+                    progress: bool = False, env: EnvConfig | None = None) -> pd.DataFrame:
     """Algorithm 1 for SR-entropy and SR-options, with and without the planner.
 
     Writes into ``out``: ``incremental_log.csv`` (all runs, ``run`` column),
     ``incremental_config.json``, Figures 5, 8, 9 (``fig5_arr_mse.png``,
     ``fig8_subgoal_methods.png``, ``fig9_planner.png``), ``fig_controller_success.png`` and, when
-    the controller trains, each run's final controller ``<run>/controller.safetensors`` (run names
-    made safe by :func:`~snap_behav.io.safe.safe_filename`).
+    the controller trains, each run's per-plan agent ``<run>/`` (run names made safe by
+    :func:`~snap_behav.io.safe.safe_filename`): ``controller.safetensors``, ``knowledge.npz``
+    and ``agent.json`` (:class:`~snap_behav.agent.perplan.PlanAgent`; it runs on this plan
+    only). ``env`` sets the observation of a ``scratch`` controller (``"paper"``: the paper's).
     """
     from snap_behav.io.safe import atomic_path, safe_child
     from snap_behav.plots.agent import plot_arr_mse, plot_controller_success, plot_learning_curves
@@ -465,10 +525,14 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
 
         items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run", disable=None)  # no TTY: off
     for name, overrides in items:
-        res = incremental_learning(layout, replace(config, **overrides))
+        run_cfg = replace(config, **overrides)
+        res = incremental_learning(layout, run_cfg, env=env)
         logs.append(res.log.assign(run=name, layout=str(layout)))
         if config.train_controller:
-            res.controller.save(safe_child(out, name) / "controller.safetensors")
+            from snap_behav.agent.perplan import PlanAgent
+
+            PlanAgent(res.controller, res.knowledge, run_cfg,
+                      res.controller.env_config(env)).save(safe_child(out, name))
     log = pd.concat(logs, ignore_index=True)
     with atomic_path(out / "incremental_log.csv") as tmp:
         log.to_csv(tmp, index=False)
