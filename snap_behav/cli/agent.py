@@ -66,13 +66,17 @@ def train(
 
     Writes OUT/controller.safetensors (weights only, no pickle), OUT/checkpoint.pt and
     OUT/train_log.json. With --incremental: OUT/incremental_log.csv, Figures 5, 8, 9, the
-    controller-success figure and each run's trained controller OUT/<run>/controller.safetensors.
+    controller-success figure and each run's per-plan agent OUT/<run>/ (controller, learnt map;
+    simulate --agent OUT/<run> runs it on that plan only). --controller-init scratch
+    --observation paper is the paper's Algorithm 1: no shipped weights, no true map.
 
     Example:  snap-behav train --suite train --timesteps 200000 --out runs/ctrl
     Example:  snap-behav train --suite none --layout deepmind,fourroom --observation paper
               --out runs/paper-ctrl
     Example:  snap-behav train --incremental --layout fourroom --episodes 20 --ppo-steps 4096
               --out runs/alg1
+    Example:  snap-behav train --incremental --layout fourroom --controller-init scratch
+              --observation paper --episodes 40 --out runs/alg1-paper
     """
     from dataclasses import replace
 
@@ -110,11 +114,20 @@ def train(
                              "--no-controller-training)")
         if len(names) != 1:
             raise UsageError(f"--incremental runs on one layout, got {len(names)}: {layout}")
+        from snap_behav.agent.world import OBSERVATIONS, EnvConfig
+
+        if observation not in OBSERVATIONS:
+            raise UsageError(f"--observation: expected one of {OBSERVATIONS}, "
+                             f"got {observation!r}")
+        if init == "shipped" and observation != "portable":
+            raise UsageError("--observation paper needs --controller-init scratch (the shipped "
+                             "controller has the portable observation)")
         cfg = IncrementalConfig(seed=seed, controller_init=init,
                                 train_controller=not no_controller_training)
         sizes = {"episodes": episodes, "max_steps": max_steps, "ppo_steps": ppo_steps}
         cfg = replace(cfg, **{k: v for k, v in sizes.items() if v is not None})
-        run_incremental(names[0], cfg, out, progress=not quiet)
+        run_incremental(names[0], cfg, out, progress=not quiet,
+                        env=EnvConfig(observation=observation))
         typer.echo(f"wrote {out}")
         return
     for opt, v in (("--timesteps", timesteps), ("--bc-samples", bc_samples),
@@ -154,6 +167,10 @@ def simulate(
     study: str | None = typer.Option(None, "--study", help="study column (default snap-agent)"),
     controller: Path | None = typer.Option(None, "--controller",
                                            help="controller.safetensors (default: shipped)"),
+    agent: Path | None = typer.Option(None, "--agent",
+                                      help="a per-plan agent folder (train --incremental "
+                                           "OUT/<run>): its own controller and learnt map, on "
+                                           "its own plan only [default: the portable agent]"),
     no_vector: bool = typer.Option(False, "--no-vector",
                                    help="ablation: topological navigation only"),
     out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet)"),
@@ -166,6 +183,8 @@ def simulate(
     """Simulate the optimal SR/ARR SNAP agent (paper 5) and write the trajectories table.
 
     Example:  snap-behav simulate --layout deepmind --tasks T1,T3 --n 100 --seed 0 --out a.parquet
+    Example:  snap-behav simulate --layout fourroom --agent runs/alg1-paper/sr-entropy --n 5
+              --out per-plan.parquet
     """
     from dataclasses import replace
 
@@ -178,6 +197,10 @@ def simulate(
     if not str(out).endswith(".parquet"):
         raise UsageError(f"--out: expected a FILE.parquet path, got {out}")
     venue = load_venue(layout)
+    if agent is not None:
+        _simulate_plan_agent(agent, venue, tasks, n, seed, study, controller, like, no_vector,
+                             out, quiet)
+        return
     cfg = SimConfig()
     if study:
         cfg = replace(cfg, study=study)
@@ -191,6 +214,10 @@ def simulate(
         if not tasks:
             task_list = tuple(t for t in venue.tasks if t.id in starts)
     ctrl = Controller.load(controller) if controller else None
+    if ctrl is not None:
+        from snap_behav.agent.perplan import check_controller_plan
+
+        check_controller_plan(ctrl, venue.layout, where=str(controller))
     samples, trials = simulate_agents(venue, task_list, n=n, seed=seed, config=cfg,
                                       controller=ctrl, starts=starts, progress=not quiet)
     meta = {"generator": "snap-behav simulate", "layout": venue.name, "n": n, "seed": seed,
@@ -301,3 +328,32 @@ def evaluate(
     for what, value, target, met in targets_report(res.trials, res.local):
         if not met:
             typer.echo(f"warning: {what} = {value:.3g} (target {target})", err=True)
+
+
+def _simulate_plan_agent(folder: Path, venue, tasks: str | None, n: int, seed: int,
+                         study: str | None, controller: Path | None, like: Path | None,
+                         no_vector: bool, out: Path, quiet: bool) -> None:
+    """``simulate --agent DIR``: a per-plan agent on its own plan's tasks."""
+    from snap_behav.agent.perplan import PlanAgent, simulate_plan_agent
+    from snap_behav.errors import UsageError
+    from snap_behav.io.tables import write_trajectories
+
+    given = [o for o, v in (("--controller", controller), ("--like", like),
+                            ("--no-vector", no_vector)) if v]
+    if given:
+        raise UsageError(f"--agent: {', '.join(given)} do not apply (the agent brings its own "
+                         "controller and map)")
+    if n < 1:
+        raise UsageError(f"--n: expected at least 1, got {n}")
+    plan_agent = PlanAgent.load(folder)
+    plan_agent.check_plan(venue.layout)
+    task_list = venue.select(tasks)
+    samples, trials = simulate_plan_agent(plan_agent, venue, task_list, n=n, seed=seed,
+                                          study=study or "snap-agent-per-plan",
+                                          progress=not quiet)
+    meta = {"generator": "snap-behav simulate --agent", "layout": venue.name, "n": n,
+            "seed": seed, "tasks": [t.id for t in task_list], "agent": str(folder),
+            "agent_kind": "per-plan (Algorithm 1, learnt map)",
+            "plan_geometry_key": plan_agent.knowledge.geometry_key}
+    write_trajectories(samples, out, trials, meta)
+    typer.echo(f"wrote {out} ({len(trials)} trials, per-plan agent {folder})")

@@ -171,7 +171,9 @@ def reproduce_command(
     study: str = typer.Option("paper", "--study",
                               help="paper: the behavioural study on deepmind + fep with the "
                                    "shipped SYNTHETIC cohorts; magellan: the real MAGELLAN "
-                                   "participants"),
+                                   "participants; section4: the paper's section 4 (Table 1, "
+                                   "Figures 5-9) from the shipped HER / MAP-UGR / SNAP runs, "
+                                   "beside the paper's numbers"),
     n_agents: int | None = typer.Option(None, "--n-agents", min=1,
                                         help="SNAP agents per task (default 100, paper section "
                                              "5) or, for magellan, per seek trip (default 5)"),
@@ -197,6 +199,9 @@ def reproduce_command(
     if n_agents is not None:
         n_agents = int(option(n_agents, "--n-agents", minimum=1, maximum=MAX_AGENTS))
     check_folder_target(out)
+    if study == "section4":
+        _reproduce_section4(out, n_agents, tasks, humans, towns, t0)
+        return
     if study != "magellan" and (humans or towns):
         raise UsageError(f"--humans and --towns are for --study magellan (the paper study's "
                          f"human side is the shipped synthetic cohorts), got --study {study}")
@@ -225,6 +230,24 @@ def reproduce_command(
     if study in ("paper", "magellan"):
         _warn_shortfalls(res)
     else:
-        raise UsageError(f"--study must be paper or magellan, got {study!r}")
+        raise UsageError(f"--study must be paper, magellan or section4, got {study!r}")
     typer.echo(f"wrote {res.out}/report.html, report.pdf, tables/, figures/, manifest.json")
+    typer.echo(f"wall time {time.perf_counter() - t0:.1f} s")
+
+
+def _reproduce_section4(out: Path, n_agents, tasks, humans, towns, t0: float) -> None:
+    """``reproduce --study section4``: tables, figures and report from the shipped runs."""
+    given = [o for o, v in (("--n-agents", n_agents), ("--tasks", tasks), ("--humans", humans),
+                            ("--towns", towns)) if v]
+    if given:
+        raise UsageError(f"--study section4: {', '.join(given)} do not apply (it redraws the "
+                         "shipped section 4 runs; benchmarks/section4.py makes new ones)")
+    from snap_behav.report.section4 import reproduce_section4
+
+    res = reproduce_section4(out, command=_command_line("reproduce", study="section4"))
+    for line in res.claims:
+        typer.echo(line)
+    typer.echo("ours: small budgets on a 2-core CPU (steps in every row), learned-map unless "
+               "labelled given-map; paper rows: 1 M steps")
+    typer.echo(f"wrote {res.out}/report.html, tables/, figures/, manifest.json")
     typer.echo(f"wall time {time.perf_counter() - t0:.1f} s")
