@@ -34,6 +34,7 @@ from snap_behav.catalog import Venue
 from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig
 from snap_behav.errors import InputError
 from snap_behav.layouts.tasks import Task
+from snap_behav.lru import LRUDict
 
 __all__ = ["SimConfig", "simulate_agents", "agent_maps", "make_planners", "starts_like",
            "LikeStarts", "START_SNAP_M",
@@ -97,8 +98,13 @@ def subgoal_count(n_free: int) -> int:
     return max(32, int(round(n_free / 40)))
 
 
-_MAPS: dict[tuple, CognitiveMap] = {}
-_WORLDS: dict[tuple, NavWorld] = {}
+#: In-process caches, least recently used dropped first (issue 16: a worker running units of
+#: many plans keeps the maps of the last few plans only, ~13 plans at n_maps = 5): cognitive
+#: maps, and worlds (a plan's training world and one per changed-door task layout).
+MAX_MAPS = 64
+MAX_WORLDS = 32
+_MAPS: LRUDict = LRUDict(MAX_MAPS)
+_WORLDS: LRUDict = LRUDict(MAX_WORLDS)
 
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
@@ -114,14 +120,15 @@ def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]
         s = seed * 1000 + j
         keys[s] = (venue.name, _door_key(venue.layout), _geometry_key(venue.layout), k,
                    config.tau, config.gamma, s)
-    todo = [s for s, key in keys.items() if key not in _MAPS]
+    got = {s: _MAPS[key] for s, key in keys.items() if key in _MAPS}
+    todo = [s for s in keys if s not in got]
     # SR, entropies and embedding once, the seeds clustered in parallel on one BLAS thread each
     # (same seed, same subgoals whatever the core count), every map from / to the disk cache
     if todo:
         base = CognitiveMapConfig(k=k, gamma=config.gamma, tau=config.tau)
         for s, cmap in zip(todo, build_cognitive_maps(grid, base, todo), strict=True):
-            _MAPS[keys[s]] = cmap
-    return [_MAPS[keys[s]] for s in keys]
+            _MAPS[keys[s]] = got[s] = cmap
+    return [got[s] for s in keys]
 
 
 def clear_caches() -> None:
@@ -172,9 +179,10 @@ def _geometry_key(layout) -> str:
 
 def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
     key = (layout.name, _door_key(layout), _geometry_key(layout), env)
-    if key not in _WORLDS:
-        _WORLDS[key] = NavWorld(layout, env, base=base)
-    return _WORLDS[key]
+    if key in _WORLDS:
+        return _WORLDS[key]
+    world = _WORLDS[key] = NavWorld(layout, env, base=base)
+    return world
 
 
 def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig

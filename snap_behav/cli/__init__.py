@@ -29,6 +29,7 @@ COMMAND_MODULES = (
     "likeness",
     "fit",
     "section4",
+    "sweep",
 )
 
 

@@ -173,14 +173,26 @@ def simulate(
                                            "its own plan only [default: the portable agent]"),
     no_vector: bool = typer.Option(False, "--no-vector",
                                    help="ablation: topological navigation only"),
-    out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet)"),
+    out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet), "
+                                                "or a folder: a partitioned dataset"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
+    engine: str = typer.Option("local", "--engine", help="local (this process) or dask"),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="--engine dask: address of a running scheduler "
+                                              "(default: a LocalCluster on this machine)"),
+    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    resume: bool = typer.Option(False, "--resume",
+                                help="continue an interrupted run from OUT.partial/"),
     max_cells: int = typer.Option(
         100_000, "--max-cells",
         help="largest 1 m grid of the plan, in cells (a larger plan is refused before any "
              "world is built)"),
 ) -> None:
     """Simulate the optimal SR/ARR SNAP agent (paper 5) and write the trajectories table.
+
+    One work unit per task (all its agents in one batch) on this process or a Dask cluster
+    (--engine dask, docs/scaling.md); same seed, same bytes under both engines.
+    Example:  snap-behav simulate --layout deepmind --n 1000 --engine dask --out agents/
 
     Example:  snap-behav simulate --layout deepmind --tasks T1,T3 --n 100 --seed 0 --out a.parquet
     Example:  snap-behav simulate --layout fourroom --agent runs/alg1-paper/sr-entropy --n 5
@@ -189,13 +201,21 @@ def simulate(
     from dataclasses import replace
 
     from snap_behav.agent.controller import Controller
-    from snap_behav.agent.simulate import SimConfig, simulate_agents, starts_like
+    from snap_behav.agent.simulate import SimConfig, starts_like
     from snap_behav.catalog import load_venue
     from snap_behav.errors import UsageError
-    from snap_behav.io.tables import read_trajectories, write_trajectories
+    from snap_behav.io.tables import read_trajectories
+    from snap_behav.study.engine import EngineConfig
+    from snap_behav.study.rollouts import simulate_units
 
-    if not str(out).endswith(".parquet"):
-        raise UsageError(f"--out: expected a FILE.parquet path, got {out}")
+    ecfg = EngineConfig(engine=engine, scheduler=scheduler, workers=workers,
+                        progress=not quiet, resume=resume)
+    if not str(out).endswith(".parquet"):  # a folder: a partitioned dataset (issue 16)
+        from snap_behav.io.safe import check_folder_target
+
+        check_folder_target(out)
+    if n < 1:
+        raise UsageError(f"--n: expected at least 1 agent, got {n}")
     venue = load_venue(layout)
     if agent is not None:
         _simulate_plan_agent(agent, venue, tasks, n, seed, study, controller, like, no_vector,
@@ -218,12 +238,11 @@ def simulate(
         from snap_behav.agent.perplan import check_controller_plan
 
         check_controller_plan(ctrl, venue.layout, where=str(controller))
-    samples, trials = simulate_agents(venue, task_list, n=n, seed=seed, config=cfg,
-                                      controller=ctrl, starts=starts, progress=not quiet)
     meta = {"generator": "snap-behav simulate", "layout": venue.name, "n": n, "seed": seed,
             "tasks": [t.id for t in task_list], "vector_navigation": not no_vector,
             "like": str(like) if like else None}
-    write_trajectories(samples, out, trials, meta)
+    trials, _ = simulate_units(venue, task_list, n, seed, cfg, out, controller=ctrl,
+                               starts=starts, engine=ecfg, metadata=meta)
     typer.echo(f"wrote {out} ({len(trials)} trials)")
     from snap_behav.agent.simulate import failure_warning
 
@@ -258,6 +277,15 @@ def evaluate(
         help="instead of running: combine earlier evaluate outputs (folders, comma-separated)"),
     out: Path = typer.Option(..., "--out", help="output folder"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
+    engine: str = typer.Option("local", "--engine",
+                               help="local (this process, plan by plan) or dask (one unit per "
+                                    "plan, agent and task; docs/scaling.md)"),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="--engine dask: address of a running scheduler "
+                                              "(default: a LocalCluster on this machine)"),
+    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    resume: bool = typer.Option(False, "--resume",
+                                help="--engine dask: continue from OUT.partial/"),
 ) -> None:
     """Evaluate SNAP and its stand-ins on plans nobody tuned on (tune on dev, report on test).
 
@@ -319,8 +347,24 @@ def evaluate(
     if pctrl is not None and pctrl.observation != "paper":
         raise UsageError(f"--paper-controller: {paper_controller} has the "
                          f"{pctrl.observation!r} observation, expected 'paper'")
-    res = run_evaluation(venues, cfg, ctrl, pctrl, progress=not quiet)
-    files = write_evaluation(res, out, title=title, command=command)
+    from snap_behav.study.engine import EngineConfig
+
+    ecfg = EngineConfig(engine=engine, scheduler=scheduler, workers=workers,
+                        progress=not quiet, resume=resume)
+    if engine == "dask":
+        from snap_behav.io.safe import check_replaceable
+        from snap_behav.study.rollouts import evaluate_units
+
+        check_replaceable(out)
+        res, store = evaluate_units(venues, cfg, ctrl, pctrl, out=out, engine=ecfg,
+                                    fingerprint={"venues": [v.name for v in venues]})
+        files = write_evaluation(res, out, title=title, command=command)
+        store.remove()
+    else:
+        if resume:
+            raise UsageError("--resume: only with --engine dask")
+        res = run_evaluation(venues, cfg, ctrl, pctrl, progress=not quiet)
+        files = write_evaluation(res, out, title=title, command=command)
     typer.echo((out / "summary.md").read_text() if (out / "summary.md").exists() else "")
     typer.echo("wrote " + ", ".join(str(f) for f in files))
     from snap_behav.study.evaluate import targets_report

@@ -44,8 +44,9 @@ def load_tables(files: list[Path], scales: dict[str, float] | None = None):
 @app.command("analyze")
 @capped("analysis")
 def analyze(
-    files: list[Path] = typer.Argument(..., help="trajectories tables (.parquet), humans and/or "
-                                                 "agents", exists=True, dir_okay=False),
+    files: list[Path] = typer.Argument(..., help="trajectories tables (.parquet files or "
+                                                 "dataset folders), humans and/or agents",
+                                       exists=True),
     out: Path = typer.Option(..., "--out", help="output folder"),
     layout: list[str] = typer.Option(
         [], "--layout", help="layout (shipped name, file or folder, magellan:A[:BLOCK_M]) of "
@@ -67,18 +68,33 @@ def analyze(
     max_cells: int = typer.Option(
         4_000_000, "--max-cells",
         help="largest grid of a layout, in cells (a larger plan is refused before any grid)"),
+    engine: str = typer.Option("local", "--engine", help="local (this process) or dask"),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="--engine dask: address of a running scheduler "
+                                              "(default: a LocalCluster on this machine)"),
+    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    unit_trials: int = typer.Option(5000, "--unit-trials",
+                                    help="trials per work unit of a single .parquet table (a "
+                                         "dataset's units are its files)"),
+    resume: bool = typer.Option(False, "--resume",
+                                help="continue an interrupted run from OUT.partial/"),
 ) -> None:
     """Analyse trajectories: DIR/trials.parquet, DIR/tables/ (csv, md, tex), DIR/figures/.
 
+    The per-trial metrics run over work units (files of at most --unit-trials trials) on this
+    process or a Dask cluster (--engine dask), with the same outputs byte for byte; figures draw
+    at most 200 trials per layout, task and source.
+
     Example: snap-behav analyze --layout deepmind humans.parquet agents.parquet --out out/
+    Example: snap-behav analyze big-dataset/ --engine dask --scheduler tcp://head:8786 --out a/
     """
     from snap_behav.analysis.metrics import MetricsConfig
-    from snap_behav.analysis.pipeline import AnalysisConfig, run_analysis
+    from snap_behav.analysis.pipeline import AnalysisConfig
     from snap_behav.catalog import load_venue, shipped_names
     from snap_behav.errors import UsageError
     from snap_behav.humans.magellan import load_any_venue, parse_town_spec, town_venue
     from snap_behav.io.checks import option
-    from snap_behav.io.safe import atomic_dir, check_folder_target
+    from snap_behav.io.safe import check_folder_target
 
     fmts = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     bad = [f for f in fmts if f not in ("png", "svg", "pdf")]
@@ -88,33 +104,39 @@ def analyze(
     step = option(step, "--step", positive=True, maximum=1e3)
     similarity_step = option(similarity_step, "--similarity-step", positive=True, maximum=1e3)
     n_boot = int(option(n_boot, "--n-boot", minimum=1, maximum=1e7))
+    from snap_behav.study.analyze import analyse_units
+    from snap_behav.study.engine import EngineConfig
+    from snap_behav.study.kernels import plan_analysis
+
     check_folder_target(out)
-    scales: dict[str, float] = {}
-    samples = load_tables(files, scales)
-    if not len(samples):
+    ecfg = EngineConfig(engine=engine, scheduler=scheduler, workers=workers,
+                        progress=not quiet, resume=resume)
+    wanted = [t.strip() for t in tasks.split(",") if t.strip()] if tasks else None
+    inputs = plan_analysis(files, None, unit_trials)
+    if not inputs.units:
         raise UsageError(f"{', '.join(str(f) for f in files)}: the tables hold no sample rows "
                          "(nothing to analyse)")
+    scales = inputs.scales
     venues = {}
-    named = set(samples["layout"])
+    named = inputs.layouts
     for spec in layout:
         v = load_any_venue(spec, block_m=_scale_of(spec, scales))
         if v.name not in named:
             raise UsageError(f"--layout {spec}: the tables hold no trials on layout '{v.name}' "
                              f"(they name {sorted(named)})")
         venues[v.name] = v
-    for name in sorted(samples["layout"].unique()):
+    for name in sorted(named):
         if name not in venues and name in shipped_names():
             venues[name] = load_venue(name)
         elif name not in venues and parse_town_spec(name) is not None:
             venues[name] = town_venue(name, scales.get(name))  # MAGELLAN: shipped towns
-    missing = sorted(set(samples["layout"]) - set(venues))
+    missing = sorted(named - set(venues))
     if missing:
         raise UsageError(f"the tables name layout(s) {missing}, which are neither shipped nor "
                          f"given with --layout (given: {sorted(venues)})")
-    if tasks:
-        wanted = [t.strip() for t in tasks.split(",") if t.strip()]
-        samples = samples[samples["task"].isin(wanted)]
-        if not len(samples):
+    if wanted:
+        inputs = plan_analysis(files, wanted, unit_trials)
+        if not inputs.units:
             raise UsageError(f"--tasks {tasks}: no trials of those tasks in the tables")
     config = AnalysisConfig(
         metrics=MetricsConfig(overlap_tolerance=tolerance, resample_step=step),
@@ -122,10 +144,15 @@ def analyze(
         figures=figures, formats=fmts)
     # the folder appears whole when the analysis is done and replaces an earlier run's whole,
     # so no table or figure of that run is left beside the new ones
-    with atomic_dir(out) as tmp:
-        res = run_analysis(samples, venues, tmp, config, provenance=[str(f) for f in files])
-        shown = {k: out / Path(p).resolve().relative_to(tmp.resolve())
-                 for k, p in res.files.items()}
+    try:
+        res = analyse_units(inputs, venues, out, config, engine=ecfg,
+                            provenance=[str(f) for f in files],
+                            fingerprint={"tasks": wanted, "unit_trials": unit_trials})
+    except UsageError as exc:
+        if wanted and "hold no trials" in str(exc):
+            raise UsageError(f"--tasks {tasks}: no trials of those tasks in the tables") from None
+        raise
+    shown = res.files
     if not quiet:
         n = len(res.trials)
         flag = " (SYNTHETIC data)" if res.synthetic else ""

@@ -1,0 +1,224 @@
+"""Benchmark: ``analyze`` and ``sweep`` under ``--engine dask`` (LocalCluster) beside ``local``.
+
+Problem (SYNTHETIC, printed with the results): ``--trials`` trials of ``--samples`` samples on
+the DeepMind layout (:func:`bench_metrics.make_samples`: the five tasks' A* paths with smooth
+sideways noise), half labelled agent, half human, generated once on disk as a partitioned
+dataset (``--trials-per-file`` trials per file = one work unit). The issue's target size is
+1,000,000 x 100 = 100 M samples; pass ``--trials 1000000`` on a machine that has the time.
+
+Timed, each engine in its own process (peak memory of that process and, for dask, of each
+worker process, from ``getrusage``):
+
+- local: ``analyse_units`` with the local engine (this process reads one file at a time);
+- dask: the same on a ``LocalCluster`` of ``--workers`` processes (one thread each);
+- the two ``trials.parquet`` files must be byte-identical;
+- sweep: ``--sweep-plans`` generated plans x ``--sweep-tasks`` tasks x ``--sweep-n`` agents,
+  one seed, local vs dask, outputs compared byte for byte.
+
+Both analyses run with ``--no-similarity --no-figures`` unless ``--similarity`` (the per-trial
+metrics and the statistics; the similarity measures cost ~10x the metrics per trial).
+
+Run::
+
+    nice -n 19 .venv/bin/python benchmarks/bench_dask.py --trials 50000 \
+        --out benchmarks/results/dask
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+
+def peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def _worker_peak_mb() -> float:
+    import resource as r
+
+    return r.getrusage(r.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def generate(folder: Path, n_trials: int, k: int, per_file: int, seed: int) -> dict:
+    """Write the SYNTHETIC dataset in chunks of whole trials (bounded memory)."""
+    import pandas as pd
+    from bench_metrics import make_samples
+
+    from snap_behav.io.dataset import DatasetWriter
+    from snap_behav.io.safe import atomic_dir
+
+    t0 = time.perf_counter()
+    import numpy as np
+
+    chunk = per_file * max(1, 20_000 // per_file)
+    with atomic_dir(folder) as tmp:
+        w = DatasetWriter(tmp, {"synthetic": True, "generator": "benchmarks/bench_dask.py",
+                                "trials": n_trials, "samples_per_trial": k, "seed": seed},
+                          trials_per_file=per_file)
+        for lo in range(0, n_trials, chunk):
+            n = min(chunk, n_trials - lo)
+            s = make_samples(n, k, seed + lo).drop(columns="_traj_id")
+            ids = pd.Series(np.arange(lo, lo + n) // 5).map("s{:07d}".format)
+            s["subject"] = np.repeat(ids.to_numpy(dtype=object), k)
+            w.add(s, source="bench")
+        w.close()
+    return {"seconds": time.perf_counter() - t0, "files": len(list(folder.rglob("part-*")))}
+
+
+def run_analysis(folder: Path, out: Path, engine: str, workers: int, similarity: bool) -> dict:
+    from snap_behav.analysis.pipeline import AnalysisConfig
+    from snap_behav.catalog import load_venue
+    from snap_behav.study.analyze import analyse_units
+    from snap_behav.study.engine import EngineConfig
+    from snap_behav.study.kernels import plan_analysis
+
+    inputs = plan_analysis([folder])
+    venues = {"deepmind": load_venue("deepmind")}
+    cfg = AnalysisConfig(similarity=similarity, figures=False, n_boot=2000)
+    ecfg = EngineConfig(engine=engine, workers=workers, progress=False)
+    worker_peaks = {}
+    t0 = time.perf_counter()
+    if engine == "dask":
+        import snap_behav.study.analyze as an
+
+        real = an.engine_session
+
+        def keep(config):  # read the workers' peak memory before the cluster closes
+            import contextlib
+
+            @contextlib.contextmanager
+            def session():
+                with real(config) as s:
+                    yield s
+                    worker_peaks.update(s.client.run(_worker_peak_mb))
+            return session()
+
+        an.engine_session = keep
+    res = analyse_units(inputs, venues, out, cfg, engine=ecfg, provenance=[str(folder)])
+    wall = time.perf_counter() - t0
+    data = (out / "trials.parquet").read_bytes()
+    return {"engine": engine, "wall_s": wall, "units": len(inputs.units),
+            "trials": len(res.trials), "driver_peak_mb": peak_mb(),
+            "worker_peak_mb": sorted(worker_peaks.values()), "units_per_worker": res.workers,
+            "trials_sha256": hashlib.sha256(data).hexdigest()}
+
+
+def run_sweep(plans: int, tasks: int, n: int, out: Path, engine: str, workers: int) -> dict:
+    from snap_behav.study.engine import EngineConfig
+    from snap_behav.study.sweep import load_sweep, run_sweep
+
+    spec = out.with_suffix(".yaml")
+    kinds = ["office", "hall", "corridors", "maze", "streets"]
+    names = [f"gen:{kinds[i % 5]}:{3000 + i}" for i in range(plans)]
+    spec.write_text(json.dumps({"plans": names, "max_tasks": tasks, "seeds": [0], "n": n,
+                                "agents": {"snap": {}}}))
+    t0 = time.perf_counter()
+    trials, ran = run_sweep(load_sweep(spec), out, EngineConfig(engine=engine, workers=workers,
+                                                                 progress=False))
+    wall = time.perf_counter() - t0
+    digest = hashlib.sha256()
+    for p in sorted(out.rglob("*")):
+        if p.is_file() and p.name != ".snap-behav-output":
+            digest.update(p.relative_to(out).as_posix().encode() + p.read_bytes())
+    return {"engine": engine, "wall_s": wall, "trials": len(trials), "units_per_worker": ran,
+            "peak_mb": peak_mb(), "outputs_sha256": digest.hexdigest()}
+
+
+def _child(args: list[str]) -> dict:
+    r = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True)
+    if r.returncode:
+        raise SystemExit(r.stderr[-3000:])
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--trials", type=int, default=50_000)
+    ap.add_argument("--samples", type=int, default=100, help="samples per trial")
+    ap.add_argument("--trials-per-file", type=int, default=5_000)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--similarity", action="store_true")
+    ap.add_argument("--sweep-plans", type=int, default=20)
+    ap.add_argument("--sweep-tasks", type=int, default=5)
+    ap.add_argument("--sweep-n", type=int, default=20)
+    ap.add_argument("--no-sweep", action="store_true")
+    ap.add_argument("--work", type=Path, default=Path("/tmp/snap-bench-dask"))
+    ap.add_argument("--out", type=Path, default=None, help="folder for results.json")
+    ap.add_argument("--phase", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    ds = a.work / f"dataset-{a.trials}x{a.samples}-{a.trials_per_file}"
+    if a.phase in ("local", "dask"):
+        print(json.dumps(run_analysis(ds, a.work / f"an-{a.phase}", a.phase, a.workers,
+                                      a.similarity)))
+        return
+    if a.phase in ("sweep-local", "sweep-dask"):
+        eng = a.phase.split("-")[1]
+        print(json.dumps(run_sweep(a.sweep_plans, a.sweep_tasks, a.sweep_n,
+                                   a.work / f"sweep-{eng}", eng, a.workers)))
+        return
+    a.work.mkdir(parents=True, exist_ok=True)
+    for p in a.work.glob("an-*"):
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    for p in a.work.glob("sweep-*"):
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    n_samples = a.trials * a.samples
+    print(f"problem: {a.trials:,} trials x {a.samples} samples = {n_samples:,} samples "
+          f"(SYNTHETIC), {a.trials_per_file:,} trials per file; {os.cpu_count()} CPUs; "
+          f"{a.workers} dask workers", flush=True)
+    res: dict = {"problem": {"trials": a.trials, "samples_per_trial": a.samples,
+                             "samples": n_samples, "trials_per_file": a.trials_per_file,
+                             "workers": a.workers, "similarity": a.similarity,
+                             "cpus": os.cpu_count(), "synthetic": True}}
+    if not ds.exists():
+        res["generate"] = generate(ds, a.trials, a.samples, a.trials_per_file, 0)
+        print(f"generated {ds} in {res['generate']['seconds']:.1f} s", flush=True)
+    common = ["--trials", str(a.trials), "--samples", str(a.samples), "--trials-per-file",
+              str(a.trials_per_file), "--workers", str(a.workers), "--work", str(a.work)]
+    if a.similarity:
+        common.append("--similarity")
+    for eng in ("local", "dask"):
+        r = _child([*common, "--phase", eng])
+        r["samples_per_s"] = n_samples / r["wall_s"]
+        r["seconds_per_unit"] = r["wall_s"] / r["units"] * (a.workers if eng == "dask" else 1)
+        res[eng] = r
+        print(f"{eng}: {r['wall_s']:.1f} s, {r['samples_per_s']:,.0f} samples/s, driver peak "
+              f"{r['driver_peak_mb']:.0f} MB, worker peaks {r['worker_peak_mb']} MB, units per "
+              f"worker {r['units_per_worker']}", flush=True)
+    res["dask_over_local_throughput"] = res["dask"]["samples_per_s"] / res["local"]["samples_per_s"]
+    res["same_trials_bytes"] = res["local"]["trials_sha256"] == res["dask"]["trials_sha256"]
+    print(f"dask / local throughput: {res['dask_over_local_throughput']:.2f}; same trials "
+          f"table bytes: {res['same_trials_bytes']}", flush=True)
+    if not a.no_sweep:
+        sw = ["--sweep-plans", str(a.sweep_plans), "--sweep-tasks", str(a.sweep_tasks),
+              "--sweep-n", str(a.sweep_n)]
+        for eng in ("local", "dask"):
+            r = _child([*common, *sw, "--phase", f"sweep-{eng}"])
+            res[f"sweep_{eng}"] = r
+            print(f"sweep {a.sweep_plans} plans x {a.sweep_tasks} tasks x {a.sweep_n} agents, "
+                  f"{eng}: {r['wall_s']:.1f} s, units per worker {r['units_per_worker']}",
+                  flush=True)
+        res["sweep_same_outputs"] = (res["sweep_local"]["outputs_sha256"]
+                                     == res["sweep_dask"]["outputs_sha256"])
+        res["sweep"] = {"plans": a.sweep_plans, "tasks": a.sweep_tasks, "n": a.sweep_n}
+        print(f"sweep: same outputs {res['sweep_same_outputs']}", flush=True)
+    if a.out:
+        a.out.mkdir(parents=True, exist_ok=True)
+        name = f"bench_dask_{a.trials}x{a.samples}.json"
+        (a.out / name).write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {a.out / name}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""``analyze`` on work units: per-trial tables from units (either engine), statistics and tables
+from the per-trial table, figures from a bounded set of trials.
+
+Memory: a worker holds one unit's samples at a time; this process holds the per-trial table (one
+row per trial), the samples of the trials the figures and the between-source pairs need, and the
+statistics' streaming summaries (the bootstrap draws its resamples in blocks).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from snap_behav.io.tables import KEY
+from snap_behav.study.engine import EngineConfig, PartialStore, engine_session, run_units
+from snap_behav.study.kernels import (
+    AnalysisInputs,
+    analysis_kernel,
+    figure_rows,
+    gather_trials,
+    select_kernel,
+    selection_units,
+)
+
+
+def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, config, *,
+                  engine: EngineConfig = EngineConfig(), provenance: Sequence[str] = (),
+                  fingerprint: dict | None = None):
+    """Analyse the units of :func:`~snap_behav.study.kernels.plan_analysis` and write ``out``.
+
+    Returns the :class:`~snap_behav.analysis.pipeline.AnalysisResult` (files under ``out``),
+    the same, byte for byte, under both engines. ``out`` appears only when complete; finished
+    units wait in ``out.partial/`` (``engine.resume`` continues from them).
+    """
+    from snap_behav.analysis.pipeline import SOURCE_PAIRS, summarise, write_analysis
+    from snap_behav.analysis.similarity import draw_source_pairs, pair_similarity, trial_curves
+    from snap_behav.io.safe import atomic_dir, check_replaceable
+
+    out = Path(out)
+    check_replaceable(out)
+    fp = {"command": "analyze", "inputs": inputs.fingerprint, "config": repr(config),
+          "units": [u.key for u in inputs.units], **(fingerprint or {})}
+    store = PartialStore(out, fp, resume=engine.resume)
+    with engine_session(engine) as session:
+        run_units(session, analysis_kernel, inputs.units, store, shared=(venues, config),
+                  desc="analyze")
+        trials, unit_of = gather_trials(inputs.units, store)
+        rows = [figure_rows(trials)] if config.figures else []
+        groups = []
+        if config.similarity:
+            groups = draw_source_pairs(trials[list(KEY)], max_pairs=SOURCE_PAIRS,
+                                       seed=config.seed)
+            rows += [g[4].ravel() for g in groups]
+        sel_units = selection_units(inputs.units, trials, unit_of,
+                                    np.concatenate(rows) if rows else np.zeros(0, np.int64))
+        run_units(session, select_kernel, sel_units, store, desc="analyze (figure trials)")
+        ran = dict(session.ran)
+    parts = [store.load(u.key)["samples"] for u in sel_units]
+    picked = (pd.concat(parts, ignore_index=True) if parts
+              else trials.iloc[0:0][list(KEY)].assign(t=[], x=[], y=[]))
+    sources_sim = None
+    if config.similarity:
+        pk, curves = trial_curves(picked, config.similarity_step) if len(picked) else (
+            pd.DataFrame(columns=list(KEY)), [])
+        at = {k: i for i, k in enumerate(pk.astype({"trial": np.int64})
+                                         .itertuples(index=False, name=None))}
+        keys = list(trials[list(KEY)].itertuples(index=False, name=None))
+        sources_sim = pair_similarity(groups, lambda r: curves[at[keys[r]]])
+    res = summarise(trials, config, sources_sim)
+    fig = picked
+    if config.figures and len(picked):
+        want = pd.MultiIndex.from_frame(trials.iloc[figure_rows(trials)][list(KEY)])
+        fig = picked[pd.MultiIndex.from_frame(picked[list(KEY)]).isin(want)]
+        fig = fig.sort_values([*KEY, "t"], kind="mergesort").reset_index(drop=True)
+    with atomic_dir(out) as tmp:
+        write_analysis(res, fig, venues, tmp, config, provenance=provenance)
+        res.files = {k: out / Path(p).resolve().relative_to(Path(tmp).resolve())
+                     for k, p in res.files.items()}
+    store.remove()
+    res.workers = ran  # units run per worker (this call)
+    return res
