@@ -6,9 +6,16 @@ stable-baselines3 ``model.predict`` call per agent per step (the policy loaded i
 model), on a subset (``--naive-n`` agents of every task), extrapolated per agent-step to the full
 study.
 
+``--processes`` (issue 18): the study in a new process, twice: first with an empty disk cache
+(cold: cognitive maps and world tables built and stored), then in another new process reading
+them (warm). Each child reports wall and CPU seconds of its imports, set-up (maps + worlds)
+and rollouts, and its peak RSS; the parent prints the whole process's wall and CPU time and
+checks that the two runs' trajectory tables are byte-identical.
+
 Usage::
 
     python benchmarks/bench_simulate.py [--n 100] [--naive-n 10]
+    python benchmarks/bench_simulate.py --processes [--n 100]
 """
 
 from __future__ import annotations
@@ -56,6 +63,82 @@ class SB3PredictController(Controller):
         return out
 
 
+def _child(n: int, layouts: str, out: str) -> None:
+    """One study run in this (new) process: phase times, peak RSS, trajectory hash as JSON."""
+    import hashlib
+    import json
+    import resource
+
+    c0, w0 = time.process_time(), time.perf_counter()
+    from snap_behav.agent.simulate import SimConfig
+    from snap_behav.io.tables import write_trajectories
+
+    ctrl = default_controller()
+    venues = [load_venue(v) for v in layouts.split(",")]
+    c1, w1 = time.process_time(), time.perf_counter()
+    cfg = SimConfig()
+    env = ctrl.env_config(cfg.env)
+    for v in venues:  # what simulate builds before its rollouts, kept in-process
+        sim.agent_maps(v, cfg, 0)
+        base = sim._world(v.layout, env)
+        for task in v.tasks:
+            sim._world(task.test_layout(v.layout), env, base)
+    c2, w2 = time.process_time(), time.perf_counter()
+    h = hashlib.sha256()
+    steps = 0
+    for v in venues:
+        s, t = sim.simulate_agents(v, n=n, seed=0, controller=ctrl)
+        steps += int(t["steps"].sum())
+        path = write_trajectories(s, f"{out}.{v.name}.parquet", t, {"seed": 0})
+        h.update(path.read_bytes())
+        h.update(path.with_name(path.name.replace(".parquet", ".trials.parquet")).read_bytes())
+    c3, w3 = time.process_time(), time.perf_counter()
+    print(json.dumps({"import_cpu": c1 - c0, "import_wall": w1 - w0, "setup_cpu": c2 - c1,
+                      "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
+                      "agent_steps": steps, "sha256": h.hexdigest(),
+                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def processes(n: int, layouts: str) -> None:
+    """``--processes``: the study cold, then warm, each in a new process (issue 18)."""
+    import json
+    import os
+    import resource
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, "cache"),
+                   OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+        res = {}
+        for run in ("cold", "warm"):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, __file__, "--child", os.path.join(tmp, run),
+                                   "--n", str(n), "--layouts", layouts], env=env,
+                                  capture_output=True, text=True, check=True)
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            r["process_wall"] = wall
+            r["process_cpu"] = (after.ru_utime - before.ru_utime
+                                + after.ru_stime - before.ru_stime)
+            res[run] = r
+            print(f"{run}: new process {wall:6.1f} s wall, {r['process_cpu']:6.1f} CPU-s "
+                  f"(imports {r['import_cpu']:.1f}, set-up {r['setup_cpu']:.1f}, rollouts "
+                  f"{r['rollout_cpu']:.1f} CPU-s; set-up wall {r['setup_wall']:.1f} s), peak "
+                  f"{r['peak_rss_mb']:.0f} MB, {r['agent_steps']} agent-steps", flush=True)
+    same = res["cold"]["sha256"] == res["warm"]["sha256"]
+    ratio = res["cold"]["setup_cpu"] / max(res["warm"]["setup_cpu"], 1e-9)
+    print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes cold == warm: {same}; "
+          f"set-up cold / warm {ratio:.0f}x "
+          f"CPU; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
+          "(targets on a free 2-core box: warm < 8 s, cold < 20 s wall)")
+    if not same:
+        raise SystemExit("cold and warm runs differ")
+
+
 def main() -> None:
     import torch
 
@@ -64,7 +147,14 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--naive-n", type=int, default=10)
     ap.add_argument("--layouts", default="deepmind,fep")
+    ap.add_argument("--processes", action="store_true",
+                    help="the study cold then warm, each in a new process (issue 18)")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.child:
+        return _child(args.n, args.layouts, args.child)
+    if args.processes:
+        return processes(args.n, args.layouts)
     ctrl = default_controller()
     venues = [load_venue(n) for n in args.layouts.split(",")]
     # warm the layout loading only (cognitive maps and worlds are part of the timed run)
