@@ -70,7 +70,14 @@ def _child(n: int, layouts: str, out: str) -> None:
     import resource
 
     c0, w0 = time.process_time(), time.perf_counter()
+    from pathlib import Path
+
+    import snap_behav
     from snap_behav.agent.simulate import SimConfig
+
+    src = hashlib.sha256()  # the package's code as this run read it (a shared tree may change)
+    for f in sorted(Path(snap_behav.__file__).parent.rglob("*.py")):
+        src.update(f.read_bytes())
     from snap_behav.io.tables import write_trajectories
 
     ctrl = default_controller()
@@ -96,6 +103,7 @@ def _child(n: int, layouts: str, out: str) -> None:
     print(json.dumps({"import_cpu": c1 - c0, "import_wall": w1 - w0, "setup_cpu": c2 - c1,
                       "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
                       "agent_steps": steps, "sha256": h.hexdigest(),
+                      "code_sha256": src.hexdigest(),
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
@@ -135,7 +143,10 @@ def processes(n: int, layouts: str) -> None:
           f"set-up cold / warm {ratio:.0f}x "
           f"CPU; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
           "(targets on a free 2-core box: warm < 8 s, cold < 20 s wall)")
-    if not same:
+    if res["cold"]["code_sha256"] != res["warm"]["code_sha256"]:
+        print("note: the package's source changed between the two runs (a shared working "
+              "tree): the comparison is void, run it again")
+    elif not same:
         raise SystemExit("cold and warm runs differ")
 
 
