@@ -14,10 +14,13 @@ clustering and the graph per seed, and keeps the result in the disk cache
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from hashlib import sha256
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -162,6 +165,24 @@ FEATURES_KIND = "srfeatures"
 MAP_KIND = "cogmap"
 
 
+#: The modules whose code makes a map (cognition/ and spatial/): their source is in every key.
+_MAP_CODE = ("cognition/arr.py", "cognition/banded.py", "cognition/cogmap.py", "cognition/sr.py",
+             "cognition/subgoals.py", "cognition/topograph.py", "spatial/grid.py",
+             "spatial/paths.py")
+
+
+@functools.cache
+def code_key() -> str:
+    """SHA-256 of the source of the modules that make a map (:data:`_MAP_CODE`): an edited
+    SR, subgoal or graph module never reads a map the old code stored (the package version
+    alone does not change between commits)."""
+    root = Path(__file__).resolve().parent.parent
+    h = sha256()
+    for name in _MAP_CODE:
+        h.update(name.encode() + b"\0" + (root / name).read_bytes())
+    return h.hexdigest()
+
+
 def grid_fingerprint(grid: GridMap) -> dict:
     """What a cache key needs of a grid: its cells, cell size and origin (not its name)."""
     return {"free": np.packbits(grid.free, axis=None), "shape": list(grid.shape),
@@ -180,7 +201,8 @@ def _features(grid: GridMap, config: CognitiveMapConfig, cache: bool) -> SRFeatu
     remake and costly to store)."""
     from snap_behav import cache as disk
 
-    parts = (grid_fingerprint(grid), config.gamma, config.embedding_dim, asdict(config.large))
+    parts = (grid_fingerprint(grid), config.gamma, config.embedding_dim, asdict(config.large),
+             code_key())
     key = disk.content_key(FEATURES_KIND, *parts) if cache else ""
     hit = disk.load(FEATURES_KIND, key) if cache else None
     if hit is not None:
@@ -248,7 +270,8 @@ def build_cognitive_maps(grid: GridMap, config: CognitiveMapConfig, seeds: Seque
     cache = cache and disk.cache_dir() is not None
     arr = OptimalARR(grid, lam=config.lam)
     fp = grid_fingerprint(grid) if cache else None
-    keys = [disk.content_key(MAP_KIND, fp, _config_key(c)) if cache else "" for c in configs]
+    keys = [disk.content_key(MAP_KIND, fp, _config_key(c), code_key()) if cache else ""
+            for c in configs]
     out: list[CognitiveMap | None] = [None] * len(seeds)
     for i, (c, key) in enumerate(zip(configs, keys, strict=True)):
         hit = disk.load(MAP_KIND, key) if cache else None
