@@ -14,7 +14,6 @@ import json
 import pytest
 
 from tests.fuzz import engine
-from tests.fuzz.conftest import TALLIES
 
 #: Mutated inputs per reader in CI (350 in all; ~10 ms of CPU a case, a few seconds in all).
 CASES = 25
@@ -25,8 +24,7 @@ TARGETS = {t.name: t for t in engine.targets()}
 @pytest.mark.parametrize("name", sorted(TARGETS))
 def test_reader_accepts_or_refuses_in_one_line(name, tmp_path, record_property):
     tally = engine.run([TARGETS[name]], CASES, tmp_path, seed=0)
-    TALLIES[name] = tally
-    record_property("fuzz_counts", json.dumps(tally.as_dict()["per_target"]))
+    record_property("fuzz_counts", json.dumps(tally.as_dict()))  # printed by conftest.py
     bugs = [f"{b['outcome']} (case {b['case']}): {b['detail']}" for b in tally.bugs]
     assert not bugs, f"{name}: " + " || ".join(bugs)
     counts = tally.outcomes[name]
