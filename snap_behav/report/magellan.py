@@ -95,9 +95,11 @@ def street_path_tables(trials: pd.DataFrame, block_m: float) -> tuple[pd.DataFra
             "shortest_m": r.shortest_length_m, "human_m": r.path_length_m,
             "agent_m": float(a["path_length_m"].mean()) if len(a) else np.nan,
             "n_agents": int(len(a)),
-            "human_ratio": r.path_length_m / r.shortest_length_m,
-            "agent_ratio": (float((a["path_length_m"] / a["shortest_length_m"]).mean())
-                            if len(a) else np.nan),
+            # a trip that starts inside the goal radius has no shortest path (0 m): no ratio
+            "human_ratio": (r.path_length_m / r.shortest_length_m
+                            if r.shortest_length_m > 0 else np.nan),
+            "agent_ratio": (float((a["path_length_m"] / a["shortest_length_m"].where(
+                a["shortest_length_m"] > 0)).mean()) if len(a) else np.nan),
             "human_reached_goal": bool(r.reached_goal),
             "agent_reached_goal_pct": (100.0 * float(a["reached_goal"].mean())
                                        if len(a) else np.nan),
