@@ -185,24 +185,20 @@ class PlannerConfig:
     def with_extensions(self, *names: str) -> PlannerConfig:
         """This configuration with the named extensions (:data:`EXTENSIONS`) switched on at
         the values they had before the dev ablation (:attr:`Extension.on`)."""
-        from dataclasses import replace
-
-        over: dict = {}
-        for n in names:
-            if n not in EXTENSIONS:
-                raise ValueError(f"unknown planner extension {n!r}; known: {sorted(EXTENSIONS)}")
-            over.update(EXTENSIONS[n].on)
-        return replace(self, **over)
+        return self._switched(names, "on")
 
     def without(self, *names: str) -> PlannerConfig:
         """This configuration with the named extensions (:data:`EXTENSIONS`) switched off."""
+        return self._switched(names, "off")
+
+    def _switched(self, names: tuple[str, ...], state: str) -> PlannerConfig:
         from dataclasses import replace
 
         over: dict = {}
         for n in names:
             if n not in EXTENSIONS:
                 raise ValueError(f"unknown planner extension {n!r}; known: {sorted(EXTENSIONS)}")
-            over.update(EXTENSIONS[n].off)
+            over.update(getattr(EXTENSIONS[n], state))
         return replace(self, **over)
 
     def extensions_on(self) -> tuple[str, ...]:
