@@ -39,6 +39,36 @@ def _ids(text: str | None, default: tuple[str, ...]) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()] if text else list(default)
 
 
+def parse_grid(items: list[str] | None) -> dict[str, tuple[float, ...]]:
+    """``--grid NAME=v1,v2`` options -> the fit's grid (the default grid for the others).
+
+    Raises
+    ------
+    UsageError
+        A malformed item, an unknown name, a repeated name or a value that is not a number.
+    """
+    from snap_behav.study.humanfit import DEFAULT_GRID, FIT_PARAMETERS
+
+    out = dict(DEFAULT_GRID)
+    seen: set[str] = set()
+    for item in items or ():
+        name, sep, values = item.partition("=")
+        name = name.strip()
+        if not sep or name not in FIT_PARAMETERS:
+            raise UsageError(f"--grid: expected NAME=v1,v2,... with NAME one of "
+                             f"{list(FIT_PARAMETERS)}, got {item!r}")
+        if name in seen:
+            raise UsageError(f"--grid: {name} given twice")
+        seen.add(name)
+        try:
+            out[name] = tuple(float(v) for v in values.split(",") if v.strip())
+        except ValueError:
+            raise UsageError(f"--grid: {name}: expected numbers, got {values!r}") from None
+        if not out[name]:
+            raise UsageError(f"--grid: {name} has no values")
+    return out
+
+
 @app.command("fit-humans", help=HELP, epilog=EPILOG)
 def fit_humans_command(
     out: Path = typer.Option(..., "--out", "-o", help="output parameter file (.json)"),
@@ -49,6 +79,9 @@ def fit_humans_command(
                                        f"(default {','.join(DEFAULT_TEST)})"),
     towns: str | None = typer.Option(None, "--towns", help="comma-separated town letters "
                                      "(default all 8)"),
+    grid: list[str] | None = typer.Option(
+        None, "--grid", help="a parameter's grid values, NAME=v1,v2,... (repeat; a single "
+        "value fixes it; default: study.humanfit.DEFAULT_GRID)"),
     replicas: int = typer.Option(1, "--replicas", help="simulated trips per real trip"),
     max_cycles: int = typer.Option(3, "--max-cycles", help="coordinate-descent cycles at most"),
     turns: bool = typer.Option(True, "--turns/--no-turns", help="fit turns per 100 m too"),
@@ -89,8 +122,8 @@ def fit_humans_command(
         if bad:
             raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
         samples = samples[samples["layout"].isin(names)]
-    cfg = FitConfig(replicas=replicas, seed=seed, max_cycles=max_cycles, turns=turns,
-                    turn_window_m=0.3 * MAGELLAN_BLOCK_M)
+    cfg = FitConfig(grid=parse_grid(grid), replicas=replicas, seed=seed,
+                    max_cycles=max_cycles, turns=turns, turn_window_m=0.3 * MAGELLAN_BLOCK_M)
     fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
     test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
     if not len(fit_s) or not len(test_s):
@@ -100,7 +133,7 @@ def fit_humans_command(
     fit_trips = int(fit_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
     test_trips = int(test_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
     cmd = _command_line("fit-humans", study=study, fit=",".join(fit_ids),
-                        test=",".join(test_ids), towns=towns, replicas=replicas,
+                        test=",".join(test_ids), towns=towns, grid=grid, replicas=replicas,
                         max_cycles=max_cycles, no_turns=not turns, seed=seed)
     write_params(out, res, held=held, config=cfg, fit_on=fit_ids, test_on=test_ids,
                  command=cmd, extra={"study": "MAGELLAN (Manning et al. 2014), real",

@@ -118,3 +118,70 @@ def test_synth_humans_records_the_parameter_set(tmp_path):
     assert main(["synth-humans", "--layout", "fourroom", "--n", "2", "--quiet", "--out",
                  str(plain)]) == 0
     assert "parameter_set" not in read_trajectories(plain)[2]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--out", "p.txt"], "--out must name a .json file"),
+    (["--fit", "MAG003", "--test", "MAG003", "--out", "p.json"], "share participants"),
+    (["--fit", "MAG999", "--out", "p.json"], "unknown participants ['MAG999']"),
+    (["--grid", "speed_mean=1", "--out", "p.json"], "--grid: expected NAME=v1,v2"),
+    (["--grid", "p_wrong_turn=a,b", "--out", "p.json"], "expected numbers"),
+    (["--study", "eth", "--out", "p.json"], "--study must be magellan"),
+])
+def test_fit_humans_refuses_bad_options(argv, message, tmp_path, monkeypatch, capsys):
+    from snap_behav.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["fit-humans", *argv]) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_fit_humans_writes_what_synth_humans_reads(tmp_path, monkeypatch, capsys):
+    """The CLI's wiring on one town and one participant a side, the fit itself stubbed (the
+    recovery test above runs the real one)."""
+    import snap_behav.study.humanfit as hf
+    from snap_behav.cli import main
+
+    seen = {}
+
+    def fake_fit(venues, samples, config, progress=False):
+        seen["fit"] = (sorted(samples["subject"].unique()), sorted(samples["layout"].unique()),
+                       dict(config.grid))
+        return hf.FitResult({"cost_noise_sd": 0.5, "p_wrong_turn": 0.1, "ability_sd": 0.0},
+                            pd.DataFrame({"distance": [2.5]}), pd.Series({"m": 1.0}),
+                            pd.Series({"m": 0.1}))
+
+    def fake_held(venues, samples, params, config):
+        seen["test"] = sorted(samples["subject"].unique())
+        return {"ks": 0.25, "ks_p": 0.5, "median_observed": 1.3, "median_model": 1.2,
+                "median_diff": -0.1, "n_observed": 15, "n_model": 15}
+
+    monkeypatch.setattr(hf, "fit", fake_fit)
+    monkeypatch.setattr(hf, "held_out_check", fake_held)
+    out = tmp_path / "p.json"
+    assert main(["fit-humans", "--fit", "MAG003", "--test", "MAG093", "--towns", "A", "--grid",
+                 "p_wrong_turn=0.1,0.2", "--quiet", "--out", str(out)]) == 0
+    assert seen["fit"][:2] == (["MAG003"], ["magellan-A"])
+    assert seen["fit"][2]["p_wrong_turn"] == (0.1, 0.2) and seen["test"] == ["MAG093"]
+    doc = json.loads(out.read_text())
+    assert doc["held_out"]["ks"] == 0.25 and doc["fit_trips"] == 15
+    assert "--grid p_wrong_turn=0.1,0.2" in doc["command"] and "--towns A" in doc["command"]
+    assert load_params(str(out))[1] == {"cost_noise_sd": 0.5, "p_wrong_turn": 0.1,
+                                        "ability_sd": 0.0}
+    assert "KS 0.250" in capsys.readouterr().out
+
+
+def test_the_shipped_magellan_fit_loads_and_its_command_names_its_grid():
+    import shlex
+
+    from snap_behav.cli.fit import parse_grid
+    from snap_behav.study.humanfit import FIT_PARAMETERS, shipped_params_path
+
+    name, params = load_params("fitted-magellan")
+    assert name == "fitted-magellan" and set(params) == set(FIT_PARAMETERS)
+    doc = json.loads(shipped_params_path().read_text())
+    argv = shlex.split(doc["command"])
+    grid = parse_grid([argv[i + 1] for i, a in enumerate(argv) if a == "--grid"])
+    assert {k: list(v) for k, v in grid.items()} == doc["config"]["grid"]
+    assert doc["fit_on"] == ["MAG003", "MAG020"] and doc["test_on"] == ["MAG093", "MAG099"]
+    assert 0.0 <= doc["held_out"]["ks"] <= 1.0 and doc["status"]
