@@ -352,9 +352,13 @@ def run_units(session: Session, fn: Callable[..., dict[str, pd.DataFrame | None]
                 elif f.status == "cancelled":
                     failures.append((u, RuntimeError("cancelled by the scheduler")))
                 else:
-                    res, worker = f.result()
-                    store.save(u.key, res)
-                    ran[worker] += 1
+                    try:
+                        res, worker = f.result()
+                    except Exception as exc:  # noqa: BLE001 - e.g. cancelled: the scheduler
+                        failures.append((u, exc))  # connection dropped after it finished
+                    else:
+                        store.save(u.key, res)
+                        ran[worker] += 1
                 f.release()
                 bar.update(1)
     finally:
