@@ -168,8 +168,12 @@ def _claim_a(curves: pd.DataFrame) -> list[str]:
             out.append(f"{plan}: no SNAP curve")
             continue
         common = gp.groupby(["method", "seed"])["steps"].max().min()
-        grid = np.arange(2000, common + 1, 2000)
+        # SNAP's own checkpoints within the common budget; a baseline at its last checkpoint
+        # at or before each (its value before its first checkpoint: 0)
+        snap_steps = np.unique(gp.loc[gp["method"] == "snap", "steps"].to_numpy())
+        grid = snap_steps[snap_steps <= common]
         if len(grid) == 0:
+            out.append(f"{plan}: no SNAP checkpoint within the common {int(common)} steps")
             continue
 
         def at(m: str, grid=grid, gp=gp) -> np.ndarray:
@@ -185,9 +189,14 @@ def _claim_a(curves: pd.DataFrame) -> list[str]:
         parts = []
         for m in ("her", "mapugr"):
             if m in set(gp["method"]):
-                share = float(np.mean(snap > at(m)))
-                parts.append(f"above {METHOD_NAMES[m]} at {100 * share:.0f}% of the checkpoints")
-        out.append(f"{plan} (up to {int(common)} steps): SNAP " + ", ".join(parts))
+                other = at(m)
+                parts.append(f"above {METHOD_NAMES[m]} at {int(np.sum(snap > other))} of "
+                             f"{len(grid)} checkpoints (equal at {int(np.sum(snap == other))})")
+        held = all(np.mean(snap > at(m)) > 0.5 for m in ("her", "mapugr")
+                   if m in set(gp["method"]))
+        out.append(f"{plan} (SNAP's checkpoints up to {int(common)} steps, the largest count "
+                   f"every method reached): SNAP " + ", ".join(parts)
+                   + f": claim (a) {'holds' if held else 'does not hold'} on this plan")
     return out
 
 
@@ -201,7 +210,7 @@ class Section4Result:
     claims: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _plot_fig7(curves: pd.DataFrame, path: Path) -> None:
+def _plot_fig7(curves: pd.DataFrame, path: Path, snap_limit: str = "?") -> None:
     import matplotlib.pyplot as plt
 
     from snap_behav.plots.base import save_figure
@@ -210,24 +219,29 @@ def _plot_fig7(curves: pd.DataFrame, path: Path) -> None:
         set(curves["layout"]) - set(PLANS))
     fig, axes = plt.subplots(1, len(plans), figsize=(4.2 * len(plans), 3.6), squeeze=False)
     colours = {"snap": "tab:blue", "her": "tab:orange", "mapugr": "tab:green"}
+    styles = {"snap": ("-", "o"), "her": ("--", "s"), "mapugr": (":", "^")}
     for ax, plan in zip(axes[0], plans, strict=True):
         gp = curves[curves["layout"] == plan]
         for m, g in gp.groupby("method", sort=True):
             c = colours.get(m)
-            for _, gs in g.groupby("seed"):
-                ax.plot(gs["steps"] / 1000, 100 * gs["success"], color=c, alpha=0.25, lw=0.8)
-            mean = g.groupby("steps")["success"].mean()
+            ls, mk = styles.get(m, ("-", "o"))
             n = g["seed"].nunique()
-            ax.plot(mean.index / 1000, 100 * mean.to_numpy(), color=c, lw=2,
-                    label=f"{METHOD_NAMES.get(m, m)} ({n} seed{'s' if n > 1 else ''})")
+            if n > 1:
+                for _, gs in g.groupby("seed"):
+                    ax.plot(gs["steps"] / 1000, 100 * gs["success"], color=c, alpha=0.25,
+                            lw=0.8, ls=ls)
+            mean = g.groupby("steps")["success"].mean()
+            ax.plot(mean.index / 1000, 100 * mean.to_numpy(), color=c, lw=2, ls=ls, marker=mk,
+                    ms=4, label=f"{METHOD_NAMES.get(m, m)} ({n} seed{'s' if n > 1 else ''})")
         ax.set_title(plan)
         ax.set_xlabel("environment steps (thousands)")
         ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("success of 10 test episodes (%)")
     axes[0][0].legend(fontsize=8, loc="upper left")
-    fig.suptitle("Figure 7 (ours, learned-map, all methods): HER / MAP-UGR 400-step episodes, "
-                 "SNAP from scratch; thin lines seeds, thick their mean", fontsize=9)
+    fig.suptitle("Figure 7 (ours, every method learned-map): test episodes of 400 steps for HER / "
+                 f"MAP-UGR, {snap_limit} for SNAP (from scratch, paper observation); thin "
+                 "lines: seeds, thick: their mean", fontsize=9)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -241,8 +255,13 @@ def _plot_fig6(t1: pd.DataFrame, path: Path) -> None:
     rows = []
     for (m, mp, when), g in ours.groupby(["method", "map", "when"], sort=True):
         steps = int(g["train_steps"].median())
-        rows.append((f"ours: {m}, {mp}, {when}\n({steps:,} steps, limit "
-                     f"{int(g['max_steps'].median())})", g.set_index("distance_m")["mean"]))
+        limit = int(g["max_steps"].median())
+        if mp == "given-map":
+            label = (f"ours: {m}, GIVEN map (true map + shipped\ncontroller, no training; limit "
+                     f"{limit}): not comparable")
+        else:
+            label = f"ours: {m}, learned-map, {when}\n({steps:,} steps, limit {limit})"
+        rows.append((label, g.set_index("distance_m")["mean"]))
     for m, g in t1[t1["source"] == "paper"].groupby("method", sort=True):
         rows.append((f"paper: {m}, learned-map\n(1 M steps)", g.set_index("distance_m")["mean"]))
     fig, ax = plt.subplots(figsize=(9, 4.2))
@@ -252,8 +271,13 @@ def _plot_fig6(t1: pd.DataFrame, path: Path) -> None:
     for i, (label, s) in enumerate(rows):
         vals = [s.get(d, np.nan) for d in DISTANCES]
         hatch = "//" if label.startswith("paper") else None
-        ax.bar(x + (i - (len(rows) - 1) / 2) * width, vals, width, label=label,
-               color=cmap(i % 10), hatch=hatch, edgecolor="black", lw=0.4)
+        xs = x + (i - (len(rows) - 1) / 2) * width
+        ax.bar(xs, vals, width, label=label, color=cmap(i % 10), hatch=hatch,
+               edgecolor="black", lw=0.4)
+        for xi, v in zip(xs, vals, strict=True):  # a zero bar is invisible: say 0
+            if v == 0:
+                ax.text(xi, 0.01, "0", ha="center", va="bottom", fontsize=7,
+                        color=cmap(i % 10), fontweight="bold")
     ax.set_xticks(x, [f"{d} m" for d in DISTANCES])
     ax.set_xlabel("goal distance from the bottom-left start (geodesic)")
     ax.set_ylabel("success rate")
@@ -330,7 +354,9 @@ def reproduce_section4(out: str | Path, source: str | Path | None = None,
     final.to_csv(out / "tables" / "figure7_final.csv", index=False)
     curves.to_csv(out / "tables" / "figure7_curves.csv", index=False)
     files += ["tables/table1.csv", "tables/figure7_final.csv", "tables/figure7_curves.csv"]
-    _plot_fig7(curves, out / "figures" / "fig7_success.png")
+    limits = sorted({str(v.get("eval_max_steps")) for k, v in metas.items()
+                     if k.startswith("snap_") and v.get("eval_max_steps")})
+    _plot_fig7(curves, out / "figures" / "fig7_success.png", " / ".join(limits) or "?")
     files.append("figures/fig7_success.png")
     if (t1["source"] == "ours").any():
         _plot_fig6(t1, out / "figures" / "fig6_distance.png")
@@ -373,9 +399,16 @@ def _claim_b(t1: pd.DataFrame) -> list[str]:
         s = g.set_index("distance_m")["mean"]
         if 20 in s and 80 in s:
             ratio = s[80] / s[20] if s[20] > 0 else np.nan
+            if mp == "given-map":  # not the paper's measurement: a reference, not the claim
+                out.append(f"reference only, SNAP given-map (true map, no training): success "
+                           f"80 m / 20 m = {s[80]:.2f} / {s[20]:.2f}")
+                continue
             held = "holds" if s[20] > 0 and s[80] >= 0.8 * s[20] else "does not hold"
-            out.append(f"SNAP {mp} ({when}): success 80 m / 20 m = {s[80]:.2f} / {s[20]:.2f}"
-                       f" (ratio {ratio:.2f}): claim (b) {held}")
+            steps = int(g["train_steps"].median())
+            out.append(f"SNAP learned-map ({when}, {steps:,} steps): success 80 m / 20 m = "
+                       f"{s[80]:.2f} / {s[20]:.2f} (ratio {ratio:.2f}): claim (b) {held}")
+    if not any("claim (b)" in line for line in out):
+        out.append("claim (b) untested: no learned-map SNAP row at 20 and 80 m")
     return out
 
 

@@ -86,3 +86,20 @@ def test_bad_inputs_are_named(tmp_path):
 def test_the_shipped_results_are_found():
     folder = section4_data_dir()
     assert any(folder.glob("curve_*.csv")) and any(folder.glob("table1_*.csv"))
+
+
+def test_reproduce_study_section4_cli(tmp_path, capsys):
+    from snap_behav.cli import main
+
+    out = tmp_path / "s4"
+    assert main(["reproduce", "--study", "section4", "--out", str(out)]) == 0
+    said = capsys.readouterr().out
+    assert "learned-map unless labelled given-map" in said and "paper rows: 1 M steps" in said
+    t1 = pd.read_csv(out / "tables" / "table1.csv")
+    assert {"ours", "paper"} <= set(t1["source"])
+    assert (out / "figures" / "fig7_success.png").stat().st_size > 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["study"] == "section4" and manifest["inputs"]
+    assert main(["reproduce", "--study", "section4", "--tasks", "T1", "--out",
+                 str(tmp_path / "x")]) == 1
+    assert "--tasks" in capsys.readouterr().err
