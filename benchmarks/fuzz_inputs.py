@@ -57,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", type=int, default=300, help="mutated inputs per reader")
     ap.add_argument("--seed", type=int, default=1, help="seed of the mutations (CI uses 0)")
+    ap.add_argument("--targets", default=None,
+                    help="comma-separated readers to run (default: all; names as in the output)")
     ap.add_argument("--doors", action="store_true", help="also check every suite plan's doors")
     ap.add_argument("--out", type=Path, required=True, help="output JSON file")
     ap.add_argument("--keep-bugs", type=Path, default=None,
@@ -72,8 +74,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.cases > 0:
         keep = args.keep_bugs or args.out.with_suffix("").with_name(args.out.stem + "_bugs")
         with tempfile.TemporaryDirectory() as d:
-            tally = engine.run(engine.targets(), args.cases, Path(d), seed=args.seed,
-                               keep_bugs=keep)
+            chosen = [t for t in engine.targets()
+                      if args.targets is None or t.name in args.targets.split(",")]
+            if not chosen:
+                ap.error(f"--targets {args.targets}: no such reader")
+            doc["targets"] = [t.name for t in chosen]
+            tally = engine.run(chosen, args.cases, Path(d), seed=args.seed, keep_bugs=keep)
         doc["fuzz"] = tally.as_dict()
         print(tally.table())
         for b in tally.bugs:

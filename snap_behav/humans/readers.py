@@ -217,7 +217,12 @@ def read_log(path: Path, fmt: str = "auto", delimiter: str | None = None,
         if fmt in ("csv", "tsv"):
             return _read_delimited(path, fmt, delimiter, text_columns, names, comment)
         if fmt == "parquet":
-            return pd.read_parquet(path)
+            try:
+                return pd.read_parquet(path)
+            except KeyError as exc:  # pyarrow's pandas_compat on a damaged 'pandas' block
+                raise InputError(f"its pandas metadata lacks the key {exc}; expected a Parquet "
+                                 "file as pandas or pyarrow write it", source=path,
+                                 field="metadata") from None
         if fmt == "jsonl":
             if path.stat().st_size == 0:
                 return pd.DataFrame()

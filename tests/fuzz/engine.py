@@ -617,6 +617,33 @@ def _import_mapped(path: Path):
     return import_logs([log], _fourroom(), mapping=path)
 
 
+class CliRefusal(SnapBehavError):
+    """The CLI refused an input: exit 1 and one ``error: ...`` line on stderr."""
+
+
+_CLI_RUNS = iter(range(10**9))
+
+
+def _cli_import(path: Path):
+    """``snap-behav import LOG --layout fourroom --out ...`` in-process, through ``main(argv)``:
+    exit 0 is an acceptance, exit 1 with one ``error:`` line a refusal; anything else (exit 2,
+    the internal-error handler; several lines; an escaping exception) is a bug."""
+    import contextlib
+
+    from snap_behav.cli import main
+
+    out = path.with_name(f"out{next(_CLI_RUNS)}.parquet")
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        rc = main(["import", str(path), "--layout", "fourroom", "--out", str(out)])
+    text = err.getvalue().strip()
+    if rc == 1 and len(text.splitlines()) == 1 and text.startswith("error: "):
+        raise CliRefusal(text[len("error: "):])
+    assert rc == 0, f"exit {rc}: {text[:300]}"
+    assert out.exists(), "exit 0 without the table"
+    return rc
+
+
 def _read_table(path: Path):
     from snap_behav.io.tables import read_trajectories
 
@@ -753,6 +780,7 @@ def targets() -> list[Target]:
         Target("mapping", "mapping.yaml", "yaml", _mapping_seeds, _load_mapping),
         Target("log_csv", "log.csv", "csv", _csv_seeds, _import, _check_import),
         Target("log_tsv", "log.tsv", "tsv", _tsv_seeds, _import, _check_import),
+        Target("cli_import", "log.csv", "csv", _csv_seeds, _cli_import),
         Target("mapped_log", "mapping.yaml", "yaml", _unity_mapping_seeds, _import_mapped,
                _check_import),
         Target("log_jsonl", "log.jsonl", "jsonl", _jsonl_seeds, _import, _check_import),

@@ -81,3 +81,23 @@ def test_obj_with_a_two_coordinate_vertex_is_refused_in_one_line(tmp_path):
         load_layout_file(p)
     assert str(exc.value) == (f"{p}: field 'vertices': the vertices have 2 coordinates; "
                               "expected 3D vertices (x y z)")
+
+
+def test_parquet_log_with_damaged_pandas_metadata_is_refused_in_one_line(tmp_path):
+    # was: KeyError 'index_columns' from pyarrow's pandas_compat (benchmark seed 1, case 88:
+    # one flipped byte turned the key into 'index_Columns')
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    df = pd.DataFrame(_rows())
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata)
+    meta[b"pandas"] = meta[b"pandas"].replace(b'"index_columns"', b'"index_Columns"')
+    p = tmp_path / "log.parquet"
+    pq.write_table(table.replace_schema_metadata(meta), p)
+    with pytest.raises(InputError) as exc:
+        import_logs([p], load_venue("fourroom"))
+    assert str(exc.value) == (f"{p}: field 'metadata': its pandas metadata lacks the key "
+                              "'index_columns'; expected a Parquet file as pandas or pyarrow "
+                              "write it")

@@ -15,7 +15,7 @@ import pytest
 
 from tests.fuzz import engine
 
-#: Mutated inputs per reader in CI (350 in all; ~10 ms of CPU a case, a few seconds in all).
+#: Mutated inputs per reader in CI (375 in all; ~10 ms of CPU a case, a few seconds in all).
 CASES = 25
 
 TARGETS = {t.name: t for t in engine.targets()}
