@@ -469,6 +469,8 @@ class AdaptivePlanner:
             return {**nbrs, _GOAL: goal_edges[u]} if u in goal_edges else nbrs
 
         path, _ = dijkstra_path(neighbours, src, _GOAL)
+        if path is None and self.config.bridge and self.edges_removed and self._rebridge():
+            path, _ = dijkstra_path(neighbours, src, _GOAL)
         self.plans += 1
         if replan or self.plans > 1:
             self.replans += 1
@@ -484,6 +486,28 @@ class AdaptivePlanner:
             self.route = order + [_GOAL]
             self.fallback = True
         self._set_target(self.route[0], xy)
+
+    def _rebridge(self) -> bool:
+        """``bridge`` after removals: the pieces the removals left are joined again by their
+        shortest ARR links, except links the agent removed and links whose training route runs
+        through a boundary it met (route memory). Returns whether an edge was added."""
+        g = self.graph
+        k = g.k
+        if k < 2:
+            return False
+        forbid = np.zeros((k, k), dtype=bool)
+        for i, j in g.removed:
+            forbid[i, j] = forbid[j, i] = True
+        slack = self.config.route_slack
+        if slack is not None and self._boundary_rows:
+            st = g.states
+            d = g.distances  # inf where unknown (large plans beyond tau): not forbidden
+            known = np.isfinite(d)
+            for row in self._boundary_rows:
+                rb = row[st]
+                forbid |= known & (rb[:, None] + rb[None, :] <= np.where(known, d, 0.0) + slack)
+        np.fill_diagonal(forbid, True)
+        return bool(bridge_components(g, forbid))
 
     def _set_target(self, node: int, xy: np.ndarray) -> None:
         self.target_node = node

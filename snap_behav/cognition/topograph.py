@@ -240,6 +240,11 @@ class TopologicalGraph:
         self._removed = self._removed | {(min(a, b), max(a, b))}
         return had
 
+    @property
+    def removed(self) -> frozenset[tuple[int, int]]:
+        """The ``(i, j)`` pairs (``i < j``) whose edge :meth:`remove_edge` removed."""
+        return frozenset(self._removed)
+
     def add_edge(self, a: int, b: int, w: float) -> None:
         """Join subgoals ``a`` and ``b`` with an edge of weight ``w`` (m)."""
         if a == b or not math.isfinite(w):
@@ -377,7 +382,8 @@ def relative_neighbourhood(d: np.ndarray) -> list[tuple[int, int]]:
     return out
 
 
-def bridge_components(graph: TopologicalGraph) -> list[tuple[int, int, float]]:
+def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None
+                      ) -> list[tuple[int, int, float]]:
     """Join the graph's connected components by their shortest ARR links (in place).
 
     The tau rule of 3.5 leaves a graph in pieces wherever neighbouring subgoals lie more than
@@ -387,6 +393,14 @@ def bridge_components(graph: TopologicalGraph) -> list[tuple[int, int, float]]:
     several components, the smallest one (ties: lowest label) is joined to another by its
     shortest ARR link. The added edges form a minimum spanning forest between the components,
     so no link longer than needed is added.
+
+    Parameters
+    ----------
+    graph
+        The graph (edges are added in place).
+    forbid
+        ``(k, k)`` bool: pairs that may not be joined (e.g. edges an agent removed, links whose
+        route runs through a boundary it met). None: any pair.
 
     Returns
     -------
@@ -410,6 +424,8 @@ def bridge_components(graph: TopologicalGraph) -> list[tuple[int, int, float]]:
             d = np.asarray(graph.arr.distance(graph.states[inside], graph.states), dtype=float)
             d = d.reshape(len(inside), k)
         d[:, lab == small] = np.inf
+        if forbid is not None:
+            d[forbid[inside]] = np.inf
         r, j = divmod(int(np.argmin(d)), k)
         w = float(d[r, j])
         if not math.isfinite(w):

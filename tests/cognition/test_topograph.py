@@ -178,3 +178,20 @@ def test_bridging_joins_the_pieces_the_tau_rule_leaves_by_their_shortest_arr_lin
     assert set(graph.components().tolist()) == {0}
     assert sorted((i, j) for i, j, _ in graph.edges) == sorted(before + [(2, 3), (4, 5)])
     assert bridge_components(graph) == []  # already whole: nothing added
+
+
+def test_bridging_never_joins_a_forbidden_pair():
+    """Same corridor; the 22.5-29.5 link is forbidden (an agent removed it): the smallest
+    piece joins by its next shortest link, 20.5-29.5 (9 m)."""
+    from snap_behav.cognition.topograph import bridge_components
+    from snap_behav.spatial.grid import GridMap
+
+    grid = GridMap(np.ones((1, 30), bool), 1.0, (0.0, 0.0))
+    graph = TopologicalGraph(grid, [0, 2, 4, 20, 22, 29], OptimalARR(grid), tau=5.0)
+    forbid = np.zeros((6, 6), bool)
+    forbid[4, 5] = forbid[5, 4] = True
+    added = bridge_components(graph, forbid)
+    assert [(i, j) for i, j, _ in added] == [(3, 5), (2, 3)]
+    assert [w for _, _, w in added] == pytest.approx([9.0, 16.0])
+    graph.remove_edge(3, 5)
+    assert graph.removed == frozenset({(3, 5)})
