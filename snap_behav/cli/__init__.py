@@ -82,7 +82,7 @@ def _command(args: list[str]) -> str:
 
 def _run(argv: list[str]) -> int:
     try:
-        app(args=argv, standalone_mode=False)
+        rv = app(args=argv, standalone_mode=False)
     except SnapBehavError:
         raise
     except typer.Abort:
@@ -106,6 +106,10 @@ def _run(argv: list[str]) -> int:
         if exit_type is not None and isinstance(exc, exit_type):
             return exc.exit_code
         raise
+    if isinstance(rv, int) and not isinstance(rv, bool) and rv:
+        # typer turns Ctrl-C into Exit(130) and, outside standalone mode, returns the code
+        typer.echo("interrupted" if rv == 130 else f"exit code {rv}", err=True)
+        return rv
     return 0
 
 

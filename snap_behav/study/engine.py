@@ -18,6 +18,7 @@ Dask is imported only when the dask engine runs: ``--engine local`` never needs 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import logging
 import os
@@ -223,6 +224,13 @@ def _call(fn: Callable, payload: Any, *shared: Any) -> tuple[dict, str]:
     return fn(*shared, payload), _worker_name()
 
 
+_CALLS = itertools.count()
+
+
+def _identity(x: Any) -> Any:
+    return x
+
+
 @dataclass
 class Session:
     """A started engine: :func:`run_units` runs on it (a Dask client, or nothing for local)."""
@@ -336,10 +344,13 @@ def run_units(session: Session, fn: Callable[..., dict[str, pd.DataFrame | None]
             from distributed import as_completed
 
             client = session.client
-            shared_f = client.scatter(list(shared), broadcast=True) if shared else []
+            prefix = f"{desc.split()[0]}-{os.getpid()}-{next(_CALLS)}"
+            # the shared objects as tasks, not scattered data: a worker lost with their only
+            # copy gets them recomputed from the task (scattered data would be gone for good)
+            shared_f = [client.submit(_identity, x, key=f"{prefix}-shared-{i}", pure=False)
+                        for i, x in enumerate(shared)]
             by_key = {}
             futures = []
-            prefix = f"{desc.split()[0]}-{os.getpid()}"
             for u in todo:
                 f = client.submit(_call, fn, u.payload, *shared_f, key=f"{prefix}-{u.key}",
                                   retries=cfg.retries, pure=False)

@@ -232,7 +232,7 @@ def test_failed_unit_reported_with_label_then_resumed(tmp_path):
     assert [store.load(u.key)["t"]["sq"].item() for u in _units(7)] == [i * i for i in range(7)]
 
 
-def test_interrupted_analyze_resumes_to_the_same_bytes(cohort, tmp_path, monkeypatch):
+def test_interrupted_analyze_resumes_to_the_same_bytes(cohort, tmp_path, monkeypatch, capsys):
     import snap_behav.study.kernels as k
 
     ds = cohort / "ds"
@@ -248,8 +248,8 @@ def test_interrupted_analyze_resumes_to_the_same_bytes(cohort, tmp_path, monkeyp
         return real(venues, config, p)
 
     monkeypatch.setattr("snap_behav.study.analyze.analysis_kernel", flaky)
-    with pytest.raises(KeyboardInterrupt):
-        main([*args, "--out", str(tmp_path / "run")])
+    assert main([*args, "--out", str(tmp_path / "run")]) == 130  # as a shell's Ctrl-C
+    assert "interrupted" in capsys.readouterr().err
     assert not (tmp_path / "run").exists() and partial_path(tmp_path / "run").is_dir()
     assert main([*args, "--out", str(tmp_path / "run")]) == 1  # refused without --resume
     calls.clear()
