@@ -263,7 +263,7 @@ def evaluate(
         None, "--agents",
         help="comma-separated agents [default: snap,paper-planner,straight,random]"),
     ablation: bool = typer.Option(False, "--ablation",
-                                  help="add snap-no-<extension> for every planner extension"),
+                                  help="add snap-no-<extension> per extension on by default"),
     limit: int | None = typer.Option(None, "--limit", help="only the first N plans"),
     local_n: int = typer.Option(100, "--local-n",
                                 help="local-target episodes per plan and controller (0: skip)"),
