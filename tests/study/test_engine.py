@@ -240,10 +240,11 @@ def test_interrupted_analyze_resumes_to_the_same_bytes(cohort, tmp_path, monkeyp
     assert main([*args, "--out", str(tmp_path / "clean")]) == 0
     real = k.analysis_kernel
     calls = []
+    stop = [True]
 
     def flaky(venues, config, p):
         calls.append(p.name)
-        if len(calls) == 3:
+        if stop[0] and len(calls) == 3:
             raise KeyboardInterrupt  # the user's Ctrl-C in the middle of the run
         return real(venues, config, p)
 
@@ -253,6 +254,7 @@ def test_interrupted_analyze_resumes_to_the_same_bytes(cohort, tmp_path, monkeyp
     assert not (tmp_path / "run").exists() and partial_path(tmp_path / "run").is_dir()
     assert main([*args, "--out", str(tmp_path / "run")]) == 1  # refused without --resume
     calls.clear()
+    stop[0] = False
     assert main([*args, "--resume", "--out", str(tmp_path / "run")]) == 0
     assert len(calls) == len(list_dataset(ds)[0]) - 2  # the two finished units were kept
     _same_folders(tmp_path / "clean", tmp_path / "run")
