@@ -80,6 +80,22 @@ def _command(args: list[str]) -> str:
     return "snap-behav " + (words[0] if words else "")
 
 
+def _click_modules() -> list:
+    """The click modules typer may raise from: its vendored copy and/or the click package."""
+    mods = []
+    try:
+        from typer import _click
+        mods.append(_click)
+    except ImportError:
+        pass
+    try:
+        import click
+        mods.append(click)
+    except ImportError:
+        pass
+    return mods
+
+
 def _run(argv: list[str]) -> int:
     try:
         rv = app(args=argv, standalone_mode=False)
@@ -94,17 +110,15 @@ def _run(argv: list[str]) -> int:
         typer.echo(f"error: {exc}", err=True)
         return 1
     except Exception as exc:  # click usage errors
-        try:
-            import click
-        except ImportError:  # recent typer vendors click as typer._click
-            from typer import _click as click
-
-        if isinstance(exc, click.ClickException):
-            typer.echo(f"error: {exc.format_message()}", err=True)
-            return 1
-        exit_type = getattr(getattr(click, "exceptions", None), "Exit", None)
-        if exit_type is not None and isinstance(exc, exit_type):
-            return exc.exit_code
+        # recent typer vendors click as typer._click; a separate click may be installed too
+        # (dask's distributed needs it): typer raises its own
+        for click in _click_modules():
+            if isinstance(exc, click.ClickException):
+                typer.echo(f"error: {exc.format_message()}", err=True)
+                return 1
+            exit_type = getattr(getattr(click, "exceptions", None), "Exit", None)
+            if exit_type is not None and isinstance(exc, exit_type):
+                return exc.exit_code
         raise
     if isinstance(rv, int) and not isinstance(rv, bool) and rv:
         # typer turns Ctrl-C into Exit(130) and, outside standalone mode, returns the code
