@@ -148,9 +148,13 @@ def test_simulate_refuses_a_plan_over_its_lower_cap(tmp_path, capsys):
 
 def test_simulate_and_analyze_max_cells_flags(tmp_path, capsys):
     out = tmp_path / "a.parquet"
-    rc = main(["simulate", "--layout", "fourroom", "--n", "1", "--max-cells", "100",
+    plan = tmp_path / "fourroom"  # a folder: loaded afresh (the shipped venue keeps its grids,
+    plan.mkdir()  # so whether it is refused would depend on what ran before in the process)
+    for f in ("layout.txt", "tasks.yaml"):
+        (plan / f).write_bytes((ROOT / "layouts" / "fourroom" / f).read_bytes())
+    rc = main(["simulate", "--layout", str(plan), "--n", "1", "--max-cells", "100",
                "--out", str(out), "--quiet"])  # fourroom is 13 x 13 = 169 cells
-    _one_line_refusal(capsys, rc, "fourroom: field 'extent'", "169 cells of 1 m; at most 100 "
+    _one_line_refusal(capsys, rc, "field 'extent'", "169 cells of 1 m; at most 100 "
                       "are accepted for simulate")
     rc = main(["simulate", "--layout", "fourroom", "--n", "1", "--max-cells", "0",
                "--out", str(out), "--quiet"])
@@ -158,10 +162,6 @@ def test_simulate_and_analyze_max_cells_flags(tmp_path, capsys):
     venue = load_venue("fourroom")
     table = write_trajectories(noisy_walks(venue, 1, source="human", seed=1),
                                tmp_path / "h.parquet")
-    plan = tmp_path / "fourroom"  # a folder: loaded afresh (the shipped venue keeps its grids)
-    plan.mkdir()
-    for f in ("layout.txt", "tasks.yaml"):
-        (plan / f).write_bytes((ROOT / "layouts" / "fourroom" / f).read_bytes())
     rc = main(["analyze", str(table), "--no-figures", "--no-similarity", "--n-boot", "20",
                "--layout", str(plan), "--max-cells", "150", "--out", str(tmp_path / "an")])
     _one_line_refusal(capsys, rc, "at most 150 are accepted for analysis")
