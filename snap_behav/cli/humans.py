@@ -66,10 +66,15 @@ def import_command(
         source = old_format
     check_on_error(on_error)
     files = list(files or [])
+    from snap_behav.errors import UnsafePathError
     from snap_behav.io.safe import check_folder_target
 
     if not out.name.endswith(".parquet"):  # a folder name: a partitioned dataset (issue 16)
-        check_folder_target(out)
+        try:
+            check_folder_target(out)
+        except UnsafePathError as exc:
+            raise UsageError(f"--out must name a .parquet file or a dataset folder: {exc}"
+                             ) from exc
     max_speed = option(max_speed, "--max-speed", positive=True, maximum=1e6)
     wall_tolerance = option(wall_tolerance, "--wall-tolerance", minimum=0.0, maximum=1e3)
     resample_hz = option(resample_hz, "--resample-hz", positive=True,
