@@ -186,7 +186,13 @@ def load_sweep(path: str | Path) -> Sweep:
         if planner not in ("default", "paper"):
             raise InputError(f"expected default or paper, got {planner!r}", source=src,
                              field=f"{where}/planner")
-        without = tuple(st.get("without") or ())
+        raw = st.get("without") or []
+        if isinstance(raw, str):
+            raw = [raw]  # one name, not its letters
+        if not isinstance(raw, list) or not all(isinstance(w, str) for w in raw):
+            raise InputError(f"expected a list of planner extension names, got {raw!r}",
+                             source=src, field=f"{where}/without")
+        without = tuple(raw)
         bad = [w for w in without if w not in EXTENSIONS]
         if bad:
             raise InputError(f"unknown planner extension(s) {bad}; known: {sorted(EXTENSIONS)}",

@@ -165,6 +165,8 @@ def test_sweep_same_bytes_both_workers_ran(cluster, tmp_path):
      "agents/snap/controller"),
     ("plans: [fourroom]\nseeds: [0]\nagents: {snap: {without: [nothing]}}\n",
      "agents/snap/without"),
+    ("plans: [fourroom]\nseeds: [0]\nagents: {snap: {without: 5}}\n", "agents/snap/without"),
+    ("plans: [fourroom]\nseeds: [0]\nagents: {snap: {without: abc}}\n", "agents/snap/without"),
     ("plans: [fourroom]\nagents: {snap: {}}\n", "seeds"),
     ("seeds: [0]\nagents: {snap: {}}\n", "plans"),
 ])
