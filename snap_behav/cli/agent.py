@@ -11,6 +11,7 @@ import typer
 
 from snap_behav.cli.app import app
 from snap_behav.cli.caps import capped
+from snap_behav.cli.options import ENGINE, SCHEDULER, WORKERS
 
 log = logging.getLogger(__name__)
 
@@ -176,11 +177,9 @@ def simulate(
     out: Path = typer.Option(..., "--out", help="output FILE.parquet (+ FILE.trials.parquet), "
                                                 "or a folder: a partitioned dataset"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
-    engine: str = typer.Option("local", "--engine", help="local (this process) or dask"),
-    scheduler: str | None = typer.Option(None, "--scheduler",
-                                         help="--engine dask: address of a running scheduler "
-                                              "(default: a LocalCluster on this machine)"),
-    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    engine: str = ENGINE,
+    scheduler: str | None = SCHEDULER,
+    workers: int = WORKERS,
     resume: bool = typer.Option(False, "--resume",
                                 help="continue an interrupted run from OUT.partial/"),
     max_cells: int = typer.Option(
@@ -280,10 +279,8 @@ def evaluate(
     engine: str = typer.Option("local", "--engine",
                                help="local (this process, plan by plan) or dask (one unit per "
                                     "plan, agent and task; docs/scaling.md)"),
-    scheduler: str | None = typer.Option(None, "--scheduler",
-                                         help="--engine dask: address of a running scheduler "
-                                              "(default: a LocalCluster on this machine)"),
-    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    scheduler: str | None = SCHEDULER,
+    workers: int = WORKERS,
     resume: bool = typer.Option(False, "--resume",
                                 help="--engine dask: continue from OUT.partial/"),
 ) -> None:

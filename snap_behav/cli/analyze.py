@@ -9,6 +9,7 @@ import typer
 
 from snap_behav.cli.app import app
 from snap_behav.cli.caps import capped
+from snap_behav.cli.options import ENGINE, SCHEDULER, WORKERS
 
 log = logging.getLogger(__name__)
 
@@ -68,11 +69,9 @@ def analyze(
     max_cells: int = typer.Option(
         4_000_000, "--max-cells",
         help="largest grid of a layout, in cells (a larger plan is refused before any grid)"),
-    engine: str = typer.Option("local", "--engine", help="local (this process) or dask"),
-    scheduler: str | None = typer.Option(None, "--scheduler",
-                                         help="--engine dask: address of a running scheduler "
-                                              "(default: a LocalCluster on this machine)"),
-    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    engine: str = ENGINE,
+    scheduler: str | None = SCHEDULER,
+    workers: int = WORKERS,
     unit_trials: int = typer.Option(5000, "--unit-trials",
                                     help="trials per work unit of a single .parquet table (a "
                                          "dataset's units are its files)"),

@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from snap_behav.cli.app import app
+from snap_behav.cli.options import ENGINE, SCHEDULER, WORKERS
 
 
 @app.command("sweep")
@@ -14,11 +15,9 @@ def sweep(
     file: Path = typer.Argument(..., help="sweep file (YAML): plans, tasks, seeds, n, agents",
                                 exists=True, dir_okay=False),
     out: Path = typer.Option(..., "--out", help="output folder"),
-    engine: str = typer.Option("local", "--engine", help="local (this process) or dask"),
-    scheduler: str | None = typer.Option(None, "--scheduler",
-                                         help="--engine dask: address of a running scheduler "
-                                              "(default: a LocalCluster on this machine)"),
-    workers: int = typer.Option(2, "--workers", help="--engine dask: LocalCluster workers"),
+    engine: str = ENGINE,
+    scheduler: str | None = SCHEDULER,
+    workers: int = WORKERS,
     resume: bool = typer.Option(False, "--resume",
                                 help="continue an interrupted run from OUT.partial/"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
