@@ -55,7 +55,7 @@ class PlannerConfig:
 
     The default is section 3.5 plus the four :data:`EXTENSIONS` that earned their place in the
     ablation on the dev suite (:data:`KEPT`: open_line, route_memory, route_aim, bridge); the
-    other six are off (their settings at their off values) and can be switched back on with
+    other seven are off (their settings at their off values) and can be switched back on with
     :meth:`with_extensions`.
 
     Attributes
@@ -139,7 +139,8 @@ class PlannerConfig:
         (:func:`~snap_behav.cognition.topograph.bridge_components`), and a start or goal that
         no subgoal reaches under the edge rule to its nearest subgoal (ARR): the tau rule left
         2-6 pieces on most dev plans, and agents whose start and goal lay in different pieces
-        wandered in the ARR-sum fallback until time-out.
+        wandered in the ARR-sum fallback until time-out. After removals leave no path, the
+        pieces are joined again, never through a removed edge or a met boundary.
     max_detour
         On top of the tau rule, keep only edges whose ARR distance is at most ``max_detour``
         times their straight distance: a leg may bend around a corner but never goes around a
@@ -280,7 +281,8 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "The graph's components are joined by their shortest ARR links, and a start or "
               "goal that no subgoal reaches under the edge rule by its nearest subgoal: the tau "
               "rule leaves mazes, street grids and long corridors in pieces, and an agent "
-              "whose start and goal lie in different pieces can only wander (3.3 fallback).",
+              "whose start and goal lie in different pieces can only wander (3.3 fallback). "
+              "Done again when removals leave no path (never through what was removed).",
               on={"bridge": True}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
@@ -391,6 +393,7 @@ class AdaptivePlanner:
         self.rpe = 0.0
         self.leg_steps = 0
         self.leg_budget = math.inf
+        self._rebridged_for: tuple[int, int] | None = None  # (removals, boundaries) last tried
         self.vector_fail_distance = math.inf
         self.vector_fail_points: list[np.ndarray] = []
         self.blocked_headings: list[float] = []
@@ -493,8 +496,10 @@ class AdaptivePlanner:
         through a boundary it met (route memory). Returns whether an edge was added."""
         g = self.graph
         k = g.k
-        if k < 2:
-            return False
+        state = (len(g.removed), len(self._boundary_rows))
+        if k < 2 or state == self._rebridged_for:
+            return False  # nothing learnt since the last try: it would find the same
+        self._rebridged_for = state
         forbid = np.zeros((k, k), dtype=bool)
         for i, j in g.removed:
             forbid[i, j] = forbid[j, i] = True
