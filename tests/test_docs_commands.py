@@ -88,3 +88,50 @@ def test_docs_humans_magellan_import_runs_as_written(tmp_path, monkeypatch, caps
     monkeypatch.chdir(tmp_path)
     assert main(shlex.split(lines[0])[1:]) == 0, capsys.readouterr().err
     assert (tmp_path / "magellan.parquet").is_file()
+
+
+def _doc_lines() -> list[tuple[str, str]]:
+    files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return [(f.name, line) for f in files
+            for line in command_blocks(f.read_text(encoding="utf-8"))]
+
+
+DOC_LINES = _doc_lines()
+
+
+def test_every_docs_command_block_is_found():
+    names = {name for name, _ in DOC_LINES}
+    assert {"README.md", "humans.md", "scaling.md"} <= names and len(DOC_LINES) >= 20
+
+
+@pytest.mark.parametrize(("doc", "line"), DOC_LINES, ids=[f"{d}:{i}" for i, (d, _) in
+                                                          enumerate(DOC_LINES)])
+def test_every_docs_command_line_parses(doc, line):
+    """Every ``snap-behav`` line of every fenced block of README.md and docs/*.md names a real
+    command with options it has and every required argument (parsed by the CLI itself, nothing
+    run): a renamed option or a missing argument in the docs fails here."""
+    import typer.main
+    from typer._click import exceptions as click
+
+    from snap_behav.cli import _register
+    from snap_behav.cli.app import app
+
+    _register()
+    group = typer.main.get_command(app)
+    argv = shlex.split(line)[1:]
+    ctx = group.make_context("snap-behav", list(argv), resilient_parsing=False)
+    sub = argv[0]
+    cmd = group.get_command(ctx, sub)
+    assert cmd is not None, f"{doc}: {line!r}: no command {sub!r}"
+    rest = argv[1:]
+    if hasattr(cmd, "get_command"):             # a group, e.g. `layouts generate`
+        sub2, rest = rest[0], rest[1:]
+        cmd = cmd.get_command(ctx, sub2)
+        assert cmd is not None, f"{doc}: {line!r}: no command {sub2!r}"
+    try:
+        cmd.make_context(sub, list(rest), parent=ctx)
+    except click.BadParameter as exc:
+        if "does not exist" not in exc.format_message():   # the reader's own files: not here
+            pytest.fail(f"{doc}: {line!r}: {exc.format_message()}")
+    except click.UsageError as exc:
+        pytest.fail(f"{doc}: {line!r}: {exc.format_message()}")
