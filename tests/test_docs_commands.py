@@ -1,6 +1,8 @@
 """The documentation's command blocks run as written (issue 15 item 5), in a temporary folder,
 with tiny sizes: every ``snap-behav`` line of README's quick tour that is not marked slow, and the
-MAGELLAN import of docs/humans.md. A line that is wrong in the docs fails here."""
+MAGELLAN import of docs/humans.md; and every ``snap-behav`` line of every fenced block of README.md
+and docs/*.md is parsed by the CLI (command, options, required arguments; nothing is run). A line
+that is wrong in the docs fails here."""
 
 from __future__ import annotations
 
