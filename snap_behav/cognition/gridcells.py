@@ -259,6 +259,20 @@ class GridVectorReadout:
             self._templates.append(gc.rates(xy, (m,)))  # (G^2, cells of m)
         order = np.argsort(c.scales)[::-1]
         self._order = [int(m) for m in order]  # largest scale first
+        # the stacked read-out (:meth:`_phases`): every module at once where they have the
+        # same number of cells (the default 3 x 3 each), constants computed once
+        sizes = {len(cl) for cl in self._cells}
+        self._stack = len(sizes) == 1 and gc.n_modules > 0
+        if self._stack:
+            k = np.stack([gc.waves[cl] for cl in self._cells])  # (M, c, 3, 2)
+            self._k = k
+            self._kx = np.ascontiguousarray(k[..., 0].reshape(len(k), -1))  # (M, c * 3)
+            self._ky = np.ascontiguousarray(k[..., 1].reshape(len(k), -1))
+            self._ph = np.stack([gc._phase[cl].reshape(-1) for cl in self._cells])
+            self._tsq = [(t * t).sum(axis=1)[None, :] for t in self._templates]
+            self._tT = [t.T for t in self._templates]
+            self._bT = [b.T for b in self._bases]
+            self._iT = [v.T for v in self._inv]
 
     def _phase(self, rates: np.ndarray, m: int) -> np.ndarray:
         """Lattice coordinates ``(n, 2)`` in [0, 1) of the phase of module ``m``: the best
@@ -294,6 +308,52 @@ class GridVectorReadout:
             x = x - np.stack([(d * ex - b * ey) / det, (a * ey - b * ex) / det], axis=1)
         return (x @ self._inv[m].T) % 1.0
 
+    def _phases(self, rates: list[np.ndarray]) -> list[list[np.ndarray]]:
+        """:meth:`_phase` of every module of every rate array in ``rates``, bit for bit, in one
+        pass: the template matching per (array, module) (the same matrix products), the
+        Gauss-Newton steps on all of them stacked (the same elementwise operations in the same
+        order, so the same numbers; one set of array operations instead of one per module and
+        array, which at ~100 agents is most of the read-out's time)."""
+        n_mod = len(self._cells)
+        thr = self.gc.config.threshold
+        rs, xs = [], []
+        for rates_ in rates:
+            for m in range(n_mod):
+                r = rates_[:, self._cells[m]]
+                score = self._tsq[m] - 2.0 * r @ self._tT[m]
+                xs.append(self._uv[np.argmin(score, axis=1)] @ self._bT[m])  # (n, 2) metres
+                rs.append(r)
+        B = len(xs)
+        n = len(xs[0]) if B else 0
+        r = np.stack(rs)  # (B, n, c)
+        x = np.stack(xs)  # (B, n, 2)
+        mods = np.tile(np.arange(n_mod), len(rates))
+        kx, ky = self._kx[mods][:, None, :], self._ky[mods][:, None, :]
+        ph = self._ph[mods][:, None, :]
+        k = self._k[mods][:, None]  # (B, 1, c, 3, 2)
+        nc = k.shape[2]
+        for _ in range(self.newton_steps):
+            arg = x[..., 0:1] * kx + x[..., 1:2] * ky - ph  # (B, n, c * 3)
+            one = (1.0 + np.cos(arg)).reshape(B, n, nc, 3)
+            sin = np.sin(arg).reshape(B, n, nc, 3)
+            o0, o1, o2 = one[..., 0], one[..., 1], one[..., 2]
+            prod = o0 * o1 * o2
+            res = np.maximum(0.0, prod - thr) - r
+            g = -sin * np.stack([o1 * o2, o0 * o2, o0 * o1], axis=-1)  # (B, n, c, 3)
+            g = np.where((prod > thr)[..., None], g, 0.0)
+            jx = (g * k[..., 0]).sum(-1)  # (B, n, c)
+            jy = (g * k[..., 1]).sum(-1)
+            a = (jx * jx).sum(-1) + 1e-9
+            b = (jx * jy).sum(-1)
+            d = (jy * jy).sum(-1) + 1e-9
+            ex, ey = (jx * res).sum(-1), (jy * res).sum(-1)
+            det = a * d - b * b
+            x = x - np.stack([(d * ex - b * ey) / det, (a * ey - b * ex) / det], axis=-1)
+        out = []
+        for i in range(len(rates)):
+            out.append([(x[i * n_mod + m] @ self._iT[m]) % 1.0 for m in range(n_mod)])
+        return out
+
     def _wrap(self, d: np.ndarray, m: int) -> np.ndarray:
         """``d`` minus its nearest point of module ``m``'s lattice (shape ``(..., 2)``)."""
         uv = d @ self._inv[m].T
@@ -321,9 +381,14 @@ class GridVectorReadout:
         ra = np.atleast_2d(np.asarray(rates_agent, float))
         rt = np.atleast_2d(np.asarray(rates_target, float))
         deltas = {}
-        for m in self._order:
-            dph = self._phase(rt, m) - self._phase(ra, m)
-            deltas[m] = self._wrap(dph @ self._bases[m].T, m)  # (n, 2), shortest translate
+        if self._stack:
+            pt, pa = self._phases([rt, ra])
+            for m in self._order:
+                deltas[m] = self._wrap((pt[m] - pa[m]) @ self._bases[m].T, m)
+        else:
+            for m in self._order:
+                dph = self._phase(rt, m) - self._phase(ra, m)
+                deltas[m] = self._wrap(dph @ self._bases[m].T, m)  # (n, 2), shortest translate
         top = self._order[0]
         b = self._bases[top]
         scale = float(self.gc.config.scales[top])
