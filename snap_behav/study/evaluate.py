@@ -17,7 +17,9 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``snap-no-<extension>`` (``--ablation``): the full agent with one of its planner extensions
   off (those on by default, :data:`~snap_behav.agent.planner.KEPT`);
 - ``snap-all-extensions``: the full agent with every named extension on (the default before
-  the dev ablation dropped six of them).
+  the dev ablation dropped six of them);
+- ``snap-with-<extension>[+<extension>...]``: the default agent with candidate extensions
+  switched on as well (how a new extension is tried on the dev suite before it is kept).
 
 Trips are measured with the analysis layer's one definition for humans and agents
 (:func:`snap_behav.analysis.metrics.trial_metrics`). Each controller is also run alone on local
@@ -83,7 +85,9 @@ class EvalConfig:
             raise UsageError(f"local_n: expected >= 0, got {self.local_n}")
         known = (set(agent_names(ablation=True)) | {"paper-observation", "snap-all-extensions"}
                  | {f"snap-no-{e}" for e in EXTENSIONS})
-        bad = [a for a in self.agents if a not in known]
+        bad = [a for a in self.agents if a not in known and not (
+            a.startswith("snap-with-")
+            and all(e in EXTENSIONS for e in a[len("snap-with-"):].split("+")))]
         if bad:
             raise UsageError(f"--agents: unknown {bad}; known: {sorted(known)}")
 
@@ -133,6 +137,9 @@ def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     if name.startswith("snap-no-"):
         ext = name[len("snap-no-"):]
         return controller, replace(sim, planner=sim.planner.without(ext))
+    if name.startswith("snap-with-"):  # a candidate extension on top of the default
+        exts = name[len("snap-with-"):].split("+")
+        return controller, replace(sim, planner=sim.planner.with_extensions(*exts))
     raise UsageError(f"unknown agent {name!r}")
 
 

@@ -79,3 +79,59 @@ def test_a_state_unknown_to_the_agents_arr_is_no_evidence_of_a_blocked_edge(deep
         pl.step(xy, 1.0, 1.0, t, True, 5.0, 0.0)
     assert pl.edges_removed == 0
     assert math.isfinite(pl.rpe) and pl.rpe <= pl.config.rpe_threshold
+
+
+def _closed_west_door_world(deepmind):
+    from snap_behav.agent.world import NavWorld
+
+    task = deepmind.task("T4")
+    return NavWorld(task.test_layout(deepmind.layout), SimConfig().env)
+
+
+def test_the_bvc_scan_remembers_every_closed_door_cell_it_sees(deepmind):
+    """boundary_scan: one removal remembers the door cells every ray within reach meets (free
+    in the training map, blocked now), not only the one the ray towards the target meets."""
+    world = _closed_west_door_world(deepmind)
+    found = {}
+    for name, config in (("one ray", PlannerConfig()),
+                         ("scan", PlannerConfig().with_extensions("boundary_scan"))):
+        cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+        pl = AdaptivePlanner(cmap, deepmind.task("T4").goal, config)
+        pl.attach_field(world.bvc_field)
+        xy = np.array([9.4, 7.0])
+        pl._plan(xy, 0, replan=False)
+        pl._xy = xy
+        pl._heading_to_target = 0.0
+        pl._boundary_xy = np.array([10.0, 7.0])
+        pl._remove_current_edge(1)
+        found[name] = set(pl._boundary_states)
+    assert found["one ray"] < found["scan"]
+    train, test = cmap.grid, world.grid
+    for s in found["scan"]:
+        xy = train.xy_of_state(np.array([s]))
+        assert test.state_of_xy(xy)[0] < 0  # blocked at test time: the closed door itself
+
+
+def test_route_check_cuts_exactly_the_edges_whose_routes_enter_the_door(deepmind):
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    config = PlannerConfig().with_extensions("route_check")
+    pl = AdaptivePlanner(cmap, deepmind.task("T4").goal, config)
+    xy = np.array([9.4, 7.0])
+    pl._plan(xy, 0, replan=False)
+    pl._xy = xy
+    pl._heading_to_target = 0.0
+    pl._boundary_xy = np.array([10.0, 7.0])
+    g = pl.graph
+    before = {(i, j) for i, j, _ in g.edges}
+    pl._remove_current_edge(1)
+    assert pl._boundary_states
+    after = {(i, j) for i, j, _ in g.edges}
+    assert after < before
+    st, m, mask = g.states, pl._memory, pl._blocked
+    for i, j in after:  # what is kept never uses the door
+        assert not m.crosses(int(st[i]), int(st[j]), mask)
+        assert not m.crosses(int(st[j]), int(st[i]), mask)
+    crossing = {(i, j) for i, j in before
+                if m.crosses(int(st[i]), int(st[j]), mask)
+                or m.crosses(int(st[j]), int(st[i]), mask)}
+    assert crossing and not crossing & after
