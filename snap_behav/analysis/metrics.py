@@ -41,6 +41,7 @@ from snap_behav.analysis.segments import (
 )
 from snap_behav.catalog import Venue
 from snap_behav.io.tables import KEY
+from snap_behav.lru import LRUDict
 
 log = logging.getLogger(__name__)
 
@@ -131,6 +132,30 @@ METRIC_DEFINITIONS: dict[str, str] = {
 METRIC_COLUMNS = tuple(METRIC_DEFINITIONS)
 
 
+#: Reference caches kept per process (one per venues mapping and grid settings), so the work
+#: units of one analysis (:mod:`snap_behav.study.kernels`) share each task's grids, A* paths and
+#: goal geodesic graph instead of building them again per unit.
+REFERENCE_CACHES = 8
+_CACHES: LRUDict = LRUDict(REFERENCE_CACHES)
+
+
+def reference_cache(venues: Mapping[str, Venue], cell_size: float = 1.0,
+                    max_snap: float = 1.5) -> ReferenceCache:
+    """The process's :class:`ReferenceCache` of these venues and settings (built on first use).
+
+    Entries are keyed by the venues' identity (venues are frozen) and hold them, so an id is
+    never reused while its entry lives; at most :data:`REFERENCE_CACHES` are kept (LRU). A
+    cache's contents depend only on the venue, task and start cell, so a shared cache gives
+    the same numbers as a fresh one."""
+    key = (float(cell_size), float(max_snap),
+           tuple(sorted((str(k), id(v)) for k, v in venues.items())))
+    hit = _CACHES.get(key)
+    if hit is None:
+        hit = (dict(venues), ReferenceCache(dict(venues), cell_size, max_snap))
+        _CACHES[key] = hit
+    return hit[1]
+
+
 def _bool_per_trial(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
     out = np.zeros(len(starts) - 1, dtype=bool)
     nonempty = starts[:-1] < starts[1:]
@@ -201,10 +226,12 @@ def _task_arrays(idx: TrialIndex, start_xy: np.ndarray, cache: ReferenceCache) -
     if n_missing:
         log.warning("%d trial(s) have no A* reference (start off the free grid or goal "
                     "unreachable); their overlap is NaN", n_missing)
-    # the shortest length: the exact geodesic to the goal disc, one batch per (layout, task)
+    # the shortest length: the exact geodesic to the goal disc, one batch per (layout, task),
+    # once per distinct start point (each point's geodesic depends on that point alone)
     shortest = np.full(n, np.nan)
     for (layout, task_id), rows in pairs.items():
-        shortest[rows] = cache.geodesic(layout, task_id, start_xy[rows])
+        uniq, inv = np.unique(start_xy[rows], axis=0, return_inverse=True)
+        shortest[rows] = cache.geodesic(layout, task_id, uniq)[inv.reshape(-1)]
     return _TaskArrays(kind, goal, radius, limit, ta, tb, tv, has, shortest, polylines, ref_id)
 
 
@@ -289,7 +316,23 @@ def trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue],
         :data:`KEY` columns then :data:`METRIC_COLUMNS` (definitions in
         :data:`METRIC_DEFINITIONS`), sorted by key.
     """
-    cache = ReferenceCache(venues, config.cell_size, config.max_start_snap)
+    return _trial_metrics(samples, venues, config, source)[0]
+
+
+@dataclass(frozen=True)
+class _Internals:
+    """What :func:`trial_metrics` computed on the way that the similarity to A* reuses."""
+
+    idx: TrialIndex
+    x: np.ndarray
+    y: np.ndarray
+    start_xy: np.ndarray
+    tasks: _TaskArrays
+
+
+def _trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue], config: MetricsConfig,
+                   source: str) -> tuple[pd.DataFrame, _Internals]:
+    cache = reference_cache(venues, config.cell_size, config.max_start_snap)
     idx = index_trials(samples, source)
     n = idx.n_trials
     st = idx.starts
@@ -310,6 +353,7 @@ def trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue],
         speed = np.where(duration > 0, whole / np.where(duration > 0, duration, 1), np.nan)
     start_xy = np.column_stack([x[first], y[first]])
     ta = _task_arrays(idx, start_xy, cache)
+    internals = _Internals(idx, x, y, start_xy, ta)
 
     # reached goal: first sample within the goal radius, no later than the time limit
     near = np.hypot(x - ta.goal[trial, 0], y - ta.goal[trial, 1]) <= ta.radius[trial]
@@ -412,13 +456,13 @@ def trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue],
     out["trial"] = out["trial"].astype(np.int64)
     out = pd.concat([out, pd.DataFrame(cols)], axis=1)
     out = out.sort_values(list(KEY), kind="mergesort").reset_index(drop=True)
-    return out
+    return out, internals
 
 
 def reference_paths(trials: pd.DataFrame, venues: Mapping[str, Venue],
                     config: MetricsConfig = MetricsConfig()) -> dict[tuple[str, str], np.ndarray]:
     """The A* path of each (layout, task) from the task's own start (for figures)."""
-    cache = ReferenceCache(venues, config.cell_size, config.max_start_snap)
+    cache = reference_cache(venues, config.cell_size, config.max_start_snap)
     out = {}
     for layout, task_id in sorted(set(zip(trials["layout"], trials["task"], strict=True))):
         task = cache.task(layout, task_id)

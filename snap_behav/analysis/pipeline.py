@@ -26,10 +26,10 @@ from snap_behav.analysis import tables as tb
 from snap_behav.analysis.metrics import (
     METRIC_DEFINITIONS,
     MetricsConfig,
+    _trial_metrics,
     reference_paths,
-    trial_metrics,
 )
-from snap_behav.analysis.similarity import similarity_to_astar, source_similarity
+from snap_behav.analysis.similarity import similarity_from_metrics, source_similarity
 from snap_behav.analysis.writers import write_result_table
 from snap_behav.catalog import Venue
 from snap_behav.io.safe import safe_child
@@ -96,9 +96,9 @@ def per_trial(samples: pd.DataFrame, venues: Mapping[str, Venue],
     Each trial's row depends on that trial's samples only, so the table of a set of trials is
     the concatenation of the tables of any split of it into whole trials (the work units of
     ``analyze --engine dask``, :mod:`snap_behav.study.kernels`)."""
-    trials = trial_metrics(samples, venues, config.metrics, source=source)
+    trials, internals = _trial_metrics(samples, venues, config.metrics, source)
     if config.similarity:
-        sim = similarity_to_astar(samples, venues, config.metrics, step=config.similarity_step)
+        sim = similarity_from_metrics(internals, step=config.similarity_step)
         trials = trials.merge(sim, on=list(KEY), how="left", validate="one_to_one")
     return trials
 

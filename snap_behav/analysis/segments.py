@@ -114,6 +114,94 @@ def per_trial_sum(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
     return out
 
 
+def cumsum_per_trial(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Cumulative sum of ``values`` restarted at every trial's first sample.
+
+    Each trial's sums are those of ``np.cumsum`` on that trial alone, bit for bit (a running
+    sum from the trial's first value), whatever trials come before it: trials are gathered
+    into rows of a zero-padded 2-D array per power-of-two length and summed along the rows
+    (``np.add.accumulate`` adds in order; padding comes after a row's values, so it cannot
+    change them). The Python loop runs over the length classes (at most ~40), not over trials.
+    """
+    v = np.asarray(values, dtype=float)
+    out = np.empty(len(v))
+    first = starts[:-1]
+    sizes = np.diff(starts)
+    nonempty = np.flatnonzero(sizes > 0)
+    if not len(nonempty):
+        return out
+    width = 1 << np.ceil(np.log2(sizes[nonempty])).astype(np.int64)
+    for w in np.unique(width):
+        rows = nonempty[width == w]
+        pos = first[rows][:, None] + np.arange(int(w))[None, :]
+        valid = np.arange(int(w))[None, :] < sizes[rows][:, None]
+        block = np.where(valid, v[np.minimum(pos, len(v) - 1)], 0.0)
+        np.cumsum(block, axis=1, out=block)
+        out[pos[valid]] = block[valid]
+    return out
+
+
+def search_per_trial(sorted_values: np.ndarray, trial_of_value: np.ndarray,
+                     queries: np.ndarray, trial_of_query: np.ndarray, side: str = "left"
+                     ) -> np.ndarray:
+    """``np.searchsorted`` of each query among its own trial's values, all trials at once.
+
+    ``sorted_values`` must be non-decreasing within each trial and ``trial_of_value``
+    non-decreasing. The key is the complex number ``trial + 1j * value``: numpy orders complex
+    numbers by real part, then imaginary part, so one search over the flat array finds the
+    same place as a search within the trial alone (both parts exact: no offset is added to a
+    value). Returns flat positions."""
+    keys = trial_of_value.astype(float) + 1j * np.asarray(sorted_values, dtype=float)
+    q = trial_of_query.astype(float) + 1j * np.asarray(queries, dtype=float)
+    return np.searchsorted(keys, q, side=side)
+
+
+def resample_curves(x: np.ndarray, y: np.ndarray, starts: np.ndarray, step: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Every trial's polyline resampled every ``step`` m along its arc, both ends kept:
+    :func:`snap_behav.analysis.similarity.resample_curve` of each trial, bit for bit, for all
+    trials at once (the same ``linspace`` points and ``np.interp`` arithmetic, per trial).
+
+    Returns ``(points, offsets)``: ``(m, 2)`` points and ``(n_trials + 1,)`` offsets."""
+    n_tr = len(starts) - 1
+    first, sizes = starts[:-1], np.diff(starts)
+    trial = np.repeat(np.arange(n_tr), sizes)
+    cum = cumsum_per_trial(segment_lengths(x, y, starts), starts)
+    last = starts[1:] - 1
+    length = np.where(sizes > 0, cum[np.maximum(last, 0)] if len(cum) else 0.0, 0.0)
+    single = (sizes < 2) | ~(length > 0)  # one point: the first sample
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(single, 0, np.maximum(1, np.ceil(length / step))).astype(np.int64)
+    npts = np.where(sizes > 0, k + 1, 0)
+    offsets = np.concatenate([[0], np.cumsum(npts)]).astype(np.int64)
+    qt = np.repeat(np.arange(n_tr), npts)
+    j = np.arange(offsets[-1]) - offsets[:-1][qt]
+    kk = k[qt]
+    w = np.where(k > 0, length / np.maximum(k, 1), 0.0)  # linspace's step
+    s = j * w[qt] + 0.0
+    s = np.where(j == kk, length[qt], s)  # linspace sets its last point to stop
+    # np.interp: j such that cum[j] <= s < cum[j + 1] within the trial
+    g = search_per_trial(cum, trial, s, qt, side="right") - 1
+    g = np.clip(g, first[qt], last[qt])
+    g1 = np.minimum(g + 1, last[qt])
+    at_end = (g == last[qt]) | (cum[g] == s)
+    pts = np.empty((len(s), 2))
+    for c, fp in enumerate((x, y)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = (fp[g1] - fp[g]) / (cum[g1] - cum[g])
+            val = slope * (s - cum[g]) + fp[g]
+            bad = np.isnan(val) & ~at_end
+            if bad.any():
+                alt = slope[bad] * (s[bad] - cum[g1][bad]) + fp[g1][bad]
+                alt = np.where(np.isnan(alt) & (fp[g][bad] == fp[g1][bad]), fp[g][bad], alt)
+                val[bad] = alt
+        pts[:, c] = np.where(at_end, fp[g], val)
+    one = single[qt]
+    pts[one, 0] = x[first[qt[one]]]
+    pts[one, 1] = y[first[qt[one]]]
+    return pts, offsets
+
+
 def first_in_group(mask: np.ndarray, group: np.ndarray, n_groups: int) -> np.ndarray:
     """Index of the first True of ``mask`` in each group (``group`` non-decreasing), -1 if none."""
     out = np.full(n_groups, -1, dtype=np.int64)
@@ -175,7 +263,9 @@ def resample_along_arc(x: np.ndarray, y: np.ndarray, t: np.ndarray, starts: np.n
         raise ValueError("step must be > 0")
     n_tr = len(starts) - 1
     seg = segment_lengths(x, y, starts)
-    cum = np.cumsum(seg)  # global arc, flat across trial boundaries (seg = 0 there)
+    # each trial's own arc, summed from its first sample, so a trial's points do not depend on
+    # the trials before it in the table (a global cumsum moved them by ~1e-13 with the unit split)
+    cum = cumsum_per_trial(seg, starts)
     first = starts[:-1]
     nonempty = first < starts[1:]
     length = per_trial_sum(seg, starts)
@@ -188,11 +278,11 @@ def resample_along_arc(x: np.ndarray, y: np.ndarray, t: np.ndarray, starts: np.n
     j = np.arange(pstarts[-1]) - np.repeat(pstarts[:-1], k)
     w = np.where(k > 0, length / np.maximum(k, 1), 0.0)
     s_local = (j + 0.5) * w[trial]
-    base = np.where(nonempty, cum[np.minimum(first, max(len(cum) - 1, 0))], 0.0)
-    q = base[trial] + s_local
-    # segment (i-1, i) holding each query: cum[i-1] < q <= cum[i]
-    i = np.searchsorted(cum, q, side="left")
-    i = np.clip(i, 1, max(len(cum) - 1, 1))
+    q = s_local
+    # segment (i-1, i) of the query's own trial holding it: cum[i-1] < q <= cum[i]
+    i = search_per_trial(cum, np.repeat(np.arange(n_tr), np.diff(starts)), q, trial,
+                         side="left")
+    i = np.minimum(np.maximum(i, first[trial] + 1), starts[1:][trial] - 1)
     zero = length[trial] <= 0
     i = np.where(zero, first[trial], i)
     i0 = np.where(zero, first[trial], i - 1)

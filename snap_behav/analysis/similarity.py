@@ -20,9 +20,9 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from snap_behav.analysis.metrics import MetricsConfig, _task_arrays
-from snap_behav.analysis.reference import ReferenceCache, reattach
-from snap_behav.analysis.segments import index_trials
+from snap_behav.analysis.metrics import MetricsConfig, _task_arrays, reference_cache
+from snap_behav.analysis.reference import reattach
+from snap_behav.analysis.segments import index_trials, resample_curves
 from snap_behav.catalog import Venue
 
 MEASURES = ("frechet_m", "dtw_m", "hausdorff_m")
@@ -132,9 +132,14 @@ def hausdorff(p: np.ndarray, q: np.ndarray) -> float:
 def trial_curves(samples: pd.DataFrame, step: float) -> tuple[pd.DataFrame, list[np.ndarray]]:
     """Each trial's path resampled every ``step`` m (:func:`resample_curve`): (keys, curves)."""
     idx = index_trials(samples)
-    xy = np.column_stack([idx.take(samples["x"].to_numpy(dtype=float)),
-                          idx.take(samples["y"].to_numpy(dtype=float))])
-    return idx.keys, [resample_curve(c, step) for c in np.split(xy, idx.starts[1:-1])]
+    return idx.keys, _curves(idx.take(samples["x"].to_numpy(dtype=float)),
+                             idx.take(samples["y"].to_numpy(dtype=float)), idx.starts, step)
+
+
+def _curves(x: np.ndarray, y: np.ndarray, starts: np.ndarray, step: float) -> list[np.ndarray]:
+    """:func:`resample_curve` of every trial (flat samples, trial offsets), all at once."""
+    pts, off = resample_curves(x, y, starts, step)
+    return np.split(pts, off[1:-1])
 
 
 def similarity_to_astar(samples: pd.DataFrame, venues: Mapping[str, Venue],
@@ -145,22 +150,41 @@ def similarity_to_astar(samples: pd.DataFrame, venues: Mapping[str, Venue],
     The reference is the one of :func:`snap_behav.analysis.metrics.trial_metrics` (test-time
     layout, from the trial's own start). Both curves are resampled every ``step`` m.
     """
-    idx = index_trials(samples)
     keys, curves = trial_curves(samples, step)
+    idx = index_trials(samples)
     start = np.array([c[0] for c in curves]).reshape(-1, 2)
-    ta = _task_arrays(idx, start, ReferenceCache(venues, config.cell_size, config.max_start_snap))
-    refs, have = [], []
-    for i, r in enumerate(ta.ref_id):
-        if r >= 0:
-            refs.append(resample_curve(reattach(ta.ref_points[r], start[i]), step))
-            have.append(i)
+    ta = _task_arrays(idx, start, reference_cache(venues, config.cell_size,
+                                                  config.max_start_snap))
+    return _to_astar(keys, curves, start, ta, step)
+
+
+def _to_astar(keys: pd.DataFrame, curves: Sequence[np.ndarray], start: np.ndarray, ta,
+              step: float) -> pd.DataFrame:
+    """The rows of :func:`similarity_to_astar` from each trial's resampled curve, its start and
+    its task arrays (:func:`snap_behav.analysis.metrics._task_arrays`). A reference curve is
+    resampled once per distinct (reference, start)."""
+    have = np.flatnonzero(ta.ref_id >= 0)
     vals = np.full((len(curves), 3), np.nan)
-    if have:
-        vals[have] = similarity([curves[i] for i in have], refs)
+    if len(have):
+        key = np.column_stack([ta.ref_id[have].astype(float), start[have]])
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        ref_curves = [resample_curve(reattach(ta.ref_points[int(r)], xy), step)
+                      for r, *xy in uniq]
+        inv = inv.reshape(-1)
+        vals[have] = similarity([curves[i] for i in have], [ref_curves[j] for j in inv])
     out = keys.copy()
     for k, name in enumerate(MEASURES):
         out[name] = vals[:, k]
     return out
+
+
+def similarity_from_metrics(internals, step: float = 0.5) -> pd.DataFrame:
+    """:func:`similarity_to_astar` from what :func:`~snap_behav.analysis.metrics.trial_metrics`
+    already computed on the same samples (trial index, samples, start points, A* references):
+    the same numbers without indexing the trials and running the references a second time."""
+    idx = internals.idx
+    curves = _curves(internals.x, internals.y, idx.starts, step)
+    return _to_astar(idx.keys, curves, internals.start_xy, internals.tasks, step)
 
 
 def source_similarity(samples: pd.DataFrame, *, step: float = 0.5, max_pairs: int = 400,

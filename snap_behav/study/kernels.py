@@ -173,7 +173,7 @@ def analysis_kernel(venues, config, p: AnalysisPayload) -> dict[str, pd.DataFram
     s = unit_samples(p)
     if not len(s):
         return {"trials": None}
-    missing = sorted(set(s["layout"]) - set(venues))
+    missing = sorted(set(s["layout"].unique()) - set(venues))  # not set() of every sample
     if missing:
         raise UsageError(f"{p.name}: names layout(s) {missing}, not given to the analysis")
     return {"trials": per_trial(s, venues, config, source=p.name)}

@@ -83,13 +83,12 @@ def test_analyze_same_bytes_under_both_engines_and_as_before(cohort, cluster, tm
                  cluster.scheduler_address, "--out", str(tmp_path / "dsk")]) == 0
     _same_folders(tmp_path / "loc", tmp_path / "dsk")
     assert not partial_path(tmp_path / "dsk").exists()
-    # a table in one unit gives the bytes of the one-process analysis (analyze before work
-    # units); the departure point (leave_*) of a trial moves by ~1e-13 m with the other trials
-    # of its unit (a global arc cumsum in segments.resample_along_arc), so the unit split is
-    # part of "the same inputs"
+    # a table cut into units of 2 trials gives the bytes of the one-process analysis (analyze
+    # before work units): a trial's row depends on its own samples only, whatever the unit
+    # split (the arc sums restart at each trial, segments.cumsum_per_trial)
     files = [cohort / "both.parquet"]
     assert main(["analyze", *map(str, files), *ANALYZE, "--no-figures", "--unit-trials",
-                 "100000", "--out", str(tmp_path / "units")]) == 0
+                 "2", "--out", str(tmp_path / "units")]) == 0
     old = tmp_path / "old"
     old.mkdir()
     run_analysis(load_tables(files), {"deepmind": load_venue("deepmind")}, old,
