@@ -131,6 +131,20 @@ class PlannerConfig:
         :meth:`~snap_behav.agent.route.RouteAim.crosses`), not from the ARR sums
         ``d(i, b) + d(b, j) <= d(i, j) + route_slack``: ARR distances are not a metric, and
         next to a boundary the sums put every route through it.
+    map_gate
+        Vector navigation starts only where the agent's map agrees that the straight line is
+        a way to the goal, ``ARR(here, goal) <= map_gate * straight distance + 2 m``, or where
+        the BVC ray in the goal heading reaches the goal itself (a new opening in sight).
+        Without it the BVCs' 4.5 m look-ahead sends agents down any corridor that points at a
+        goal 50 m away behind walls, and topological and vector navigation alternate until
+        time-out. None: off (3.5's BVC rule alone).
+    vector_rpe
+        The reward-prediction error of 3.5 in vector navigation too: the predicted progress
+        towards the goal (``rpe_efficiency * step_length`` per step, straight-line distance
+        read from the grid cells) minus the progress made since vector navigation began; above
+        ``rpe_threshold`` the attempt fails like one that met a boundary (topological
+        navigation, retried only closer to the goal). Without it an agent pressed into a
+        corner whose BVC signal stays under ``switch_on`` pushes at the wall until time-out.
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -178,6 +192,8 @@ class PlannerConfig:
     route_slack: float | None = 1.5
     boundary_scan: float = 0.0
     route_check: bool = False
+    map_gate: float | None = None
+    vector_rpe: bool = False
     leg_step_factor: float = 1e9
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
@@ -291,6 +307,18 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "distances: next to a closed door the sums put every route through it, so every "
               "hop looked blocked and the agent fell back to the ARR-sum order of 3.3.",
               on={"route_check": True}),
+    Extension("map_gate", {"map_gate": None},
+              "Vector navigation starts only where the map agrees the straight line is a way "
+              "(ARR distance to the goal at most 1.5x the straight distance + 2 m) or the BVC "
+              "ray reaches the goal itself: the 4.5 m BVC look-ahead alone sent agents down "
+              "corridors that point at a far goal behind walls, alternating with the graph.",
+              on={"map_gate": 1.5}),
+    Extension("vector_rpe", {"vector_rpe": False},
+              "The RPE of 3.5 also in vector navigation: no progress towards the goal (predicted "
+              "minus actual straight-line progress over 2 m) ends the attempt like a boundary: "
+              "agents pressed into a corner, the BVC signal under its threshold, pushed at the "
+              "wall until time-out.",
+              on={"vector_rpe": True}),
     Extension("leg_budget", {"leg_step_factor": 1e9},
               "A leg taking more than 3x its predicted steps (+10) has its edge removed: a "
               "stuck controller is an RPE too, even with no boundary signal.",
@@ -423,6 +451,8 @@ class AdaptivePlanner:
         self._rebridged_for: tuple[int, int] | None = None  # (removals, boundaries) last tried
         self.vector_fail_distance = math.inf
         self.vector_fail_points: list[np.ndarray] = []
+        self._vector_r0 = math.inf  # distance to the goal when vector navigation began
+        self._vector_steps = 0
         self.blocked_headings: list[float] = []
         self._heading_to_target = 0.0
         self._boundary_xy: np.ndarray | None = None
@@ -430,6 +460,8 @@ class AdaptivePlanner:
         self._boundary_rows: list[np.ndarray] = []  # training-ARR distances from boundaries
         self._boundary_states: set[int] = set()
         self._memory = route_aim_for(cmap) if self.config.route_check else None
+        self._goal_row = (self._arr_row(self.goal_state) if self.config.map_gate is not None
+                          else None)
         self._blocked = np.zeros(self.grid.n_free, dtype=bool)  # remembered boundary states
         self._field = None  # the test-time BVC field (attach_field): the BVC scan on removals
         self._xy = self.goal.copy()  # where the agent stood at the last step
@@ -774,6 +806,11 @@ class AdaptivePlanner:
         r_goal = math.hypot(*(self.goal - xy))
         if self.mode == VECTOR:
             want_vector = goal_signal < c.switch_on
+            if want_vector and c.vector_rpe:  # no progress towards the goal: an RPE
+                self._vector_steps += 1
+                rpe = (c.rpe_efficiency * self.L * self._vector_steps
+                       - (self._vector_r0 - r_goal))
+                want_vector = rpe <= c.rpe_threshold
             if not want_vector:
                 self.vector_fail_distance = r_goal
                 u = (self.goal - xy) / max(r_goal, 1e-9)
@@ -789,12 +826,17 @@ class AdaptivePlanner:
                  and r_goal < self.vector_fail_distance - c.retry_margin)
                 or (open_line and goal_signal < (c.switch_on if c.open_line_upper
                                                  else c.switch_off)))
+            if want_vector and self._goal_row is not None:  # map_gate
+                want_vector = (goal_ray >= r_goal - 0.5 or float(
+                    self._goal_row[self._state(xy)]) <= c.map_gate * r_goal + 2.0)
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:
                     self.mode_switches += 1
                 self.mode = VECTOR
                 self.target_node = _GOAL
+                self._vector_r0 = r_goal
+                self._vector_steps = 0
             self.vector_steps += 1
             if r_goal > c.vector_lookahead:
                 self.target = xy + (self.goal - xy) * (c.vector_lookahead / r_goal)

@@ -135,3 +135,47 @@ def test_route_check_cuts_exactly_the_edges_whose_routes_enter_the_door(deepmind
                 if m.crosses(int(st[i]), int(st[j]), mask)
                 or m.crosses(int(st[j]), int(st[i]), mask)}
     assert crossing and not crossing & after
+
+
+def test_vector_rpe_ends_a_vector_attempt_that_makes_no_progress(deepmind):
+    """vector_rpe: pressed against a wall with a low BVC signal, the attempt ends after the
+    steps the RPE allows (rpe_efficiency * step_length per step against rpe_threshold)."""
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    goal = np.array([15.5, 11.5])
+    xy = goal + np.array([0.0, 6.0])
+    modes = {}
+    for name, config in (("off", PlannerConfig()),
+                         ("on", PlannerConfig().with_extensions("vector_rpe"))):
+        pl = AdaptivePlanner(cmap, goal, config)
+        seen = []
+        for t in range(40):  # the agent never moves; the BVCs see nothing in the way
+            pl.step(xy, 0.1, 0.1, t, True, math.inf, 9.0)
+            seen.append(pl.mode)
+        modes[name] = seen
+    assert set(modes["off"]) == {"vector"}
+    c = PlannerConfig()
+    allowed = int(c.rpe_threshold / (c.rpe_efficiency * 0.5))
+    assert modes["on"][:allowed + 1] == ["vector"] * (allowed + 1)
+    assert modes["on"][allowed + 1] == "topological"
+
+
+def test_map_gate_keeps_vector_navigation_for_lines_the_map_or_the_rays_vouch_for(deepmind):
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    grid = cmap.grid
+    xy_all = grid.xy_of_state(np.arange(grid.n_free))
+    row = np.asarray(cmap.arr.distance([0], np.arange(grid.n_free))).ravel()
+    straight = np.hypot(*(xy_all - xy_all[0]).T)
+    behind = int(np.argmax(np.where(straight > 3, row / np.maximum(straight, 1e-9), 0)))
+    assert row[behind] > 1.5 * straight[behind] + 2.0  # a goal behind walls from here
+    goal, xy = xy_all[0], xy_all[behind]
+    r = float(np.hypot(*(goal - xy)))
+
+    def first_mode(config, goal_ray):
+        pl = AdaptivePlanner(cmap, goal, config)
+        pl.step(xy, 0.1, 0.1, 0, True, math.inf, goal_ray)
+        return pl.mode
+
+    gate = PlannerConfig().with_extensions("map_gate")
+    assert first_mode(PlannerConfig(), 1.0) == "vector"   # 3.5: the BVC signal alone
+    assert first_mode(gate, 1.0) == "topological"          # the map says: not this way
+    assert first_mode(gate, r) == "vector"                 # the rays see the goal itself
