@@ -292,8 +292,11 @@ class DatasetWriter:
         if not len(samples):
             return
         keys = samples[list(KEY)]
-        change = np.ones(len(samples), dtype=bool)
-        change[1:] = (keys.iloc[1:].to_numpy() != keys.iloc[:-1].to_numpy()).any(axis=1)
+        change = np.zeros(len(samples), dtype=bool)
+        change[0] = True
+        for c in KEY:  # a new trial where any key column changes (codes, not an object array)
+            codes = pd.factorize(keys[c], sort=False)[0]
+            change[1:] |= codes[1:] != codes[:-1]
         starts = np.append(np.flatnonzero(change), len(samples))
         tkeys = keys.iloc[starts[:-1]].reset_index(drop=True)
         for k in tkeys.itertuples(index=False, name=None):
@@ -303,14 +306,16 @@ class DatasetWriter:
                                   "already; expected each trial in one piece only",
                                   source=source, field="trial")
             self._seen.add(h)
-        part = tkeys[list(PARTITIONS)].astype(str).agg("\x00".join, axis=1).to_numpy()
+        cols = [tkeys[c].astype(str) for c in PARTITIONS]
+        part = cols[0].str.cat(cols[1:], sep="\x00").to_numpy(dtype=object)
+        trial_of = np.repeat(np.arange(len(tkeys)), np.diff(starts))
         order = np.argsort(part, kind="stable")
         for name in dict.fromkeys(part[order]):
             idx = np.flatnonzero(part == name)
             values = tuple(tkeys.loc[idx[0], list(PARTITIONS)])
             for lo in range(0, len(idx), self.trials_per_file):
                 sel = idx[lo:lo + self.trials_per_file]
-                rows = np.concatenate([np.arange(starts[i], starts[i + 1]) for i in sel])
+                rows = np.flatnonzero(np.isin(trial_of, sel))  # sel ascending: same order
                 chunk = samples.iloc[rows].reset_index(drop=True)
                 self._write(values, chunk, tkeys.iloc[sel], trials)
 
