@@ -18,8 +18,9 @@ from snap_behav.errors import UsageError
 
 HELP = (
     "Fit the synthetic human model's scale-free parameters (route noise, wrong-turn rate, "
-    "ability spread) to real MAGELLAN trips by the simulated method of moments, and check the "
-    "fit on held-out participants.\n\n"
+    "ability spread, and with topological wrong turns the branches a wrong turn follows) to "
+    "real MAGELLAN trips by the simulated method of moments, and check the fit on held-out "
+    "participants.\n\n"
     "Writes OUT (JSON: the parameters, the moments, every evaluated grid point's distance, "
     "the held-out KS statistic and median difference, the command); synth-humans --params OUT "
     "uses them. Walking speed, door behaviour and lengths stay the indoor model's."
@@ -86,6 +87,10 @@ def fit_humans_command(
     max_cycles: int = typer.Option(3, "--max-cycles", help="coordinate-descent cycles at most"),
     turns: bool = typer.Option(True, "--turns/--no-turns", help="fit turns per 100 m too"),
     seed: int = typer.Option(0, "--seed", help="seed of the simulated trips and bootstrap"),
+    wrong_turns: str = typer.Option(
+        "junctions", "--wrong-turns", help="the model's wrong turns: junctions (topological: "
+        "a wrong branch followed junction to junction, the default) or metres (the indoor "
+        "model's 2-6 m; wrong_turn_edges then fixed)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress lines"),
 ) -> None:
     """Fit the human model (see ``HELP``)."""
@@ -101,6 +106,11 @@ def fit_humans_command(
         raise UsageError(f"--out must name a .json file, got '{out}'")
     option(replicas, "--replicas", minimum=1, maximum=100)
     option(max_cycles, "--max-cycles", minimum=1, maximum=20)
+    from snap_behav.humans.synthetic import WRONG_TURN_UNITS
+
+    if wrong_turns not in WRONG_TURN_UNITS:
+        raise UsageError(f"--wrong-turns must be one of {', '.join(WRONG_TURN_UNITS)}, got "
+                         f"{wrong_turns!r}")
     check_file_target(out)
     fit_ids, test_ids = _ids(fit_on, DEFAULT_FIT), _ids(test_on, DEFAULT_TEST)
     both = sorted(set(fit_ids) & set(test_ids))
@@ -123,7 +133,8 @@ def fit_humans_command(
             raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
         samples = samples[samples["layout"].isin(names)]
     cfg = FitConfig(grid=parse_grid(grid), replicas=replicas, seed=seed,
-                    max_cycles=max_cycles, turns=turns, turn_window_m=0.3 * MAGELLAN_BLOCK_M)
+                    max_cycles=max_cycles, turns=turns, turn_window_m=0.3 * MAGELLAN_BLOCK_M,
+                    wrong_turn_unit=wrong_turns)
     fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
     test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
     if not len(fit_s) or not len(test_s):
@@ -134,16 +145,16 @@ def fit_humans_command(
     test_trips = int(test_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
     cmd = _command_line("fit-humans", study=study, fit=",".join(fit_ids),
                         test=",".join(test_ids), towns=towns, grid=grid, replicas=replicas,
-                        max_cycles=max_cycles, no_turns=not turns, seed=seed)
+                        max_cycles=max_cycles, no_turns=not turns, seed=seed,
+                        wrong_turns=wrong_turns)
     write_params(out, res, held=held, config=cfg, fit_on=fit_ids, test_on=test_ids,
                  command=cmd, extra={"study": "MAGELLAN (Manning et al. 2014), real",
                                      "block_m": MAGELLAN_BLOCK_M, "fit_trips": fit_trips,
                                      "test_trips": test_trips,
                                      "towns": sorted(set(samples["layout"]))})
-    b = res.best
-    typer.echo(f"fitted on {fit_trips} trips of {','.join(fit_ids)}: cost_noise_sd "
-               f"{b['cost_noise_sd']:g}, p_wrong_turn {b['p_wrong_turn']:g}, ability_sd "
-               f"{b['ability_sd']:g} (distance {res.table['distance'].iloc[0]:.3f}, "
+    b = ", ".join(f"{k} {v:g}" for k, v in res.best.items())
+    typer.echo(f"fitted on {fit_trips} trips of {','.join(fit_ids)} ({wrong_turns} wrong "
+               f"turns): {b} (distance {res.table['distance'].iloc[0]:.3f}, "
                f"{len(res.table)} grid points)")
     typer.echo(f"held out {test_trips} trips of {','.join(test_ids)}: KS {held['ks']:.3f} "
                f"(p = {held['ks_p']:.3g}), median excess ratio model {held['median_model']:.3f}"

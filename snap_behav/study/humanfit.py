@@ -9,23 +9,32 @@ parameters are chosen by the simulated method of moments
 distance between the model's and the people's moments.
 
 Only scale-free parameters are fitted (:data:`FIT_PARAMETERS`): route-cost noise, wrong-turn
-probability per decision point and the between-person spread of ability. Walking speed, door
-behaviour, logging and every length in metres (wrong-turn distance, cost-noise correlation
-length, view distance) stay the indoor model's (:class:`~snap_behav.humans.synthetic.SynthConfig`
-defaults): MAGELLAN participants drove taxis through towns without doors, so nothing about
-walking or doors can be learnt from them, and the fit is never the default indoor cohort.
+probability per decision point, the between-person spread of ability and, with topological
+wrong turns (``FitConfig.wrong_turn_unit = "junctions"``, the default here), the mean number of
+roadmap branches a wrong turn follows (``wrong_turn_edges``: its length in the plan's own unit,
+junction to junction). Walking speed, door behaviour, logging and every length in metres
+(cost-noise correlation length, view distance, the indoor wrong-turn distance) stay the indoor
+model's (:class:`~snap_behav.humans.synthetic.SynthConfig` defaults): MAGELLAN participants
+drove taxis through towns without doors, so nothing about walking or doors can be learnt from
+them, and the fit is never the default indoor cohort. The wrong-turn unit is a model choice,
+not fitted: ``"junctions"`` because the drivers' detours are whole blocks (a first fit with the
+indoor ``"metres"`` wrong turns, 2-6 m, failed its held-out check: KS 0.667 on towns A-B).
 
 Common random numbers: the seeds of every simulated trip, and each simulated participant's
 ability draw ``z``, depend only on the seed, the trip and the replica, never on the parameters,
 so the objective changes with the parameters alone (a smooth surface for the search).
 
-Search: coordinate descent over the grid (each parameter in turn over all its grid values, the
-others held, until a full cycle changes nothing, at most ``max_cycles`` cycles), starting from
-the indoor values; every evaluated point is kept in the result's table.
+Search: block-coordinate descent over the grid (:data:`SEARCH_BLOCKS`: each block in turn over
+all combinations of its grid values, the other parameters held, until a full cycle changes
+nothing, at most ``max_cycles`` cycles), starting from the indoor values; every evaluated point
+is kept in the result's table. The wrong-turn rate and the wrong-turn length form one block:
+both make detours, so they trade off along a ridge that one-at-a-time steps stop on (a recovery
+run on SYNTHETIC town trips did: truth 0.2 / 2 branches, found 0.4 / 1).
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -42,15 +51,25 @@ from snap_behav.errors import InputError, UsageError
 from snap_behav.humans.synthetic import SynthConfig, _log_samples, _raster, simulate_trial
 
 #: The fitted parameters (scale-free; module docstring).
-FIT_PARAMETERS = ("cost_noise_sd", "p_wrong_turn", "ability_sd")
-#: The default search grid (the indoor values 0.25 / 0.08 / 0.5 are on it; it reaches far
-#: beyond them because a first MAGELLAN fit on towns A-B ended on the edge of a narrower grid,
-#: cost_noise_sd 1.0 and p_wrong_turn 0.32).
+FIT_PARAMETERS = ("cost_noise_sd", "p_wrong_turn", "ability_sd", "wrong_turn_edges")
+#: Allowed range of each fitted parameter.
+BOUNDS: dict[str, tuple[float, float]] = {"cost_noise_sd": (0.0, 10.0),
+                                          "p_wrong_turn": (0.0, 1.0),
+                                          "ability_sd": (0.0, 10.0),
+                                          "wrong_turn_edges": (1.0, 10.0)}
+#: The default search grid (the indoor values 0.25 / 0.08 / 0.5 / 1 are on it; it reaches far
+#: beyond them because a first MAGELLAN fit on towns A-B, metres wrong turns, ended on the
+#: edge of a narrower grid, cost_noise_sd 1.0 and p_wrong_turn 0.32, and a first junctions
+#: fit there on cost_noise_sd 0.1 and wrong_turn_edges 5).
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
-    "cost_noise_sd": (0.1, 0.25, 0.5, 1.0, 2.0, 4.0),
-    "p_wrong_turn": (0.0, 0.04, 0.08, 0.16, 0.32, 0.5, 0.75, 1.0),
+    "cost_noise_sd": (0.0, 0.1, 0.25, 0.5, 1.0, 2.0, 4.0),
+    "p_wrong_turn": (0.0, 0.04, 0.08, 0.12, 0.16, 0.24, 0.32, 0.5, 0.75, 1.0),
     "ability_sd": (0.0, 0.25, 0.5, 1.0),
+    "wrong_turn_edges": (1.0, 1.5, 2.0, 3.0, 5.0, 8.0),
 }
+#: Parameters searched together (module docstring), in search order.
+SEARCH_BLOCKS: tuple[tuple[str, ...], ...] = (("p_wrong_turn", "wrong_turn_edges"),
+                                               ("cost_noise_sd",), ("ability_sd",))
 #: Study label of the model's simulated trips.
 STUDY = "fitted-model"
 #: The parameter sets ``synth-humans --params`` knows besides a JSON file.
@@ -77,6 +96,9 @@ class FitConfig:
         Include ``turns_per_100m`` (needs the decision points; off skips them).
     turn_window_m, turn_deg
         Turn detection (:class:`snap_behav.analysis.decisions.DecisionConfig`).
+    wrong_turn_unit
+        The model's wrong turns: ``"junctions"`` (topological, the default of a fit) or
+        ``"metres"`` (the indoor model's; ``wrong_turn_edges`` is then fixed at 1).
     """
 
     grid: Mapping[str, tuple[float, ...]] = field(default_factory=lambda: dict(DEFAULT_GRID))
@@ -87,9 +109,15 @@ class FitConfig:
     turns: bool = True
     turn_window_m: float = 2.0
     turn_deg: float = 45.0
+    wrong_turn_unit: str = "junctions"
 
     def __post_init__(self) -> None:
+        from snap_behav.humans.synthetic import WRONG_TURN_UNITS
         from snap_behav.io.checks import number
+
+        if self.wrong_turn_unit not in WRONG_TURN_UNITS:
+            raise UsageError(f"wrong_turn_unit must be one of {list(WRONG_TURN_UNITS)}, got "
+                             f"{self.wrong_turn_unit!r}")
 
         unknown = sorted(set(self.grid) - set(FIT_PARAMETERS))
         if unknown:
@@ -99,8 +127,8 @@ class FitConfig:
             if not len(values):
                 raise UsageError(f"grid: {name} has no values")
             for v in values:
-                number(v, source="fit grid", field=name, minimum=0.0,
-                       maximum=1.0 if name == "p_wrong_turn" else 10.0)
+                number(v, source="fit grid", field=name, minimum=BOUNDS[name][0],
+                       maximum=BOUNDS[name][1])
         for name, lo in (("replicas", 1), ("max_cycles", 1), ("n_boot", 10)):
             number(getattr(self, name), source="fit", field=name, minimum=lo, maximum=1e6,
                    integer=True)
@@ -134,12 +162,19 @@ def trips(samples: pd.DataFrame) -> pd.DataFrame:
                              y0=first["y"].to_numpy(dtype=float)).reset_index(drop=True)
 
 
-def config_with(params: Mapping[str, float], base: SynthConfig | None = None) -> SynthConfig:
-    """``base`` (indoor defaults) with the fitted parameters replaced."""
-    unknown = sorted(set(params) - set(FIT_PARAMETERS))
+def config_with(params: Mapping[str, Any], base: SynthConfig | None = None) -> SynthConfig:
+    """``base`` (indoor defaults) with the fitted parameters replaced (and
+    ``wrong_turn_unit``, the one non-numeric key a parameter file may set)."""
+    unknown = sorted(set(params) - set(FIT_PARAMETERS) - {"wrong_turn_unit"})
     if unknown:
         raise UsageError(f"only {list(FIT_PARAMETERS)} can be set, got {unknown}")
-    return replace(base or SynthConfig(), **{k: float(v) for k, v in params.items()})
+    return replace(base or SynthConfig(), **{k: (str(v) if k == "wrong_turn_unit" else float(v))
+                                             for k, v in params.items()})
+
+
+def fit_base(config: FitConfig, base: SynthConfig | None = None) -> SynthConfig:
+    """The model a fit varies: ``base`` (indoor defaults) with the fit's wrong-turn unit."""
+    return replace(base or SynthConfig(), wrong_turn_unit=config.wrong_turn_unit)
 
 
 def simulate_like(venues: Mapping[str, Venue], samples: pd.DataFrame,
@@ -207,12 +242,14 @@ def measure(venues: Mapping[str, Venue], samples: pd.DataFrame, config: FitConfi
 def fit(venues: Mapping[str, Venue], samples: pd.DataFrame, config: FitConfig = FitConfig(),
         *, base: SynthConfig | None = None, progress: bool = False) -> FitResult:
     """Fit :data:`FIT_PARAMETERS` to the trips of ``samples`` (module docstring)."""
-    base = base or SynthConfig()
+    base = fit_base(config, base)
     observed_trips = measure(venues, samples, config)
     observed = trip_moments(observed_trips)
     scales = moment_scales(observed_trips, n_boot=config.n_boot, seed=config.seed)
     grid = {k: tuple(float(v) for v in config.grid.get(k, (getattr(base, k),)))
             for k in FIT_PARAMETERS}
+    if base.wrong_turn_unit == "metres":  # no branches to count: the parameter has no effect
+        grid["wrong_turn_edges"] = (base.wrong_turn_edges,)
     start = {k: min(vals, key=lambda v, k=k: abs(v - getattr(base, k)))
              for k, vals in grid.items()}
     seen: dict[tuple[float, ...], dict[str, Any]] = {}
@@ -233,9 +270,9 @@ def fit(venues: Mapping[str, Venue], samples: pd.DataFrame, config: FitConfig = 
     best_d = evaluate(best)
     for _ in range(config.max_cycles):
         changed = False
-        for k in FIT_PARAMETERS:
-            for v in grid[k]:
-                cand = {**best, k: v}
+        for block in SEARCH_BLOCKS:
+            for values in itertools.product(*(grid[k] for k in block)):
+                cand = {**best, **dict(zip(block, values, strict=True))}
                 d = evaluate(cand)
                 if d < best_d - 1e-12:
                     best, best_d, changed = cand, d, True
@@ -252,7 +289,7 @@ def held_out_check(venues: Mapping[str, Venue], samples: pd.DataFrame,
     difference of the excess ratios (:func:`snap_behav.analysis.humanfit.held_out`)."""
     people = measure(venues, samples, replace(config, turns=False))
     sim = simulate_like(venues, samples, params, replicas=config.replicas,
-                        seed=config.seed + 1, base=base)
+                        seed=config.seed + 1, base=fit_base(config, base))
     return held_out(people, measure(venues, sim, replace(config, turns=False)))
 
 
@@ -265,6 +302,7 @@ def write_params(path: str | Path, result: FitResult, *, held: Mapping[str, Any]
     doc = {
         "kind": "fitted-human-parameters",
         "parameters": {k: float(v) for k, v in result.best.items()},
+        "wrong_turn_unit": config.wrong_turn_unit,
         "fitted": list(FIT_PARAMETERS),
         "kept_from_indoor_model": "walking speed, door behaviour, logging, lengths in metres",
         "fit_on": list(fit_on), "test_on": list(test_on),
@@ -288,10 +326,11 @@ def shipped_params_path() -> Path:
     return resource_dir("magellan") / "fitted-humans.json"
 
 
-def load_params(spec: str) -> tuple[str, dict[str, float]]:
+def load_params(spec: str) -> tuple[str, dict[str, Any]]:
     """``(name, parameters)`` of a ``synth-humans --params`` value: ``indoor`` (the model's
     defaults, nothing replaced), ``fitted-magellan`` (the shipped fit) or a JSON file written
-    by :func:`write_params`.
+    by :func:`write_params`. The parameters include ``wrong_turn_unit`` when the file names
+    one (files written before it existed have the indoor ``"metres"``).
 
     Raises
     ------
@@ -317,7 +356,15 @@ def load_params(spec: str) -> tuple[str, dict[str, float]]:
         raise InputError("expected kind 'fitted-human-parameters'", source=path, field="kind")
     params = checks.mapping_of(doc.get("parameters"), source=path, field="parameters")
     checks.closed_keys(params, FIT_PARAMETERS, source=path, what="parameter")
-    out = {k: checks.number(v, source=path, field=f"parameters/{k}", minimum=0.0,
-                            maximum=1.0 if k == "p_wrong_turn" else 10.0)
-           for k, v in params.items()}
+    out: dict[str, Any] = {k: checks.number(v, source=path, field=f"parameters/{k}",
+                                            minimum=BOUNDS[k][0], maximum=BOUNDS[k][1])
+                           for k, v in params.items()}
+    if "wrong_turn_unit" in doc:
+        from snap_behav.humans.synthetic import WRONG_TURN_UNITS
+
+        unit = doc["wrong_turn_unit"]
+        if unit not in WRONG_TURN_UNITS:
+            raise InputError(f"expected one of {list(WRONG_TURN_UNITS)}, got {unit!r}",
+                             source=path, field="wrong_turn_unit")
+        out["wrong_turn_unit"] = unit
     return (spec if spec in PARAMETER_SETS else str(path)), out

@@ -44,14 +44,62 @@ def test_fit_recovers_the_wrong_turn_rate_a_cohort_was_simulated_with(venues, tr
     truth = {"p_wrong_turn": 0.3, "ability_sd": 0.0, "cost_noise_sd": 0.25}
     people = simulate_like(venues, trips, truth, seed=100)  # another seed than the fit's
     cfg = FitConfig(grid={"p_wrong_turn": (0.0, 0.15, 0.3, 0.6), "ability_sd": (0.0,),
-                          "cost_noise_sd": (0.25,)}, n_boot=50)
+                          "cost_noise_sd": (0.25,)}, n_boot=50, wrong_turn_unit="metres")
     res = fit(venues, people, cfg)
-    # tolerance: the true grid point itself (neighbours 0.15 and 0.6 are one step away)
-    assert res.best == truth
+    # tolerance: the true grid point itself (neighbours 0.15 and 0.6 are one step away);
+    # metres wrong turns have no branch count to fit: it stays 1
+    assert res.best == {**truth, "wrong_turn_edges": 1.0}
     assert len(res.table) == 4 and res.table["distance"].is_monotonic_increasing
     worst = res.table.set_index("p_wrong_turn")["distance"]
     assert worst[0.0] > worst[0.15] > worst[0.3] and worst[0.6] > worst[0.3]
     assert set(res.observed.index) == set(res.scales.index) and "turns_per_100m" in res.observed
+
+
+@pytest.fixture(scope="module")
+def town_trips():
+    """A shipped MAGELLAN town (real geometry, 10 m per block) and SYNTHETIC hand-built trips:
+    8 people x 15 deliveries, each from another store's goal (those >= 15 m away: 63 trips)."""
+    import numpy as np
+
+    from snap_behav.humans.magellan import town_venue
+
+    v = town_venue("magellan:A", 10.0)
+    tasks, rows = list(v.tasks), []
+    for s in range(8):
+        for k, task in enumerate(tasks):
+            start = tasks[(k + 2 * s + 1) % len(tasks)].goal
+            if np.hypot(*np.subtract(start, task.goal)) < 15.0:
+                continue
+            for t, (x, y) in ((0.0, start), (1.0, task.goal)):
+                rows.append({"study": "hand", "layout": v.name, "task": task.id,
+                             "source": "human", "subject": f"s{s}", "trial": 1, "t": t,
+                             "x": x, "y": y, "synthetic": True})
+    return {v.name: v}, pd.DataFrame(rows)
+
+
+@pytest.mark.slow
+def test_fit_recovers_the_wrong_turn_rate_and_length_in_junctions(town_trips):
+    """Topological wrong turns on a town: rate and branch count recovered jointly (they
+    trade off; the search moves them together). ~30 CPU-s. With 32 trips instead of 63 the
+    moments vary too much between seeds to recover them (checked: the truth lost to 0.4 / 1);
+    with 63 the truth wins for people's seeds 100, 101 and 102."""
+    from snap_behav.humans.synthetic import SynthConfig
+
+    venues, trips = town_trips
+    truth = {"p_wrong_turn": 0.2, "wrong_turn_edges": 2.0, "ability_sd": 0.0,
+             "cost_noise_sd": 0.25}
+    people = simulate_like(venues, trips, truth, seed=100,
+                           base=SynthConfig(wrong_turn_unit="junctions"))
+    cfg = FitConfig(grid={"p_wrong_turn": (0.1, 0.2, 0.4),
+                          "wrong_turn_edges": (1.0, 2.0, 4.0), "ability_sd": (0.0,),
+                          "cost_noise_sd": (0.25,)}, n_boot=50, turn_window_m=3.0)
+    res = fit(venues, people, cfg)
+    # tolerance: the true grid point itself on both (neighbours 0.1 / 0.4 and 1 / 4)
+    assert res.best == truth
+    d = res.table.set_index(["p_wrong_turn", "wrong_turn_edges"])["distance"]
+    assert len(d) == 9  # the whole rate x length block was searched
+    assert d[(0.2, 2.0)] < min(d[(0.2, 1.0)], d[(0.2, 4.0)], d[(0.1, 2.0)], d[(0.4, 2.0)])
+    assert d[(0.4, 4.0)] == d.max()
 
 
 def test_simulated_trips_use_common_random_numbers(venues, trips):
@@ -78,13 +126,26 @@ def test_only_scale_free_parameters_are_fitted_and_set():
 def test_parameter_files_round_trip_and_are_checked(venues, trips, tmp_path):
     from snap_behav.study.humanfit import FitResult
 
-    res = FitResult({"cost_noise_sd": 0.5, "p_wrong_turn": 0.16, "ability_sd": 0.25},
+    res = FitResult({"cost_noise_sd": 0.5, "p_wrong_turn": 0.16, "ability_sd": 0.25,
+                     "wrong_turn_edges": 2.0},
                     pd.DataFrame({"distance": [1.25]}), pd.Series({"m": 1.0}),
                     pd.Series({"m": 0.1}))
     path = write_params(tmp_path / "p.json", res, held={"ks": 0.2}, config=FitConfig(),
                         fit_on=["a"], test_on=["b"], command="snap-behav fit-humans")
     name, params = load_params(str(path))
-    assert name == str(path) and params == res.best
+    assert name == str(path) and params == {**res.best, "wrong_turn_unit": "junctions"}
+    cfg = config_with(params)
+    assert cfg.wrong_turn_unit == "junctions" and cfg.wrong_turn_edges == 2.0
+    doc = json.loads(path.read_text())
+    doc["wrong_turn_unit"] = "blocks"
+    (tmp_path / "unit.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="wrong_turn_unit"):
+        load_params(str(tmp_path / "unit.json"))
+    doc["wrong_turn_unit"] = "junctions"
+    doc["parameters"]["wrong_turn_edges"] = 0.5
+    (tmp_path / "edges.json").write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="wrong_turn_edges"):
+        load_params(str(tmp_path / "edges.json"))
     assert load_params("indoor") == ("indoor", {})
     doc = json.loads(path.read_text())
     doc["parameters"]["speed_mean"] = 1.0
@@ -167,7 +228,7 @@ def test_fit_humans_writes_what_synth_humans_reads(tmp_path, monkeypatch, capsys
     assert doc["held_out"]["ks"] == 0.25 and doc["fit_trips"] == 15
     assert "--grid p_wrong_turn=0.1,0.2" in doc["command"] and "--towns A" in doc["command"]
     assert load_params(str(out))[1] == {"cost_noise_sd": 0.5, "p_wrong_turn": 0.1,
-                                        "ability_sd": 0.0}
+                                        "ability_sd": 0.0, "wrong_turn_unit": "junctions"}
     assert "KS 0.250" in capsys.readouterr().out
 
 
@@ -178,7 +239,7 @@ def test_the_shipped_magellan_fit_loads_and_its_command_names_its_grid():
     from snap_behav.study.humanfit import FIT_PARAMETERS, shipped_params_path
 
     name, params = load_params("fitted-magellan")
-    assert name == "fitted-magellan" and set(params) == set(FIT_PARAMETERS)
+    assert name == "fitted-magellan" and set(params) == {*FIT_PARAMETERS, "wrong_turn_unit"}
     doc = json.loads(shipped_params_path().read_text())
     argv = shlex.split(doc["command"])
     grid = parse_grid([argv[i + 1] for i, a in enumerate(argv) if a == "--grid"])
