@@ -65,3 +65,33 @@ def test_likeness_refuses_a_layout_the_humans_do_not_name(tables, capsys):
                "--agents", str(tables / "agents.parquet"), "--out", str(tables / "bad")])
     assert rc == 1
     assert "no rows for layout 'deepmind'" in capsys.readouterr().err
+
+
+def test_likeness_scores_the_synthetic_human_model_as_a_third_candidate(tables, capsys):
+    """``--human-model indoor``: 3 SYNTHETIC walks of the human model per human trial, linked
+    to the trial, scored beside SNAP and A*, with its two paired differences."""
+    out = tables / "with-model"
+    rc = main(["likeness", "--layout", "fourroom", "--humans", str(tables / "people.parquet"),
+               "--agents", str(tables / "agents.parquet"), "--out", str(out), "--n-boot", "200",
+               "--subgoals-k", "0", "--coverage-reps", "20", "--n-per-trial", "3",
+               "--human-model", "indoor", "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    scores = pd.read_csv(out / "tables" / "likeness_scores.csv")
+    assert set(scores["model"]) == {"snap", "astar", "human-model"}
+    model = scores[scores["model"] == "human-model"]
+    assert len(model) == 4 * 2 and model["score_m"].notna().all()
+    assert (model["n_available"] == 3).all()  # linked by like_subject / like_trial
+    diff = pd.read_csv(out / "tables" / "likeness_difference.csv")
+    assert set(zip(diff["model_a"], diff["model_b"], strict=True)) == {
+        ("snap", "astar"), ("snap", "human-model"), ("human-model", "astar")}
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["human_model"]["parameter_set"] == "indoor"
+    assert "--human-model indoor" in man["command"]
+
+
+def test_likeness_refuses_an_unknown_human_model_before_any_work(tables, capsys):
+    rc = main(["likeness", "--layout", "fourroom", "--humans", str(tables / "people.parquet"),
+               "--agents", str(tables / "agents.parquet"), "--out", str(tables / "bad-model"),
+               "--human-model", "nonsense"])
+    assert rc == 1
+    assert "--human-model: expected indoor or fitted-magellan" in capsys.readouterr().err

@@ -4,7 +4,11 @@ Scores every human trial with the energy score of each model's routes on the sam
 (:mod:`snap_behav.analysis.likeness`), and, unless ``--subgoals-k 0``, compares people's decision
 points with SR-entropy and SR-options subgoals (:mod:`snap_behav.analysis.decisions`). Agent
 routes come from ``--agents`` or, when absent, are simulated here with every agent started where
-a human trial started (the agent's ``like`` mode).
+a human trial started (the agent's ``like`` mode). With ``--human-model SET`` the synthetic
+human model (:mod:`snap_behav.humans.synthetic`, parameter set ``indoor``, ``fitted-magellan`` or
+a ``fit-humans`` file) is a third candidate: ``--n-per-trial`` of its walks on every human
+trial's own start and goal (:func:`snap_behav.study.humanfit.simulate_like`), scored like the
+others, with the paired differences SNAP - human model and human model - A* beside SNAP - A*.
 """
 
 from __future__ import annotations
@@ -33,7 +37,11 @@ EPILOG = (
     "snap-behav likeness --layout deepmind --humans people.parquet --agents agents.parquet "
     "--out out/likeness\n\n"
     "snap-behav likeness --layout magellan:A --humans shipped --n-per-trial 5 --out out/mag-A"
+    "\n\nsnap-behav likeness --layout magellan --humans shipped --human-model fitted-magellan "
+    "--out out/mag"
 )
+#: Model name of the synthetic human model in the tables.
+HUMAN_MODEL = "human-model"
 MAGELLAN_HELP = ("'magellan' (all 8 towns) or 'magellan:A,C' loads the MAGELLAN study; --humans "
                  "shipped then means the four shipped participants")
 
@@ -157,6 +165,17 @@ def _figure(venue, points, subgoals, path: Path) -> None:
     plt.close(fig)
 
 
+def human_model_routes(venues: dict, people, params: dict, n: int, seed: int):
+    """``n`` walks of the synthetic human model with ``params`` on every human trial's own start
+    and goal (SYNTHETIC rows), linked to the trial by ``like_subject`` / ``like_trial``."""
+    from snap_behav.study.humanfit import simulate_like
+
+    walks = simulate_like(venues, people, params, replicas=n, seed=seed + 7)
+    walks["like_subject"] = walks["subject"].str.rsplit("~r", n=1).str[0]
+    walks["like_trial"] = walks["trial"].astype(int)
+    return walks
+
+
 #: Upper bounds of the numeric options (a typo such as --n-boot 4000000000 is refused up front
 #: instead of running for days); agents per human trial at most MAX_PER_TRIAL.
 MAX_PER_TRIAL = 1000
@@ -218,10 +237,15 @@ def likeness_command(
     coverage_reps: int = typer.Option(1000, "--coverage-reps", help="synthetic "
                                       "replicates of the bootstrap-coverage check"),
     seed: int = typer.Option(0, "--seed", help="seed of agents, subsampling, bootstrap, tests"),
+    human_model: str | None = typer.Option(
+        None, "--human-model", help="also score the synthetic human model with this parameter "
+        "set: indoor, fitted-magellan or a fit-humans JSON file (--n-per-trial walks per trial)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar, no summary"),
 ) -> None:
     """Route-prediction scores and decision points (see ``HELP``)."""
-    from dataclasses import asdict
+    from dataclasses import asdict, replace
+
+    import pandas as pd
 
     from snap_behav.analysis.decisions import DecisionConfig, decision_points, subgoal_test
     from snap_behav.analysis.likeness import (
@@ -242,6 +266,14 @@ def likeness_command(
                   turn_window=turn_window, diverge=diverge, coverage_reps=coverage_reps,
                   simulate=not agents)
     check_folder_target(out)
+    model_set = None
+    if human_model is not None:
+        from snap_behav.study.humanfit import load_params
+
+        try:  # refused here, before any simulation
+            model_set = load_params(human_model)
+        except UsageError as e:
+            raise UsageError(str(e).replace("--params", "--human-model", 1)) from None
     cfg = LikenessConfig(step_m=step, n_routes=n_routes, estimator=estimator, n_boot=n_boot,
                          seed=seed)
     venues, people, block_m = _load(layout, humans, tasks)
@@ -252,11 +284,19 @@ def likeness_command(
     agent_routes, agent_trials, simulated = _agents(agents, venues, people, n_per_trial, seed,
                                                     quiet)
     models = {"snap": agent_routes, "astar": astar_routes(people, venues)}
+    if model_set is not None:
+        models[HUMAN_MODEL] = human_model_routes(venues, people, model_set[1], n_per_trial,
+                                                 seed)
     res = likeness(people, models, venues, cfg)
+    if model_set is not None:
+        from snap_behav.analysis.likeness import paired_difference
+
+        extra = [paired_difference(res.scores, pair, n_boot=n_boot, level=cfg.level, seed=seed)
+                 for pair in (("snap", HUMAN_MODEL), (HUMAN_MODEL, "astar"))]
+        res = replace(res, difference=pd.concat([res.difference, *extra], ignore_index=True))
     n_part = int(people["subject"].nunique())
     cover = [bootstrap_coverage(n, 10, n_reps=coverage_reps, n_boot=1000, seed=seed)
              for n in sorted({20, max(n_part, 2)})]
-    import pandas as pd
 
     tests, points, subs = pd.DataFrame(), pd.DataFrame(), pd.DataFrame()
     if subgoals_k:
@@ -290,13 +330,16 @@ def likeness_command(
                                      step=step, n_routes=n_routes, estimator=estimator,
                                      n_boot=n_boot, subgoals_k=subgoals_k, n_perm=n_perm,
                                      coverage_reps=coverage_reps,
-                                     seed=seed),
+                                     seed=seed, human_model=human_model),
             "likeness": {k: list(v) if isinstance(v, tuple) else v
                          for k, v in asdict(cfg).items()},
             "routes_per_model": res.scores.attrs.get("n_routes"),
             "decisions": asdict(dcfg), "block_m": block_m, "agents_simulated": simulated,
             "human_trials": int(people.groupby(["layout", "task", "subject", "trial"]).ngroups),
             "participants": n_part,
+            "human_model": None if model_set is None else {
+                "parameter_set": model_set[0], "parameters": model_set[1],
+                "walks_per_trial": n_per_trial, "label": "SYNTHETIC walks of the human model"},
         }
         write_text_atomic(tmp / "manifest.json", json.dumps(manifest, indent=2, default=str))
     if not quiet:
