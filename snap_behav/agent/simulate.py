@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pandas as pd
 
+from snap_behav.agent.batch import run_agents_batched
 from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.navigator import max_steps_for, run_agents
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
@@ -200,7 +201,8 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
                     n: int = 100, seed: int = 0, config: SimConfig | None = None,
                     controller: Controller | None = None,
                     starts: dict[str, list[tuple[float, float, str, int]]] | None = None,
-                    progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                    progress: bool = False, batched: bool = True
+                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run ``n`` agent instances on every task once; the trajectories and trials tables.
 
     Parameters
@@ -220,6 +222,11 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
     starts
         Per task id, a list of ``(x, y, like_subject, like_trial)``: agent ``i`` starts at
         entry ``i % len`` (``simulate --like``: the human trials' starts).
+    batched
+        Step the agents' planners together and draw their noise ahead
+        (:func:`~snap_behav.agent.batch.run_agents_batched`); False: one planner step per
+        agent per step (:func:`~snap_behav.agent.navigator.run_agents`). The tables are the
+        same bytes either way (issue 18).
 
     Returns
     -------
@@ -234,10 +241,10 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
     # small matrices: BLAS threads only contend (a batched forward took 18 ms instead of 0.1 ms
     # with two threads on a busy two-core box)
     with threadpool_limits(1):
-        return _simulate(venue, tasks, n, seed, config, controller, starts, progress)
+        return _simulate(venue, tasks, n, seed, config, controller, starts, progress, batched)
 
 
-def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
+def _simulate(venue, tasks, n, seed, config, controller, starts, progress, batched=True):
     config = config or SimConfig()
     controller = controller or default_controller()
     tasks = list(tasks if tasks is not None else venue.tasks)
@@ -284,9 +291,10 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress):
                 st[i] = task.start
         planners = make_planners(maps, task, n, config)
         rngs = [np.random.default_rng([seed, i, ts]) for i in range(n)]
-        roll = run_agents(world, planners, st, task.goal, task.goal_radius,
-                          max_steps_for(task.time_limit, env.dt), controller, rngs,
-                          config.deterministic)
+        rollout = run_agents_batched if batched else run_agents
+        roll = rollout(world, planners, st, task.goal, task.goal_radius,
+                       max_steps_for(task.time_limit, env.dt), controller, rngs,
+                       config.deterministic)
         for i in range(n):
             m = int(roll.n_steps[i])
             xy = roll.xy[: m + 1, i]

@@ -218,17 +218,27 @@ class NavWorld:
         return np.asarray(xy, float) / LOCATION_SCALE - 1.0
 
     def goal_vector(self, xy: np.ndarray, target_xy: np.ndarray,
-                    rng: np.random.Generator | list[np.random.Generator] | None = None
-                    ) -> np.ndarray:
+                    rng: np.random.Generator | list[np.random.Generator] | None = None, *,
+                    noise: np.ndarray | None = None) -> np.ndarray:
         """``(n, 2)`` goal vectors read out from the two grid-cell populations' rates.
 
         ``rng``: one generator for the whole batch, one per row (rollouts: each agent its
         own), or None for the noise-free read-out; the noise SD is ``config.rate_noise``.
+        ``noise``: the standard normals themselves, ``(2, n, n_cells)`` (agent's, target's),
+        drawn ahead as one generator per row would draw them (batched rollouts), instead of
+        ``rng``.
         """
         gc = self.gc
         ra, rt = gc.rates(xy), gc.rates(target_xy)
         sd = self.config.rate_noise
-        if sd > 0 and rng is not None:
+        if sd > 0 and noise is not None:
+            z = np.asarray(noise, dtype=float)
+            if z.shape != (2,) + ra.shape:
+                raise ValueError(f"goal_vector: noise of shape {z.shape}, expected "
+                                 f"{(2,) + ra.shape}")
+            ra = np.maximum(0.0, ra + sd * z[0])
+            rt = np.maximum(0.0, rt + sd * z[1])
+        elif sd > 0 and rng is not None:
             if isinstance(rng, np.random.Generator):
                 z = rng.standard_normal((2,) + ra.shape)
             else:
@@ -241,12 +251,14 @@ class NavWorld:
 
     def observe(self, xy: np.ndarray, target_xy: np.ndarray,
                 rng: np.random.Generator | list[np.random.Generator] | None = None, *,
-                bvc: np.ndarray | None = None) -> np.ndarray:
+                bvc: np.ndarray | None = None, noise: np.ndarray | None = None) -> np.ndarray:
         """``(n, obs_dim)`` float32 observation of agents at ``xy`` with targets ``target_xy``.
 
         ``"portable"``: [goal direction (2), goal distance / goal_scale clipped at 1, BVC
         activity]; ``"paper"``: [GC(agent) - GC(target) (Eq. 7), location, BVC activity].
-        ``rng`` draws the grid-cell rate noise (:meth:`goal_vector`; unused by ``"paper"``).
+        ``rng`` draws the grid-cell rate noise (:meth:`goal_vector`; unused by ``"paper"``),
+        or ``noise`` gives it (:meth:`goal_vector`). ``bvc``: the BVC rates at ``xy`` where
+        already computed.
         """
         xy = np.atleast_2d(np.asarray(xy, float))
         target_xy = within_range(xy, np.broadcast_to(np.asarray(target_xy, float), xy.shape),
@@ -258,7 +270,7 @@ class NavWorld:
             code = self.gc.direction_code(xy, target_xy)
             loc = np.clip(self.location_input(xy), -2.0, 2.0)
             return np.hstack([code, loc, bvc]).astype(np.float32)
-        v = self.goal_vector(xy, target_xy, rng)
+        v = self.goal_vector(xy, target_xy, rng, noise=noise)
         d = np.hypot(v[:, 0], v[:, 1])
         u = np.where(d[:, None] > 1e-9, v / np.where(d > 1e-9, d, 1.0)[:, None], 0.0)
         length = np.minimum(d / self.config.goal_scale, 1.0)

@@ -211,6 +211,14 @@ class OptimalARR:
     def distance(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:
         """Geodesic distance (m) ``(len(a), len(b))``; ``b=None`` means all states."""
         a = _as_states(a)
+        if len(a) == 1:  # one source (the planners' queries): its field without a stack
+            s = int(a[0])
+            row = self._cache.get(s)
+            if row is None:
+                row = self._fields(a)[0]
+            else:
+                self._cache.move_to_end(s)
+            return row[None, :].copy() if b is None else row[_as_states(b)][None, :]
         if len(a) == 0:
             return np.zeros((0, self.n_states if b is None else len(_as_states(b))))
         rows = self._fields(a)

@@ -1,0 +1,420 @@
+"""Batched stepping of n SNAP agents on one task (issue 18): the same trajectories, bit for bit.
+
+:func:`~snap_behav.agent.navigator.run_agents` already senses, observes and runs the controller's
+actor for all agents at once, but asks each agent's :class:`~.planner.AdaptivePlanner` for its
+target in a Python loop, and draws every agent's noise with two generator calls per step.
+:func:`run_agents_batched` advances the same agents with:
+
+- **the planner's quiet steps as array operations** (:class:`BatchPlanner`): most steps change
+  no plan (an agent in vector navigation that keeps seeing no boundary towards the goal; an
+  agent on a leg of topological navigation that neither reaches its subgoal, nor exceeds the
+  reward-prediction error, nor switches mode). For those, the state updates of
+  :meth:`AdaptivePlanner.step` are done for all agents together with the same floating-point
+  operations (the state is kept in arrays between events, written back to the planners before
+  every event and at the end). Every other step (a mode switch, a subgoal reached, an edge
+  removed, a replan, an open line to check) is the planner's own :meth:`~.AdaptivePlanner.step`
+  for that agent: the decision logic stays in one place. Where a decision depends on a
+  Euclidean distance (``math.hypot`` in the planner, which can differ from ``numpy.hypot`` in
+  the last bit), an agent within ``1e-9`` relative of the threshold takes the planner's step;
+- **noise drawn ahead**: each agent still draws from its own generator in the same order (the
+  grid-cell rate noise, then the action noise, every step), but 64 steps at a time in one call;
+  the numbers are the same (a generator's normals do not depend on how many are asked for at
+  once), the generators end further advanced than after :func:`run_agents`;
+- the BVC rates of the percepts reused for the observation (computed twice before).
+
+The mirrored part of the planner is pinned by the SHA-256 of the source of
+:meth:`AdaptivePlanner.step`, ``_aim`` and ``_state`` (:data:`MIRROR_SHA256`): if that code
+changes, every step goes to the planner (the same results, without the speed-up) and a warning
+says so, until this module is checked against the new code and the digest updated.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import inspect
+import logging
+import math
+
+import numpy as np
+
+from snap_behav.agent.controller import Controller
+from snap_behav.agent.navigator import Rollout
+from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
+from snap_behav.agent.world import NavWorld
+
+__all__ = ["run_agents_batched", "BatchPlanner", "MIRROR_SHA256", "mirror_source_sha256"]
+
+log = logging.getLogger(__name__)
+
+#: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
+#: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
+MIRROR_SHA256 = "8fc524296821369809c7b71df5e1dbf141a271c8c92efe96ce6f56658f013fad"
+_MIRRORED = ("step", "_aim", "_state")
+#: Noise rows drawn per refill (steps ahead).
+CHUNK = 64
+#: Relative margin around thresholds compared with a Euclidean distance.
+_TOL = 1e-9
+
+
+@functools.cache
+def mirror_source_sha256() -> str:
+    """SHA-256 of the source of :meth:`AdaptivePlanner.step`, ``_aim`` and ``_state``, read
+    once (the code this process runs, not a later edit on disk; '' when the source cannot be
+    read)."""
+    h = hashlib.sha256()
+    try:
+        for name in _MIRRORED:
+            h.update(inspect.getsource(getattr(AdaptivePlanner, name)).encode())
+    except (OSError, TypeError):
+        return ""
+    return h.hexdigest()
+
+
+_WARNED: set[str] = set()
+
+
+def _mirror_ok() -> bool:
+    sha = mirror_source_sha256()
+    if sha == MIRROR_SHA256:
+        return True
+    if sha not in _WARNED:
+        _WARNED.add(sha)
+        log.warning("AdaptivePlanner.step changed since snap_behav.agent.batch mirrored it "
+                    "(source digest %s, expected %s): every planner step runs per agent "
+                    "(same results, slower) until batch.py is checked against it",
+                    sha[:12], MIRROR_SHA256[:12])
+    return False
+
+
+class BatchPlanner:
+    """The planners of one task's agents, stepped together (see the module docstring).
+
+    Parameters
+    ----------
+    planners
+        One :class:`AdaptivePlanner` per agent, all for the same goal and configuration.
+    """
+
+    _HOT = ("vector_steps", "topological_steps", "leg_steps", "_prev_d", "_leg_d0", "rpe",
+            "_heading_to_target")
+
+    def __init__(self, planners: list[AdaptivePlanner]) -> None:
+        self.planners = list(planners)
+        n = len(self.planners)
+        p0 = self.planners[0] if n else None
+        self.fast = bool(n) and _mirror_ok() and all(
+            p.config == p0.config and p.grid is p0.grid and p.L == p0.L
+            and np.array_equal(p.goal, p0.goal) for p in self.planners)
+        self.config = p0.config if n else None
+        self.goal = p0.goal.copy() if n else np.zeros(2)
+        # the topological quiet step mirrors dwell_radius None only (the default)
+        self.fast_topo = self.fast and self.config.dwell_radius is None
+        self.mode = np.full(n, -1, dtype=np.int8)  # -1 none yet, 0 vector, 1 topological
+        self.vector_steps = np.zeros(n, dtype=np.int64)
+        self.topological_steps = np.zeros(n, dtype=np.int64)
+        self.leg_steps = np.zeros(n, dtype=np.int64)
+        self.prev_d = np.zeros(n)
+        self.leg_d0 = np.zeros(n)
+        self.rpe = np.zeros(n)
+        self.heading = np.zeros(n)
+        self.boundary = np.zeros((n, 2))
+        self.topo_dirty = np.zeros(n, dtype=bool)
+        self.target = np.zeros((n, 2))
+        self.aim = np.zeros((n, 2))
+        self.xy = np.zeros((n, 2))
+        self.target_node = np.zeros(n, dtype=np.int64)
+        self.target_state = np.zeros(n, dtype=np.int64)
+        self.fail_distance = np.zeros(n)
+        self.leg_budget = np.zeros(n)
+        self.rows: list[np.ndarray | None] = [None] * n
+        self.dirty = np.zeros(n, dtype=bool)
+        self.events = 0
+        self.quiet = 0
+        if n:
+            g = p0.grid
+            self._origin = (float(g.origin[0]), float(g.origin[1]))
+            self._cell = float(g.cell_size)
+            self._index = g.state_index
+            self._centres = g.xy_of_state(np.arange(g.n_free))
+            for i in range(n):
+                self._load(i)
+
+    # --- state between the arrays and the planner objects ------------------------------------
+    def _load(self, i: int) -> None:
+        p = self.planners[i]
+        self.mode[i] = -1 if p.mode is None else (0 if p.mode == VECTOR else 1)
+        for name, arr in (("vector_steps", self.vector_steps),
+                          ("topological_steps", self.topological_steps),
+                          ("leg_steps", self.leg_steps), ("_prev_d", self.prev_d),
+                          ("_leg_d0", self.leg_d0), ("rpe", self.rpe),
+                          ("_heading_to_target", self.heading)):
+            arr[i] = getattr(p, name, 0.0)  # _leg_d0: set by the first plan
+        self.target[i] = p.target
+        self.aim[i] = p.aim
+        self.target_node[i] = p.target_node
+        tn = p.target_node
+        self.target_state[i] = p.goal_state if tn == _GOAL else (
+            int(p.graph.states[tn]) if tn >= 0 else -1)
+        self.fail_distance[i] = p.vector_fail_distance
+        self.leg_budget[i] = p.leg_budget
+        self.rows[i] = p._target_row
+        self.dirty[i] = False
+
+    def _flush(self, i: int) -> None:
+        if not self.dirty[i]:
+            return
+        p = self.planners[i]
+        p.vector_steps = int(self.vector_steps[i])
+        if self.topo_dirty[i]:  # a quiet step of topological navigation
+            p.topological_steps = int(self.topological_steps[i])
+            p.leg_steps = int(self.leg_steps[i])
+            p._prev_d = float(self.prev_d[i])
+            p._leg_d0 = float(self.leg_d0[i])
+            p.rpe = float(self.rpe[i])
+            p._heading_to_target = float(self.heading[i])
+            p._boundary_xy = self.boundary[i].copy()
+            self.topo_dirty[i] = False
+        p.target = self.target[i].copy()
+        p.aim = self.aim[i].copy()
+        p._xy = self.xy[i].copy()
+        self.dirty[i] = False
+
+    def flush_all(self) -> None:
+        """Write the array state back into every planner (after the rollout)."""
+        for i in np.flatnonzero(self.dirty):
+            self._flush(int(i))
+
+    # --- one step -----------------------------------------------------------------------------
+    def step(self, idx: np.ndarray, p: np.ndarray, sig_g: np.ndarray, sig_t: np.ndarray,
+             t: int, clear_t: np.ndarray, ray_t: np.ndarray, ray_g: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Targets ``(m, 2)`` and modes ``(m,)`` (0 vector, 1 topological) of agents ``idx``
+        at positions ``p`` with their percepts (as :meth:`AdaptivePlanner.step` takes them)."""
+        m = len(idx)
+        out = np.empty((m, 2))
+        event = np.ones(m, dtype=bool)
+        if self.fast and m:
+            event = self._quiet(idx, p, sig_g, sig_t, clear_t, ray_t, ray_g, out)
+        for k in np.flatnonzero(event):
+            i = int(idx[k])
+            self._flush(i)
+            pl = self.planners[i]
+            out[k] = pl.step(p[k], float(sig_g[k]), float(sig_t[k]), t, bool(clear_t[k]),
+                             float(ray_t[k]), float(ray_g[k]))
+            self._load(i)
+        self.events += int(event.sum())
+        self.quiet += m - int(event.sum())
+        modes = self.mode[idx].copy()
+        return out, modes
+
+    def _quiet(self, idx, p, sig_g, sig_t, clear_t, ray_t, ray_g, out) -> np.ndarray:
+        """Do the quiet steps (writing their targets into ``out``); returns the event mask."""
+        c = self.config
+        mode = self.mode[idx]
+        gd = self.goal - p
+        r_goal = np.hypot(gd[:, 0], gd[:, 1])  # for decisions with a margin only
+        tol = _TOL * (1.0 + r_goal)
+        # vector navigation goes on: the BVCs still see no boundary towards the goal
+        qv = (mode == 0) & (sig_g < c.switch_on) & (r_goal < c.vector_lookahead - tol)
+        if getattr(c, "vector_rpe", False):  # its progress check is the planner's
+            qv[:] = False
+        event = ~qv
+        if qv.any():
+            k = np.flatnonzero(qv)
+            i = idx[k]
+            self.vector_steps[i] += 1
+            self.target[i] = self.goal
+            self.aim[i] = self.goal
+            self.xy[i] = p[k]
+            self.dirty[i] = True
+            out[k] = self.goal
+        if not self.fast_topo:
+            return event
+        cand = mode == 1
+        if not cand.any():
+            return event
+        k = np.flatnonzero(cand)
+        i = idx[k]
+        pk = p[k]
+        rg, tl, sg = r_goal[k], tol[k], sig_g[k]
+        # 1. surely no switch to vector navigation
+        if c.vector_navigation:
+            no_a = (sg >= c.switch_off) | (rg >= self.fail_distance[i] - c.retry_margin + tl)
+            if c.retry_clear is None:
+                no_b = np.ones(len(k), dtype=bool)
+            else:
+                thr = c.switch_on if c.open_line_upper else c.switch_off
+                need = np.minimum(c.retry_clear, rg - 0.5) - 1e-6
+                no_b = (sg >= thr) | (ray_g[k] < need - tl)
+            ok = no_a & no_b
+        else:
+            ok = np.ones(len(k), dtype=bool)
+        # 2. surely not at the subgoal (nor within half a cell of it: the route guard)
+        td = pk - self.target[i]
+        r_t = np.hypot(td[:, 0], td[:, 1])
+        tn = self.target_node[i]
+        reach = np.where(clear_t[k], max(c.subgoal_radius, 0.5), 0.5)
+        ok &= (tn < 0) | (r_t > reach * (1.0 + _TOL) + _TOL)
+        # 3. the agent's training state (the planner looks further where it is off the map)
+        x0, y0 = self._origin
+        rr = np.floor((pk[:, 1] - y0) / self._cell)
+        cc = np.floor((pk[:, 0] - x0) / self._cell)
+        rows, cols = self._index.shape
+        inside = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        s = np.full(len(k), -1, dtype=np.int64)
+        s[inside] = self._index[rr[inside].astype(np.int64), cc[inside].astype(np.int64)]
+        ok &= s >= 0
+        if not ok.any():
+            return event
+        k, i, pk, s = k[ok], i[ok], pk[ok], s[ok]
+        st = s.tolist()
+        d = np.array([float(self.rows[a][b]) for a, b in zip(i.tolist(), st, strict=True)])
+        # 4. the reward-prediction error of the leg (the planner's operations, in arrays)
+        prev = self.prev_d[i]
+        fin = np.isfinite(d)
+        leg_d0 = np.where(fin & ~np.isfinite(prev), d, self.leg_d0[i])
+        prev = np.where(fin, d, prev)
+        legs = self.leg_steps[i] + 1
+        with np.errstate(invalid="ignore"):
+            progress = np.where(np.isfinite(prev), leg_d0 - prev, 0.0)
+        rpe = c.rpe_efficiency * self.planners[0].L * legs - progress
+        blocked = (rpe > c.rpe_threshold) & (sig_t[k] > c.rpe_signal)
+        quiet = ~blocked & ~(legs > self.leg_budget[i])
+        if not quiet.any():
+            return event
+        k, i, pk, s, st = k[quiet], i[quiet], pk[quiet], s[quiet], s[quiet].tolist()
+        self.prev_d[i] = prev[quiet]
+        self.leg_d0[i] = leg_d0[quiet]
+        self.leg_steps[i] = legs[quiet]
+        self.rpe[i] = rpe[quiet]
+        dt = self.aim[i] - pk
+        h = np.arctan2(dt[:, 1], dt[:, 0])
+        self.heading[i] = h
+        rt = ray_t[k]
+        dist = np.array([math.hypot(a, b) for a, b in zip(dt[:, 0].tolist(),
+                                                           dt[:, 1].tolist(), strict=True)])
+        r = np.where(dist < rt, dist, rt)  # min(target_ray, hypot)
+        self.boundary[i] = pk + r[:, None] * np.stack([np.cos(h), np.sin(h)], axis=1)
+        self.topo_dirty[i] = True
+        self.topological_steps[i] += 1
+        self.xy[i] = pk
+        # the aim: the farthest point of the remembered route in sight (or the subgoal)
+        ts = self.target_state[i]
+        aim = self.target[i]
+        pls = self.planners
+        for j, (a, b, sj) in enumerate(zip(i.tolist(), ts.tolist(), st, strict=True)):
+            route = pls[a]._route
+            if route is not None:
+                got = route.aim_state(sj, b)
+                if got != b:
+                    aim[j] = self._centres[got]
+        self.aim[i] = aim
+        self.dirty[i] = True
+        out[k] = aim
+        event[k] = False
+        return event
+
+
+def _draws(world: NavWorld, controller: Controller, deterministic: bool) -> tuple[int, int]:
+    """Normals per agent per step: (grid-cell rate noise, action noise), as
+    :meth:`NavWorld.observe` and :meth:`Controller.sample` draw them; (-1, -1) where the
+    controller is not a plain :class:`Controller` (its draws are its own: nothing ahead)."""
+    plain = (type(controller).sample is Controller.sample
+             and type(controller).heading is Controller.heading)
+    if not plain:
+        return -1, -1
+    obs = 2 * world.gc.n_cells if (world.config.observation != "paper"
+                                   and world.config.rate_noise > 0) else 0
+    return obs, 0 if deterministic else 2
+
+
+def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
+                       goal_xy, goal_radius: float, max_steps: int, controller: Controller,
+                       rngs: list[np.random.Generator], deterministic: bool = False
+                       ) -> Rollout:
+    """:func:`~snap_behav.agent.navigator.run_agents` with the planners stepped together and
+    the noise drawn ahead (module docstring): the same :class:`Rollout`, bit for bit, and the
+    same planner statistics; the generators end further advanced.
+
+    Parameters
+    ----------
+    world, planners, starts, goal_xy, goal_radius, max_steps, controller, rngs, deterministic
+        As in :func:`~snap_behav.agent.navigator.run_agents`.
+    """
+    n = len(planners)
+    goal = np.asarray(goal_xy, dtype=float)
+    xy = np.asarray(starts, dtype=float).copy()
+    traj = np.empty((max_steps + 1, n, 2))
+    traj[0] = xy
+    heading = np.full((max_steps, n), np.nan)
+    mode = np.full((max_steps, n), -1, dtype=np.int8)
+    done = np.hypot(*(xy - goal).T) <= goal_radius
+    n_steps = np.zeros(n, dtype=np.int64)
+    policy_steps = np.zeros(n, dtype=np.int64)
+    prev_target = np.broadcast_to(goal, (n, 2)).copy()
+    bvc = world.bvc
+    within = planners[0].config.bvc_within if planners else 4.5
+    for planner in planners:  # as run_agents: the BVC scan read on an edge removal
+        if hasattr(planner, "attach_field"):
+            planner.attach_field(world.bvc_field)
+    bp = BatchPlanner(planners)
+    n_obs, n_act = _draws(world, controller, deterministic)
+    width = n_obs + n_act if n_obs >= 0 else 0
+    ahead = np.zeros((n, CHUNK, width)) if width else None
+    last = 0
+    for t in range(max_steps):
+        idx = np.flatnonzero(~done)
+        if len(idx) == 0:
+            break
+        last = t + 1
+        p = xy[idx]
+        rates = world.bvc_rates(p)
+        dg = goal - p
+        dist_g = np.hypot(*dg.T)
+        h_g = np.arctan2(dg[:, 1], dg[:, 0])
+        sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
+        ray_g = world.bvc_field.ray_toward(p, h_g)
+        dt_ = prev_target[idx] - p
+        h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
+        dist_t = np.hypot(*dt_.T)
+        sig_t = bvc.boundary_signal(rates, h_t, np.minimum(within, dist_t - 0.5))
+        ray_t = world.bvc_field.ray_toward(p, h_t)
+        clear_t = ray_t >= dist_t - 0.25
+        targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
+        mode[t, idx] = modes
+        prev_target[idx] = targets
+        if n_obs < 0:  # the controller draws its own noise: as run_agents does
+            gens = [rngs[i] for i in idx]
+            obs = world.observe(p, targets, gens, bvc=rates)
+            h = controller.heading(obs, gens, deterministic)
+        else:
+            row = t % CHUNK
+            if width and row == 0:  # every active agent has used exactly t rows
+                rows_ = min(CHUNK, max_steps - t)
+                for i in idx:
+                    ahead[i, :rows_] = rngs[i].standard_normal((rows_, width))
+            z = ahead[idx, row] if width else None
+            noise = (z[:, :n_obs].reshape(len(idx), 2, -1).transpose(1, 0, 2)
+                     if n_obs else None)
+            obs = world.observe(p, targets, None, bvc=rates, noise=noise)
+            mu = controller.mean(obs)
+            if n_act:
+                a = np.clip(mu + controller.std * z[:, n_obs:], -1.0, 1.0)
+            else:
+                a = np.clip(mu, -1.0, 1.0)
+            h = np.arctan2(a[:, 1], a[:, 0])
+        policy_steps[idx] += 1
+        heading[t, idx] = h
+        new, _ = world.move(p, h)
+        xy[idx] = new
+        n_steps[idx] += 1
+        done[idx] = np.hypot(*(new - goal).T) <= goal_radius
+        traj[t + 1] = xy
+    bp.flush_all()
+    traj = traj[: last + 1]
+    reached = np.hypot(*(xy - goal).T) <= goal_radius
+    out = Rollout(traj, heading[:last], mode[:last], n_steps, reached, policy_steps,
+                  list(planners))
+    out.planner_steps = (bp.quiet, bp.events)  # type: ignore[attr-defined]
+    return out

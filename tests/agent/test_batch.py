@@ -1,0 +1,110 @@
+"""Batched rollouts (issue 18): the planners stepped together and the noise drawn ahead give
+the per-agent loop's trajectory tables, byte for byte."""
+
+import io
+import logging
+
+import numpy as np
+import pytest
+
+from snap_behav.agent import batch
+from snap_behav.agent.simulate import simulate_agents
+from snap_behav.catalog import load_venue
+
+
+def _bytes(samples, trials) -> tuple[bytes, bytes]:
+    out = []
+    for df in (samples, trials):
+        buf = io.BytesIO()
+        df.to_parquet(buf)
+        out.append(buf.getvalue())
+    return out[0], out[1]
+
+
+def _both(venue, tasks, n, controller, monkeypatch, **kw):
+    stats = []
+    real = batch.run_agents_batched
+
+    def counted(*a, **k):
+        r = real(*a, **k)
+        stats.append(r.planner_steps)
+        return r
+
+    monkeypatch.setattr("snap_behav.agent.simulate.run_agents_batched", counted)
+    one = simulate_agents(venue, tasks, n=n, seed=3, controller=controller, batched=False, **kw)
+    two = simulate_agents(venue, tasks, n=n, seed=3, controller=controller, batched=True, **kw)
+    return one, two, stats
+
+
+@pytest.fixture
+def mirrored(monkeypatch):
+    """The batched planner on, whatever the planner's source digest is right now (the
+    identity itself is what these tests check)."""
+    monkeypatch.setattr(batch, "MIRROR_SHA256", batch.mirror_source_sha256())
+
+
+@pytest.mark.parametrize("venue_name, task_ids, n", [
+    ("deepmind", ("T1", "T5"), 12),
+    ("gen:office:2002", ("D1", "C1"), 8),
+])
+def test_batched_rollouts_give_the_same_bytes(venue_name, task_ids, n, controller, mirrored,
+                                              monkeypatch):
+    venue = load_venue(venue_name)
+    tasks = [t for t in venue.tasks if t.id in task_ids]
+    (s1, t1), (s2, t2), stats = _both(venue, tasks, n, controller, monkeypatch)
+    assert _bytes(s1, t1) == _bytes(s2, t2)
+    quiet = sum(q for q, _ in stats)
+    events = sum(e for _, e in stats)
+    # the array path did most steps, the planners' own step the rest
+    assert quiet > events > 0
+    assert quiet + events == int(t2["steps"].sum())
+
+
+def test_deterministic_rollouts_give_the_same_bytes(controller, mirrored, monkeypatch):
+    from snap_behav.agent.simulate import SimConfig
+
+    venue = load_venue("deepmind")
+    tasks = [t for t in venue.tasks if t.id == "T3"]
+    (s1, t1), (s2, t2), _ = _both(venue, tasks, 6, controller, monkeypatch,
+                                  config=SimConfig(deterministic=True))
+    assert _bytes(s1, t1) == _bytes(s2, t2)
+
+
+def test_a_changed_planner_step_runs_per_agent_with_the_same_bytes(controller, monkeypatch,
+                                                                   caplog):
+    monkeypatch.setattr(batch, "MIRROR_SHA256", "0" * 64)
+    batch._WARNED.clear()
+    venue = load_venue("deepmind")
+    tasks = [t for t in venue.tasks if t.id == "T5"]
+    with caplog.at_level(logging.WARNING, logger="snap_behav.agent.batch"):
+        (s1, t1), (s2, t2), stats = _both(venue, tasks, 6, controller, monkeypatch)
+    assert _bytes(s1, t1) == _bytes(s2, t2)
+    assert all(q == 0 for q, _ in stats)  # every step was the planner's own
+    assert "every planner step runs per agent" in caplog.text
+
+
+def test_the_mirror_matches_the_planner_source():
+    """Tripwire: AdaptivePlanner.step / _aim / _state changed. Check BatchPlanner._quiet against
+    the new code (the byte tests above must pass), then set batch.MIRROR_SHA256 to
+    batch.mirror_source_sha256()."""
+    assert batch.mirror_source_sha256() == batch.MIRROR_SHA256
+
+
+def test_noise_drawn_ahead_is_the_noise_drawn_per_step():
+    # the property the batched path rests on: a generator's normals in one call are the same
+    # numbers as in many smaller calls, in order
+    a = np.random.default_rng([0, 1, 2])
+    b = np.random.default_rng([0, 1, 2])
+    ahead = a.standard_normal((5, 2 * 36 + 2))
+    for row in ahead:
+        assert row[:72].tobytes() == b.standard_normal((2, 36)).tobytes()
+        assert row[72:].tobytes() == b.standard_normal(2).tobytes()
+
+
+def test_goal_vector_refuses_noise_of_the_wrong_shape():
+    from snap_behav.agent.world import NavWorld
+
+    world = NavWorld(load_venue("deepmind").layout)
+    xy = np.array([[10.0, 10.0], [12.0, 10.0]])
+    with pytest.raises(ValueError, match="noise of shape"):
+        world.goal_vector(xy, xy + 1.0, noise=np.zeros((2, 3, world.gc.n_cells)))
