@@ -44,10 +44,14 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
     fp = {"command": "analyze", "inputs": inputs.fingerprint, "config": repr(config),
           "units": [u.key for u in inputs.units], **(fingerprint or {})}
     store = PartialStore(out, fp, resume=engine.resume)
+    clock = _Clock()
     with engine_session(engine) as session:
+        clock.lap("start_s")
         run_units(session, analysis_kernel, inputs.units, store, shared=(venues, config),
                   desc="analyze")
+        clock.lap("units_s")
         trials, unit_of = gather_trials(inputs.units, store)
+        clock.lap("gather_s")
         rows = [figure_rows(trials)] if config.figures else []
         groups = []
         if config.similarity:
@@ -58,6 +62,9 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
                                     np.concatenate(rows) if rows else np.zeros(0, np.int64))
         run_units(session, select_kernel, sel_units, store, desc="analyze (figure trials)")
         ran = dict(session.ran)
+        clock.lap("select_s")
+        if hasattr(session.client, "run"):  # the workers' own CPU seconds (dask engine)
+            clock.workers_cpu_s = session.client.run(_cpu_seconds)
     parts = [store.load(u.key)["samples"] for u in sel_units]
     picked = (pd.concat(parts, ignore_index=True) if parts
               else trials.iloc[0:0][list(KEY)].assign(t=[], x=[], y=[]))
@@ -69,7 +76,9 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
                                          .itertuples(index=False, name=None))}
         keys = list(trials[list(KEY)].itertuples(index=False, name=None))
         sources_sim = pair_similarity(groups, lambda r: curves[at[keys[r]]])
+    clock.lap("pairs_s")
     res = summarise(trials, config, sources_sim)
+    clock.lap("summarise_s")
     fig = picked
     if config.figures and len(picked):
         want = pd.MultiIndex.from_frame(trials.iloc[figure_rows(trials)][list(KEY)])
@@ -80,5 +89,36 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
         res.files = {k: out / Path(p).resolve().relative_to(Path(tmp).resolve())
                      for k, p in res.files.items()}
     store.remove()
+    clock.lap("write_s")
     res.workers = ran  # units run per worker (this call)
+    res.timings = clock.as_dict()  # wall seconds per phase, CPU seconds (benchmarks)
     return res
+
+
+def _cpu_seconds() -> float:
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+class _Clock:
+    """Wall seconds of each phase of :func:`analyse_units` and this process's CPU seconds."""
+
+    def __init__(self) -> None:
+        import time
+
+        self._time = time
+        self._t = time.perf_counter()
+        self._c = time.process_time()
+        self.laps: dict[str, float] = {}
+        self.workers_cpu_s: dict = {}
+
+    def lap(self, name: str) -> None:
+        now = self._time.perf_counter()
+        self.laps[name] = now - self._t
+        self._t = now
+
+    def as_dict(self) -> dict:
+        return {**self.laps, "driver_cpu_s": self._time.process_time() - self._c,
+                "workers_cpu_s": dict(self.workers_cpu_s)}
