@@ -451,7 +451,6 @@ def _episode(world: NavWorld, arr: ARR, controller: Controller | None, cmap,
     planner = None
     if ep > 0 and cmap is not None and config.planner:
         planner = AdaptivePlanner(cmap, goal, config.planner_config, env.step_length)
-        planner.attach_field(world.bvc_field)
     path = [xy.copy()]
     reward = 0.0
     phi = float(arr.value([goal_state], [int(grid.state_of_xy(xy[None])[0])])[0, 0])

@@ -85,8 +85,6 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     policy_steps = np.zeros(n, dtype=np.int64)
     prev_target = np.broadcast_to(goal, (n, 2)).copy()
     bvc = world.bvc
-    for planner in planners:  # the BVC scan read on an edge removal (boundary_scan)
-        planner.attach_field(world.bvc_field)
     within = planners[0].config.bvc_within if planners else 4.5
     last = 0
     for t in range(max_steps):

@@ -118,26 +118,6 @@ class PlannerConfig:
         straight leg (a blocked door cuts every route that used it); so are such hops from the
         agent's position. 1.5 m covers a route through a cell next to ``b`` on the 8-connected
         grid. None: off.
-    boundary_scan
-        On a removal (with ``route_slack`` on), every BVC ray of the agent's scan that meets a
-        boundary within this distance (m) locates one too: each such point (just behind the
-        wall surface) that is free space in the training map is remembered like the one
-        towards the target. One ray finds one 1 m cell of a closed door; a door two cells wide
-        then needs a removal per cell. Needs the test-time BVC field
-        (:meth:`AdaptivePlanner.attach_field`); 0: off (the ray towards the target only).
-    route_check
-        With ``route_slack`` on, whether a remembered route runs through a remembered boundary
-        is read off the route itself (the states it visits descending the training ARR,
-        :meth:`~snap_behav.agent.route.RouteAim.crosses`), not from the ARR sums
-        ``d(i, b) + d(b, j) <= d(i, j) + route_slack``: ARR distances are not a metric, and
-        next to a boundary the sums put every route through it.
-    map_gate
-        Vector navigation starts only where the agent's map agrees that the straight line is
-        a way to the goal, ``ARR(here, goal) <= map_gate * straight distance + 2 m``, or where
-        the BVC ray in the goal heading reaches the goal itself (a new opening in sight).
-        Without it the BVCs' 4.5 m look-ahead sends agents down any corridor that points at a
-        goal 50 m away behind walls, and topological and vector navigation alternate until
-        time-out. None: off (3.5's BVC rule alone).
     vector_rpe
         The reward-prediction error of 3.5 in vector navigation too: the predicted progress
         towards the goal (``rpe_efficiency * step_length`` per step, straight-line distance
@@ -145,6 +125,7 @@ class PlannerConfig:
         ``rpe_threshold`` the attempt fails like one that met a boundary (topological
         navigation, retried only closer to the goal). Without it an agent pressed into a
         corner whose BVC signal stays under ``switch_on`` pushes at the wall until time-out.
+        Off: +0.9 points on the dev suite, under the 1-point keep line (docs/architecture.md).
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -190,9 +171,6 @@ class PlannerConfig:
     blocked_cone: float = 0.0
     boundary_radius: float = 1.0
     route_slack: float | None = 1.5
-    boundary_scan: float = 0.0
-    route_check: bool = False
-    map_gate: float | None = None
     vector_rpe: bool = False
     leg_step_factor: float = 1e9
     leg_step_slack: int = 10
@@ -295,24 +273,6 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "straight leg or training route runs through it is removed too (a blocked door "
               "cuts every route through it, not just the one edge of 3.5).",
               on={"boundary_radius": 1.0, "route_slack": 1.5}),
-    Extension("boundary_scan", {"boundary_scan": 0.0},
-              "On a removal, every BVC ray meeting a boundary within 2.5 m locates one, not only "
-              "the ray towards the target: a closed door wider than one 1 m cell is remembered "
-              "whole at the first removal, instead of one cell per removal (agents went back to "
-              "the other half of the door for every subgoal in turn).",
-              on={"boundary_scan": 2.5}),
-    Extension("route_check", {"route_check": False},
-              "Route memory reads whether a remembered route runs through a remembered boundary "
-              "off the route's own cells (descending the training ARR), not from sums of ARR "
-              "distances: next to a closed door the sums put every route through it, so every "
-              "hop looked blocked and the agent fell back to the ARR-sum order of 3.3.",
-              on={"route_check": True}),
-    Extension("map_gate", {"map_gate": None},
-              "Vector navigation starts only where the map agrees the straight line is a way "
-              "(ARR distance to the goal at most 1.5x the straight distance + 2 m) or the BVC "
-              "ray reaches the goal itself: the 4.5 m BVC look-ahead alone sent agents down "
-              "corridors that point at a far goal behind walls, alternating with the graph.",
-              on={"map_gate": 1.5}),
     Extension("vector_rpe", {"vector_rpe": False},
               "The RPE of 3.5 also in vector navigation: no progress towards the goal (predicted "
               "minus actual straight-line progress over 2 m) ends the attempt like a boundary: "
@@ -458,13 +418,6 @@ class AdaptivePlanner:
         self._boundary_xy: np.ndarray | None = None
         self.boundaries: list[np.ndarray] = []
         self._boundary_rows: list[np.ndarray] = []  # training-ARR distances from boundaries
-        self._boundary_states: set[int] = set()
-        self._memory = route_aim_for(cmap) if self.config.route_check else None
-        self._goal_row = (self._arr_row(self.goal_state) if self.config.map_gate is not None
-                          else None)
-        self._blocked = np.zeros(self.grid.n_free, dtype=bool)  # remembered boundary states
-        self._field = None  # the test-time BVC field (attach_field): the BVC scan on removals
-        self._xy = self.goal.copy()  # where the agent stood at the last step
         # trial statistics
         self.mode_switches = 0
         self.replans = 0
@@ -474,25 +427,6 @@ class AdaptivePlanner:
         self.first_removal_step: int | None = None
         self.vector_steps = 0
         self.topological_steps = 0
-
-    def attach_field(self, field) -> None:
-        """Give the planner the agent's BVC sensing of the test-time layout
-        (:class:`~snap_behav.cognition.bvc.BVCField`): with ``boundary_scan`` on, a removal
-        reads every ray of the scan at the agent's position, not only the ray towards the
-        target. Nothing else of the test-time layout is used."""
-        self._field = field
-
-    def _scanned_boundaries(self, xy: np.ndarray) -> list[np.ndarray]:
-        """Points just behind the walls the BVC rays meet within ``boundary_scan`` m of ``xy``
-        (ray order), or none without a field."""
-        reach = self.config.boundary_scan
-        if reach <= 0 or self._field is None:
-            return []
-        bvc = self._field.bvc
-        r = bvc.ray_distances(self._field.grid, xy[None])[0]
-        u = np.stack([np.cos(bvc.ray_angles), np.sin(bvc.ray_angles)], axis=1)
-        hit = np.isfinite(r) & (r <= reach)
-        return list(xy + (r[hit] + 0.25)[:, None] * u[hit])
 
     # --- knowledge lookups (training ARR) ----------------------------------------------------
     def _state(self, xy: np.ndarray) -> int:
@@ -620,10 +554,6 @@ class AdaptivePlanner:
         slack = self.config.route_slack
         if slack is None:
             return out
-        if self._memory is not None:
-            if self._boundary_states:
-                out[:] = [self._memory.crosses(s, int(t), self._blocked) for t in to_states]
-            return out
         d = np.asarray(d, dtype=float)
         for row in self._boundary_rows:
             # next to the boundary, a cell beside it would look "on the route" to every hop
@@ -666,13 +596,9 @@ class AdaptivePlanner:
         bs = int(self.grid.state_of_xy(inner[None])[0])
         if bs < 0:
             return False
+        row = self._arr_row(bs)
         a = int(self.graph.states[self.origin])
         b = self.goal_state if node == _GOAL else int(self.graph.states[node])
-        if self._memory is not None:  # route_check: the route's own states
-            mask = np.zeros(self.grid.n_free, dtype=bool)
-            mask[bs] = True
-            return not self._memory.crosses(a, b, mask)
-        row = self._arr_row(bs)
         d = float(np.asarray(self.arr.distance([a], [b])).ravel()[0])
         return bool(row[a] + row[b] > d + slack)
 
@@ -706,12 +632,21 @@ class AdaptivePlanner:
                 # (just behind the wall surface the ray met) loses its value
                 inner = b + 0.25 * np.array([math.cos(self._heading_to_target),
                                              math.sin(self._heading_to_target)])
-                points = [inner, *self._scanned_boundaries(self._xy)]
-                states = self.grid.state_of_xy(np.asarray(points))
-                for bs in dict.fromkeys(int(v) for v in states):  # first seen first, once
-                    # free in the training map: a new boundary, not a known wall
-                    if bs >= 0 and bs not in self._boundary_states:
-                        self._remember_boundary(bs, slack)
+                bs = int(self.grid.state_of_xy(inner[None])[0])
+                if bs >= 0:  # free in the training map: a new boundary, not a known wall
+                    row = self._arr_row(bs)
+                    self._boundary_rows.append(row)
+                    st = g.states
+                    edges = g.edges
+                    if edges:
+                        e = np.array(edges, dtype=float)
+                        i_, j_ = e[:, 0].astype(np.int64), e[:, 1].astype(np.int64)
+                        cut = row[st[i_]] + row[st[j_]] <= e[:, 2] + slack
+                        for i, j in zip(i_[cut], j_[cut], strict=True):
+                            g.remove_edge(int(i), int(j))
+                    rg = row[self.goal_state]
+                    self._goal_edges = {i: w for i, w in self._goal_edges.items()
+                                        if not rg + row[st[i]] <= w + slack}
         # replan from where the agent stands, without the blocked hop; the BVCs located the
         # boundary: hops from here in (about) the same heading are blocked too
         self.leg_bans = ({node} | self.leg_bans) if self.origin < 0 else {node}
@@ -724,37 +659,6 @@ class AdaptivePlanner:
         self.edges_removed += 1
         if self.first_removal_step is None:
             self.first_removal_step = step
-
-    def _remember_boundary(self, bs: int, slack: float) -> None:
-        """Route memory: the training state ``bs`` is blocked now; every edge (and goal edge)
-        whose experienced route ran through it loses its value."""
-        g = self.graph
-        row = self._arr_row(bs)
-        self._boundary_rows.append(row)
-        self._boundary_states.add(bs)
-        self._blocked[bs] = True
-        st = g.states
-        edges = g.edges
-        if self._memory is not None:  # route_check: the routes' own states
-            m, mask = self._memory, self._blocked
-            for i, j, _ in edges:
-                a, b = int(st[i]), int(st[j])
-                if m.crosses(a, b, mask) or m.crosses(b, a, mask):
-                    g.remove_edge(int(i), int(j))
-            gs = self.goal_state
-            self._goal_edges = {i: w for i, w in self._goal_edges.items()
-                                if not (m.crosses(int(st[i]), gs, mask)
-                                        or m.crosses(gs, int(st[i]), mask))}
-            return
-        if edges:
-            e = np.array(edges, dtype=float)
-            i_, j_ = e[:, 0].astype(np.int64), e[:, 1].astype(np.int64)
-            cut = row[st[i_]] + row[st[j_]] <= e[:, 2] + slack
-            for i, j in zip(i_[cut], j_[cut], strict=True):
-                g.remove_edge(int(i), int(j))
-        rg = row[self.goal_state]
-        self._goal_edges = {i: w for i, w in self._goal_edges.items()
-                            if not rg + row[st[i]] <= w + slack}
 
     def _sees_past_failures(self, xy: np.ndarray, r_goal: float, goal_ray: float) -> bool:
         """The goal ray reaches ``retry_margin`` past every remembered vector-failure point
@@ -801,7 +705,6 @@ class AdaptivePlanner:
         """
         c = self.config
         xy = np.asarray(xy, dtype=float)
-        self._xy = xy
         # 1. mode: vector navigation while the BVCs see no boundary towards the goal
         r_goal = math.hypot(*(self.goal - xy))
         if self.mode == VECTOR:
@@ -826,9 +729,6 @@ class AdaptivePlanner:
                  and r_goal < self.vector_fail_distance - c.retry_margin)
                 or (open_line and goal_signal < (c.switch_on if c.open_line_upper
                                                  else c.switch_off)))
-            if want_vector and self._goal_row is not None:  # map_gate
-                want_vector = (goal_ray >= r_goal - 0.5 or float(
-                    self._goal_row[self._state(xy)]) <= c.map_gate * r_goal + 2.0)
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:

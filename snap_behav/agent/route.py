@@ -75,40 +75,6 @@ class RouteAim:
             self._next[target_state] = hops
         return hops
 
-    def route(self, state: int, target_state: int) -> np.ndarray:
-        """The remembered route ``state`` -> ``target_state``: the states after ``state`` along
-        the descending ARR, ``target_state`` last where the route gets there (it may end early
-        where the ARR stops decreasing)."""
-        hops = self.next_hops(target_state)
-        path = []
-        s = state
-        while s != target_state and len(path) < 4 * self.grid.n_free:
-            s = int(hops[s])
-            if s < 0:
-                break
-            path.append(s)
-        return np.asarray(path, dtype=np.int64)
-
-    def crosses(self, state: int, target_state: int, blocked: np.ndarray) -> bool:
-        """Does the remembered route ``state`` -> ``target_state`` enter a state marked in
-        ``blocked`` (``(n_free,)`` bool), or squeeze diagonally past one (a diagonal step whose
-        either side cell is blocked: a closed door's corner on a staircase of 1 m cells)?"""
-        path = self.route(state, target_state)
-        if not len(path):
-            return False
-        if blocked[path].any():
-            return True
-        seq = np.concatenate([[state], path])
-        rc = self.grid.free_cells[seq]
-        step = np.abs(np.diff(rc, axis=0)).sum(axis=1) == 2  # diagonal moves
-        if not step.any():
-            return False
-        a, b = rc[:-1][step], rc[1:][step]
-        index = self.grid.state_index
-        side = np.concatenate([index[a[:, 0], b[:, 1]], index[b[:, 0], a[:, 1]]])
-        side = side[side >= 0]
-        return bool(blocked[side].any())
-
     def aim_state(self, state: int, target_state: int) -> int:
         """The farthest state of the route ``state`` -> ``target_state`` such that it and every
         route state before it lie in straight line of sight from ``state``'s cell centre (the

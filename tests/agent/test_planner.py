@@ -81,62 +81,6 @@ def test_a_state_unknown_to_the_agents_arr_is_no_evidence_of_a_blocked_edge(deep
     assert math.isfinite(pl.rpe) and pl.rpe <= pl.config.rpe_threshold
 
 
-def _closed_west_door_world(deepmind):
-    from snap_behav.agent.world import NavWorld
-
-    task = deepmind.task("T4")
-    return NavWorld(task.test_layout(deepmind.layout), SimConfig().env)
-
-
-def test_the_bvc_scan_remembers_every_closed_door_cell_it_sees(deepmind):
-    """boundary_scan: one removal remembers the door cells every ray within reach meets (free
-    in the training map, blocked now), not only the one the ray towards the target meets."""
-    world = _closed_west_door_world(deepmind)
-    found = {}
-    for name, config in (("one ray", PlannerConfig()),
-                         ("scan", PlannerConfig().with_extensions("boundary_scan"))):
-        cmap = agent_maps(deepmind, SimConfig(), 0)[0]
-        pl = AdaptivePlanner(cmap, deepmind.task("T4").goal, config)
-        pl.attach_field(world.bvc_field)
-        xy = np.array([9.4, 7.0])
-        pl._plan(xy, 0, replan=False)
-        pl._xy = xy
-        pl._heading_to_target = 0.0
-        pl._boundary_xy = np.array([10.0, 7.0])
-        pl._remove_current_edge(1)
-        found[name] = set(pl._boundary_states)
-    assert found["one ray"] < found["scan"]
-    train, test = cmap.grid, world.grid
-    for s in found["scan"]:
-        xy = train.xy_of_state(np.array([s]))
-        assert test.state_of_xy(xy)[0] < 0  # blocked at test time: the closed door itself
-
-
-def test_route_check_cuts_exactly_the_edges_whose_routes_enter_the_door(deepmind):
-    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
-    config = PlannerConfig().with_extensions("route_check")
-    pl = AdaptivePlanner(cmap, deepmind.task("T4").goal, config)
-    xy = np.array([9.4, 7.0])
-    pl._plan(xy, 0, replan=False)
-    pl._xy = xy
-    pl._heading_to_target = 0.0
-    pl._boundary_xy = np.array([10.0, 7.0])
-    g = pl.graph
-    before = {(i, j) for i, j, _ in g.edges}
-    pl._remove_current_edge(1)
-    assert pl._boundary_states
-    after = {(i, j) for i, j, _ in g.edges}
-    assert after < before
-    st, m, mask = g.states, pl._memory, pl._blocked
-    for i, j in after:  # what is kept never uses the door
-        assert not m.crosses(int(st[i]), int(st[j]), mask)
-        assert not m.crosses(int(st[j]), int(st[i]), mask)
-    crossing = {(i, j) for i, j in before
-                if m.crosses(int(st[i]), int(st[j]), mask)
-                or m.crosses(int(st[j]), int(st[i]), mask)}
-    assert crossing and not crossing & after
-
-
 def test_vector_rpe_ends_a_vector_attempt_that_makes_no_progress(deepmind):
     """vector_rpe: pressed against a wall with a low BVC signal, the attempt ends after the
     steps the RPE allows (rpe_efficiency * step_length per step against rpe_threshold)."""
@@ -157,25 +101,3 @@ def test_vector_rpe_ends_a_vector_attempt_that_makes_no_progress(deepmind):
     allowed = int(c.rpe_threshold / (c.rpe_efficiency * 0.5))
     assert modes["on"][:allowed + 1] == ["vector"] * (allowed + 1)
     assert modes["on"][allowed + 1] == "topological"
-
-
-def test_map_gate_keeps_vector_navigation_for_lines_the_map_or_the_rays_vouch_for(deepmind):
-    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
-    grid = cmap.grid
-    xy_all = grid.xy_of_state(np.arange(grid.n_free))
-    row = np.asarray(cmap.arr.distance([0], np.arange(grid.n_free))).ravel()
-    straight = np.hypot(*(xy_all - xy_all[0]).T)
-    behind = int(np.argmax(np.where(straight > 3, row / np.maximum(straight, 1e-9), 0)))
-    assert row[behind] > 1.5 * straight[behind] + 2.0  # a goal behind walls from here
-    goal, xy = xy_all[0], xy_all[behind]
-    r = float(np.hypot(*(goal - xy)))
-
-    def first_mode(config, goal_ray):
-        pl = AdaptivePlanner(cmap, goal, config)
-        pl.step(xy, 0.1, 0.1, 0, True, math.inf, goal_ray)
-        return pl.mode
-
-    gate = PlannerConfig().with_extensions("map_gate")
-    assert first_mode(PlannerConfig(), 1.0) == "vector"   # 3.5: the BVC signal alone
-    assert first_mode(gate, 1.0) == "topological"          # the map says: not this way
-    assert first_mode(gate, r) == "vector"                 # the rays see the goal itself

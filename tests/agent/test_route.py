@@ -74,31 +74,3 @@ def test_without_a_remembered_route_the_target_itself_is_aimed_at(fourroom):
     s, t = 0, grid.n_free - 1
     target = grid.xy_of_state(t)
     np.testing.assert_allclose(ra.aim(grid.xy_of_state(s), s, t, target), target)
-
-
-def test_a_route_crosses_a_blocked_state_exactly_when_it_visits_or_squeezes_past_one(fourroom):
-    grid, ra = fourroom
-    a, b = (int(grid.state_of_xy(np.array([p]))[0]) for p in ([1.5, 1.5], [11.5, 11.5]))
-    path = ra.route(a, b)
-    assert len(path) and path[-1] == b
-    blocked = np.zeros(grid.n_free, dtype=bool)
-    assert not ra.crosses(a, b, blocked)
-    blocked[path[len(path) // 2]] = True            # a state on the route
-    assert ra.crosses(a, b, blocked)
-    off = np.setdiff1d(np.arange(grid.n_free), np.concatenate([[a], path]))
-    cells = grid.free_cells
-    seq = np.concatenate([[a], path])
-    diag = [(seq[i], seq[i + 1]) for i in range(len(seq) - 1)
-            if np.abs(cells[seq[i]] - cells[seq[i + 1]]).sum() == 2]
-    sides = set()
-    for u, v in diag:
-        for r, c in ((cells[u][0], cells[v][1]), (cells[v][0], cells[u][1])):
-            sides.add(int(grid.state_index[r, c]))
-    far = [int(s) for s in off if int(s) not in sides]
-    blocked[:] = False
-    blocked[far] = True                             # every state neither on nor beside it
-    assert not ra.crosses(a, b, blocked)
-    if diag:                                        # a diagonal step past a blocked side
-        blocked[:] = False
-        blocked[[s for s in sides if s >= 0][0]] = True
-        assert ra.crosses(a, b, blocked)
