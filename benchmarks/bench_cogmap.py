@@ -80,6 +80,31 @@ def _old_map(grid):
     return sub, graph
 
 
+def _time_phases() -> dict:
+    """CPU seconds of the map's phases (embedding, windowed entropies, clustering, graph),
+    accumulated into the returned dict by wrapping the functions the build calls."""
+    from snap_behav.cognition import subgoals, topograph
+
+    acc: dict = {}
+
+    def wrap(owner, name: str, key: str) -> None:
+        f = getattr(owner, name)
+
+        def timed(*a, **k):
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[key] = acc.get(key, 0.0) + time.process_time() - c
+        setattr(owner, name, timed)
+
+    wrap(subgoals, "sr_embedding", "embedding")
+    wrap(subgoals, "sr_entropy_windowed", "entropy")
+    wrap(subgoals, "cluster_subgoals", "kmeans")
+    wrap(topograph.TopologicalGraph, "__init__", "graph")
+    return acc
+
+
 def _worker(route: str, n_cells: int, out: str) -> None:
     from threadpoolctl import threadpool_limits
 
@@ -93,6 +118,7 @@ def _worker(route: str, n_cells: int, out: str) -> None:
     grid = rooms_grid(n_cells)
     grid.adjacency  # noqa: B018 - part of loading the plan, not of the map
     res: dict = {"cells": grid.n_free}
+    phases = _time_phases() if route == "new" else {}
     with threadpool_limits(1):
         t0, c0 = time.perf_counter(), time.process_time()
         if route == "new":
@@ -111,6 +137,7 @@ def _worker(route: str, n_cells: int, out: str) -> None:
         res.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, k=k,
                    edges=len(graph.edges))
     res["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    res["phases"] = phases
     np.save(out + ".entropy.npy", sub.entropy)
     np.save(out + ".labels.npy", sub.labels)
     np.save(out + ".states.npy", sub.states)
@@ -173,7 +200,9 @@ def main() -> None:
             new = _run("new", n, os.path.join(tmp, f"new{n}"))
             cells = new["cells"]
             sweep.append((cells, new["cpu_s"]))
-            _row(cells, "new", new, f"max entropy bound {new['bound'].max():.1e} nats")
+            ph = ", ".join(f"{k} {v:.1f}" for k, v in new.get("phases", {}).items())
+            _row(cells, "new", new, f"max entropy bound {new['bound'].max():.1e} nats; "
+                 f"CPU-s {ph}")
             if cells <= args.old_max:
                 old = _run("old", n, os.path.join(tmp, f"old{n}"))
                 err = np.abs(new["entropy"] - old["entropy"])
