@@ -309,7 +309,11 @@ def write_params(path: str | Path, result: FitResult, *, held: Mapping[str, Any]
         "observed_moments": {k: float(v) for k, v in result.observed.items()},
         "moment_scales": {k: float(v) for k, v in result.scales.items()},
         "best_distance": float(result.table["distance"].iloc[0]),
+        "model_moments": {k[len("model_"):]: float(v) for k, v in result.table.iloc[0].items()
+                          if str(k).startswith("model_")},
         "grid_points_evaluated": int(len(result.table)),
+        "evaluated": [{k: float(r[k]) for k in (*FIT_PARAMETERS, "distance") if k in r}
+                      for r in result.table.to_dict("records")],
         "held_out": dict(held) if held else None,
         "config": {k: (dict(v) if isinstance(v, Mapping) else v)
                    for k, v in asdict(config).items()},
