@@ -1,0 +1,105 @@
+"""bridge_components on large plans (distances known only up to tau) computes only the distance
+fields the shortest link can lie in (issue 18) and joins exactly what computing every row
+joined."""
+
+import math
+
+import numpy as np
+import pytest
+
+from snap_behav.cognition import arr as arr_mod
+from snap_behav.cognition.arr import OptimalARR
+from snap_behav.cognition.topograph import TopologicalGraph, bridge_components
+from snap_behav.spatial.grid import GridMap
+
+
+def _rooms(side: int, room: int = 6, door: int = 2) -> GridMap:
+    p = room + 1
+    free = np.zeros((side * p + 1, side * p + 1), dtype=bool)
+    m = room // 2 - door // 2
+    for i in range(side):
+        for j in range(side):
+            r0, c0 = 1 + i * p, 1 + j * p
+            free[r0:r0 + room, c0:c0 + room] = True
+            if j + 1 < side:
+                free[r0 + m:r0 + m + door, c0 + room] = True
+            if i + 1 < side:
+                free[r0 + room, c0 + m:c0 + m + door] = True
+    return GridMap(free, name=f"rooms{side}")
+
+
+def _every_row(graph, forbid=None):
+    """The rule as it was: every row of the smallest piece's distances computed."""
+    added = []
+    k = graph.k
+    apart = set()
+    while k >= 2:
+        lab = graph.components()
+        n = int(lab.max()) + 1
+        sizes = np.bincount(lab, minlength=n).astype(float)
+        sizes[[int(lab[a]) for a in apart]] = np.inf
+        if n == 1 or not np.isfinite(sizes).any():
+            break
+        small = int(np.argmin(sizes))
+        inside = np.flatnonzero(lab == small)
+        d = np.array(graph.distances[inside], dtype=float)
+        if not np.isfinite(d[:, lab != small]).any():
+            d = np.asarray(graph.arr.distance(graph.states[inside], graph.states), dtype=float)
+            d = d.reshape(len(inside), k)
+        d[:, lab == small] = np.inf
+        if forbid is not None:
+            d[forbid[inside]] = np.inf
+        r, j = divmod(int(np.argmin(d)), k)
+        w = float(d[r, j])
+        if not math.isfinite(w):
+            apart.add(int(inside[0]))
+            continue
+        i = int(inside[r])
+        graph.add_edge(i, j, w)
+        added.append((min(i, j), max(i, j), w))
+    return added
+
+
+def _large_graph(seed: int, tau: float):
+    grid = _rooms(7)
+    rng = np.random.default_rng(seed)
+    states = np.sort(rng.choice(grid.n_free, size=40, replace=False))
+    arr = OptimalARR(grid)
+    full = arr.distance(states, states)
+    known = np.where(full <= tau, full, np.inf)  # what a large plan knows: d <= tau only
+    return grid, states, arr, known
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("tau", [5.0, 8.0])
+def test_bridging_a_large_plan_adds_the_same_edges(seed, tau, monkeypatch):
+    grid, states, arr, known = _large_graph(seed, tau)
+    ours = TopologicalGraph(grid, states, arr, tau=tau, dist=known)
+    ref = TopologicalGraph(grid, states, OptimalARR(grid), tau=tau, dist=known)
+    assert int(ours.components().max()) >= 2  # several pieces to join
+    fields = []
+    real = arr_mod.csgraph.dijkstra
+
+    def counted(*a, **k):
+        fields.append(len(np.atleast_1d(k.get("indices"))))
+        return real(*a, **k)
+
+    monkeypatch.setattr(arr_mod.csgraph, "dijkstra", counted)
+    got = bridge_components(ours)
+    n_ours = sum(fields)
+    fields.clear()
+    want = _every_row(ref)
+    assert got == want
+    assert ours.edges == ref.edges
+    assert n_ours <= sum(fields)
+
+
+def test_bridging_with_forbidden_pairs_adds_the_same_edges():
+    grid, states, arr, known = _large_graph(5, 6.0)
+    ours = TopologicalGraph(grid, states, arr, tau=6.0, dist=known)
+    ref = TopologicalGraph(grid, states, OptimalARR(grid), tau=6.0, dist=known)
+    k = len(states)
+    forbid = np.random.default_rng(9).random((k, k)) < 0.3
+    forbid |= forbid.T
+    np.fill_diagonal(forbid, True)
+    assert bridge_components(ours, forbid) == _every_row(ref, forbid)
