@@ -12,10 +12,19 @@ them (warm). Each child reports wall and CPU seconds of its imports, set-up (map
 and rollouts, and its peak RSS; the parent prints the whole process's wall and CPU time and
 checks that the two runs' trajectory tables are byte-identical.
 
+``--rollouts`` (issue 18): the study's rollouts in one process (maps and worlds built first),
+three ways in the same run: ``landed`` (one planner step per agent, the grid-cell read-out one
+module at a time: the rollout loop as the issue measured it), ``per-agent`` (one planner step
+per agent, the stacked read-out) and ``batched`` (:func:`~snap_behav.agent.batch.
+run_agents_batched`). For each: rollout CPU and wall seconds, and the planner's CPU time
+(inside ``AdaptivePlanner.step`` per agent, or inside ``BatchPlanner.step`` for all of them,
+events included) per agent-step; the trajectory bytes of the three are compared.
+
 Usage::
 
     python benchmarks/bench_simulate.py [--n 100] [--naive-n 10]
     python benchmarks/bench_simulate.py --processes [--n 100]
+    python benchmarks/bench_simulate.py --rollouts [--n 100]
 """
 
 from __future__ import annotations
@@ -107,6 +116,193 @@ def _child(n: int, layouts: str, out: str) -> None:
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
+def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
+    """``--rollouts``: the landed, per-agent and batched rollout loops in one run (issue 18)."""
+    import functools
+    import hashlib
+    import io
+    import os
+
+    from snap_behav.agent import batch, planner
+
+    batch.mirror_source_sha256()  # read the planner's source before it is wrapped below
+    if not batch._mirror_ok():
+        print("warning: the planner's step changed since batch.py mirrored it: the batched "
+              "route runs every planner step per agent")
+    ctrl = default_controller()
+    venues = [load_venue(v) for v in layouts.split(",")]
+    for v in venues:  # maps and worlds once, outside the timings
+        sim.simulate_agents(v, n=2, seed=0, controller=ctrl)
+    acc = {"cpu": 0.0}
+
+    def timed(f):
+        @functools.wraps(f)
+        def g(*a, **k):
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                acc["cpu"] += time.process_time() - c
+        return g
+
+    step0, bstep0 = planner.AdaptivePlanner.step, batch.BatchPlanner.step
+    print(f"study rollouts: {layouts} x all tasks x {n} agents, maps and worlds built; "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start")
+    print(f"{'route':>10} {'cpu s':>8} {'wall s':>8} {'agent-steps':>12} {'us/step':>8} "
+          f"{'planner us/step':>16}  trajectory sha256")
+    hashes: set = set()
+    res: dict = {}
+    order = ("landed", "per-agent", "batched")
+    # rounds in alternating order; the fastest round of each route is kept (on a shared box a
+    # process's CPU seconds grow with the load on the other hyperthread)
+    plan = [r for k in range(repeat) for r in (order if k % 2 == 0 else order[::-1])]
+    for route in plan:
+        readouts = [sim._WORLDS[k].readout for k in list(sim._WORLDS)]
+        stacked = [r._stack for r in readouts]
+        for r in readouts:  # the landed read-out: one module at a time
+            r._stack = r._stack and route != "landed"
+        acc["cpu"] = 0.0
+        if route == "batched":
+            batch.BatchPlanner.step = timed(bstep0)
+        else:
+            planner.AdaptivePlanner.step = timed(step0)
+        h = hashlib.sha256()
+        steps = 0
+        c0, w0 = time.process_time(), time.perf_counter()
+        try:
+            for v in venues:
+                s, t = sim.simulate_agents(v, n=n, seed=0, controller=ctrl,
+                                           batched=route == "batched")
+                steps += int(t["steps"].sum())
+                for df in (s, t):
+                    buf = io.BytesIO()
+                    df.to_parquet(buf)
+                    h.update(buf.getvalue())
+        finally:
+            planner.AdaptivePlanner.step, batch.BatchPlanner.step = step0, bstep0
+            for r, was in zip(readouts, stacked, strict=True):
+                r._stack = was
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        run = (cpu, wall, acc["cpu"], h.hexdigest())
+        hashes.add(run[3])
+        if route not in res or run[0] < res[route][0]:
+            res[route] = run
+        print(f"{route:>10} {cpu:8.2f} {wall:8.2f} {steps:12d} {1e6 * cpu / steps:8.1f} "
+              f"{1e6 * acc['cpu'] / steps:16.1f}  {h.hexdigest()[:16]}  (load "
+              f"{os.getloadavg()[0]:.1f})", flush=True)
+    same = len(hashes) == 1
+    if repeat > 1:
+        print(f"fastest of {repeat} rounds per route:")
+        for route in order:
+            cpu, wall, pl, _ = res[route]
+            print(f"{route:>10} {cpu:8.2f} {wall:8.2f} {steps:12d} {1e6 * cpu / steps:8.1f} "
+                  f"{1e6 * pl / steps:16.1f}")
+    for base in ("landed", "per-agent"):
+        b, o = res[base], res["batched"]
+        print(f"batched vs {base}: rollouts {b[0] / o[0]:.2f}x less CPU ({b[1] / o[1]:.2f}x "
+              f"wall), planner {b[2] / o[2]:.2f}x less CPU per agent-step")
+    print(f"trajectory bytes identical across the three: {same}; load average "
+          f"{os.getloadavg()[0]:.1f} at the end (targets: planner >= 4x, rollouts >= 1.5x)")
+    if not same:
+        raise SystemExit("the three routes differ")
+
+
+def rooms_venue(n_cells: int, room: int = 12, door: int = 2, hops: int = 3):
+    """A synthetic rooms-and-doors plan of about ``n_cells`` free 1 m cells (the grids of
+    ``bench_cogmap.py`` as geometry: ``room`` m rooms, 1 m walls, a ``door`` m opening to
+    every neighbour) with one task: from the centre of the corner room to the room ``hops``
+    rooms along both axes (time limit 3 x the Manhattan distance between the room centres at
+    1 m/s)."""
+    import math
+
+    import shapely
+    from shapely.geometry import box
+
+    from snap_behav.catalog import Venue
+    from snap_behav.layouts.model import Layout
+    from snap_behav.layouts.tasks import Task
+
+    p = room + 1
+    side = max(2, int(round(math.sqrt(n_cells / (room * room + 2 * door)))))
+    m = room / 2 - door / 2
+    parts = []
+    for i in range(side):
+        for j in range(side):
+            x0, y0 = 1 + j * p, 1 + i * p
+            parts.append(box(x0, y0, x0 + room, y0 + room))
+            if j + 1 < side:
+                parts.append(box(x0 + room, y0 + m, x0 + room + 1, y0 + m + door))
+            if i + 1 < side:
+                parts.append(box(x0 + m, y0 + room, x0 + m + door, y0 + room + 1))
+    walk = shapely.unary_union(parts)
+    c = 1 + room / 2
+    hops = min(hops, side - 1)
+    start, goal = (c, c), (c + hops * p, c + hops * p)
+    layout = Layout(f"rooms{side}", walk, points={"start": start, "goal": goal},
+                    metadata={"synthetic": True, "note": "bench_simulate --big (issue 18)"})
+    task = Task("T1", start, goal, goal_radius=1.0,
+                time_limit=float(3 * 2 * hops * p), kind="shortest")
+    return Venue(layout, (task,))
+
+
+def _big_child(n_cells: int, n: int) -> None:
+    """One task x ``n`` agents on :func:`rooms_venue` in this (new) process, as JSON."""
+    import json
+    import resource
+
+    from snap_behav.spatial.grid import cell_cap
+
+    c0, w0 = time.process_time(), time.perf_counter()
+    venue = rooms_venue(n_cells)
+    ctrl = default_controller()
+    with cell_cap(max(4_000_000, 2 * n_cells), "simulate", "--max-cells"):
+        cells = venue.grid().n_free
+        c1, w1 = time.process_time(), time.perf_counter()
+        cfg = sim.SimConfig()
+        env = ctrl.env_config(cfg.env)
+        maps = sim.agent_maps(venue, cfg, 0)
+        c2, w2 = time.process_time(), time.perf_counter()
+        base = sim._world(venue.layout, env)
+        sim._world(venue.tasks[0].test_layout(venue.layout), env, base)
+        c3, w3 = time.process_time(), time.perf_counter()
+        s, t = sim.simulate_agents(venue, n=n, seed=0, controller=ctrl)
+        c4, w4 = time.process_time(), time.perf_counter()
+    print(json.dumps({
+        "cells": cells, "k": len(maps[0].subgoals.states), "plan_cpu": c1 - c0,
+        "maps_cpu": c2 - c1, "maps_wall": w2 - w1, "worlds_cpu": c3 - c2, "worlds_wall": w3 - w2,
+        "rollout_cpu": c4 - c3, "rollout_wall": w4 - w3, "total_cpu": c4 - c0,
+        "total_wall": w4 - w0, "agent_steps": int(t["steps"].sum()),
+        "reached": float(t["reached_goal"].mean()),
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def big(n_cells: int, n: int) -> None:
+    """``--big``: one task x ``n`` agents on a rooms-and-doors plan of ``n_cells`` cells, cold
+    (empty disk cache), in a new process (issue 18: 160,000 cells, 20 agents, < 10 min, 8 GB)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, "cache"),
+                   OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, __file__, "--big-child", str(n_cells),
+                               "--n", str(n)], env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"--big child failed:\n{proc.stderr[-3000:]}")
+    r = json.loads(proc.stdout.strip().splitlines()[-1])
+    print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task x {n} "
+          f"agents, cold, new process: {wall:.1f} s wall, {r['total_cpu']:.1f} CPU-s (plan "
+          f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, 2 worlds {r['worlds_cpu']:.1f}, "
+          f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps), peak "
+          f"{r['peak_rss_mb']:.0f} MB; reached {100 * r['reached']:.0f} %; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
+
+
 def processes(n: int, layouts: str) -> None:
     """``--processes``: the study cold, then warm, each in a new process (issue 18)."""
     import json
@@ -160,10 +356,23 @@ def main() -> None:
     ap.add_argument("--layouts", default="deepmind,fep")
     ap.add_argument("--processes", action="store_true",
                     help="the study cold then warm, each in a new process (issue 18)")
+    ap.add_argument("--rollouts", action="store_true",
+                    help="landed / per-agent / batched rollout loops in one run (issue 18)")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="--rollouts: rounds per route, alternating order (fastest kept)")
+    ap.add_argument("--big", type=int, default=0, metavar="CELLS",
+                    help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--big-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.big_child:
+        return _big_child(args.big_child, args.n)
+    if args.big:
+        return big(args.big, args.n)
     if args.child:
         return _child(args.n, args.layouts, args.child)
+    if args.rollouts:
+        return rollouts(args.n, args.layouts, args.repeat)
     if args.processes:
         return processes(args.n, args.layouts)
     ctrl = default_controller()

@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "8fc524296821369809c7b71df5e1dbf141a271c8c92efe96ce6f56658f013fad"
+MIRROR_SHA256 = "43d0c1ac56030fad0c6915813902cfc85b2519071bf73d21a4074b31b7cdf547"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64
@@ -122,7 +122,6 @@ class BatchPlanner:
         self.topo_dirty = np.zeros(n, dtype=bool)
         self.target = np.zeros((n, 2))
         self.aim = np.zeros((n, 2))
-        self.xy = np.zeros((n, 2))
         self.target_node = np.zeros(n, dtype=np.int64)
         self.target_state = np.zeros(n, dtype=np.int64)
         self.fail_distance = np.zeros(n)
@@ -177,7 +176,6 @@ class BatchPlanner:
             self.topo_dirty[i] = False
         p.target = self.target[i].copy()
         p.aim = self.aim[i].copy()
-        p._xy = self.xy[i].copy()
         self.dirty[i] = False
 
     def flush_all(self) -> None:
@@ -226,7 +224,6 @@ class BatchPlanner:
             self.vector_steps[i] += 1
             self.target[i] = self.goal
             self.aim[i] = self.goal
-            self.xy[i] = p[k]
             self.dirty[i] = True
             out[k] = self.goal
         if not self.fast_topo:
@@ -298,7 +295,6 @@ class BatchPlanner:
         self.boundary[i] = pk + r[:, None] * np.stack([np.cos(h), np.sin(h)], axis=1)
         self.topo_dirty[i] = True
         self.topological_steps[i] += 1
-        self.xy[i] = pk
         # the aim: the farthest point of the remembered route in sight (or the subgoal)
         ts = self.target_state[i]
         aim = self.target[i]
@@ -355,9 +351,6 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     prev_target = np.broadcast_to(goal, (n, 2)).copy()
     bvc = world.bvc
     within = planners[0].config.bvc_within if planners else 4.5
-    for planner in planners:  # as run_agents: the BVC scan read on an edge removal
-        if hasattr(planner, "attach_field"):
-            planner.attach_field(world.bvc_field)
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
