@@ -316,8 +316,9 @@ def _draws(world: NavWorld, controller: Controller, deterministic: bool) -> tupl
     """Normals per agent per step: (grid-cell rate noise, action noise), as
     :meth:`NavWorld.observe` and :meth:`Controller.sample` draw them; (-1, -1) where the
     controller is not a plain :class:`Controller` (its draws are its own: nothing ahead)."""
-    plain = (type(controller).sample is Controller.sample
-             and type(controller).heading is Controller.heading)
+    kind = type(controller)  # stand-ins (straight, random) have neither method
+    plain = (getattr(kind, "sample", None) is Controller.sample
+             and getattr(kind, "heading", None) is Controller.heading)
     if not plain:
         return -1, -1
     obs = 2 * world.gc.n_cells if (world.config.observation != "paper"
