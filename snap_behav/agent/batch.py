@@ -53,6 +53,9 @@ MIRROR_SHA256 = "43d0c1ac56030fad0c6915813902cfc85b2519071bf73d21a4074b31b7cdf54
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64
+#: Fewer active agents than this: every planner step per agent (the array path's fixed cost
+#: per step, ~100 us, is more than a few agents' quiet steps, ~30 us each, in the planner).
+MIN_BATCH = 4
 #: Relative margin around thresholds compared with a Euclidean distance.
 _TOL = 1e-9
 
@@ -192,7 +195,7 @@ class BatchPlanner:
         m = len(idx)
         out = np.empty((m, 2))
         event = np.ones(m, dtype=bool)
-        if self.fast and m:
+        if self.fast and m >= MIN_BATCH:
             event = self._quiet(idx, p, sig_g, sig_t, clear_t, ray_t, ray_g, out)
         for k in np.flatnonzero(event):
             i = int(idx[k])
