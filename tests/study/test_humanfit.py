@@ -246,3 +246,8 @@ def test_the_shipped_magellan_fit_loads_and_its_command_names_its_grid():
     assert {k: list(v) for k, v in grid.items()} == doc["config"]["grid"]
     assert doc["fit_on"] == ["MAG003", "MAG020"] and doc["test_on"] == ["MAG093", "MAG099"]
     assert 0.0 <= doc["held_out"]["ks"] <= 1.0 and doc["status"]
+    assert doc["wrong_turn_unit"] == params["wrong_turn_unit"] == "junctions"
+    assert len(doc["evaluated"]) == doc["grid_points_evaluated"]
+    best = min(doc["evaluated"], key=lambda r: r["distance"])
+    assert {k: best[k] for k in FIT_PARAMETERS} == doc["parameters"]
+    assert set(doc["model_moments"]) == set(doc["observed_moments"])
