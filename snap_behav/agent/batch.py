@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from snap_behav.agent.controller import Controller
-from snap_behav.agent.navigator import Rollout
+from snap_behav.agent.navigator import Rollout, percepts
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.world import NavWorld
 
@@ -353,7 +353,6 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     n_steps = np.zeros(n, dtype=np.int64)
     policy_steps = np.zeros(n, dtype=np.int64)
     prev_target = np.broadcast_to(goal, (n, 2)).copy()
-    bvc = world.bvc
     within = planners[0].config.bvc_within if planners else 4.5
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
@@ -366,18 +365,8 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             break
         last = t + 1
         p = xy[idx]
-        rates = world.bvc_rates(p)
-        dg = goal - p
-        dist_g = np.hypot(*dg.T)
-        h_g = np.arctan2(dg[:, 1], dg[:, 0])
-        sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
-        ray_g = world.bvc_field.ray_toward(p, h_g)
-        dt_ = prev_target[idx] - p
-        h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
-        dist_t = np.hypot(*dt_.T)
-        sig_t = bvc.boundary_signal(rates, h_t, np.minimum(within, dist_t - 0.5))
-        ray_t = world.bvc_field.ray_toward(p, h_t)
-        clear_t = ray_t >= dist_t - 0.25
+        rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
+                                                              within)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

@@ -17,7 +17,7 @@ from snap_behav.agent.controller import Controller
 from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.world import NavWorld
 
-__all__ = ["Rollout", "run_agents"]
+__all__ = ["Rollout", "percepts", "run_agents"]
 
 
 @dataclass
@@ -49,6 +49,34 @@ class Rollout:
     reached: np.ndarray
     policy_steps: np.ndarray
     planners: list[AdaptivePlanner]
+
+
+def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.ndarray,
+             within: float) -> tuple[np.ndarray, ...]:
+    """What the planner senses this step at positions ``p`` ``(m, 2)`` (3.5): the BVC rates,
+    the boundary signal and ray distance in the goal's heading (signal within ``within`` m and
+    1 m short of the goal), the same in the previous target's heading (0.5 m short of it), and
+    whether that ray reaches the target (within 0.25 m).
+
+    Returns
+    -------
+    tuple
+        ``(rates, sig_g, ray_g, sig_t, ray_t, clear_t)``.
+    """
+    bvc = world.bvc
+    rates = world.bvc_rates(p)
+    dg = goal - p
+    dist_g = np.hypot(*dg.T)
+    h_g = np.arctan2(dg[:, 1], dg[:, 0])
+    sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
+    ray_g = world.bvc_field.ray_toward(p, h_g)
+    dt_ = prev_target - p
+    h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
+    dist_t = np.hypot(*dt_.T)
+    sig_t = bvc.boundary_signal(rates, h_t, np.minimum(within, dist_t - 0.5))
+    ray_t = world.bvc_field.ray_toward(p, h_t)
+    clear_t = ray_t >= dist_t - 0.25
+    return rates, sig_g, ray_g, sig_t, ray_t, clear_t
 
 
 def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
@@ -84,7 +112,6 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     n_steps = np.zeros(n, dtype=np.int64)
     policy_steps = np.zeros(n, dtype=np.int64)
     prev_target = np.broadcast_to(goal, (n, 2)).copy()
-    bvc = world.bvc
     within = planners[0].config.bvc_within if planners else 4.5
     last = 0
     for t in range(max_steps):
@@ -93,18 +120,8 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
             break
         last = t + 1
         p = xy[idx]
-        rates = world.bvc_rates(p)
-        dg = goal - p
-        dist_g = np.hypot(*dg.T)
-        h_g = np.arctan2(dg[:, 1], dg[:, 0])
-        sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
-        ray_g = world.bvc_field.ray_toward(p, h_g)
-        dt_ = prev_target[idx] - p
-        h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
-        dist_t = np.hypot(*dt_.T)
-        sig_t = bvc.boundary_signal(rates, h_t, np.minimum(within, dist_t - 0.5))
-        ray_t = world.bvc_field.ray_toward(p, h_t)
-        clear_t = ray_t >= dist_t - 0.25
+        rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
+                                                              within)
         targets = np.empty((len(idx), 2))
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
