@@ -82,14 +82,34 @@ def generate(folder: Path, n_trials: int, k: int, per_file: int, seed: int,
     return {"seconds": time.perf_counter() - t0, "files": len(list(folder.rglob("part-*")))}
 
 
+def _cap_mixed_model(subjects: int) -> None:
+    """Fit the mixed model on the first ``subjects`` subjects only (this process).
+
+    statsmodels' MixedLM on the whole per-trial table runs in the driver, one Python loop over
+    the subjects per likelihood evaluation, and on this SYNTHETIC data (no subject effect)
+    bfgs and lbfgs stopped unconverged after 20+ CPU-min at 1 M trials; it is no work-unit
+    cost, so the benchmark caps it and says so."""
+    import snap_behav.analysis.stats as st
+
+    real = st.mixed_model
+
+    def capped(trials, metric="path_length_m", **kw):
+        keep = sorted(trials["subject"].unique())[:subjects]
+        return real(trials[trials["subject"].isin(keep)], metric, **kw)
+
+    st.mixed_model = capped
+
+
 def run_analysis(folder: Path, out: Path, engine: str, workers: int, similarity: bool,
-                 max_units: int | None = None) -> dict:
+                 max_units: int | None = None, mixed_subjects: int | None = None) -> dict:
     from snap_behav.analysis.pipeline import AnalysisConfig
     from snap_behav.catalog import load_venue
     from snap_behav.study.analyze import analyse_units
     from snap_behav.study.engine import EngineConfig
     from snap_behav.study.kernels import plan_analysis
 
+    if mixed_subjects:
+        _cap_mixed_model(mixed_subjects)
     inputs = plan_analysis([folder])
     if max_units:
         inputs.units = inputs.units[:max_units]
@@ -229,6 +249,8 @@ def main() -> None:
     ap.add_argument("--local-units", type=int, default=None,
                     help="the local engine analyses only the first N units (files)")
     ap.add_argument("--max-units", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--mixed-subjects", type=int, default=None,
+                    help="fit the mixed model on the first N subjects only (see _cap_mixed_model)")
     ap.add_argument("--work", type=Path, default=Path("/tmp/snap-bench-dask"))
     ap.add_argument("--out", type=Path, default=None, help="folder for results.json")
     ap.add_argument("--phase", default=None, help=argparse.SUPPRESS)
@@ -237,7 +259,7 @@ def main() -> None:
                    f"-{a.trials_per_subject}")
     if a.phase in ("local", "dask"):
         print(json.dumps(run_analysis(ds, a.work / f"an-{a.phase}", a.phase, a.workers,
-                                      a.similarity, a.max_units)))
+                                      a.similarity, a.max_units, a.mixed_subjects)))
         return
     if a.phase == "sweep-warm":
         print(json.dumps(warm_sweep(a.sweep_plans, a.sweep_tasks, a.sweep_n,
@@ -273,12 +295,22 @@ def main() -> None:
               "--workers", str(a.workers), "--work", str(a.work)]
     if a.similarity:
         common.append("--similarity")
+    if a.mixed_subjects:
+        common += ["--mixed-subjects", str(a.mixed_subjects)]
+    res["problem"]["mixed_model_subjects"] = a.mixed_subjects
+
+    def save() -> None:  # after every phase, so a run cut short keeps what it measured
+        if a.out:
+            a.out.mkdir(parents=True, exist_ok=True)
+            name = f"bench_dask_{a.trials}x{a.samples}.json"
+            (a.out / name).write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
     if not a.no_analysis:
         for eng in ("dask", "local"):
             extra = ["--max-units", str(a.local_units)] if eng == "local" and a.local_units \
                 else []
             r = _child([*common, *extra, "--phase", eng])
             res[eng] = r
+            save()
             print(f"{eng}: {r['samples']:,} samples in {r['units']} units: {r['wall_s']:.1f} s "
                   f"({r['samples_per_s']:,.0f} samples/s; units phase "
                   f"{r['phases_s']['units_s']:.1f} s, {r['units_samples_per_s']:,.0f} "
@@ -307,6 +339,7 @@ def main() -> None:
         for eng in ("local", "dask"):
             r = _child([*common, *sw, "--phase", f"sweep-{eng}"])
             res[f"sweep_{eng}"] = r
+            save()
             print(f"sweep {a.sweep_plans} plans x {a.sweep_tasks} tasks x {a.sweep_n} agents, "
                   f"{eng}: {r['wall_s']:.1f} s, units per worker {r['units_per_worker']}",
                   flush=True)
@@ -316,11 +349,9 @@ def main() -> None:
                                              / res["sweep_local"]["wall_s"])
         res["sweep"] = {"plans": a.sweep_plans, "tasks": a.sweep_tasks, "n": a.sweep_n}
         print(f"sweep: same outputs {res['sweep_same_outputs']}", flush=True)
+    save()
     if a.out:
-        a.out.mkdir(parents=True, exist_ok=True)
-        name = f"bench_dask_{a.trials}x{a.samples}.json"
-        (a.out / name).write_text(json.dumps(res, indent=1, sort_keys=True) + "\n")
-        print(f"wrote {a.out / name}")
+        print(f"wrote {a.out}/bench_dask_{a.trials}x{a.samples}.json")
 
 
 if __name__ == "__main__":

@@ -276,9 +276,19 @@ def engine_session(config: EngineConfig) -> Iterator[Session]:
                                  f"({' '.join(str(exc).split())[:160]}); expected the address "
                                  "of a running Dask scheduler, e.g. tcp://host:8786") from None
         else:
-            cluster = LocalCluster(n_workers=config.workers, threads_per_worker=1,
-                                   processes=True, dashboard_address=":0",
-                                   silence_logs=logging.ERROR)
+            import dask
+
+            # Dask starts worker processes with MALLOC_TRIM_THRESHOLD_=65536, which also turns
+            # off glibc's adaptive mmap threshold: every array over 128 KiB is then mapped and
+            # unmapped again, and the analysis kernel ran 2.6x slower in a worker (2.3 against
+            # 0.8 CPU-s per 500,000-sample unit); the other variables are kept
+            environ = {k: v for k, v in
+                       dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k != "MALLOC_TRIM_THRESHOLD_"}
+            with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+                cluster = LocalCluster(n_workers=config.workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=":0",
+                                       silence_logs=logging.ERROR)
             client = Client(cluster)
         s = Session(config, client, cluster, dashboard=client.dashboard_link)
         if config.progress:
