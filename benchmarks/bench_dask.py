@@ -15,13 +15,13 @@ worker process, from ``getrusage``):
 - sweep: ``--sweep-plans`` generated plans x ``--sweep-tasks`` tasks x ``--sweep-n`` agents,
   one seed, local vs dask, outputs compared byte for byte.
 
-Both analyses run with ``--no-similarity --no-figures`` unless ``--similarity`` (the per-trial
-metrics and the statistics; the similarity measures cost ~10x the metrics per trial).
+Both analyses run without figures, and without the similarity measures unless ``--similarity``.
 
-Run::
+The issue's run (results in ``benchmarks/results/dask/``; ``--mixed-subjects 20`` caps the
+driver's mixed model, see :func:`_cap_mixed_model`)::
 
-    nice -n 19 .venv/bin/python benchmarks/bench_dask.py --trials 50000 \
-        --out benchmarks/results/dask
+    nice -n 10 .venv/bin/python benchmarks/bench_dask.py --trials 1000000 --similarity \
+        --local-units 20 --mixed-subjects 20 --out benchmarks/results/dask
 """
 
 from __future__ import annotations
