@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from snap_behav.agent.controller import Controller
-from snap_behav.agent.navigator import Rollout, percepts
+from snap_behav.agent.navigator import Rollout, Steps, percepts
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.world import NavWorld
 
@@ -343,28 +343,18 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
         As in :func:`~snap_behav.agent.navigator.run_agents`.
     """
     n = len(planners)
-    goal = np.asarray(goal_xy, dtype=float)
-    xy = np.asarray(starts, dtype=float).copy()
-    traj = np.empty((max_steps + 1, n, 2))
-    traj[0] = xy
-    heading = np.full((max_steps, n), np.nan)
-    mode = np.full((max_steps, n), -1, dtype=np.int8)
-    done = np.hypot(*(xy - goal).T) <= goal_radius
-    n_steps = np.zeros(n, dtype=np.int64)
-    policy_steps = np.zeros(n, dtype=np.int64)
-    prev_target = np.broadcast_to(goal, (n, 2)).copy()
+    run = Steps(starts, goal_xy, goal_radius, max_steps, n)
+    goal, mode, prev_target = run.goal, run.mode, run.prev_target
     within = planners[0].config.bvc_within if planners else 4.5
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
     ahead = np.zeros((n, CHUNK, width)) if width else None
-    last = 0
     for t in range(max_steps):
-        idx = np.flatnonzero(~done)
+        idx = run.active(t)
         if len(idx) == 0:
             break
-        last = t + 1
-        p = xy[idx]
+        p = run.xy[idx]
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
                                                               within)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
@@ -390,17 +380,8 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             else:
                 a = np.clip(mu, -1.0, 1.0)
             h = np.arctan2(a[:, 1], a[:, 0])
-        policy_steps[idx] += 1
-        heading[t, idx] = h
-        new, _ = world.move(p, h)
-        xy[idx] = new
-        n_steps[idx] += 1
-        done[idx] = np.hypot(*(new - goal).T) <= goal_radius
-        traj[t + 1] = xy
+        run.move(world, t, idx, p, h)
     bp.flush_all()
-    traj = traj[: last + 1]
-    reached = np.hypot(*(xy - goal).T) <= goal_radius
-    out = Rollout(traj, heading[:last], mode[:last], n_steps, reached, policy_steps,
-                  list(planners))
+    out = run.rollout(planners)
     out.planner_steps = (bp.quiet, bp.events)  # type: ignore[attr-defined]
     return out

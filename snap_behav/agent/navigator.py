@@ -17,7 +17,7 @@ from snap_behav.agent.controller import Controller
 from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.world import NavWorld
 
-__all__ = ["Rollout", "percepts", "run_agents"]
+__all__ = ["Rollout", "Steps", "percepts", "run_agents"]
 
 
 @dataclass
@@ -49,6 +49,49 @@ class Rollout:
     reached: np.ndarray
     policy_steps: np.ndarray
     planners: list[AdaptivePlanner]
+
+
+class Steps:
+    """The arrays a rollout of ``n`` agents fills step by step (:func:`run_agents` and the
+    batched loop, :func:`~snap_behav.agent.batch.run_agents_batched`)."""
+
+    def __init__(self, starts, goal_xy, goal_radius: float, max_steps: int, n: int) -> None:
+        self.goal = np.asarray(goal_xy, dtype=float)
+        self.goal_radius = float(goal_radius)
+        self.xy = np.asarray(starts, dtype=float).copy()
+        self.traj = np.empty((max_steps + 1, n, 2))
+        self.traj[0] = self.xy
+        self.heading = np.full((max_steps, n), np.nan)
+        self.mode = np.full((max_steps, n), -1, dtype=np.int8)
+        self.done = np.hypot(*(self.xy - self.goal).T) <= goal_radius
+        self.n_steps = np.zeros(n, dtype=np.int64)
+        self.policy_steps = np.zeros(n, dtype=np.int64)
+        self.prev_target = np.broadcast_to(self.goal, (n, 2)).copy()
+        self.last = 0
+
+    def active(self, t: int) -> np.ndarray:
+        """Agents still walking at step ``t`` (and mark the step as taken when any is)."""
+        idx = np.flatnonzero(~self.done)
+        if len(idx):
+            self.last = t + 1
+        return idx
+
+    def move(self, world: NavWorld, t: int, idx: np.ndarray, p: np.ndarray,
+             h: np.ndarray) -> None:
+        """Agents ``idx`` at ``p`` take headings ``h`` (one policy step each)."""
+        self.policy_steps[idx] += 1
+        self.heading[t, idx] = h
+        new, _ = world.move(p, h)
+        self.xy[idx] = new
+        self.n_steps[idx] += 1
+        self.done[idx] = np.hypot(*(new - self.goal).T) <= self.goal_radius
+        self.traj[t + 1] = self.xy
+
+    def rollout(self, planners) -> Rollout:
+        last = self.last
+        reached = np.hypot(*(self.xy - self.goal).T) <= self.goal_radius
+        return Rollout(self.traj[: last + 1], self.heading[:last], self.mode[:last],
+                       self.n_steps, reached, self.policy_steps, list(planners))
 
 
 def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.ndarray,
@@ -101,25 +144,14 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     rngs
         One generator per agent (grid-cell rate noise, then action noise, every step).
     """
-    n = len(planners)
-    goal = np.asarray(goal_xy, dtype=float)
-    xy = np.asarray(starts, dtype=float).copy()
-    traj = np.empty((max_steps + 1, n, 2))
-    traj[0] = xy
-    heading = np.full((max_steps, n), np.nan)
-    mode = np.full((max_steps, n), -1, dtype=np.int8)
-    done = np.hypot(*(xy - goal).T) <= goal_radius
-    n_steps = np.zeros(n, dtype=np.int64)
-    policy_steps = np.zeros(n, dtype=np.int64)
-    prev_target = np.broadcast_to(goal, (n, 2)).copy()
+    run = Steps(starts, goal_xy, goal_radius, max_steps, len(planners))
+    goal, mode, prev_target = run.goal, run.mode, run.prev_target
     within = planners[0].config.bvc_within if planners else 4.5
-    last = 0
     for t in range(max_steps):
-        idx = np.flatnonzero(~done)
+        idx = run.active(t)
         if len(idx) == 0:
             break
-        last = t + 1
-        p = xy[idx]
+        p = run.xy[idx]
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
                                                               within)
         targets = np.empty((len(idx), 2))
@@ -131,17 +163,8 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         prev_target[idx] = targets
         obs = world.observe(p, targets, [rngs[i] for i in idx])
         h = controller.heading(obs, [rngs[i] for i in idx], deterministic)
-        policy_steps[idx] += 1
-        heading[t, idx] = h
-        new, _ = world.move(p, h)
-        xy[idx] = new
-        n_steps[idx] += 1
-        done[idx] = np.hypot(*(new - goal).T) <= goal_radius
-        traj[t + 1] = xy
-    traj = traj[: last + 1]
-    reached = np.hypot(*(xy - goal).T) <= goal_radius
-    return Rollout(traj, heading[:last], mode[:last], n_steps, reached, policy_steps,
-                   list(planners))
+        run.move(world, t, idx, p, h)
+    return run.rollout(planners)
 
 
 def max_steps_for(time_limit: float, dt: float) -> int:
