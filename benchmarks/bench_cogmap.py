@@ -48,21 +48,10 @@ TAU = 16.0
 
 def rooms_grid(n_cells: int, room: int = 12, door: int = 2):
     """Square rooms-and-doors grid with about ``n_cells`` free cells."""
-    from snap_behav.spatial.grid import GridMap
+    from snap_behav.spatial.rooms import rooms_grid as grid
+    from snap_behav.spatial.rooms import rooms_side
 
-    p = room + 1
-    side = max(1, int(round(math.sqrt(n_cells / (room * room + 2 * door)))))
-    free = np.zeros((side * p + 1, side * p + 1), dtype=bool)
-    m = room // 2 - door // 2
-    for i in range(side):
-        for j in range(side):
-            r0, c0 = 1 + i * p, 1 + j * p
-            free[r0:r0 + room, c0:c0 + room] = True
-            if j + 1 < side:
-                free[r0 + m:r0 + m + door, c0 + room] = True
-            if i + 1 < side:
-                free[r0 + room, c0 + m:c0 + m + door] = True
-    return GridMap(free, name=f"rooms{side}")
+    return grid(rooms_side(n_cells, room, door), room, door)
 
 
 def _old_map(grid):

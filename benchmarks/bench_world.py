@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import tempfile
 import time
@@ -40,23 +39,10 @@ import numpy as np  # noqa: E402
 
 def rooms_layout(n_cells: int, room: int = 12, door: int = 2):
     """A square rooms-and-doors plan with about ``n_cells`` free 1 m cells (an ASCII layout)."""
-    from snap_behav.layouts.ascii import parse_ascii
+    from snap_behav.spatial.rooms import rooms_layout as layout
+    from snap_behav.spatial.rooms import rooms_side
 
-    p = room + 1
-    side = max(1, int(round(math.sqrt(n_cells / (room * room + 2 * door)))))
-    free = np.zeros((side * p + 1, side * p + 1), dtype=bool)
-    m = room // 2 - door // 2
-    for i in range(side):
-        for j in range(side):
-            r0, c0 = 1 + i * p, 1 + j * p
-            free[r0:r0 + room, c0:c0 + room] = True
-            if j + 1 < side:
-                free[r0 + m:r0 + m + door, c0 + room] = True
-            if i + 1 < side:
-                free[r0 + room, c0 + m:c0 + m + door] = True
-    rows = ["".join("." if f else "#" for f in row) for row in free[::-1]]
-    text = f"---\nname: rooms{side}\ncell_size: 1.0\n---\n" + "\n".join(rows) + "\n"
-    return parse_ascii(text, source=f"<rooms {side}x{side}, synthetic>")
+    return layout(rooms_side(n_cells, room, door), room, door)
 
 
 def _timed(fn):

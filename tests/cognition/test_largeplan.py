@@ -22,23 +22,13 @@ from snap_behav.cognition.subgoals import (
 )
 from snap_behav.cognition.topograph import TopologicalGraph
 from snap_behav.spatial.grid import GridMap
+from snap_behav.spatial.rooms import rooms_grid
 
 
 def rooms(side: int, room: int = 12, door: int = 2) -> GridMap:
     """``side x side`` square rooms of ``room`` cells, walls of one cell, a door to each
     neighbour in the middle of the wall."""
-    p = room + 1
-    free = np.zeros((side * p + 1, side * p + 1), dtype=bool)
-    m = room // 2 - door // 2
-    for i in range(side):
-        for j in range(side):
-            r0, c0 = 1 + i * p, 1 + j * p
-            free[r0:r0 + room, c0:c0 + room] = True
-            if j + 1 < side:
-                free[r0 + m:r0 + m + door, c0 + room] = True
-            if i + 1 < side:
-                free[r0 + room, c0 + m:c0 + m + door] = True
-    return GridMap(free, name=f"rooms{side}")
+    return rooms_grid(side, room, door)
 
 
 @pytest.fixture(scope="module")
