@@ -86,10 +86,14 @@ class EvalConfig:
         known = (set(agent_names(ablation=True)) | {"paper-observation", "snap-all-extensions"}
                  | {f"snap-no-{e}" for e in EXTENSIONS})
         bad = [a for a in self.agents if a not in known and not (
-            a.startswith("snap-with-")
-            and all(e in EXTENSIONS for e in a[len("snap-with-"):].split("+")))]
+            _candidates(a) and all(e in EXTENSIONS for e in _candidates(a)))]
         if bad:
             raise UsageError(f"--agents: unknown {bad}; known: {sorted(known)}")
+
+
+def _candidates(name: str) -> list[str]:
+    """The extensions a ``snap-with-<ext>[+<ext>...]`` agent name switches on ([] otherwise)."""
+    return name[len("snap-with-"):].split("+") if name.startswith("snap-with-") else []
 
 
 def agent_names(ablation: bool = False) -> tuple[str, ...]:
@@ -137,9 +141,8 @@ def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     if name.startswith("snap-no-"):
         ext = name[len("snap-no-"):]
         return controller, replace(sim, planner=sim.planner.without(ext))
-    if name.startswith("snap-with-"):  # a candidate extension on top of the default
-        exts = name[len("snap-with-"):].split("+")
-        return controller, replace(sim, planner=sim.planner.with_extensions(*exts))
+    if _candidates(name):  # candidate extensions on top of the default
+        return controller, replace(sim, planner=sim.planner.with_extensions(*_candidates(name)))
     raise UsageError(f"unknown agent {name!r}")
 
 
