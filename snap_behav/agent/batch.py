@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "43d0c1ac56030fad0c6915813902cfc85b2519071bf73d21a4074b31b7cdf547"
+MIRROR_SHA256 = "efecd2f04bbf45af496bc123ddf18430886f5058685fda2aae24b60ea680972c"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64

@@ -412,7 +412,7 @@ class AdaptivePlanner:
         self.vector_fail_distance = math.inf
         self.vector_fail_points: list[np.ndarray] = []
         self._vector_r0 = math.inf  # distance to the goal when vector navigation began
-        self._vector_steps = 0
+        self._vector_since = 0  # vector_steps before that
         self.blocked_headings: list[float] = []
         self._heading_to_target = 0.0
         self._boundary_xy: np.ndarray | None = None
@@ -710,9 +710,8 @@ class AdaptivePlanner:
         if self.mode == VECTOR:
             want_vector = goal_signal < c.switch_on
             if want_vector and c.vector_rpe:  # no progress towards the goal: an RPE
-                self._vector_steps += 1
-                rpe = (c.rpe_efficiency * self.L * self._vector_steps
-                       - (self._vector_r0 - r_goal))
+                steps = self.vector_steps - self._vector_since
+                rpe = c.rpe_efficiency * self.L * steps - (self._vector_r0 - r_goal)
                 want_vector = rpe <= c.rpe_threshold
             if not want_vector:
                 self.vector_fail_distance = r_goal
@@ -736,7 +735,7 @@ class AdaptivePlanner:
                 self.mode = VECTOR
                 self.target_node = _GOAL
                 self._vector_r0 = r_goal
-                self._vector_steps = 0
+                self._vector_since = self.vector_steps
             self.vector_steps += 1
             if r_goal > c.vector_lookahead:
                 self.target = xy + (self.goal - xy) * (c.vector_lookahead / r_goal)
