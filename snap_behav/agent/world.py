@@ -231,13 +231,12 @@ class NavWorld:
         gc = self.gc
         ra, rt = gc.rates(xy), gc.rates(target_xy)
         sd = self.config.rate_noise
+        z = None
         if sd > 0 and noise is not None:
             z = np.asarray(noise, dtype=float)
             if z.shape != (2,) + ra.shape:
                 raise ValueError(f"goal_vector: noise of shape {z.shape}, expected "
                                  f"{(2,) + ra.shape}")
-            ra = np.maximum(0.0, ra + sd * z[0])
-            rt = np.maximum(0.0, rt + sd * z[1])
         elif sd > 0 and rng is not None:
             if isinstance(rng, np.random.Generator):
                 z = rng.standard_normal((2,) + ra.shape)
@@ -245,6 +244,7 @@ class NavWorld:
                 if len(rng) != len(ra):
                     raise ValueError(f"goal_vector: {len(ra)} points but {len(rng)} generators")
                 z = np.stack([g.standard_normal((2, ra.shape[1])) for g in rng], axis=1)
+        if z is not None:
             ra = np.maximum(0.0, ra + sd * z[0])
             rt = np.maximum(0.0, rt + sd * z[1])
         return self.readout.decode(ra, rt)
