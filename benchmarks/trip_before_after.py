@@ -36,12 +36,13 @@ def old_metrics_module():
     src = subprocess.run(["git", "-C", str(ROOT), "show",
                           f"{BEFORE_COMMIT}:snap_behav/analysis/metrics.py"],
                          check=True, capture_output=True, text=True).stdout
-    path = Path(tempfile.mkdtemp()) / "metrics_before.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location("metrics_before", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["metrics_before"] = mod
-    spec.loader.exec_module(mod)
+    with tempfile.TemporaryDirectory() as tmp:  # loaded once: the file is not needed after
+        path = Path(tmp) / "metrics_before.py"
+        path.write_text(src)
+        spec = importlib.util.spec_from_file_location("metrics_before", path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["metrics_before"] = mod
+        spec.loader.exec_module(mod)
     return mod
 
 
