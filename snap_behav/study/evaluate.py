@@ -487,7 +487,9 @@ def _figure(overall: pd.DataFrame, lt: pd.DataFrame, path: Path, title: str) -> 
                     "shortcut": "shortcut: taken"}[k] for k in kinds])
     ax.set_ylabel("% of trials")
     ax.set_ylim(0, 105)
-    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    # below the bars: with many agents a legend inside covers them
+    ax.legend(fontsize=7, ncol=min(3, max(len(agents), 1)), loc="upper center",
+              bbox_to_anchor=(0.5, -0.1), frameon=False)
     ax.set_title("whole tasks", fontsize=10)
     ax = axes[1]
     if not lt.empty:
@@ -505,5 +507,5 @@ def _figure(overall: pd.DataFrame, lt: pd.DataFrame, path: Path, title: str) -> 
     ax.set_title("controller alone, local targets", fontsize=10)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
