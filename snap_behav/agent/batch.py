@@ -374,11 +374,7 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             noise = (z[:, :n_obs].reshape(len(idx), 2, -1).transpose(1, 0, 2)
                      if n_obs else None)
             obs = world.observe(p, targets, None, bvc=rates, noise=noise)
-            mu = controller.mean(obs)
-            if n_act:
-                a = np.clip(mu + controller.std * z[:, n_obs:], -1.0, 1.0)
-            else:
-                a = np.clip(mu, -1.0, 1.0)
+            a = controller.act(obs, z[:, n_obs:] if n_act else None)
             h = np.arctan2(a[:, 1], a[:, 0])
         run.move(world, t, idx, p, h)
     bp.flush_all()

@@ -35,7 +35,7 @@ from snap_behav.agent.world import LOCATION_SCALE, EnvConfig, NavWorld, symmetry
 from snap_behav.errors import InputError
 
 __all__ = ["Controller", "TrainConfig", "train_controller", "make_ppo", "load_actor",
-           "training_layouts",
+           "training_layouts", "FRAMES", "goal_quadrant",
            "DEFAULT_CONTROLLER", "PAPER_CONTROLLER", "default_controller"]
 
 log = logging.getLogger(__name__)
@@ -45,6 +45,42 @@ DEFAULT_CONTROLLER = Path(__file__).parent / "models" / "default_controller.safe
 #: A controller with the paper's observation (Eq. 7 code + location), trained on the same suite:
 #: the evaluation's comparison (``snap-behav evaluate --paper-controller``).
 PAPER_CONTROLLER = Path(__file__).parent / "models" / "paper_controller.safetensors"
+
+#: Frames the actor can be applied in (:attr:`Controller.frame`): ``"allocentric"`` feeds it the
+#: observation as it is; ``"goal-quadrant"`` first turns the observation by the quarter turns that
+#: bring the goal vector into the quadrant around east, and turns the action back.
+FRAMES = ("allocentric", "goal-quadrant")
+
+
+def goal_quadrant(u: np.ndarray) -> np.ndarray:
+    """Quarter turns ``q`` (0-3) such that ``u`` turned by ``-q`` x 90 degrees lies in the
+    quadrant around east, ``{(x, y): -x < y <= x}`` (the zero vector: 0).
+
+    Decided from exact sign swaps of the components (no trigonometry), so ``u`` turned by a
+    quarter turn gets ``q + 1`` (mod 4) bit for bit: the frame is exactly equivariant.
+
+    Parameters
+    ----------
+    u
+        ``(n, 2)`` vectors (the portable observation's goal direction).
+    """
+    x, y = np.asarray(u, float)[:, 0], np.asarray(u, float)[:, 1]
+    q = np.zeros(len(x), dtype=int)
+    # u turned back by k quarter turns: k=1 -> (y, -x), k=2 -> (-x, -y), k=3 -> (-y, x)
+    for k, (a, b) in ((1, (y, -x)), (2, (-x, -y)), (3, (-y, x))):
+        q[(-a < b) & (b <= a)] = k
+    return q
+
+
+def _turned_actions(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Actions ``(n, 2)`` turned counter-clockwise by ``q`` x 90 degrees (exact swaps)."""
+    x, y = a[:, 0], a[:, 1]
+    out = np.array(a, copy=True)
+    for k, (c, s) in ((1, (0, 1)), (2, (-1, 0)), (3, (0, -1))):
+        m = q == k
+        out[m, 0] = c * x[m] - s * y[m]
+        out[m, 1] = s * x[m] + c * y[m]
+    return out
 
 
 @dataclass(frozen=True)
@@ -177,6 +213,32 @@ class Controller:
 
         return replace(base or EnvConfig(), observation=self.observation)
 
+    @property
+    def frame(self) -> str:
+        """The frame the actor is applied in (:data:`FRAMES`; recorded in the file's header,
+        ``"allocentric"`` where it says nothing)."""
+        return str(self.meta.get("frame") or "allocentric")
+
+    def with_frame(self, frame: str) -> Controller:
+        """The same weights applied in ``frame`` (:data:`FRAMES`).
+
+        ``"goal-quadrant"`` makes the policy exactly equivariant to quarter turns of the plan:
+        the observation is turned (:func:`~snap_behav.agent.world.symmetry`) by the quarter
+        turns that bring its goal vector into the quadrant around east
+        (:func:`goal_quadrant`), the actor's action (noise included) is computed there and
+        turned back. The plan turned by 90 degrees then gives the same actions turned by 90
+        degrees bit for bit, however well the actor learnt the augmented turns. Needs the
+        portable observation (the paper's has an absolute location, which does not turn).
+        """
+        if frame not in FRAMES:
+            raise InputError(f"unknown controller frame {frame!r}; expected one of {FRAMES}",
+                             field="frame")
+        if frame != "allocentric" and self.observation != "portable":
+            raise InputError(f"frame {frame!r} needs the portable observation; this controller "
+                             f"has the {self.observation!r} one", field="frame")
+        return Controller([(w, b) for w, b in self.layers], self.log_std,
+                          {**self.meta, "frame": frame})
+
     # --- forward -----------------------------------------------------------------------------
     def mean(self, obs: np.ndarray) -> np.ndarray:
         """Mean action ``(n, 2)`` for observations ``(n, obs_dim)``: one batched forward."""
@@ -186,15 +248,28 @@ class Controller:
         w, b = self.layers[-1]
         return h @ w.T + b
 
+    def act(self, obs: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
+        """Actions ``(n, 2)``: mean + std * ``noise`` (None: the mean), clipped to the action
+        box like SB3 does, in :attr:`frame` (the noise is added in that frame too)."""
+        q = None
+        if self.frame == "goal-quadrant":
+            obs = np.asarray(obs, np.float64)
+            q = goal_quadrant(obs[:, :2])
+            turned = np.array(obs, copy=True)
+            for k in range(1, 4):
+                if (q == k).any():
+                    turned[q == k] = symmetry(obs[q == k], None, -k, False)[0]
+            obs = turned
+        mu = self.mean(obs)
+        a = np.clip(mu if noise is None else mu + self.std * noise, -1.0, 1.0)
+        return a if q is None else _turned_actions(a, q)
+
     def sample(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
                deterministic: bool = False) -> np.ndarray:
-        """Actions ``(n, 2)``: mean + std * N(0, 1), the noise of agent ``i`` from ``rngs[i]``,
-        clipped to the action box like SB3 does."""
-        mu = self.mean(obs)
+        """Actions ``(n, 2)`` (:meth:`act`), the noise of agent ``i`` from ``rngs[i]``."""
         if deterministic or rngs is None:
-            return np.clip(mu, -1.0, 1.0)
-        noise = np.stack([g.standard_normal(2) for g in rngs])
-        return np.clip(mu + self.std * noise, -1.0, 1.0)
+            return self.act(obs, None)
+        return self.act(obs, np.stack([g.standard_normal(2) for g in rngs]))
 
     def heading(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
                 deterministic: bool = False) -> np.ndarray:

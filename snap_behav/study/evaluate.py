@@ -19,7 +19,9 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``snap-all-extensions``: the full agent with every named extension on (the default before
   the dev ablation dropped six of them);
 - ``snap-with-<extension>[+<extension>...]``: the default agent with candidate extensions
-  switched on as well (how a new extension is tried on the dev suite before it is kept).
+  switched on as well (how a new extension is tried on the dev suite before it is kept);
+- ``snap-frame-<frame>``: the default agent with its controller applied in another frame
+  (:data:`~snap_behav.agent.controller.FRAMES`).
 
 Trips are measured with the analysis layer's one definition for humans and agents
 (:func:`snap_behav.analysis.metrics.trial_metrics`). Each controller is also run alone on local
@@ -39,6 +41,7 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.baselines import RandomController, StraightController
+from snap_behav.agent.controller import FRAMES
 from snap_behav.agent.planner import EXTENSIONS, PlannerConfig
 from snap_behav.agent.simulate import SimConfig, clear_caches, simulate_agents
 from snap_behav.catalog import Venue
@@ -84,7 +87,7 @@ class EvalConfig:
         if self.local_n < 0:
             raise UsageError(f"local_n: expected >= 0, got {self.local_n}")
         known = (set(agent_names(ablation=True)) | {"paper-observation", "snap-all-extensions"}
-                 | {f"snap-no-{e}" for e in EXTENSIONS})
+                 | {f"snap-no-{e}" for e in EXTENSIONS} | {f"snap-frame-{f}" for f in FRAMES})
         bad = [a for a in self.agents if a not in known and not (
             _candidates(a) and all(e in EXTENSIONS for e in _candidates(a)))]
         if bad:
@@ -141,6 +144,8 @@ def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     if name.startswith("snap-no-"):
         ext = name[len("snap-no-"):]
         return controller, replace(sim, planner=sim.planner.without(ext))
+    if name.startswith("snap-frame-"):
+        return controller.with_frame(name[len("snap-frame-"):]), sim
     if _candidates(name):  # candidate extensions on top of the default
         return controller, replace(sim, planner=sim.planner.with_extensions(*_candidates(name)))
     raise UsageError(f"unknown agent {name!r}")

@@ -102,3 +102,61 @@ def test_a_far_target_is_read_out_in_its_true_direction():
         obs = world.observe(p, p + [[-far, 0.0]])
         np.testing.assert_allclose(obs, near, atol=1e-6)
         assert obs[0, 0] == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_goal_quadrant_turns_by_one_with_a_quarter_turn():
+    from snap_behav.agent.controller import goal_quadrant
+
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(2000, 2))
+    u[:8] = [[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1]]
+    q = goal_quadrant(u)
+    turned = np.column_stack([-u[:, 1], u[:, 0]])  # +90 degrees, exact
+    assert np.array_equal(goal_quadrant(turned), (q + 1) % 4)
+    # the boundaries are half-open: (1, 1) belongs to east, (-1, 1) to north, ...
+    assert q[:8].tolist() == [0, 0, 1, 1, 2, 2, 3, 3]
+    ang = np.degrees(np.arctan2(u[8:, 1], u[8:, 0]))
+    assert np.array_equal(q[8:], np.floor((ang + 45) / 90).astype(int) % 4)
+
+
+def test_controller_in_the_goal_quadrant_frame_turns_its_actions_with_the_plan(pairs):
+    """Turning the plan by 90 degrees turns every action (noise included) by 90 degrees, bit
+    for bit; the allocentric actor on the same observations does not."""
+    from snap_behav.agent.controller import default_controller
+
+    layout, world, xy, tg = pairs
+    lay2, _ = moved(layout, offset=(1000.0, -500.0), rotation_deg=90.0)
+    w2 = NavWorld(lay2, world.config)
+    o1 = world.observe(xy, tg)
+    o2 = w2.observe(_turn(xy, 90, (1000, -500)), _turn(tg, 90, (1000, -500)))
+    o1_turned, _ = symmetry(o1, None, 1, False)
+    noise = np.random.default_rng(1).standard_normal((len(o1), 2))
+    gq = default_controller().with_frame("goal-quadrant")
+    a1 = gq.act(o1, noise)
+    expected = np.column_stack([-a1[:, 1], a1[:, 0]])
+    assert np.array_equal(gq.act(o1_turned, noise), expected)  # exact on exactly turned input
+    assert np.abs(gq.act(o2, noise) - expected).max() < 1e-4  # the turned plan's observation
+    allo = default_controller()
+    b1 = allo.act(o1, noise)
+    assert np.abs(allo.act(o1_turned, noise) - np.column_stack([-b1[:, 1], b1[:, 0]])).max() > 0.05
+
+
+def test_allocentric_frame_is_the_plain_actor():
+    from snap_behav.agent.controller import default_controller
+
+    c = default_controller()
+    assert c.frame == "allocentric"
+    obs = np.random.default_rng(2).uniform(-1, 1, size=(50, c.obs_dim))
+    z = np.random.default_rng(3).standard_normal((50, 2))
+    assert np.array_equal(c.act(obs, z), np.clip(c.mean(obs) + c.std * z, -1, 1))
+    assert np.array_equal(c.act(obs, None), np.clip(c.mean(obs), -1, 1))
+
+
+def test_frame_is_checked():
+    from snap_behav.agent.controller import PAPER_CONTROLLER, Controller, default_controller
+    from snap_behav.errors import InputError
+
+    with pytest.raises(InputError, match="unknown controller frame"):
+        default_controller().with_frame("egocentric")
+    with pytest.raises(InputError, match="needs the portable observation"):
+        Controller.load(PAPER_CONTROLLER).with_frame("goal-quadrant")
