@@ -379,6 +379,11 @@ class AdaptivePlanner:
         Metres per step (the ARR's predicted progress per step).
     """
 
+    #: Routes shared by planners of one map, goal and configuration whose graphs are untouched
+    #: (:meth:`_shared_key`; set by the batched rollouts, :class:`~snap_behav.agent.batch.
+    #: BatchPlanner`, issue 18); None: every plan searched.
+    shared_plans: dict | None = None
+
     def __init__(self, cmap: CognitiveMap, goal_xy, config: PlannerConfig | None = None,
                  step_length: float = 0.5) -> None:
         self.cmap = cmap
@@ -445,6 +450,60 @@ class AdaptivePlanner:
 
     # --- planning ----------------------------------------------------------------------------
     def _plan(self, xy: np.ndarray, step: int, replan: bool) -> None:
+        if self._goal_edges is None:
+            self._goal_edges = self._initial_goal_edges()
+        key = self._shared_key(xy)
+        path = None if key is None else self.shared_plans.get(key)
+        if path is None:
+            path = self._search(xy)
+            if key is not None and path is not None:
+                self.shared_plans[key] = path
+        self.plans += 1
+        if replan or self.plans > 1:
+            self.replans += 1
+            if self.first_replan_step is None:
+                self.first_replan_step = step
+        if path is not None:
+            self.route = path[1:]
+            self.fallback = False
+        else:  # 3.3: subgoals in descending ARR sum, then the goal
+            g = self.graph
+            sums = np.asarray(self.arr.sums(g.states), dtype=float) if g.k else np.zeros(0)
+            order = [int(i) for i in np.argsort(-sums, kind="stable")
+                     if int(i) not in self.visited and int(i) != self.origin]
+            self.route = order + [_GOAL]
+            self.fallback = True
+        self._set_target(self.route[0], xy)
+
+    def _initial_goal_edges(self) -> dict[int, float]:
+        """The goal's edges to the subgoals under the edge rule (before any removal)."""
+        g = self.graph
+        k = g.k
+        dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel()
+        out = {i: float(dgoal[i]) for i in range(k)
+               if g.edge_rule(self.goal, g.xy[i], dgoal[i])
+               and _straight_enough(self.goal, g.xy[i], dgoal[i], self.config.max_detour)}
+        if self.config.bridge and k and not out and np.isfinite(dgoal).any():
+            i = int(np.argmin(dgoal))  # no subgoal within the rule: the nearest
+            out = {i: float(dgoal[i])}
+        return out
+
+    def _shared_key(self, xy: np.ndarray) -> tuple | None:
+        """Key of this plan in :attr:`shared_plans`, or None where the route may depend on
+        more than it: a planner that removed nothing (its graph, goal edges and bans as its
+        map's) plans from a subgoal by that subgoal alone, and from a free position, with no
+        leg bans and an edge rule of ARR distances only (numeric or "auto" tau, no
+        ``max_detour``), by its training state alone."""
+        if self.shared_plans is None or self.edges_removed or self.goal_bans:
+            return None
+        if self.origin >= 0:
+            return ("subgoal", self.origin)
+        if self.leg_bans or self.config.max_detour is not None or self.graph.tau == "los":
+            return None
+        return ("state", self._state(xy))
+
+    def _search(self, xy: np.ndarray) -> list[int] | None:
+        """Dijkstra's route (nodes from the start, ``_GOAL`` last) or None (section 3.5)."""
         g = self.graph
         k = g.k
         adj: dict[int, dict[int, float]] = {}
@@ -459,8 +518,11 @@ class AdaptivePlanner:
             blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
             via = self._via_boundary(s, g.states, d) if k else np.zeros(0, bool)
             blocked = blocked | via
-            rule = np.array([g.edge_rule(xy, g.xy[i], d[i]) and _straight_enough(
-                xy, g.xy[i], d[i], md) for i in range(k)], dtype=bool)
+            if md is None and g.tau != "los":  # the rule of ARR distances, as an array
+                rule = np.isfinite(d) & (True if g.tau == "auto" else d <= float(g.tau))
+            else:
+                rule = np.array([g.edge_rule(xy, g.xy[i], d[i]) and _straight_enough(
+                    xy, g.xy[i], d[i], md) for i in range(k)], dtype=bool)
             if self.config.bridge and k and not rule.any() and np.isfinite(d).any():
                 rule[int(np.argmin(d))] = True  # no subgoal within the rule: the nearest
             adj[S] = {i: float(d[i]) for i in range(k)
@@ -471,15 +533,6 @@ class AdaptivePlanner:
                     and not self._towards_blocked(xy, self.goal)
                     and not self._via_boundary(s, [self.goal_state], [dg])[0]):
                 adj[S][_GOAL] = dg
-        if self._goal_edges is None:
-            dgoal = np.asarray(self.arr.distance([self.goal_state], g.states)).ravel()
-            self._goal_edges = {
-                i: float(dgoal[i]) for i in range(k)
-                if g.edge_rule(self.goal, g.xy[i], dgoal[i])
-                and _straight_enough(self.goal, g.xy[i], dgoal[i], self.config.max_detour)}
-            if self.config.bridge and k and not self._goal_edges and np.isfinite(dgoal).any():
-                i = int(np.argmin(dgoal))  # no subgoal within the rule: the nearest
-                self._goal_edges = {i: float(dgoal[i])}
         goal_edges = {i: w for i, w in self._goal_edges.items() if i not in self.goal_bans}
 
         def neighbours(u: int) -> dict[int, float]:
@@ -491,21 +544,7 @@ class AdaptivePlanner:
         path, _ = dijkstra_path(neighbours, src, _GOAL)
         if path is None and self.config.bridge and self.edges_removed and self._rebridge():
             path, _ = dijkstra_path(neighbours, src, _GOAL)
-        self.plans += 1
-        if replan or self.plans > 1:
-            self.replans += 1
-            if self.first_replan_step is None:
-                self.first_replan_step = step
-        if path is not None:
-            self.route = path[1:]
-            self.fallback = False
-        else:  # 3.3: subgoals in descending ARR sum, then the goal
-            sums = np.asarray(self.arr.sums(g.states), dtype=float) if k else np.zeros(0)
-            order = [int(i) for i in np.argsort(-sums, kind="stable")
-                     if int(i) not in self.visited and int(i) != self.origin]
-            self.route = order + [_GOAL]
-            self.fallback = True
-        self._set_target(self.route[0], xy)
+        return path
 
     def _rebridge(self) -> bool:
         """``bridge`` after removals: the pieces the removals left are joined again by their
