@@ -163,6 +163,10 @@ def summarise(trials: pd.DataFrame, config: AnalysisConfig = AnalysisConfig(),
 def _fit_text(mm: st.MixedModelResult) -> str:
     if mm.method == "mixedlm":
         return "REML, statsmodels MixedLM"
+    if mm.method == "reml-grouped":
+        return "REML from per-subject sums, reml-grouped (snap_behav.analysis.lmm)"
+    if mm.fitter == "reml-grouped":
+        return "grouped REML failed: OLS with subject-clustered standard errors"
     return "MixedLM failed: OLS with subject-clustered standard errors"
 
 

@@ -3,10 +3,12 @@
 - :func:`compare_sources`: per (layout, task), Welch's t-test, the Mann-Whitney U test, Cohen's d
   and a seeded percentile-bootstrap 95 % CI of the difference of means, with Holm's correction
   across the tasks of each layout (scipy, statsmodels).
-- :func:`mixed_model`: ``metric ~ source * task`` with a random intercept per subject
-  (statsmodels MixedLM, REML). Agents and humans normally have disjoint subject ids; the grouping
-  variable is ``source/subject``, so an agent instance and a participant that happen to share an
-  id are never merged.
+- :func:`mixed_model`: ``metric ~ source * task`` with a random intercept per subject, REML:
+  statsmodels MixedLM up to :data:`MIXEDLM_MAX_ROWS` trials, above that the exact grouped
+  estimator of :mod:`snap_behav.analysis.lmm` (``reml-grouped``: the same maximum from
+  per-subject sums, seconds at 10 M trials). Agents and humans normally have disjoint subject
+  ids; the grouping variable is ``source/subject``, so an agent instance and a participant that
+  happen to share an id are never merged.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def bootstrap_diff_ci(a: np.ndarray, b: np.ndarray, *, n_boot: int = 10_000, lev
     """Percentile bootstrap CI of ``mean(a) - mean(b)``, resampling each group with replacement.
 
     One seeded ``numpy.random.Generator`` draws every resample of ``a``, then every resample of
-    ``b``, in blocks of about :data:`BOOT_BLOCK` indices (an even count each), so memory stays
+    ``b``, in blocks of about :data:`BOOT_BLOCK` indices, so memory stays
     bounded by the block, not ``n_boot x n`` (a 100,000-trial group at 10,000 resamples would
     need 8 GB of indices), and the numbers are those of drawing all resamples at once.
     """
@@ -58,13 +60,15 @@ BOOT_BLOCK = 1 << 20
 
 
 def _boot_means(x: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
-    """Means of ``n_boot`` resamples of ``x`` drawn in row blocks. Each block holds an even
-    number of indices: numpy fills bounded integers below 2**32 from 64-bit draws split in two
-    halves, and an odd block would drop a half and shift every later draw."""
+    """Means of ``n_boot`` resamples of ``x``, drawn ``max(1, BOOT_BLOCK // len(x))`` resamples
+    at a time: peak memory is one block of ``max(BOOT_BLOCK, len(x))`` indices and values
+    (16 bytes each: 16 MB up to 1 M trials), whatever ``n_boot``. The draws are those of one
+    ``rng.integers(0, n, (n_boot, n))`` call, for any block size: the bounded integers come
+    from 32-bit halves of 64-bit words, and the half a block leaves unused stays in the bit
+    generator's state for the next block (``has_uint32``), so the stream is the same (tested
+    with blocks of one and odd sizes)."""
     n = len(x)
     rows = max(1, BOOT_BLOCK // n)
-    if (rows * n) % 2:
-        rows += 1
     out = np.empty(n_boot)
     for lo in range(0, n_boot, rows):
         hi = min(n_boot, lo + rows)
@@ -132,9 +136,12 @@ class MixedModelResult:
         The baseline levels of the treatment coding (the intercept is ``reference_source`` on
         ``reference_task``, the first task in sorted order); empty when the factor has one level.
     formula, method, converged, n_obs, n_groups, warnings
-        What was fitted and how it went (``method`` is ``mixedlm`` or, when that fails or no
-        optimiser in :data:`MIXEDLM_METHODS` converges, ``ols-cluster`` -- OLS with
+        What was fitted and how it went (``method`` is ``mixedlm`` -- statsmodels MixedLM --,
+        ``reml-grouped`` -- :func:`snap_behav.analysis.lmm.fit_reml` -- or, when the REML fit
+        fails or no optimiser in :data:`MIXEDLM_METHODS` converges, ``ols-cluster`` -- OLS with
         subject-clustered standard errors).
+    fitter
+        The REML fitter tried (``mixedlm`` or ``reml-grouped``), also when it failed.
     """
 
     terms: pd.DataFrame
@@ -146,6 +153,7 @@ class MixedModelResult:
     warnings: tuple[str, ...] = field(default_factory=tuple)
     reference_source: str = ""
     reference_task: str = ""
+    fitter: str = "mixedlm"
 
     def effect(self, term: str) -> float:
         """Estimate of one fixed-effect term."""
@@ -161,9 +169,20 @@ class MixedModelResult:
 #: no p-value in a table comes from an unconverged fit.
 MIXEDLM_METHODS = ("bfgs", "lbfgs", "cg", "powell", "nm")
 
+#: Trials (rows with a value) up to which :func:`mixed_model` fits with statsmodels' MixedLM
+#: (so the tables of studies of that size stay as they were); above it, with the grouped REML
+#: of :mod:`snap_behav.analysis.lmm`, the same maximum from per-subject sums (MixedLM loops
+#: over the subjects in Python at every step: 24 CPU-s at 20,000 trials, no convergence in
+#: 20 CPU-min at 1 M).
+MIXEDLM_MAX_ROWS = 10_000
+
+#: ``fitter`` values of :func:`mixed_model`.
+FITTERS = ("auto", "mixedlm", "reml-grouped")
+
 
 def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
-                reference_source: str = "human", layout: str | None = None) -> MixedModelResult:
+                reference_source: str = "human", layout: str | None = None,
+                fitter: str = "auto") -> MixedModelResult:
     """Linear mixed model ``metric ~ source * task`` with a random intercept per subject.
 
     Parameters
@@ -178,13 +197,26 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
     layout
         Fit one layout only (None: all trials; then ``layout`` is not in the model -- fit one
         layout at a time when tasks differ between layouts).
+    fitter
+        ``auto``: statsmodels MixedLM up to :data:`MIXEDLM_MAX_ROWS` trials, the grouped REML
+        above; ``mixedlm`` or ``reml-grouped``: that one. Either way a fit that fails (or
+        does not converge) falls back to OLS with subject-clustered SEs, with the reason in
+        ``warnings``.
     """
     import statsmodels.formula.api as smf
 
+    if fitter not in FITTERS:
+        raise ValueError(f"fitter must be one of {', '.join(FITTERS)}, got {fitter!r}")
     df = trials if layout is None else trials[trials["layout"] == layout]
     df = df[["source", "task", "subject", metric]].dropna().copy()
     df = df.rename(columns={metric: "y"})
-    df["group"] = df["source"].astype(str) + "/" + df["subject"].astype(str)
+    grouped = fitter == "reml-grouped" or (fitter == "auto" and len(df) > MIXEDLM_MAX_ROWS)
+    if grouped:  # codes of the (source, subject) pairs in sorted order, no string per row
+        gcodes = df.groupby(["source", "subject"], sort=True).ngroup().to_numpy()
+        n_groups = int(gcodes.max()) + 1 if len(gcodes) else 0
+    else:
+        df["group"] = df["source"].astype(str) + "/" + df["subject"].astype(str)
+        n_groups = int(df["group"].nunique())
     levels = sorted(df["source"].unique())
     ref = reference_source if reference_source in levels else (levels[0] if levels else "")
     tasks = sorted(df["task"].unique())
@@ -194,25 +226,20 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
         rhs = f"{rhs} * C(task)" if len(levels) > 1 else "C(task)"
     formula = f"y ~ {rhs}"
     caught: list[str] = []
-    method, converged = "mixedlm", False
+    method, converged = ("reml-grouped" if grouped else "mixedlm"), False
     try:
-        with warnings.catch_warnings(record=True) as w:
-            warnings.simplefilter("always")
-            fit = smf.mixedlm(formula, df, groups=df["group"]).fit(reml=True,
-                                                                   method=list(MIXEDLM_METHODS))
-        caught = sorted({str(x.message).splitlines()[0] for x in w})
-        converged = bool(fit.converged)
-        if not converged:
-            raise RuntimeError(f"MixedLM did not converge (optimisers tried: "
-                               f"{', '.join(MIXEDLM_METHODS)})")
-        params, bse = fit.fe_params, fit.bse_fe
-        z = params / bse
-        p = 2 * sps.norm.sf(np.abs(z))
-        group_var = float(fit.cov_re.iloc[0, 0])
-    except Exception as exc:  # any MixedLM failure (or no convergence) falls back to OLS
-        log.warning("mixed model failed (%s); falling back to OLS with subject-clustered SEs", exc)
+        if grouped:
+            params, bse, group_var, caught = _fit_grouped(df, rhs, gcodes)
+            converged = True
+            z = params / bse
+            p = 2 * sps.norm.sf(np.abs(z))
+        else:
+            params, bse, group_var, caught, converged, z, p = _fit_mixedlm(formula, df)
+    except Exception as exc:  # any REML failure (or no convergence) falls back to OLS
+        log.warning("mixed model (%s) failed (%s); falling back to OLS with subject-clustered "
+                    "SEs", method, exc)
         method = "ols-cluster"
-        codes = pd.factorize(df["group"])[0]
+        codes = gcodes if grouped else pd.factorize(df["group"])[0]
         caught = [str(exc)]
         try:
             fit = smf.ols(formula, df).fit(cov_type="cluster", cov_kwds={"groups": codes})
@@ -222,7 +249,7 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
             method = "ols"
             fit = smf.ols(formula, df).fit()
             caught.append(f"clustered SEs not estimable ({type(why).__name__}: {why}); "
-                          f"{len(df)} trials, {df['group'].nunique()} subjects")
+                          f"{len(df)} trials, {n_groups} subjects")
         params, bse, z, p = fit.params, fit.bse, fit.tvalues, fit.pvalues
         converged, group_var = True, np.nan
     terms = pd.DataFrame({
@@ -234,9 +261,51 @@ def mixed_model(trials: pd.DataFrame, metric: str = "path_length_m", *,
     terms = pd.concat([terms, pd.DataFrame([{"term": "subject variance",
                                              "estimate": group_var}])], ignore_index=True)
     return MixedModelResult(terms, f"{metric} ~ source * task + (1 | source/subject)", method,
-                            converged, int(len(df)), int(df["group"].nunique()), tuple(caught),
+                            converged, int(len(df)), n_groups, tuple(caught),
                             reference_source=ref if len(levels) > 1 else "",
-                            reference_task=str(tasks[0]) if len(tasks) > 1 else "")
+                            reference_task=str(tasks[0]) if len(tasks) > 1 else "",
+                            fitter="reml-grouped" if grouped else "mixedlm")
+
+
+def _fit_mixedlm(formula: str, df: pd.DataFrame):
+    """statsmodels MixedLM (REML) with the optimisers of :data:`MIXEDLM_METHODS`; raises if
+    none converges."""
+    import statsmodels.formula.api as smf
+
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        fit = smf.mixedlm(formula, df, groups=df["group"]).fit(reml=True,
+                                                               method=list(MIXEDLM_METHODS))
+    caught = sorted({str(x.message).splitlines()[0] for x in w})
+    converged = bool(fit.converged)
+    if not converged:
+        raise RuntimeError(f"MixedLM did not converge (optimisers tried: "
+                           f"{', '.join(MIXEDLM_METHODS)})")
+    params, bse = fit.fe_params, fit.bse_fe
+    z = params / bse
+    p = 2 * sps.norm.sf(np.abs(z))
+    group_var = float(fit.cov_re.iloc[0, 0])
+    return params, bse, group_var, caught, converged, z, p
+
+
+def _fit_grouped(df: pd.DataFrame, rhs: str, groups: np.ndarray):
+    """The grouped REML (:mod:`snap_behav.analysis.lmm`): every trial's design row is that of
+    its (source, task) cell, built by patsy from one row per cell (the names and columns of
+    the statsmodels fit), so no trials x terms matrix is made."""
+    import patsy
+
+    from snap_behav.analysis import lmm
+
+    sc, su = pd.factorize(df["source"], sort=True)
+    tc, tu = pd.factorize(df["task"], sort=True)
+    uc, cell = np.unique(sc.astype(np.int64) * len(tu) + tc, return_inverse=True)
+    cells = pd.DataFrame({"source": su[uc // len(tu)], "task": tu[uc % len(tu)]})
+    design = patsy.dmatrix(rhs, cells, return_type="dataframe")
+    stats = lmm.grouped_stats_cells(design.to_numpy(), cell.reshape(-1),
+                                    df["y"].to_numpy(float), groups, tuple(design.columns))
+    fit = lmm.fit_reml(stats)
+    return (pd.Series(fit.fe, index=design.columns), pd.Series(fit.se, index=design.columns),
+            fit.group_var, list(fit.notes))
 
 
 def _tidy_term(term: str, ref: str) -> str:

@@ -124,3 +124,32 @@ def test_mixed_model_with_as_many_trials_as_terms_does_not_crash():
     assert est["Intercept"] == pytest.approx(10.0)
     assert est["source[agent]"] == pytest.approx(-1.0)
     assert res.method in ("mixedlm", "ols-cluster", "ols") and res.n_obs == 4
+
+
+@pytest.mark.parametrize("block", [1, 30, 77, 771, 1 << 20])
+def test_bootstrap_blocks_draw_the_numbers_of_one_call(monkeypatch, block):
+    """Blocks of any size, odd ones included, give the bytes of drawing every resample of
+    ``a`` at once, then every resample of ``b``."""
+    import snap_behav.analysis.stats as st
+
+    rng = np.random.default_rng(4)
+    a, b = rng.normal(size=11), rng.normal(10.0, 3.0, size=257)
+    ref = np.random.default_rng(9)
+    ma = a[ref.integers(0, len(a), (37, len(a)))].mean(axis=1)
+    mb = b[ref.integers(0, len(b), (37, len(b)))].mean(axis=1)
+    lo, hi = np.quantile(ma - mb, [0.025, 0.975])
+    monkeypatch.setattr(st, "BOOT_BLOCK", block)
+    assert bootstrap_diff_ci(a, b, n_boot=37, seed=9) == (float(lo), float(hi))
+
+
+def test_bootstrap_memory_is_bounded_by_the_block_not_n_boot_x_n():
+    import tracemalloc
+
+    x = np.random.default_rng(0).normal(size=100_000)
+    tracemalloc.start()
+    try:
+        bootstrap_diff_ci(x, x + 1.0, n_boot=200, seed=0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 40e6  # the 200 x 100,000 index matrix alone would be 160 MB
