@@ -42,6 +42,7 @@ from snap_behav.agent.controller import Controller
 from snap_behav.agent.navigator import Rollout, Steps, percepts
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.world import NavWorld
+from snap_behav.cognition.arr import OptimalARR
 
 __all__ = ["run_agents_batched", "BatchPlanner", "MIRROR_SHA256", "mirror_source_sha256"]
 
@@ -58,6 +59,9 @@ CHUNK = 64
 MIN_BATCH = 4
 #: Relative margin around thresholds compared with a Euclidean distance.
 _TOL = 1e-9
+#: Largest table of route aims (entries: training states x (map, subgoal) pairs in use) and of
+#: the agents' target ARR rows (agents x states) kept as arrays; beyond, per agent look-ups.
+MAX_TABLE = 1 << 24
 
 
 @functools.cache
@@ -121,7 +125,11 @@ class BatchPlanner:
         self.leg_d0 = np.zeros(n)
         self.rpe = np.zeros(n)
         self.heading = np.zeros(n)
-        self.boundary = np.zeros((n, 2))
+        # the boundary the BVC ray met on the last quiet topological step, computed when the
+        # planner needs it (:meth:`_flush`): position, vector to the aim, ray distance
+        self.b_xy = np.zeros((n, 2))
+        self.b_dt = np.zeros((n, 2))
+        self.b_ray = np.zeros(n)
         self.topo_dirty = np.zeros(n, dtype=bool)
         self.target = np.zeros((n, 2))
         self.aim = np.zeros((n, 2))
@@ -133,6 +141,21 @@ class BatchPlanner:
         self.dirty = np.zeros(n, dtype=bool)
         self.events = 0
         self.quiet = 0
+        n_free = p0.grid.n_free if n else 0
+        # the agents' target ARR rows stacked (one gather per step), where small enough
+        self._R = np.empty((n, n_free)) if 0 < n * n_free <= MAX_TABLE else None
+        # route aims per (route, target state) and training state: -1 not looked up yet
+        self._slot = np.full(n, -1, dtype=np.int64)  # -1 no route aim, -2 per agent
+        self._slots: dict[tuple[int, int], int] = {}
+        self._aims = np.full((0, n_free), -1, dtype=np.int32)
+        # plans shared by the agents of one map (AdaptivePlanner.shared_plans): same goal and
+        # configuration, an ARR that never changes
+        if n and all(p.config == p0.config and p.grid is p0.grid
+                     and np.array_equal(p.goal, p0.goal) and isinstance(p.arr, OptimalARR)
+                     for p in self.planners):
+            shared: dict[int, dict] = {}
+            for p in self.planners:
+                p.shared_plans = shared.setdefault(id(p.cmap), {})
         if n:
             g = p0.grid
             self._origin = (float(g.origin[0]), float(g.origin[1]))
@@ -160,8 +183,32 @@ class BatchPlanner:
             int(p.graph.states[tn]) if tn >= 0 else -1)
         self.fail_distance[i] = p.vector_fail_distance
         self.leg_budget[i] = p.leg_budget
-        self.rows[i] = p._target_row
+        row = p._target_row
+        if row is not self.rows[i]:
+            self.rows[i] = row
+            if self._R is not None and row is not None:
+                self._R[i] = row
+        self._slot[i] = self._aim_slot(p._route, int(self.target_state[i]))
         self.dirty[i] = False
+
+    def _aim_slot(self, route, ts: int) -> int:
+        """Row of the route-aim table for ``route`` towards state ``ts`` (-1: no route aim,
+        -2: the table is full, look up per agent)."""
+        if route is None or not self.fast_topo:
+            return -1
+        key = (id(route), ts)
+        slot = self._slots.get(key)
+        if slot is None:
+            slot = len(self._slots)
+            rows, n_free = self._aims.shape
+            if (slot + 1) * n_free > MAX_TABLE:
+                return -2
+            if slot >= rows:  # grow by doubling
+                grown = np.full((max(8, 2 * rows), n_free), -1, dtype=np.int32)
+                grown[:rows] = self._aims
+                self._aims = grown
+            self._slots[key] = slot
+        return slot
 
     def _flush(self, i: int) -> None:
         if not self.dirty[i]:
@@ -174,8 +221,11 @@ class BatchPlanner:
             p._prev_d = float(self.prev_d[i])
             p._leg_d0 = float(self.leg_d0[i])
             p.rpe = float(self.rpe[i])
-            p._heading_to_target = float(self.heading[i])
-            p._boundary_xy = self.boundary[i].copy()
+            h = float(self.heading[i])
+            p._heading_to_target = h
+            # the planner's own operations (math.hypot, math.cos / math.sin)
+            r = min(float(self.b_ray[i]), math.hypot(*self.b_dt[i]))
+            p._boundary_xy = self.b_xy[i] + r * np.array([math.cos(h), math.sin(h)])
             self.topo_dirty[i] = False
         p.target = self.target[i].copy()
         p.aim = self.aim[i].copy()
@@ -268,8 +318,11 @@ class BatchPlanner:
         if not ok.any():
             return event
         k, i, pk, s = k[ok], i[ok], pk[ok], s[ok]
-        st = s.tolist()
-        d = np.array([float(self.rows[a][b]) for a, b in zip(i.tolist(), st, strict=True)])
+        if self._R is not None:
+            d = self._R[i, s]
+        else:
+            d = np.array([float(self.rows[a][b]) for a, b in zip(i.tolist(), s.tolist(),
+                                                                  strict=True)])
         # 4. the reward-prediction error of the leg (the planner's operations, in arrays)
         prev = self.prev_d[i]
         fin = np.isfinite(d)
@@ -283,7 +336,7 @@ class BatchPlanner:
         quiet = ~blocked & ~(legs > self.leg_budget[i])
         if not quiet.any():
             return event
-        k, i, pk, s, st = k[quiet], i[quiet], pk[quiet], s[quiet], s[quiet].tolist()
+        k, i, pk, s = k[quiet], i[quiet], pk[quiet], s[quiet]
         self.prev_d[i] = prev[quiet]
         self.leg_d0[i] = leg_d0[quiet]
         self.leg_steps[i] = legs[quiet]
@@ -291,23 +344,26 @@ class BatchPlanner:
         dt = self.aim[i] - pk
         h = np.arctan2(dt[:, 1], dt[:, 0])
         self.heading[i] = h
-        rt = ray_t[k]
-        dist = np.array([math.hypot(a, b) for a, b in zip(dt[:, 0].tolist(),
-                                                           dt[:, 1].tolist(), strict=True)])
-        r = np.where(dist < rt, dist, rt)  # min(target_ray, hypot)
-        self.boundary[i] = pk + r[:, None] * np.stack([np.cos(h), np.sin(h)], axis=1)
+        self.b_xy[i] = pk
+        self.b_dt[i] = dt
+        self.b_ray[i] = ray_t[k]
         self.topo_dirty[i] = True
         self.topological_steps[i] += 1
         # the aim: the farthest point of the remembered route in sight (or the subgoal)
         ts = self.target_state[i]
         aim = self.target[i]
+        sl = self._slot[i]
+        got = np.full(len(i), -1, dtype=np.int64)
+        tab = sl >= 0
+        got[tab] = self._aims[sl[tab], s[tab]]
         pls = self.planners
-        for j, (a, b, sj) in enumerate(zip(i.tolist(), ts.tolist(), st, strict=True)):
-            route = pls[a]._route
-            if route is not None:
-                got = route.aim_state(sj, b)
-                if got != b:
-                    aim[j] = self._centres[got]
+        for j in np.flatnonzero((got < 0) & (sl != -1)).tolist():  # not looked up yet
+            a, sj = int(i[j]), int(s[j])
+            got[j] = pls[a]._route.aim_state(sj, int(ts[j]))
+            if sl[j] >= 0:
+                self._aims[sl[j], sj] = got[j]
+        other = (sl != -1) & (got != ts)
+        aim[other] = self._centres[got[other]]
         self.aim[i] = aim
         self.dirty[i] = True
         out[k] = aim
