@@ -20,6 +20,16 @@ Seeds: stable-baselines3 draws from Python's, numpy's and torch's *global* gener
 (initial weights, epsilon-greedy, replay sampling). :func:`seeded` sets all three inside a scope
 and restores them afterwards, so a seed fixes a run's curve without leaking into the caller.
 
+Checkpoints (issue 14): :func:`learn_resumable` learns in chunks of ``every`` steps and saves
+after each (:mod:`~.incremental_checkpoint`: safetensors, ``.npz`` and JSON, no pickle; SB3's
+cloudpickle ``save`` / ``load`` are not used): the networks and optimiser, the replay buffer's
+filled rows and episode bookkeeping, the last observation, SB3's counters and exploration rate,
+the env's position, goal, step count and generator, the Monitor's episode so far, the action
+space's generator and the global RNGs, and the curve so far. A chunk ends on a rollout boundary
+(``every`` a multiple of ``train_freq``) and the exploration schedule keeps the run's total, so
+chunked learning is the one-call learning and ``N`` steps, a resume and ``N`` more give the same
+curve and the same weights as ``2 N`` in one sitting.
+
 Evaluation (4.2): ten test episodes from the bottom-left start to fixed random goals, run
 together as one batch (:func:`run_episodes`) every ``eval_every`` = 2,000 training steps.
 """
@@ -37,9 +47,12 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.goalenv import HER_MAX_STEPS, GoalNavEnv, goal_observation, steps_from_value
+from snap_behav.agent.incremental_checkpoint import CheckpointConfig
+from snap_behav.errors import InputError
 
 __all__ = ["HERConfig", "LEARNERS", "seeded", "make_learner", "value_of", "greedy_action",
-           "test_goals", "run_episodes", "CurveCallback", "train_her", "value_distance"]
+           "test_goals", "run_episodes", "CurveCallback", "train_her", "value_distance",
+           "learner_state", "restore_learner", "learn_resumable"]
 
 #: Off-policy learners HER can wrap here.
 LEARNERS = ("dqn", "sac")
@@ -242,8 +255,13 @@ class CurveCallback:
 
 def train_her(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: int = 0,
               config: HERConfig | None = None, eval_every: int = 2000, n_test: int = 10,
-              env: GoalNavEnv | None = None) -> tuple[pd.DataFrame, Any]:
+              env: GoalNavEnv | None = None, checkpoint: CheckpointConfig | None = None,
+              stop_at: int | None = None) -> tuple[pd.DataFrame, Any]:
     """Train HER for ``total_steps`` environment steps; the success-rate curve (Figure 7).
+
+    ``checkpoint`` saves every ``checkpoint.every`` steps (and resumes with ``resume``);
+    ``stop_at`` ends this sitting after that many steps (a checkpoint is written there), the
+    curve then covering the steps so far (see :func:`learn_resumable`).
 
     Returns
     -------
@@ -265,7 +283,8 @@ def train_her(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: i
         env.reset(seed=seed)
         env.action_space.seed(seed)
         model = make_learner(env, config, seed)
-        model.learn(total_timesteps=int(total_steps), callback=cb.sb3())
+        run = _run_fingerprint("her", env, total_steps, seed, config, eval_every, n_test)
+        learn_resumable(model, env, int(total_steps), cb, checkpoint, "her", run, stop_at)
     curve = pd.DataFrame(cb.rows, columns=["steps", "success", "wall_s"])
     curve.insert(0, "seed", seed)
     curve.insert(0, "layout", env.world.layout.name)
@@ -306,3 +325,268 @@ def value_distance(model: Any, env: GoalNavEnv, gamma: float) -> Callable[[np.nd
         return steps_from_value(v, gamma) * step
 
     return f
+
+
+# --------------------------------------------------------------------------- checkpoints
+def _run_fingerprint(kind: str, env: GoalNavEnv, total_steps: int, seed: int, config: HERConfig,
+                     eval_every: int, n_test: int, **extra: Any) -> dict[str, Any]:
+    """What a resumed HER / MAP-UGR run must share with the first sitting (the total counts:
+    the exploration schedule spans it)."""
+    from snap_behav.agent.simulate import _geometry_key
+
+    return {"method": kind, "layout": str(env.world.layout.name),
+            "plan_geometry_key": _geometry_key(env.world.layout),
+            "total_steps": int(total_steps), "seed": int(seed), "config": asdict(config),
+            "env": {"max_steps": int(env.max_steps), "n_headings": env.n_headings},
+            "eval_every": int(eval_every), "n_test": int(n_test), **extra}
+
+
+def _attr(obj: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _monitor(model: Any):
+    from stable_baselines3.common.monitor import Monitor
+
+    inner = model.get_env().envs[0]
+    return inner if isinstance(inner, Monitor) else None
+
+
+def learner_state(model: Any, env: GoalNavEnv) -> tuple[dict[str, Any], dict[str, Any],
+                                                        dict[str, np.ndarray]]:
+    """An SB3 off-policy learner's whole training state as ``(json, tensors, arrays)``: what
+    :func:`restore_learner` needs to continue it exactly (module docstring)."""
+    import torch
+
+    from snap_behav.agent.incremental_checkpoint import (
+        generator_state,
+        module_tensors,
+        optimizer_state,
+    )
+
+    names, variables = model._get_torch_save_params()
+    tensors: dict[str, Any] = {}
+    optim: dict[str, Any] = {}
+    for name in names:
+        obj = _attr(model, name)
+        if isinstance(obj, torch.optim.Optimizer):
+            js, t = optimizer_state(f"opt.{name}", obj)
+            optim[name] = js
+            tensors.update(t)
+        else:
+            tensors.update(module_tensors(f"net.{name}", obj))
+    for name in variables:
+        tensors[f"var.{name}"] = _attr(model, name).detach().clone().contiguous()
+    rb = model.replay_buffer
+    n = rb.buffer_size if rb.full else rb.pos
+    arrays: dict[str, np.ndarray] = {"env.xy": env._xy, "env.goal": env._goal,
+                                     "rb.current_ep_start": rb._current_ep_start}
+    for key in rb.observations:
+        arrays[f"rb.obs.{key}"] = rb.observations[key][:n]
+        arrays[f"rb.next_obs.{key}"] = rb.next_observations[key][:n]
+    for key in ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length"):
+        arrays[f"rb.{key}"] = getattr(rb, key)[:n]
+    last = model._last_obs
+    for key in last:
+        arrays[f"last_obs.{key}"] = last[key]
+    mon = _monitor(model)
+    js = {"counters": {"num_timesteps": int(model.num_timesteps),
+                       "n_updates": int(model._n_updates),
+                       "episode_num": int(model._episode_num),
+                       "n_calls": int(getattr(model, "_n_calls", 0)),
+                       "exploration_rate": float(getattr(model, "exploration_rate", 0.0)),
+                       "progress_remaining": float(model._current_progress_remaining)},
+          "optimizers": optim,
+          "last_episode_starts": [bool(v) for v in model._last_episode_starts],
+          "ep_info_buffer": list(model.ep_info_buffer or []),
+          "ep_success_buffer": [bool(v) for v in (model.ep_success_buffer or [])],
+          "replay": {"pos": int(rb.pos), "full": bool(rb.full), "rows": int(n)},
+          "env": {"steps": int(env._steps), "rng": generator_state(env.np_random)},
+          "action_space_rng": generator_state(model.action_space.np_random),
+          "monitor": None if mon is None else {
+              "rewards": [float(r) for r in mon.rewards], "needs_reset": bool(mon.needs_reset),
+              "total_steps": int(mon.total_steps),
+              "episode_returns": [float(r) for r in mon.episode_returns],
+              "episode_lengths": [int(v) for v in mon.episode_lengths]}}
+    return js, tensors, arrays
+
+
+def restore_learner(model: Any, env: GoalNavEnv, ck) -> None:
+    """Load :func:`learner_state` from a read checkpoint into a learner just made by
+    :func:`make_learner` with the same settings (shapes are checked: a mismatch names the
+    file and field)."""
+    from collections import deque
+
+    import torch
+
+    from snap_behav.agent.incremental_checkpoint import (
+        CheckpointError,
+        load_module,
+        load_optimizer,
+        set_generator_state,
+    )
+
+    names, variables = model._get_torch_save_params()
+    for name in names:
+        obj = _attr(model, name)
+        if isinstance(obj, torch.optim.Optimizer):
+            load_optimizer(obj, f"opt.{name}", ck.get(("optimizers", name), dict), ck)
+        else:
+            load_module(obj, f"net.{name}", ck)
+    with torch.no_grad():
+        for name in variables:
+            t, var = ck.tensor(f"var.{name}"), _attr(model, name)
+            if tuple(t.shape) != tuple(var.shape):
+                raise CheckpointError(f"expected shape {tuple(var.shape)}, got "
+                                      f"{tuple(t.shape)}", source=ck.tensors_path,
+                                      field=f"var.{name}")
+            var.copy_(t)
+    rb = model.replay_buffer
+    n = ck.get("replay.rows", int)
+    if not 0 <= n <= rb.buffer_size:
+        raise CheckpointError(f"expected 0..{rb.buffer_size} rows (the buffer's size)",
+                              source=ck.state_path, field="replay.rows")
+
+    def fill(target: np.ndarray, name: str) -> None:
+        a = ck.array(name, shape=(n,) + target.shape[1:])
+        target[:n] = a
+
+    for key in rb.observations:
+        fill(rb.observations[key], f"rb.obs.{key}")
+        fill(rb.next_observations[key], f"rb.next_obs.{key}")
+    for key in ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length"):
+        fill(getattr(rb, key), f"rb.{key}")
+    rb._current_ep_start[:] = ck.array("rb.current_ep_start", shape=rb._current_ep_start.shape)
+    rb.pos = ck.get("replay.pos", int)
+    rb.full = ck.get("replay.full", bool)
+    if not 0 <= rb.pos < rb.buffer_size or (not rb.full and rb.pos != n):
+        raise CheckpointError(f"pos {rb.pos} does not fit {n} rows of {rb.buffer_size}",
+                              source=ck.state_path, field="replay.pos")
+    space = model.observation_space.spaces
+    model._last_obs = {key: ck.array(f"last_obs.{key}", shape=(1,) + space[key].shape)
+                       .astype(space[key].dtype) for key in space}
+    model._last_episode_starts = np.array(ck.get("last_episode_starts", list), dtype=bool)
+    c = ck.get("counters", dict)
+    model.num_timesteps = ck.get("counters.num_timesteps", int)
+    model._n_updates = ck.get("counters.n_updates", int)
+    model._episode_num = ck.get("counters.episode_num", int)
+    if hasattr(model, "_n_calls"):
+        model._n_calls = ck.get("counters.n_calls", int)
+    if hasattr(model, "exploration_rate"):
+        model.exploration_rate = float(c.get("exploration_rate", 0.0))
+    model._current_progress_remaining = float(ck.get("counters.progress_remaining",
+                                                     (int, float)))
+    win = model._stats_window_size
+    model.ep_info_buffer = deque(ck.get("ep_info_buffer", list), maxlen=win)
+    model.ep_success_buffer = deque(ck.get("ep_success_buffer", list), maxlen=win)
+    env._xy = ck.array("env.xy", shape=(2,)).astype(float)
+    env._goal = ck.array("env.goal", shape=(2,)).astype(float)
+    env._steps = ck.get("env.steps", int)
+    set_generator_state(env.np_random, ck.get("env.rng", dict), ck.state_path, "env.rng")
+    set_generator_state(model.action_space.np_random, ck.get("action_space_rng", dict),
+                        ck.state_path, "action_space_rng")
+    mon, m = _monitor(model), ck.get("monitor", (dict, type(None)))
+    if mon is not None and m is not None:
+        try:
+            mon.rewards = [float(r) for r in m["rewards"]]
+            mon.needs_reset = bool(m["needs_reset"])
+            mon.total_steps = int(m["total_steps"])
+            mon.episode_returns = [float(r) for r in m["episode_returns"]]
+            mon.episode_lengths = [int(v) for v in m["episode_lengths"]]
+            mon.episode_times = [0.0] * len(mon.episode_lengths)  # wall times: not kept
+        except (KeyError, TypeError, ValueError) as exc:
+            raise CheckpointError(f"not a Monitor state ({exc})", source=ck.state_path,
+                                  field="monitor") from None
+    vec = model.get_env()
+    if hasattr(vec, "_reset_seeds"):
+        vec._reset_seeds()  # the seed was used by the first sitting's first reset
+
+
+def learn_resumable(model: Any, env: GoalNavEnv, total_steps: int, curve: CurveCallback,
+                    checkpoint: CheckpointConfig | None, kind: str, run: dict[str, Any],
+                    stop_at: int | None = None, callbacks: list | None = None,
+                    extra_state: Callable[[], tuple[dict[str, Any], dict[str, np.ndarray]]]
+                    | None = None,
+                    restore_extra: Callable[[Any], None] | None = None) -> None:
+    """``model.learn(total_steps)``, in chunks that save a checkpoint after each.
+
+    Without ``checkpoint`` and ``stop_at`` this is one ``learn`` call. Otherwise the run learns
+    in chunks ending at multiples of ``checkpoint.every`` (and at ``stop_at`` and
+    ``total_steps``), each followed by a save; the exploration schedule is kept on the run's
+    total (a callback resets SB3's per-call total), so the chunks give the one-call run exactly.
+    With ``checkpoint.resume`` the learner, env, curve and RNGs are first restored from the
+    folder. ``extra_state() -> (json, arrays)`` and ``restore_extra(checkpoint)`` save and load a
+    caller's own state (MAP-UGR's map). Call inside :func:`seeded` after :func:`make_learner`.
+
+    Raises
+    ------
+    InputError
+        ``checkpoint.every`` or ``stop_at`` not a multiple of the learner's ``train_freq``
+        (a chunk must end where SB3 trains).
+    CheckpointError
+        A missing, corrupted or foreign checkpoint (file and field named).
+    """
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+    cbs = [curve.sb3(), *(callbacks or [])]
+    if checkpoint is None and stop_at is None:
+        model.learn(total_timesteps=int(total_steps), callback=CallbackList(cbs))
+        return
+    from snap_behav.agent.incremental_checkpoint import (
+        global_rng_state,
+        read_checkpoint,
+        set_global_rng_state,
+        write_checkpoint,
+    )
+
+    freq = int(model.train_freq.frequency)
+    every = int(checkpoint.every) if checkpoint is not None else int(total_steps)
+    for name, v in (("every", every), ("stop_at", stop_at)):
+        if v is not None and v % freq:
+            raise InputError(f"checkpoint {name} must be a multiple of train_freq ({freq}): a "
+                             f"chunk ends where the learner trains, got {v}", field=name)
+
+    class _Total(BaseCallback):  # the exploration schedule spans the whole run, not a chunk
+        def _on_training_start(self) -> None:
+            self.model._total_timesteps = int(total_steps)
+
+        def _on_step(self) -> bool:
+            return True
+
+    if checkpoint is not None and checkpoint.resume:
+        ck = read_checkpoint(checkpoint.folder, kind, run)
+        restore_learner(model, env, ck)
+        try:
+            curve.rows = [{"steps": int(r["steps"]), "success": float(r["success"]),
+                           "wall_s": float(r["wall_s"])} for r in ck.get("curve.rows", list)]
+        except (KeyError, TypeError, ValueError) as exc:
+            from snap_behav.agent.incremental_checkpoint import CheckpointError
+
+            raise CheckpointError(f"expected rows of steps, success, wall_s ({exc})",
+                                  source=ck.state_path, field="curve.rows") from None
+        curve.eval_s = float(ck.get("curve.eval_s", (int, float)))
+        curve.t0 = time.perf_counter() - float(ck.get("curve.elapsed_s", (int, float)))
+        if restore_extra is not None:
+            restore_extra(ck)
+        set_global_rng_state(ck.get("rng", dict), ck.tensors, ck.arrays, ck)
+    end = int(total_steps) if stop_at is None else min(int(stop_at), int(total_steps))
+    saved = model.num_timesteps
+    while model.num_timesteps < end:
+        n = min(every - model.num_timesteps % every, end - model.num_timesteps)
+        model.learn(total_timesteps=n, callback=CallbackList([_Total(), *cbs]),
+                    reset_num_timesteps=model.num_timesteps == 0)
+        if checkpoint is not None and model.num_timesteps > saved:
+            js, tensors, arrays = learner_state(model, env)
+            g_js, g_t, g_a = global_rng_state()
+            js["rng"] = g_js
+            js["curve"] = {"rows": curve.rows, "eval_s": curve.eval_s,
+                           "elapsed_s": time.perf_counter() - curve.t0}
+            if extra_state is not None:
+                e_js, e_a = extra_state()
+                js["extra"] = e_js
+                arrays.update(e_a)
+            write_checkpoint(checkpoint.folder, f"step-{model.num_timesteps:09d}", kind, run,
+                             js, {**tensors, **g_t}, {**arrays, **g_a})
+            saved = model.num_timesteps

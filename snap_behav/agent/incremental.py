@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.controller import Controller, default_controller, jsonable
+from snap_behav.agent.incremental_checkpoint import CheckpointConfig
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
 from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld
@@ -50,6 +51,7 @@ from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
 from snap_behav.errors import InputError
 
 __all__ = ["IncrementalConfig", "IncrementalResult", "Knowledge", "ExperienceTargets",
+           "CHECKPOINT_KIND", "LOG_COLUMNS",
            "incremental_learning", "incremental_log", "run_incremental", "CONTROLLER_INITS"]
 
 #: Where the in-loop PPO starts from.
@@ -306,6 +308,50 @@ class _InLoopPPO:
     def steps(self) -> int:
         return int(self.model.num_timesteps)
 
+    def state(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """What the next updates depend on, as ``(json, tensors)``: the policy's parameters,
+        the optimiser's state, SB3's counters and the target draw's generator. PPO's rollout
+        buffer is emptied at the start of every update (on-policy), so at an episode's end it
+        holds nothing the next update reads and is not saved."""
+        from snap_behav.agent.incremental_checkpoint import (
+            generator_state,
+            module_tensors,
+            optimizer_state,
+        )
+
+        m = self.model
+        opt_js, opt_t = optimizer_state("optimizer", m.policy.optimizer)
+        js = {"num_timesteps": int(m.num_timesteps), "n_updates": int(m._n_updates),
+              "episode_num": int(m._episode_num), "optimizer": opt_js,
+              "venv_rng": generator_state(self.venv.rng),
+              "ep_info_buffer": None if m.ep_info_buffer is None else list(m.ep_info_buffer),
+              "ep_success_buffer": (None if m.ep_success_buffer is None
+                                    else list(m.ep_success_buffer))}
+        return js, {**module_tensors("policy", m.policy), **opt_t}
+
+    def restore(self, ck) -> None:
+        """Load :meth:`state` from a read checkpoint (:class:`~.incremental_checkpoint.
+        Checkpoint`)."""
+        from collections import deque
+
+        from snap_behav.agent.incremental_checkpoint import (
+            load_module,
+            load_optimizer,
+            set_generator_state,
+        )
+
+        m = self.model
+        load_module(m.policy, "policy", ck)
+        load_optimizer(m.policy.optimizer, "optimizer", ck.get("ppo.optimizer", dict), ck)
+        m.num_timesteps = ck.get("ppo.num_timesteps", int)
+        m._n_updates = ck.get("ppo.n_updates", int)
+        m._episode_num = ck.get("ppo.episode_num", int)
+        set_generator_state(self.venv.rng, ck.get("ppo.venv_rng", dict), ck.state_path,
+                            "ppo.venv_rng")
+        for name in ("ep_info_buffer", "ep_success_buffer"):
+            v = ck.get(f"ppo.{name}", (list, type(None)))
+            setattr(m, name, None if v is None else deque(v, maxlen=m._stats_window_size))
+
     def controller(self, episode: int) -> Controller:
         meta = {**self.meta, "episode": int(episode), "timesteps": self.steps,
                 "ppo_config": jsonable(asdict(self.train_config))}
@@ -315,7 +361,10 @@ class _InLoopPPO:
 def incremental_learning(layout, config: IncrementalConfig, controller: Controller | None = None,
                          env: EnvConfig | None = None, *,
                          on_episode: Callable[[int, Controller], None] | None = None,
-                         on_knowledge: Callable[[int, Controller, Knowledge], None] | None = None
+                         on_knowledge: Callable[[int, Controller, Knowledge], None] | None = None,
+                         checkpoint: CheckpointConfig | None = None,
+                         checkpoint_extra: Callable[[], dict[str, Any]] | None = None,
+                         on_resume: Callable[[dict[str, Any]], None] | None = None
                          ) -> IncrementalResult:
     """Run Algorithm 1 on one layout: the per-episode log and the final controller.
 
@@ -336,6 +385,20 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
     on_knowledge
         As ``on_episode``, with the run's :class:`Knowledge` so far as a third argument (a
         learning curve's checkpoints evaluate the agent as it is then).
+    checkpoint
+        Save the run's state every ``checkpoint.every`` episodes and after the last one
+        (:mod:`~snap_behav.agent.incremental_checkpoint`: no pickle); with ``resume``, continue
+        from the folder's checkpoint: the log, ARR, replay transitions, goal and target
+        generators, PPO policy and optimiser are restored and the map rebuilt from them, so
+        ``N`` episodes, a resume and ``N`` more give the same log and the same weights, bytes for
+        bytes, as ``2 N`` in one sitting. ``config.episodes`` may grow between sittings; every
+        other setting, the plan and the starting controller must be the first sitting's (a
+        :class:`~.incremental_checkpoint.CheckpointError` names the field otherwise).
+    checkpoint_extra
+        Called at each save; its JSON-able dict is stored with the checkpoint (a caller's own
+        state, e.g. a learning curve).
+    on_resume
+        Called on resume with that dict (``{}`` if none was stored), before the first episode.
 
     Returns
     -------
@@ -380,6 +443,38 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
         return Knowledge(str(layout.name), geometry_key, arr.toarray(), trans, seen,
                          start.copy(), explore_steps, episodes)
 
+    first_ep = 0
+    ck = None
+    if checkpoint is not None:
+        from snap_behav.agent.incremental_checkpoint import read_checkpoint
+
+        run_key = _run_fingerprint(layout, geometry_key, config, env, controller)
+        if checkpoint.resume:
+            ck = read_checkpoint(checkpoint.folder, CHECKPOINT_KIND, run_key)
+            first_ep = ck.get("counters.episodes", int)
+            if first_ep > config.episodes:
+                raise InputError(f"{ck.state_path}: the checkpoint has {first_ep} episodes, "
+                                 f"more than the {config.episodes} asked for",
+                                 field="counters.episodes")
+            D = ck.array("arr_D", shape=(grid.n_free, grid.n_free))
+            if not np.isfinite(D).all():
+                raise InputError(f"{ck.arrays_path}: field 'arr_D' is not finite", field="arr_D")
+            arr._D = np.array(D, dtype=float) if arr.dense else _csr(D)
+            trans = ck.array("transitions", shape=(None, 2)).astype(np.int64)
+            if len(trans) and (trans.min() < 0 or trans.max() >= grid.n_free):
+                raise InputError(f"{ck.arrays_path}: field 'transitions' holds state ids "
+                                 f"outside [0, {grid.n_free})", field="transitions")
+            transitions = [trans] if len(trans) else []
+            explore_steps = ck.get("counters.explore_steps", int)
+            rows = _log_rows(ck)
+            if len(rows) != first_ep:
+                raise InputError(f"{ck.state_path}: field 'log' has {len(rows)} rows for "
+                                 f"{first_ep} episodes", field="log")
+            from snap_behav.agent.incremental_checkpoint import set_generator_state
+
+            set_generator_state(rng, ck.get("rng.goals", dict), ck.state_path, "rng.goals")
+            if on_resume is not None:
+                on_resume(dict(ck.get("extra", dict)))
     meta = {"source": "snap-behav train --incremental", "layout": str(layout.name),
             "plan_geometry_key": geometry_key,
             "incremental_config": asdict(config), "env_config": asdict(env),
@@ -389,7 +484,24 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
                else None)
         if ppo is not None and config.controller_init == "scratch":
             controller = ppo.controller(-1)
-        for ep in range(config.episodes):
+        if ck is not None:
+            from snap_behav.agent.incremental_checkpoint import set_global_rng_state
+
+            set_global_rng_state(ck.get("rng.global", dict), ck.tensors, ck.arrays, ck)
+            if ppo is not None:
+                ppo.restore(ck)
+                if first_ep > 0:
+                    controller = ppo.controller(first_ep - 1)
+            trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
+            if len(trans):  # the map the next episode plans on, rebuilt as at the last save
+                visited = np.unique(trans)
+                k = min(config.k, len(visited))
+                if k >= 2:
+                    with threadpool_limits(1):
+                        cmap = build_cognitive_map(grid, CognitiveMapConfig(
+                            k=k, gamma=config.gamma, tau=config.tau, method=config.method,
+                            seed=config.seed), transitions=trans, visited=visited, arr=arr)
+        for ep in range(first_ep, config.episodes):
             goal = centres[rng.choice(usable)]
             goal_state = int(grid.state_of_xy(goal[None])[0])
             path, reward, success = _episode(world, arr, controller, cmap, config, start, goal,
@@ -431,7 +543,90 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
                          "ppo_steps_total": ppo.steps if ppo is not None else 0,
                          "explore_steps_total": explore_steps,
                          "controller_success": c_success})
+            if checkpoint is not None and ((ep + 1) % checkpoint.every == 0
+                                           or ep + 1 == config.episodes):
+                _save_checkpoint(checkpoint.folder, ep + 1, run_key, rows, rng, arr,
+                                 transitions, explore_steps, ppo,
+                                 checkpoint_extra() if checkpoint_extra is not None else {})
     return IncrementalResult(pd.DataFrame(rows), controller, knowledge(config.episodes))
+
+
+#: ``kind`` of an Algorithm 1 checkpoint.
+CHECKPOINT_KIND = "algorithm1"
+#: The per-episode log's columns (:func:`incremental_learning`).
+LOG_COLUMNS = ("episode", "goal_x", "goal_y", "success", "cumulative_reward", "length",
+               "arr_mse", "n_visited", "n_subgoals", "ppo_steps_total", "explore_steps_total",
+               "controller_success")
+
+
+def _log_rows(ck) -> list[dict[str, Any]]:
+    """The log rows of a checkpoint, in :data:`LOG_COLUMNS` order (JSON sorts the keys)."""
+    from snap_behav.agent.incremental_checkpoint import CheckpointError
+
+    rows = ck.get("log", list)
+    out = []
+    for i, r in enumerate(rows):
+        if not isinstance(r, dict) or set(r) != set(LOG_COLUMNS):
+            raise CheckpointError(f"row {i}: expected the columns {', '.join(LOG_COLUMNS)}",
+                                  source=ck.state_path, field="log")
+        out.append({c: r[c] for c in LOG_COLUMNS})
+    if [r["episode"] for r in out] != list(range(len(out))):
+        raise CheckpointError("expected one row per episode 0, 1, ...", source=ck.state_path,
+                              field="log")
+    return out
+
+
+def _csr(D: np.ndarray):
+    import scipy.sparse as sp
+
+    return sp.csr_matrix(D)
+
+
+def _run_fingerprint(layout, geometry_key: str, config: IncrementalConfig, env: EnvConfig,
+                     controller: Controller | None) -> dict[str, Any]:
+    """What a resumed Algorithm 1 run must share with the first sitting: the plan, every
+    setting but the number of episodes, and the starting controller's weights."""
+    import hashlib
+
+    cfg = asdict(config)
+    cfg.pop("episodes")
+    digest = None
+    if controller is not None and config.controller_init == "shipped":
+        h = hashlib.sha256()
+        for w, b in controller.layers:
+            h.update(np.ascontiguousarray(w, dtype=np.float64).tobytes())
+            h.update(np.ascontiguousarray(b, dtype=np.float64).tobytes())
+        digest = h.hexdigest()
+    return {"layout": str(layout.name), "plan_geometry_key": geometry_key,
+            "incremental_config": cfg, "env_config": asdict(env),
+            "start_controller_sha256": digest}
+
+
+def _save_checkpoint(folder, episodes: int, run_key: dict[str, Any], rows: list[dict],
+                     rng: np.random.Generator, arr: ARR, transitions: list[np.ndarray],
+                     explore_steps: int, ppo: _InLoopPPO | None, extra: dict[str, Any]) -> None:
+    """One Algorithm 1 checkpoint after ``episodes`` episodes (see :func:`incremental_learning`).
+    """
+    from snap_behav.agent.incremental_checkpoint import (
+        generator_state,
+        global_rng_state,
+        write_checkpoint,
+    )
+
+    g_js, g_t, g_a = global_rng_state()
+    trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
+    state: dict[str, Any] = {"counters": {"episodes": int(episodes),
+                                          "explore_steps": int(explore_steps)},
+                             "log": rows, "rng": {"goals": generator_state(rng), "global": g_js},
+                             "extra": extra}
+    tensors = dict(g_t)
+    if ppo is not None:
+        p_js, p_t = ppo.state()
+        state["ppo"] = p_js
+        tensors.update(p_t)
+    write_checkpoint(folder, f"episode-{episodes:06d}", CHECKPOINT_KIND, run_key, state, tensors,
+                     {**g_a, "arr_D": arr.toarray().astype(np.float64),
+                      "transitions": trans.astype(np.int64)})
 
 
 def incremental_log(layout, config: IncrementalConfig, controller: Controller | None = None,

@@ -49,6 +49,7 @@ from snap_behav.agent.her import (
     test_goals,
     value_distance,
 )
+from snap_behav.agent.incremental_checkpoint import CheckpointConfig
 
 __all__ = ["MapUGRConfig", "farthest_point_sampling", "LandmarkGraph", "LandmarkPlanner",
            "buffer_goals", "train_mapugr", "planning_class"]
@@ -118,13 +119,20 @@ class LandmarkGraph:
         :func:`~.her.value_distance`.
     threshold
         tau (m); ``inf`` keeps every edge.
+    weights
+        ``(L, L)`` edge estimates to use instead of ``distance`` (a map restored from a
+        checkpoint keeps the estimates of the learner it was built with).
     """
 
-    def __init__(self, landmarks: np.ndarray, distance: DistanceFn, threshold: float) -> None:
+    def __init__(self, landmarks: np.ndarray, distance: DistanceFn, threshold: float,
+                 weights: np.ndarray | None = None) -> None:
         self.landmarks = np.atleast_2d(np.asarray(landmarks, float))
         self.distance = distance
         self.threshold = float(threshold)
-        w = np.asarray(distance(self.landmarks, self.landmarks), float).copy()
+        if weights is None:  # estimated now (``weights``: as estimated when it was built)
+            w = np.asarray(distance(self.landmarks, self.landmarks), float).copy()
+        else:
+            w = np.array(weights, dtype=float)
         np.fill_diagonal(w, 0.0)
         w[w > self.threshold] = np.inf
         self.weights = w
@@ -270,15 +278,21 @@ def planning_class(base: type) -> type:
 
 def train_mapugr(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: int = 0,
                  config: HERConfig | None = None, map_config: MapUGRConfig | None = None,
-                 eval_every: int = 2000, n_test: int = 10, env: GoalNavEnv | None = None
+                 eval_every: int = 2000, n_test: int = 10, env: GoalNavEnv | None = None,
+                 checkpoint: CheckpointConfig | None = None, stop_at: int | None = None
                  ) -> tuple[pd.DataFrame, Any]:
     """Train MAP-UGR for ``total_steps`` environment steps; its success-rate curve (Figure 7).
 
     Same learner, test goals and columns as :func:`~.her.train_her` (``method="mapugr"``).
     The map is rebuilt every ``rebuild_every`` steps and before every evaluation.
+    ``checkpoint`` / ``stop_at`` as in :func:`~.her.train_her`; a checkpoint also holds the
+    map (landmarks and edge estimates as built) and the landmark draw's generator.
     """
     from stable_baselines3 import DQN, SAC
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from snap_behav.agent.her import _run_fingerprint, learn_resumable
+    from snap_behav.agent.incremental_checkpoint import generator_state, set_generator_state
 
     config = config or HERConfig()
     map_config = map_config or MapUGRConfig()
@@ -302,13 +316,30 @@ def train_mapugr(layout: str | Any = "fourroom", total_steps: int = 20_000, seed
     curve_cb = CurveCallback(eval_every, evaluate)
     cls = planning_class(DQN if config.learner == "dqn" else SAC)
     t0 = time.perf_counter()
+    def extra_state() -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        g = planner.graph
+        arrays = {} if g is None else {"map.landmarks": g.landmarks, "map.weights": g.weights}
+        return {"map_rng": generator_state(rng), "map_built": g is not None}, arrays
+
+    def restore_extra(ck) -> None:
+        set_generator_state(rng, ck.get("extra.map_rng", dict), ck.state_path, "extra.map_rng")
+        planner.graph = None
+        if ck.get("extra.map_built", bool):
+            lm = ck.array("map.landmarks", shape=(None, 2))
+            w = ck.array("map.weights", shape=(len(lm), len(lm)))
+            planner.graph = LandmarkGraph(lm, value_distance(model, env, config.gamma),
+                                          map_config.edge_threshold, weights=w)
+
     with seeded(seed):
         env.reset(seed=seed)
         env.action_space.seed(seed)
         model = make_learner(env, config, seed, cls=cls)
         model.planner = planner
-        model.learn(total_timesteps=int(total_steps),
-                    callback=CallbackList([Rebuild(), curve_cb.sb3()]))
+        run = _run_fingerprint("mapugr", env, total_steps, seed, config, eval_every, n_test,
+                               map_config=asdict(map_config))
+        learn_resumable(model, env, int(total_steps), curve_cb, checkpoint, "mapugr", run,
+                        stop_at, callbacks=[Rebuild()], extra_state=extra_state,
+                        restore_extra=restore_extra)
     curve = pd.DataFrame(curve_cb.rows, columns=["steps", "success", "wall_s"])
     curve.insert(0, "seed", seed)
     curve.insert(0, "layout", env.world.layout.name)

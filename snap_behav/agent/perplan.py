@@ -290,7 +290,9 @@ class PlanAgent:
 
 def train_plan_agent(layout, config: IncrementalConfig | None = None, *,
                      env: EnvConfig | None = None,
-                     on_knowledge: Callable[[int, Controller, Knowledge], None] | None = None
+                     on_knowledge: Callable[[int, Controller, Knowledge], None] | None = None,
+                     checkpoint=None, checkpoint_extra: Callable[[], dict] | None = None,
+                     on_resume: Callable[[dict], None] | None = None
                      ) -> tuple[PlanAgent, pd.DataFrame]:
     """Algorithm 1 from a random initialisation with the paper's observation on one plan.
 
@@ -304,7 +306,11 @@ def train_plan_agent(layout, config: IncrementalConfig | None = None, *,
     env
         Environment settings; default :class:`EnvConfig` with ``observation="paper"``.
     on_knowledge
-        Passed to :func:`~snap_behav.agent.incremental.incremental_learning` (checkpoints).
+        Passed to :func:`~snap_behav.agent.incremental.incremental_learning` (a learning
+        curve's checkpoints).
+    checkpoint, checkpoint_extra, on_resume
+        Save / resume the run (:class:`~snap_behav.agent.incremental_checkpoint.CheckpointConfig`;
+        passed to :func:`~snap_behav.agent.incremental.incremental_learning`).
 
     Returns
     -------
@@ -316,7 +322,9 @@ def train_plan_agent(layout, config: IncrementalConfig | None = None, *,
         raise InputError("a per-plan agent learns its controller from scratch: "
                          "controller_init='scratch' with train_controller", field="controller_init")
     env = env or EnvConfig(observation="paper")
-    res = incremental_learning(layout, config, env=env, on_knowledge=on_knowledge)
+    res = incremental_learning(layout, config, env=env, on_knowledge=on_knowledge,
+                               checkpoint=checkpoint, checkpoint_extra=checkpoint_extra,
+                               on_resume=on_resume)
     return PlanAgent(res.controller, res.knowledge, config, env), res.log
 
 
