@@ -696,7 +696,8 @@ RUNS = {"sr-entropy": {"method": "sr-entropy", "planner": True},
 
 
 def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
-                    progress: bool = False, env: EnvConfig | None = None) -> pd.DataFrame:
+                    progress: bool = False, env: EnvConfig | None = None,
+                    checkpoint_every: int | None = None, resume: bool = False) -> pd.DataFrame:
     """Algorithm 1 for SR-entropy and SR-options, with and without the planner.
 
     Writes into ``out``: ``incremental_log.csv`` (all runs, ``run`` column),
@@ -706,6 +707,12 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
     :func:`~snap_behav.io.safe.safe_filename`): ``controller.safetensors``, ``knowledge.npz``
     and ``agent.json`` (:class:`~snap_behav.agent.perplan.PlanAgent`; it runs on this plan
     only). ``env`` sets the observation of a ``scratch`` controller (``"paper"``: the paper's).
+
+    ``checkpoint_every`` saves each run every that many episodes (and after its last) into
+    ``out/checkpoints/<run>/`` (:mod:`~snap_behav.agent.incremental_checkpoint`, no pickle);
+    ``resume`` continues every run that has a checkpoint there (saving every
+    ``checkpoint_every`` episodes, default 1) and starts the others afresh; a finished run is
+    restored without a new episode. ``config.episodes`` may be larger than the first sitting's.
     """
     from snap_behav.io.safe import atomic_path, safe_child
     from snap_behav.plots.agent import plot_arr_mse, plot_controller_success, plot_learning_curves
@@ -719,9 +726,25 @@ def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
         from tqdm import tqdm
 
         items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run", disable=None)  # no TTY: off
+    from snap_behav.agent.incremental_checkpoint import (
+        POINTER,
+        CheckpointError,
+        has_checkpoint,
+    )
+
+    ck_root = out / "checkpoints"
+    if resume and not any(has_checkpoint(safe_child(ck_root, name)) for name in RUNS):
+        raise CheckpointError("no checkpoint to resume from (expected checkpoints/<run>/"
+                              f"{POINTER}, written by train --incremental --checkpoint-every)",
+                              source=ck_root, field="current")
     for name, overrides in items:
         run_cfg = replace(config, **overrides)
-        res = incremental_learning(layout, run_cfg, env=env)
+        ck = None
+        if checkpoint_every is not None or resume:
+            folder = safe_child(ck_root, name)
+            ck = CheckpointConfig(folder, checkpoint_every or 1,
+                                  resume=resume and has_checkpoint(folder))
+        res = incremental_learning(layout, run_cfg, env=env, checkpoint=ck)
         logs.append(res.log.assign(run=name, layout=str(layout)))
         if config.train_controller:
             from snap_behav.agent.perplan import PlanAgent

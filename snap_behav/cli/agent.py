@@ -33,7 +33,9 @@ def train(
     timesteps: int = typer.Option(100_000, "--timesteps", help="PPO environment steps"),
     seed: int = typer.Option(0, "--seed", help="seed (targets, PPO init, warm start)"),
     out: Path = typer.Option(..., "--out", help="output folder"),
-    resume: bool = typer.Option(False, "--resume", help="continue from OUT/checkpoint.pt"),
+    resume: bool = typer.Option(False, "--resume",
+                                help="continue from OUT/checkpoint.pt (--incremental: from "
+                                     "OUT/checkpoints/<run>/)"),
     bc_samples: int = typer.Option(60_000, "--bc-samples",
                                    help="behaviour-cloning warm-start pairs (0: pure PPO)"),
     n_per_world: int = typer.Option(4, "--n-per-world", help="parallel agents per layout"),
@@ -61,6 +63,10 @@ def train(
     no_controller_training: bool = typer.Option(
         False, "--no-controller-training",
         help="--incremental: keep the shipped controller fixed during the episodes"),
+    checkpoint_every: int | None = typer.Option(
+        None, "--checkpoint-every",
+        help="--incremental: save each run every N episodes into OUT/checkpoints/<run>/ "
+             "(safetensors, npz, JSON: no pickle); --resume continues from there"),
     quiet: bool = typer.Option(False, "--quiet", help="no progress bar"),
 ) -> None:
     """Train the goal-conditioned PPO controller (paper 3.3), or run Algorithm 1.
@@ -78,6 +84,8 @@ def train(
               --out runs/alg1
     Example:  snap-behav train --incremental --layout fourroom --controller-init scratch
               --observation paper --episodes 40 --out runs/alg1-paper
+    Example:  snap-behav train --incremental --layout fourroom --episodes 40 --checkpoint-every 5
+              --out runs/alg1   (later: the same command with --resume, --episodes may grow)
     """
     from dataclasses import replace
 
@@ -89,7 +97,7 @@ def train(
     names = tuple(n.strip() for n in layout.split(",") if n.strip())
     command = "snap-behav " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     alg1 = {"--episodes": episodes, "--max-steps": max_steps, "--ppo-steps": ppo_steps,
-            "--controller-init": controller_init}
+            "--controller-init": controller_init, "--checkpoint-every": checkpoint_every}
     if not incremental:
         given = [k for k, v in alg1.items() if v is not None]
         if no_controller_training:
@@ -103,7 +111,7 @@ def train(
             run_incremental,
         )
 
-        for opt in ("--episodes", "--max-steps", "--ppo-steps"):
+        for opt in ("--episodes", "--max-steps", "--ppo-steps", "--checkpoint-every"):
             if alg1[opt] is not None and alg1[opt] < 1:
                 raise UsageError(f"{opt}: expected a positive number, got {alg1[opt]}")
         init = controller_init or "shipped"
@@ -128,7 +136,8 @@ def train(
         sizes = {"episodes": episodes, "max_steps": max_steps, "ppo_steps": ppo_steps}
         cfg = replace(cfg, **{k: v for k, v in sizes.items() if v is not None})
         run_incremental(names[0], cfg, out, progress=not quiet,
-                        env=EnvConfig(observation=observation))
+                        env=EnvConfig(observation=observation),
+                        checkpoint_every=checkpoint_every, resume=resume)
         typer.echo(f"wrote {out}")
         return
     for opt, v in (("--timesteps", timesteps), ("--bc-samples", bc_samples),

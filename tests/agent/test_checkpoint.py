@@ -249,3 +249,35 @@ def test_her_resume_gives_the_same_bytes_and_refuses_other_runs(tmp_path):
     with pytest.raises(InputError, match="multiple of train_freq"):
         train_her("fourroom", 800, seed=5, config=HER, checkpoint=CheckpointConfig(
             tmp_path / "odd", 401))
+
+
+# --------------------------------------------------------------------------- CLI
+def test_train_incremental_checkpoint_every_and_resume(tmp_path, capsys):
+    import pandas as pd
+
+    from snap_behav.cli import main
+
+    base = ["train", "--incremental", "--layout", "fourroom", "--controller-init", "scratch",
+            "--observation", "paper", "--max-steps", "80", "--ppo-steps", "64", "--seed", "0",
+            "--quiet"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert main([*base, "--episodes", "3", "--out", str(one)]) == 0
+    assert main([*base, "--episodes", "2", "--checkpoint-every", "1", "--out", str(two)]) == 0
+    runs = sorted(p.name for p in (two / "checkpoints").iterdir())
+    assert runs == ["sr-entropy", "sr-entropy_no_planner", "sr-options"]
+    assert main([*base, "--episodes", "3", "--checkpoint-every", "1", "--resume",
+                 "--out", str(two)]) == 0
+    a, b = pd.read_csv(one / "incremental_log.csv"), pd.read_csv(two / "incremental_log.csv")
+    assert len(b) == 9 and a.equals(b)
+    for run in runs:
+        for f in AGENT_FILES:
+            assert (one / run / f).read_bytes() == (two / run / f).read_bytes()
+    capsys.readouterr()
+    # --resume of a folder without checkpoints, --checkpoint-every without --incremental
+    assert main([*base, "--episodes", "3", "--resume", "--out", str(one)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no checkpoint to resume from" in err
+    assert "checkpoints" in err
+    assert main(["train", "--layout", "fourroom", "--checkpoint-every", "2", "--out",
+                 str(tmp_path / "y")]) == 1
+    assert "only with --incremental" in capsys.readouterr().err
