@@ -265,10 +265,11 @@ class GridVectorReadout:
         self._stack = len(sizes) == 1 and gc.n_modules > 0
         if self._stack:
             k = np.stack([gc.waves[cl] for cl in self._cells])  # (M, c, 3, 2)
-            self._k = k
-            self._kx = np.ascontiguousarray(k[..., 0].reshape(len(k), -1))  # (M, c * 3)
-            self._ky = np.ascontiguousarray(k[..., 1].reshape(len(k), -1))
-            self._ph = np.stack([gc._phase[cl].reshape(-1) for cl in self._cells])
+            # wave vectors and phases direction-major, (M, 3, c): each direction contiguous
+            self._k3x = np.ascontiguousarray(k[..., 0].transpose(0, 2, 1))
+            self._k3y = np.ascontiguousarray(k[..., 1].transpose(0, 2, 1))
+            self._ph3 = np.ascontiguousarray(
+                np.stack([gc._phase[cl] for cl in self._cells]).transpose(0, 2, 1))
             self._tsq = [(t * t).sum(axis=1)[None, :] for t in self._templates]
             self._tT = [t.T for t in self._templates]
             self._bT = [b.T for b in self._bases]
@@ -323,26 +324,29 @@ class GridVectorReadout:
                 score = self._tsq[m] - 2.0 * r @ self._tT[m]
                 xs.append(self._uv[np.argmin(score, axis=1)] @ self._bT[m])  # (n, 2) metres
                 rs.append(r)
-        B = len(xs)
-        n = len(xs[0]) if B else 0
         r = np.stack(rs)  # (B, n, c)
         x = np.stack(xs)  # (B, n, 2)
         mods = np.tile(np.arange(n_mod), len(rates))
-        kx, ky = self._kx[mods][:, None, :], self._ky[mods][:, None, :]
-        ph = self._ph[mods][:, None, :]
-        k = self._k[mods][:, None]  # (B, 1, c, 3, 2)
-        nc = k.shape[2]
+        # direction-major (3, B, 1, c): the elementwise operations of :meth:`_phase` on the
+        # same numbers, each direction's values one contiguous block
+        kx = self._k3x[mods].transpose(1, 0, 2)[:, :, None, :]
+        ky = self._k3y[mods].transpose(1, 0, 2)[:, :, None, :]
+        ph = self._ph3[mods].transpose(1, 0, 2)[:, :, None, :]
         for _ in range(self.newton_steps):
-            arg = x[..., 0:1] * kx + x[..., 1:2] * ky - ph  # (B, n, c * 3)
-            one = (1.0 + np.cos(arg)).reshape(B, n, nc, 3)
-            sin = np.sin(arg).reshape(B, n, nc, 3)
-            o0, o1, o2 = one[..., 0], one[..., 1], one[..., 2]
+            arg = x[None, :, :, 0:1] * kx + x[None, :, :, 1:2] * ky - ph  # (3, B, n, c)
+            one = 1.0 + np.cos(arg)
+            nsin = -np.sin(arg)
+            o0, o1, o2 = one
             prod = o0 * o1 * o2
             res = np.maximum(0.0, prod - thr) - r
-            g = -sin * np.stack([o1 * o2, o0 * o2, o0 * o1], axis=-1)  # (B, n, c, 3)
-            g = np.where((prod > thr)[..., None], g, 0.0)
-            jx = (g * k[..., 0]).sum(-1)  # (B, n, c)
-            jy = (g * k[..., 1]).sum(-1)
+            # d prod / d x (zero where clipped); the sums over the three directions as
+            # numpy's reduction of a length-3 axis adds them: ((0 + g0) + g1) + g2
+            live = prod > thr
+            g0 = np.where(live, nsin[0] * (o1 * o2), 0.0)
+            g1 = np.where(live, nsin[1] * (o0 * o2), 0.0)
+            g2 = np.where(live, nsin[2] * (o0 * o1), 0.0)
+            jx = ((0.0 + g0 * kx[0]) + g1 * kx[1]) + g2 * kx[2]  # (B, n, c)
+            jy = ((0.0 + g0 * ky[0]) + g1 * ky[1]) + g2 * ky[2]
             a = (jx * jx).sum(-1) + 1e-9
             b = (jx * jy).sum(-1)
             d = (jy * jy).sum(-1) + 1e-9
@@ -355,19 +359,33 @@ class GridVectorReadout:
         return out
 
     def _wrap(self, d: np.ndarray, m: int) -> np.ndarray:
-        """``d`` minus its nearest point of module ``m``'s lattice (shape ``(..., 2)``)."""
+        """``d`` minus its nearest point of module ``m``'s lattice (shape ``(..., 2)``).
+
+        Squared lengths as ``x * x + y * y``, which is numpy's sum over the length-2 axis
+        (``(0 + x * x) + y * y``), kept for the best corner instead of recomputed (the matrix
+        products on ``d``'s own shape: a stack of one-row matrices takes another BLAS path)."""
         uv = d @ self._inv[m].T
         base = np.floor(uv)
-        best = None
+        bT = self._bases[m].T
+        best = bsq = None
         for du in (0.0, 1.0):
             for dv in (0.0, 1.0):
-                corner = (base + np.array([du, dv])) @ self._bases[m].T
-                res = d - corner
-                if best is None:
-                    best = res
+                # base + (du, dv) without a broadcast over the length-2 axis: + 0.0 makes
+                # -0.0 +0.0 as the addition of a zero offset does, then + 1.0 where it is one
+                if du == dv:
+                    c = base + du
                 else:
-                    better = (res * res).sum(-1) < (best * best).sum(-1)
-                    best = np.where(better[..., None], res, best)
+                    c = base + 0.0
+                    c[..., 0 if du else 1] += 1.0
+                res = d - c @ bT
+                sq = res[..., 0] * res[..., 0] + res[..., 1] * res[..., 1]
+                if best is None:
+                    best, bsq = np.ascontiguousarray(res), sq  # reshaped as a view below
+                else:
+                    better = sq < bsq
+                    np.copyto(best.reshape(-1), res.reshape(-1),
+                              where=np.repeat(better.reshape(-1), 2))
+                    np.copyto(bsq, sq, where=better)
         return best
 
     def decode(self, rates_agent: np.ndarray, rates_target: np.ndarray) -> np.ndarray:
