@@ -17,11 +17,15 @@ worker process, from ``getrusage``):
 
 Both analyses run without figures, and without the similarity measures unless ``--similarity``.
 
-The issue's run (results in ``benchmarks/results/dask/``; ``--mixed-subjects 20`` caps the
-driver's mixed model, see :func:`_cap_mixed_model`)::
+The issue's run (results in ``benchmarks/results/dask/``)::
 
     nice -n 10 .venv/bin/python benchmarks/bench_dask.py --trials 1000000 --similarity \
-        --local-units 20 --mixed-subjects 20 --out benchmarks/results/dask
+        --local-units 20 --out benchmarks/results/dask
+
+The driver fits the mixed model on the whole per-trial table (above
+:data:`~snap_behav.analysis.stats.MIXEDLM_MAX_ROWS` trials with the grouped REML,
+``reml-grouped``); ``--mixed-subjects N`` (off by default) fits it on the first N subjects
+only, as the runs before the grouped REML had to (:func:`_cap_mixed_model`).
 """
 
 from __future__ import annotations
@@ -83,12 +87,13 @@ def generate(folder: Path, n_trials: int, k: int, per_file: int, seed: int,
 
 
 def _cap_mixed_model(subjects: int) -> None:
-    """Fit the mixed model on the first ``subjects`` subjects only (this process).
+    """Fit the mixed model on the first ``subjects`` subjects only (this process; off unless
+    ``--mixed-subjects`` is given).
 
-    statsmodels' MixedLM on the whole per-trial table runs in the driver, one Python loop over
-    the subjects per likelihood evaluation, and on this SYNTHETIC data (no subject effect)
-    bfgs and lbfgs stopped unconverged after 20+ CPU-min at 1 M trials; it is no work-unit
-    cost, so the benchmark caps it and says so."""
+    Kept for comparison with the earlier runs: statsmodels' MixedLM on the whole per-trial
+    table (one Python loop over the subjects per likelihood evaluation) stopped unconverged
+    after 20+ CPU-min at 1 M trials on this SYNTHETIC data, so those runs capped it; the
+    grouped REML now fits the whole table in seconds."""
     import snap_behav.analysis.stats as st
 
     real = st.mixed_model
@@ -153,7 +158,10 @@ def run_analysis(folder: Path, out: Path, engine: str, workers: int, similarity:
             "loadavg_before": load0, "loadavg_after": os.getloadavg(),
             "driver_peak_mb": peak_mb(),
             "worker_peak_mb": sorted(worker_peaks.values()), "units_per_worker": res.workers,
-            "trials_sha256": hashlib.sha256(data).hexdigest()}
+            "trials_sha256": hashlib.sha256(data).hexdigest(),
+            "mixed_models": {k: {"method": m.method, "n_obs": m.n_obs, "n_groups": m.n_groups,
+                                 "converged": m.converged, "warnings": list(m.warnings)}
+                             for k, m in res.mixed.items()}}
 
 
 #: The sweep's plans: the 20 generated plans with the fewest free 1 m cells among the five kinds
@@ -250,7 +258,8 @@ def main() -> None:
                     help="the local engine analyses only the first N units (files)")
     ap.add_argument("--max-units", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--mixed-subjects", type=int, default=None,
-                    help="fit the mixed model on the first N subjects only (see _cap_mixed_model)")
+                    help="fit the mixed model on the first N subjects only (default: all; "
+                    "see _cap_mixed_model)")
     ap.add_argument("--work", type=Path, default=Path("/tmp/snap-bench-dask"))
     ap.add_argument("--out", type=Path, default=None, help="folder for results.json")
     ap.add_argument("--phase", default=None, help=argparse.SUPPRESS)

@@ -223,6 +223,11 @@ def _check_rows(y: np.ndarray, groups: np.ndarray, p: int) -> None:
 
 def _group_codes(groups: np.ndarray) -> np.ndarray:
     """Codes 0..G-1 in sorted order of the labels (independent of the row order)."""
+    if np.issubdtype(groups.dtype, np.integer) and len(groups):
+        lo, hi = int(groups.min()), int(groups.max())
+        if hi - lo < 4 * len(groups):  # small integer labels: no sort needed
+            present = np.bincount(groups - lo, minlength=hi - lo + 1) > 0
+            return (np.cumsum(present) - 1)[groups - lo]
     return np.unique(groups, return_inverse=True)[1].reshape(-1)
 
 
@@ -294,14 +299,19 @@ def grouped_stats_cells(design: np.ndarray, cell: np.ndarray, y: np.ndarray,
     p, C = D.shape[1], D.shape[0]
     _check_rows(y, np.asarray(groups), p)
     g = _group_codes(np.asarray(groups))
-    order = np.lexsort((y, cell, g))
-    cell, y, g = cell[order], y[order], g[order]
+    G = int(g.max()) + 1
+    key = g.astype(np.int64) * C + cell
+    # rows in (group, cell, y) order: every sum below then adds the same numbers in the same
+    # order whatever the input order (rows tied on the key and y hold the same values)
+    order = np.lexsort((y, key))
+    key, y = key[order], y[order]
+    cell = key % C
+    g = key // C
     count = np.bincount(cell, minlength=C).astype(float)
     xtx = D.T @ (count[:, None] * D)
     beta0 = _ols(xtx, D.T @ np.bincount(cell, y, minlength=C), names)
     res = y - (D @ beta0)[cell]
-    G = int(g[-1]) + 1
-    gc = np.bincount(g * C + cell, minlength=G * C).reshape(G, C).astype(float)
+    gc = np.bincount(key, minlength=G * C).reshape(G, C).astype(float)
     n = gc.sum(axis=1)
     return GroupedStats(n, gc @ D, np.bincount(g, res, minlength=G), xtx,
                         D.T @ np.bincount(cell, res, minlength=C), float(res @ res), beta0,
