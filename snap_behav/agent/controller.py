@@ -35,7 +35,7 @@ from snap_behav.agent.world import LOCATION_SCALE, EnvConfig, NavWorld, symmetry
 from snap_behav.errors import InputError
 
 __all__ = ["Controller", "TrainConfig", "train_controller", "make_ppo", "load_actor",
-           "training_layouts", "FRAMES", "goal_quadrant",
+           "training_layouts", "FRAMES", "DEFAULT_FRAME", "goal_quadrant", "load_controller",
            "DEFAULT_CONTROLLER", "PAPER_CONTROLLER", "default_controller"]
 
 log = logging.getLogger(__name__)
@@ -48,8 +48,13 @@ PAPER_CONTROLLER = Path(__file__).parent / "models" / "paper_controller.safetens
 
 #: Frames the actor can be applied in (:attr:`Controller.frame`): ``"allocentric"`` feeds it the
 #: observation as it is; ``"goal-quadrant"`` first turns the observation by the quarter turns that
-#: bring the goal vector into the quadrant around east, and turns the action back.
-FRAMES = ("allocentric", "goal-quadrant")
+#: bring the goal vector into the quadrant around east, and turns the action back;
+#: ``"quarter-turn-mean"`` averages the actor's mean action over the four quarter turns of the
+#: observation (each turned back), the noise added in the goal-quadrant frame.
+FRAMES = ("allocentric", "goal-quadrant", "quarter-turn-mean")
+#: The frame of the shipped controller and of any portable controller file that names none
+#: (:func:`load_controller`): decided on the dev suite (docs/architecture.md, "Dev, session 8").
+DEFAULT_FRAME = "quarter-turn-mean"
 
 
 def goal_quadrant(u: np.ndarray) -> np.ndarray:
@@ -72,10 +77,22 @@ def goal_quadrant(u: np.ndarray) -> np.ndarray:
     return q
 
 
+def _turned_observations(obs: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Portable observations turned by ``q`` (per row) x 90 degrees
+    (:func:`~snap_behav.agent.world.symmetry`)."""
+    q = np.asarray(q) % 4
+    out = np.array(obs, copy=True)
+    for k in range(1, 4):
+        if (q == k).any():
+            out[q == k] = symmetry(obs[q == k], None, k, False)[0]
+    return out
+
+
 def _turned_actions(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Actions ``(n, 2)`` turned counter-clockwise by ``q`` x 90 degrees (exact swaps)."""
     x, y = a[:, 0], a[:, 1]
     out = np.array(a, copy=True)
+    q = np.asarray(q) % 4
     for k, (c, s) in ((1, (0, 1)), (2, (-1, 0)), (3, (0, -1))):
         m = q == k
         out[m, 0] = c * x[m] - s * y[m]
@@ -227,7 +244,9 @@ class Controller:
         turns that bring its goal vector into the quadrant around east
         (:func:`goal_quadrant`), the actor's action (noise included) is computed there and
         turned back. The plan turned by 90 degrees then gives the same actions turned by 90
-        degrees bit for bit, however well the actor learnt the augmented turns. Needs the
+        degrees bit for bit, however well the actor learnt the augmented turns.
+        ``"quarter-turn-mean"`` is equivariant the same way and averages the actor over the
+        four turned views of the observation (four forward passes per step). Both need the
         portable observation (the paper's has an absolute location, which does not turn).
         """
         if frame not in FRAMES:
@@ -251,18 +270,25 @@ class Controller:
     def act(self, obs: np.ndarray, noise: np.ndarray | None) -> np.ndarray:
         """Actions ``(n, 2)``: mean + std * ``noise`` (None: the mean), clipped to the action
         box like SB3 does, in :attr:`frame` (the noise is added in that frame too)."""
-        q = None
+        if self.frame == "allocentric":
+            mu = self.mean(obs)
+            return np.clip(mu if noise is None else mu + self.std * noise, -1.0, 1.0)
+        obs = np.asarray(obs, np.float64)
+        q = goal_quadrant(obs[:, :2])
+        canon = _turned_observations(obs, -q)
         if self.frame == "goal-quadrant":
-            obs = np.asarray(obs, np.float64)
-            q = goal_quadrant(obs[:, :2])
-            turned = np.array(obs, copy=True)
+            mu = self.mean(canon)
+        else:  # quarter-turn-mean: the orbit's actions (one forward), each turned back,
+            n = len(obs)  # summed from the canonical view on (the same order for every turn)
+            views = np.concatenate([canon] + [symmetry(canon, None, k, False)[0]
+                                              for k in range(1, 4)])
+            m = self.mean(views)
+            mu = m[:n]
             for k in range(1, 4):
-                if (q == k).any():
-                    turned[q == k] = symmetry(obs[q == k], None, -k, False)[0]
-            obs = turned
-        mu = self.mean(obs)
+                mu = mu + _turned_actions(m[k * n:(k + 1) * n], np.full(n, 4 - k))
+            mu = mu / 4.0
         a = np.clip(mu if noise is None else mu + self.std * noise, -1.0, 1.0)
-        return a if q is None else _turned_actions(a, q)
+        return _turned_actions(a, q)
 
     def sample(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
                deterministic: bool = False) -> np.ndarray:
@@ -335,7 +361,17 @@ def default_controller() -> Controller:
     if not DEFAULT_CONTROLLER.exists():
         raise InputError("the shipped controller is missing; train one with `snap-behav train`",
                          source=DEFAULT_CONTROLLER)
-    return Controller.load(DEFAULT_CONTROLLER)
+    return load_controller(DEFAULT_CONTROLLER)
+
+
+def load_controller(path: str | Path) -> Controller:
+    """A controller file (:meth:`Controller.load`) in the frame its header names, else, for a
+    portable controller, in :data:`DEFAULT_FRAME` (a paper-observation controller stays
+    allocentric: its location input does not turn)."""
+    ctrl = Controller.load(path)
+    if ctrl.meta.get("frame") or ctrl.observation != "portable":
+        return ctrl
+    return ctrl.with_frame(DEFAULT_FRAME)
 
 
 # --- training ------------------------------------------------------------------------------

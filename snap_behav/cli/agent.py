@@ -208,7 +208,7 @@ def simulate(
     """
     from dataclasses import replace
 
-    from snap_behav.agent.controller import Controller
+    from snap_behav.agent.controller import load_controller
     from snap_behav.agent.simulate import SimConfig, starts_like
     from snap_behav.catalog import load_venue
     from snap_behav.errors import UsageError
@@ -241,7 +241,7 @@ def simulate(
         starts = starts_like(table, venue, source=str(like))
         if not tasks:
             task_list = tuple(t for t in venue.tasks if t.id in starts)
-    ctrl = Controller.load(controller) if controller else None
+    ctrl = load_controller(controller) if controller else None
     if ctrl is not None:
         from snap_behav.agent.perplan import check_controller_plan
 
@@ -306,7 +306,7 @@ def evaluate(
     Example:  snap-behav evaluate --layout deepmind,gen:office:7 --n 10 --out runs/eval-mine
     Example:  snap-behav evaluate --merge runs/part1,runs/part2 --out runs/eval-test
     """
-    from snap_behav.agent.controller import Controller
+    from snap_behav.agent.controller import load_controller
     from snap_behav.catalog import load_venue
     from snap_behav.errors import UsageError
     from snap_behav.study.evaluate import BASE_AGENTS, EvalConfig, agent_names, write_evaluation
@@ -348,8 +348,8 @@ def evaluate(
     if ablation:
         names = tuple(dict.fromkeys(names + agent_names(ablation=True)[len(BASE_AGENTS):]))
     cfg = EvalConfig(n=n, seed=seed, agents=names, local_n=local_n)
-    ctrl = Controller.load(controller) if controller else None
-    pctrl = Controller.load(paper_controller) if paper_controller else None
+    ctrl = load_controller(controller) if controller else None
+    pctrl = load_controller(paper_controller) if paper_controller else None
     if pctrl is not None and pctrl.observation != "paper":
         raise UsageError(f"--paper-controller: {paper_controller} has the "
                          f"{pctrl.observation!r} observation, expected 'paper'")

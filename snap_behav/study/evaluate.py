@@ -6,7 +6,8 @@ suite, anything adjusted by looking at outcomes is adjusted on ``dev``, results 
 
 Agents, each on every task of every plan, ``n`` instances, the same seeds:
 
-- ``snap``: the full agent (shipped portable controller, default :class:`PlannerConfig`);
+- ``snap``: the full agent (shipped portable controller in its default frame,
+  :data:`~snap_behav.agent.controller.DEFAULT_FRAME`; default :class:`PlannerConfig`);
 - ``paper-planner``: the same controller under :meth:`PlannerConfig.paper` (section 3.5 only);
 - ``straight``: the planner's targets, the controller replaced by a straight heading at the
   target (:class:`~snap_behav.agent.baselines.StraightController`);

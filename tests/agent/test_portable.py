@@ -119,7 +119,8 @@ def test_goal_quadrant_turns_by_one_with_a_quarter_turn():
     assert np.array_equal(q[8:], np.floor((ang + 45) / 90).astype(int) % 4)
 
 
-def test_controller_in_the_goal_quadrant_frame_turns_its_actions_with_the_plan(pairs):
+@pytest.mark.parametrize("frame", ["goal-quadrant", "quarter-turn-mean"])
+def test_controller_in_an_equivariant_frame_turns_its_actions_with_the_plan(pairs, frame):
     """Turning the plan by 90 degrees turns every action (noise included) by 90 degrees, bit
     for bit; the allocentric actor on the same observations does not."""
     from snap_behav.agent.controller import default_controller
@@ -131,20 +132,26 @@ def test_controller_in_the_goal_quadrant_frame_turns_its_actions_with_the_plan(p
     o2 = w2.observe(_turn(xy, 90, (1000, -500)), _turn(tg, 90, (1000, -500)))
     o1_turned, _ = symmetry(o1, None, 1, False)
     noise = np.random.default_rng(1).standard_normal((len(o1), 2))
-    gq = default_controller().with_frame("goal-quadrant")
+    gq = default_controller().with_frame(frame)
     a1 = gq.act(o1, noise)
     expected = np.column_stack([-a1[:, 1], a1[:, 0]])
     assert np.array_equal(gq.act(o1_turned, noise), expected)  # exact on exactly turned input
     assert np.abs(gq.act(o2, noise) - expected).max() < 1e-4  # the turned plan's observation
-    allo = default_controller()
+    allo = default_controller().with_frame("allocentric")
     b1 = allo.act(o1, noise)
     assert np.abs(allo.act(o1_turned, noise) - np.column_stack([-b1[:, 1], b1[:, 0]])).max() > 0.05
 
 
 def test_allocentric_frame_is_the_plain_actor():
-    from snap_behav.agent.controller import default_controller
+    from snap_behav.agent.controller import (
+        DEFAULT_CONTROLLER,
+        DEFAULT_FRAME,
+        Controller,
+        default_controller,
+    )
 
-    c = default_controller()
+    assert default_controller().frame == DEFAULT_FRAME
+    c = Controller.load(DEFAULT_CONTROLLER)  # the file names no frame: the actor as trained
     assert c.frame == "allocentric"
     obs = np.random.default_rng(2).uniform(-1, 1, size=(50, c.obs_dim))
     z = np.random.default_rng(3).standard_normal((50, 2))
