@@ -108,3 +108,56 @@ def test_goal_vector_refuses_noise_of_the_wrong_shape():
     xy = np.array([[10.0, 10.0], [12.0, 10.0]])
     with pytest.raises(ValueError, match="noise of shape"):
         world.goal_vector(xy, xy + 1.0, noise=np.zeros((2, 3, world.gc.n_cells)))
+
+
+def test_shared_plans_are_searched_once_and_change_nothing(controller, mirrored, monkeypatch):
+    from snap_behav.agent import planner as planner_mod
+
+    searched = []
+    real = planner_mod.AdaptivePlanner._search
+
+    def counted(self, xy):
+        searched.append(1)
+        return real(self, xy)
+
+    monkeypatch.setattr(planner_mod.AdaptivePlanner, "_search", counted)
+    venue = load_venue("deepmind")
+    tasks = [t for t in venue.tasks if t.id in ("T1", "T5")]
+    shared = simulate_agents(venue, tasks, n=12, seed=3, controller=controller)
+    n_shared = len(searched)
+    searched.clear()
+    # an ARR the batch cannot vouch for: every planner searches every plan itself
+    monkeypatch.setattr(batch, "OptimalARR", type("Learning", (), {}))
+    own = simulate_agents(venue, tasks, n=12, seed=3, controller=controller)
+    assert _bytes(*shared) == _bytes(*own)
+    assert int(shared[1]["replans"].sum()) > 0
+    assert 0 < n_shared < len(searched)
+
+
+def test_a_plan_is_shared_only_while_the_planner_removed_nothing(controller):
+    from snap_behav.agent.planner import AdaptivePlanner
+    from snap_behav.agent.simulate import SimConfig, agent_maps
+
+    venue = load_venue("deepmind")
+    cmap = agent_maps(venue, SimConfig(), 0)[0]
+    task = venue.tasks[0]
+    p = AdaptivePlanner(cmap, task.goal)
+    xy = np.asarray(task.start, float)
+    assert p._shared_key(xy) is None  # nothing shared unless the batch sets it
+    p.shared_plans = {}
+    assert p._shared_key(xy) == ("state", p._state(xy))
+    p.leg_bans = {0}
+    assert p._shared_key(xy) is None  # a banned hop from here: this agent's own route
+    p.origin = 3
+    assert p._shared_key(xy) == ("subgoal", 3)
+    p.edges_removed = 1
+    assert p._shared_key(xy) is None
+    p.edges_removed, p.goal_bans = 0, {2}
+    assert p._shared_key(xy) is None
+    # a shared route is the one the planner finds itself
+    q = AdaptivePlanner(cmap, task.goal)
+    q.shared_plans = {}
+    q.step(xy, 1.0, 1.0, 0)  # the BVCs see a boundary towards the goal: topological
+    r = AdaptivePlanner(cmap, task.goal)
+    r.step(xy, 1.0, 1.0, 0)
+    assert q.shared_plans and q.target_node == r.target_node and q.route == r.route
