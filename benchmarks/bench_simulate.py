@@ -12,6 +12,12 @@ them (warm). Each child reports wall and CPU seconds of its imports, set-up (map
 and rollouts, and its peak RSS; the parent prints the whole process's wall and CPU time and
 checks that the two runs' trajectory tables are byte-identical.
 
+``--processes --workers 2`` (issue 18): the same, the new process forking two worker processes
+(one core each): each builds or reads one layout's maps and worlds, then they run the ten
+(layout, task) units, the longest first; the new process writes each layout's tables from the
+units in task order (the same bytes as one process: checked against ``--workers 1`` when both
+run, see :func:`processes`).
+
 ``--rollouts`` (issue 18): the study's rollouts in one process (maps and worlds built first),
 three ways in the same run: ``landed`` (one planner step per agent, the grid-cell read-out one
 module at a time: the rollout loop as the issue measured it), ``per-agent`` (one planner step
@@ -23,7 +29,7 @@ events included) per agent-step; the trajectory bytes of the three are compared.
 Usage::
 
     python benchmarks/bench_simulate.py [--n 100] [--naive-n 10]
-    python benchmarks/bench_simulate.py --processes [--n 100]
+    python benchmarks/bench_simulate.py --processes [--n 100] [--workers 1,2]
     python benchmarks/bench_simulate.py --rollouts [--n 100]
 """
 
@@ -72,48 +78,93 @@ class SB3PredictController(Controller):
         return out
 
 
-def _child(n: int, layouts: str, out: str) -> None:
-    """One study run in this (new) process: phase times, peak RSS, trajectory hash as JSON."""
+def _setup(name: str) -> None:
+    """What ``simulate`` builds before its rollouts for layout ``name`` (its maps, its training
+    world and one world per task), kept in this process (and on disk)."""
+    from snap_behav.agent.simulate import SimConfig
+
+    v = load_venue(name)
+    cfg = SimConfig()
+    env = default_controller().env_config(cfg.env)
+    sim.agent_maps(v, cfg, 0)
+    base = sim._world(v.layout, env)
+    for task in v.tasks:
+        sim._world(task.test_layout(v.layout), env, base)
+
+
+def _unit(job: tuple[str, int, int]):
+    """One (layout, task index, n) unit of the study: its samples and trials tables."""
+    name, j, n = job
+    v = load_venue(name)
+    return sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
+
+
+def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
+    """One study run in this (new) process: phase times, peak RSS, trajectory hash as JSON.
+    With ``workers`` > 1 the set-up (one layout per worker) and the (layout, task) units run
+    in that many forked worker processes; the tables are written here."""
     import hashlib
     import json
+    import multiprocessing
     import resource
 
     c0, w0 = time.process_time(), time.perf_counter()
     from pathlib import Path
 
+    import pandas as pd
+
     import snap_behav
-    from snap_behav.agent.simulate import SimConfig
 
     src = hashlib.sha256()  # the package's code as this run read it (a shared tree may change)
     for f in sorted(Path(snap_behav.__file__).parent.rglob("*.py")):
         src.update(f.read_bytes())
     from snap_behav.io.tables import write_trajectories
 
-    ctrl = default_controller()
-    venues = [load_venue(v) for v in layouts.split(",")]
+    names = layouts.split(",")
+    venues = [load_venue(v) for v in names]
     c1, w1 = time.process_time(), time.perf_counter()
-    cfg = SimConfig()
-    env = ctrl.env_config(cfg.env)
-    for v in venues:  # what simulate builds before its rollouts, kept in-process
-        sim.agent_maps(v, cfg, 0)
-        base = sim._world(v.layout, env)
-        for task in v.tasks:
-            sim._world(task.test_layout(v.layout), env, base)
+    pool = None
+    if workers > 1:
+        pool = multiprocessing.get_context("fork").Pool(workers)
+        pool.map(_setup, names, chunksize=1)
+    else:
+        for name in names:
+            _setup(name)
     c2, w2 = time.process_time(), time.perf_counter()
+    jobs = [(v.name, j, n) for v in venues for j in range(len(v.tasks))]
+    if pool is not None:  # the longest units first (step limit x the layout's free cells)
+        cost = {(v.name, j): t.time_limit * v.grid().n_free for v in venues
+                for j, t in enumerate(v.tasks)}
+        order = sorted(range(len(jobs)), key=lambda u: -cost[jobs[u][:2]])
+        got = pool.map(_unit, [jobs[u] for u in order], chunksize=1)
+        pool.close()
+        pool.join()
+        parts = dict(zip(order, got, strict=True))
+        results = [parts[u] for u in range(len(jobs))]
+    else:
+        results = [None] * len(jobs)
     h = hashlib.sha256()
     steps = 0
     for v in venues:
-        s, t = sim.simulate_agents(v, n=n, seed=0, controller=ctrl)
+        if pool is None:
+            s, t = sim.simulate_agents(v, n=n, seed=0, controller=default_controller())
+        else:
+            mine = [r for job, r in zip(jobs, results, strict=True) if job[0] == v.name]
+            s = pd.concat([r[0] for r in mine], ignore_index=True)
+            t = pd.concat([r[1] for r in mine], ignore_index=True)
         steps += int(t["steps"].sum())
         path = write_trajectories(s, f"{out}.{v.name}.parquet", t, {"seed": 0})
         h.update(path.read_bytes())
         h.update(path.with_name(path.name.replace(".parquet", ".trials.parquet")).read_bytes())
     c3, w3 = time.process_time(), time.perf_counter()
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     print(json.dumps({"import_cpu": c1 - c0, "import_wall": w1 - w0, "setup_cpu": c2 - c1,
                       "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
                       "agent_steps": steps, "sha256": h.hexdigest(),
-                      "code_sha256": src.hexdigest(),
-                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                      "code_sha256": src.hexdigest(), "workers": workers,
+                      "workers_cpu": kids.ru_utime + kids.ru_stime,
+                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                      "worker_peak_rss_mb": kids.ru_maxrss / 1024}))
 
 
 def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
@@ -303,8 +354,10 @@ def big(n_cells: int, n: int) -> None:
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
 
 
-def processes(n: int, layouts: str) -> None:
-    """``--processes``: the study cold, then warm, each in a new process (issue 18)."""
+def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
+    """``--processes``: the study cold, then warm, each in a new process (issue 18), for each
+    worker count in ``workers`` (its own empty disk cache each); every run's trajectory
+    bytes are compared."""
     import json
     import os
     import resource
@@ -312,44 +365,50 @@ def processes(n: int, layouts: str) -> None:
     import sys
     import tempfile
 
-    with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, "cache"),
-                   OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-        res = {}
-        for run in ("cold", "warm"):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, __file__, "--child", os.path.join(tmp, run),
-                                   "--n", str(n), "--layouts", layouts], env=env,
-                                  capture_output=True, text=True, check=True)
-            wall = time.perf_counter() - t0
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            r = json.loads(proc.stdout.strip().splitlines()[-1])
-            r["process_wall"] = wall
-            r["process_cpu"] = (after.ru_utime - before.ru_utime
-                                + after.ru_stime - before.ru_stime)
-            res[run] = r
-            print(f"{run}: new process {wall:6.1f} s wall, {r['process_cpu']:6.1f} CPU-s "
-                  f"(imports {r['import_cpu']:.1f}, set-up {r['setup_cpu']:.1f}, rollouts "
-                  f"{r['rollout_cpu']:.1f} CPU-s; set-up wall {r['setup_wall']:.1f} s), peak "
-                  f"{r['peak_rss_mb']:.0f} MB, {r['agent_steps']} agent-steps", flush=True)
-    same = res["cold"]["sha256"] == res["warm"]["sha256"]
-    ratio = res["cold"]["setup_cpu"] / max(res["warm"]["setup_cpu"], 1e-9)
-    print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes cold == warm: {same}; "
-          f"set-up cold / warm {ratio:.0f}x "
-          f"CPU; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
-          "(targets on a free 2-core box: warm < 8 s, cold < 20 s wall)")
-    if res["cold"]["code_sha256"] != res["warm"]["code_sha256"]:
-        print("note: the package's source changed between the two runs (a shared working "
+    res = {}
+    for w in workers:
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, "cache"),
+                       OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+            for run in ("cold", "warm"):
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
+                load0 = os.getloadavg()[0]
+                t0 = time.perf_counter()
+                proc = subprocess.run([sys.executable, __file__, "--child",
+                                       os.path.join(tmp, run), "--n", str(n), "--layouts",
+                                       layouts, "--workers", str(w)], env=env,
+                                      capture_output=True, text=True, check=True)
+                wall = time.perf_counter() - t0
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                r = json.loads(proc.stdout.strip().splitlines()[-1])
+                r["process_wall"] = wall
+                r["process_cpu"] = (after.ru_utime - before.ru_utime
+                                    + after.ru_stime - before.ru_stime)
+                res[(w, run)] = r
+                kids = r["workers_cpu"] if w > 1 else 0.0
+                here = r["import_cpu"] + r["setup_cpu"] + r["rollout_cpu"]
+                print(f"{run}, {w} worker(s): new process {wall:6.1f} s wall, "
+                      f"{r['process_cpu']:6.1f} CPU-s in all (imports before the clock "
+                      f"{r['process_cpu'] - here - kids:.1f}, plans {r['import_cpu']:.1f}, "
+                      f"set-up {r['setup_cpu']:.1f} + rollouts {r['rollout_cpu']:.1f} here, "
+                      f"{kids:.1f} in the workers; set-up wall {r['setup_wall']:.1f} s, "
+                      f"rollouts + writing wall {r['rollout_wall']:.1f} s), peak "
+                      f"{r['peak_rss_mb']:.0f} MB here, {r['worker_peak_rss_mb']:.0f} MB "
+                      f"largest worker, {r['agent_steps']} agent-steps; load average "
+                      f"{load0:.1f} before, {os.getloadavg()[0]:.1f} after", flush=True)
+    hashes = {k: r["sha256"] for k, r in res.items()}
+    same = len(set(hashes.values())) == 1
+    print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes identical across "
+          f"{len(hashes)} runs (cold / warm, workers {','.join(map(str, workers))}): {same}; "
+          f"{os.cpu_count()} cores (targets on a free 2-core box: warm < 8 s, cold < 20 s wall)")
+    if len({r["code_sha256"] for r in res.values()}) > 1:
+        print("note: the package's source changed between the runs (a shared working "
               "tree): the comparison is void, run it again")
     elif not same:
-        raise SystemExit("cold and warm runs differ")
+        raise SystemExit("the runs differ")
 
 
 def main() -> None:
-    import torch
-
-    torch.set_num_threads(1)
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--naive-n", type=int, default=10)
@@ -362,6 +421,8 @@ def main() -> None:
                     help="--rollouts: rounds per route, alternating order (fastest kept)")
     ap.add_argument("--big", type=int, default=0, metavar="CELLS",
                     help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
+    ap.add_argument("--workers", default="1",
+                    help="--processes: worker counts to run, comma-separated (1 = one process)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--big-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -369,12 +430,16 @@ def main() -> None:
         return _big_child(args.big_child, args.n)
     if args.big:
         return big(args.big, args.n)
+    workers = tuple(int(w) for w in str(args.workers).split(","))
     if args.child:
-        return _child(args.n, args.layouts, args.child)
+        return _child(args.n, args.layouts, args.child, workers[0])
     if args.rollouts:
         return rollouts(args.n, args.layouts, args.repeat)
     if args.processes:
-        return processes(args.n, args.layouts)
+        return processes(args.n, args.layouts, workers)
+    import torch  # the SB3 baseline below only (a new process of the study does not need it)
+
+    torch.set_num_threads(1)
     ctrl = default_controller()
     venues = [load_venue(n) for n in args.layouts.split(",")]
     # warm the layout loading only (cognitive maps and worlds are part of the timed run)
