@@ -15,6 +15,12 @@ Run niced and single-threaded (the CPU is shared)::
     ...  (her / mapugr x fourroom / antmaze / deepmind; --table1 with --plan antmaze)
     OMP_NUM_THREADS=1 nice -n 15 python benchmarks/section4.py --snap-table1 --out ...
     python benchmarks/section4.py --assemble --out benchmarks/results/section4
+
+Long runs span several sittings: ``--checkpoint-every N`` saves every N environment steps
+(HER / MAP-UGR) or episodes (``--snap-learned``) into ``--checkpoint-dir``/<run>/ (default
+``runs/section4-checkpoints``, outside the shipped results; safetensors, npz and JSON, no
+pickle), ``--stop-at S`` ends a sitting after S steps / episodes, and the same command with
+``--resume`` continues; the finished run writes the same curves and tables as one sitting.
 """
 
 from __future__ import annotations
@@ -66,8 +72,18 @@ def n_landmarks(env) -> int:
     return int(np.clip(env.world.layout.free_area.area / 12.0, 32, 128))
 
 
+def _checkpoint(ck_dir: Path | None, stem: str, every: int | None, resume: bool):
+    """The run's checkpoint settings (None: no checkpoints)."""
+    if every is None and not resume:
+        return None
+    from snap_behav.agent.incremental_checkpoint import CheckpointConfig
+    from snap_behav.io.safe import safe_child
+
+    return CheckpointConfig(safe_child(ck_dir, stem), every or 1, resume=resume)
+
+
 def train_one(method: str, plan: str, steps: int, seed: int, out: Path, table1: bool,
-              n_goals: int) -> None:
+              n_goals: int, checkpoint=None, stop_at: int | None = None) -> None:
     import torch
 
     from snap_behav.agent.goalenv import GoalNavEnv
@@ -78,24 +94,35 @@ def train_one(method: str, plan: str, steps: int, seed: int, out: Path, table1: 
     cfg = HERConfig()
     env = GoalNavEnv(plan, n_headings=cfg.headings, max_steps=cfg.max_steps)
     t0 = time.perf_counter()
+    stem = f"{method}_{plan}_s{seed}"
     if method == "her":
-        curve, model = train_her(plan, steps, seed=seed, config=cfg, env=env)
+        curve, model = train_her(plan, steps, seed=seed, config=cfg, env=env,
+                                 checkpoint=checkpoint, stop_at=stop_at)
         act = lambda o, g: greedy_action(model, o)  # noqa: E731
         extra = {}
     else:
         mc = MapUGRConfig(n_landmarks=n_landmarks(env))
-        curve, model = train_mapugr(plan, steps, seed=seed, config=cfg, map_config=mc, env=env)
+        curve, model = train_mapugr(plan, steps, seed=seed, config=cfg, map_config=mc, env=env,
+                                    checkpoint=checkpoint, stop_at=stop_at)
         planner = model.planner
         planner.rebuild(model, np.random.default_rng(seed + 30_000))
         act = lambda o, g: greedy_action(model, planner.redirect(o))  # noqa: E731
         extra = {"map_config": curve.attrs["map_config"]}
+    if model.num_timesteps < steps:  # a sitting that stopped early: only its checkpoint
+        print(f"{stem}: sitting ended at {model.num_timesteps} of {steps} steps "
+              f"({time.perf_counter() - t0:.0f} s); rerun with --resume to continue")
+        return
     wall = time.perf_counter() - t0
+    if checkpoint is not None and checkpoint.resume:  # every sitting's time
+        wall = float(curve.attrs.get("elapsed_s", wall))
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"{method}_{plan}_s{seed}"
     curve.to_csv(out / f"curve_{stem}.csv", index=False)
     meta = {"method": method, "plan": plan, "seed": seed, "steps": steps, "wall_s": round(wall, 1),
             "eval_s": round(curve.attrs["eval_s"], 1), "config": curve.attrs["config"],
             "test_goal_seed": seed + 10_000, "commit": _commit(), **extra}
+    if checkpoint is not None:
+        meta["checkpoint_every"] = checkpoint.every
+        meta["resumed"] = bool(checkpoint.resume)
     if table1:
         rows = []
         for D, goals in distance_goals(env, n_goals, seed=1234).items():
@@ -159,12 +186,18 @@ RUN_ALIASES = {"sr-entropy": SNAP_RUNS[0], "sr-options": SNAP_RUNS[1],
 def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
                  ppo_steps: int, eval_every: int, eval_max_steps: int, table1: bool,
                  n_goals: int, table1_at: int, runs: tuple[str, ...],
-                 agent_out: Path | None) -> None:
+                 agent_out: Path | None, ck_dir: Path | None = None,
+                 checkpoint_every: int | None = None, resume: bool = False,
+                 stop_at: int | None = None) -> None:
     """SNAP learning its plan from scratch (Algorithm 1, paper observation, a fresh PPO
     policy, no true map): the Figure 7 curve (ten test goals every ``eval_every`` episodes,
     steps = exploration + PPO environment steps), the per-episode logs of Figures 5, 8, 9 and,
     with ``table1``, Table 1's Ant Maze goals at the last checkpoint at or below ``table1_at``
-    steps (the baselines' budget) and after the last episode. Every row ``learned-map``."""
+    steps (the baselines' budget) and after the last episode. Every row ``learned-map``.
+
+    With ``checkpoint_every`` / ``resume`` each run saves into ``ck_dir/<stem>_<run>/`` (the
+    curve and the Table 1 rows so far travel with it); ``stop_at`` ends the sitting after that
+    many episodes (nothing but the checkpoint is written then)."""
     import torch
 
     from snap_behav.agent.goalenv import GoalNavEnv
@@ -181,22 +214,28 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
     out.mkdir(parents=True, exist_ok=True)
     stem = f"snap_{plan}_s{seed}"
     logs, curve, t1_rows, metas = [], [], [], {}
+    stopped = False
     for run in runs:
-        cfg = plan_agent_config(episodes=episodes, max_steps=max_steps, ppo_steps=ppo_steps,
+        sitting = episodes if stop_at is None else min(stop_at, episodes)
+        cfg = plan_agent_config(episodes=sitting, max_steps=max_steps, ppo_steps=ppo_steps,
                                 k=PAPER_K.get(plan, 16), seed=seed, **RUNS[run])
         main = run == SNAP_RUNS[0]
         t0 = time.perf_counter()
-        state: dict = {"eval_s": 0.0, "at_budget": None}
+        state: dict = {"eval_s": 0.0, "at_budget": [], "t0": t0}
+        tag = run.replace(", ", "_").replace(" ", "_")
+        checkpoint = _checkpoint(ck_dir, f"{stem}_{tag}", checkpoint_every, resume)
 
-        def table1_rows(agent: PlanAgent, steps: int, when: str) -> None:
+        def table1_rows(agent: PlanAgent, steps: int, when: str) -> list[dict]:
             cmap = agent.cognitive_map(world.grid)
+            rows = []
             for D, g in t1_goals.items():
                 ok, _ = agent.run(genv.world.layout, g, start=genv.start,
                                   max_steps=eval_max_steps, seed=seed, world=world, cmap=cmap)
-                t1_rows.append({"method": "snap", "map": "learned-map", "distance_m": D,
+                rows.append({"method": "snap", "map": "learned-map", "distance_m": D,
                                 "mean": float(ok.mean()), "std": float(ok.std()),
                                 "n": len(ok), "train_steps": steps,
                                 "max_steps": eval_max_steps, "seed": seed, "when": when})
+            return rows
 
         def on_knowledge(ep, controller, k, cfg=cfg, main=main, t0=t0, state=state, run=run):
             if not main or (ep + 1) % eval_every:
@@ -208,20 +247,40 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
                               max_steps=eval_max_steps, seed=seed, world=world)
             curve.append({"method": "snap", "layout": plan, "seed": seed, "steps": steps,
                           "success": float(ok.mean()),
-                          "wall_s": round(time.perf_counter() - t0, 2), "episode": ep + 1})
+                          "wall_s": round(time.perf_counter() - state["t0"], 2),
+                          "episode": ep + 1})
             if table1 and steps <= table1_at:  # the last checkpoint within the baselines' budget
-                state["at_budget"] = (agent, steps)
+                state["at_budget"] = table1_rows(agent, steps,
+                                                 f"last checkpoint <= {table1_at} steps")
             state["eval_s"] += time.perf_counter() - t
             print(f"{run} ep {ep + 1}: {steps} steps, success {ok.mean():.1f}", flush=True)
 
-        agent, log = train_plan_agent(plan, cfg, on_knowledge=on_knowledge)
-        wall = time.perf_counter() - t0
+        def extra(state=state, main=main) -> dict:  # the caller's state in the checkpoint
+            return {"curve": list(curve) if main else [], "eval_s": state["eval_s"],
+                    "at_budget": state["at_budget"],
+                    "elapsed_s": time.perf_counter() - state["t0"]}
+
+        def on_resume(e: dict, state=state, main=main) -> None:
+            if main:
+                curve[:] = list(e.get("curve", []))
+            state["eval_s"] = float(e.get("eval_s", 0.0))
+            state["at_budget"] = list(e.get("at_budget", []))
+            state["t0"] = time.perf_counter() - float(e.get("elapsed_s", 0.0))
+
+        agent, log = train_plan_agent(plan, cfg, on_knowledge=on_knowledge,
+                                      checkpoint=checkpoint, checkpoint_extra=extra,
+                                      on_resume=on_resume)
+        wall = time.perf_counter() - state["t0"]
+        if sitting < episodes:
+            print(f"{stem} {run}: sitting ended after {sitting} of {episodes} episodes; rerun "
+                  "with --resume and --stop-at larger (or none) to continue", flush=True)
+            stopped = True
+            continue
         steps = int(agent.knowledge.explore_steps + agent.controller.meta.get("timesteps", 0))
         if main and table1:
             t = time.perf_counter()
-            if state["at_budget"] is not None:
-                table1_rows(*state["at_budget"], f"last checkpoint <= {table1_at} steps")
-            table1_rows(agent, steps, "final")
+            t1_rows.extend(state["at_budget"])
+            t1_rows.extend(table1_rows(agent, steps, "final"))
             state["eval_s"] += time.perf_counter() - t
         logs.append(log.assign(run=run, layout=plan, seed=seed))
         metas[run] = {"wall_s": round(wall, 1), "eval_s": round(state["eval_s"], 1),
@@ -234,14 +293,20 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
 
             agent.save(safe_child(agent_out / stem, run))
         print(f"{stem} {run}: {steps} steps in {wall:.0f} s", flush=True)
+    if stopped:
+        return
     # one log per run (runs can be made in separate sittings)
     for log in logs:
         tag = str(log["run"].iloc[0]).replace(", ", "_").replace(" ", "_")
         log.to_csv(out / f"alg1log_{stem}_{tag}.csv", index=False)
+    # fixed column order (rows restored from a checkpoint's JSON come with sorted keys)
     if curve:
-        pd.DataFrame(curve).to_csv(out / f"curve_{stem}.csv", index=False)
+        pd.DataFrame(curve)[["method", "layout", "seed", "steps", "success", "wall_s",
+                             "episode"]].to_csv(out / f"curve_{stem}.csv", index=False)
     if t1_rows:
-        pd.DataFrame(t1_rows).to_csv(out / f"table1_{stem}.csv", index=False)
+        pd.DataFrame(t1_rows)[["method", "map", "distance_m", "mean", "std", "n", "train_steps",
+                               "max_steps", "seed", "when"]].to_csv(out / f"table1_{stem}.csv",
+                                                                     index=False)
     meta = {"method": "snap", "map": "learned-map", "plan": plan, "seed": seed,
             "controller_init": "scratch", "observation": "paper",
             "episodes": episodes, "max_steps_per_episode": max_steps,
@@ -297,9 +362,17 @@ def main() -> None:
                     help="Algorithm 1 runs, comma-separated (sr-entropy gives the curve)")
     ap.add_argument("--agent-out", type=Path, default=None,
                     help="also save the per-plan agents here (not shipped)")
+    ap.add_argument("--checkpoint-every", type=int, default=None,
+                    help="save every N steps (HER / MAP-UGR) or episodes (--snap-learned)")
+    ap.add_argument("--checkpoint-dir", type=Path, default=Path("runs/section4-checkpoints"))
+    ap.add_argument("--resume", action="store_true", help="continue from --checkpoint-dir")
+    ap.add_argument("--stop-at", type=int, default=None,
+                    help="end this sitting after N steps / episodes (with checkpoints)")
     ap.add_argument("--assemble", action="store_true")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/section4"))
     a = ap.parse_args()
+    if (a.stop_at is not None or a.resume) and a.checkpoint_every is None:
+        ap.error("--stop-at and --resume need --checkpoint-every (the first sitting's)")
     if a.assemble:
         assemble(a.out)
     elif a.snap_learned:
@@ -309,11 +382,14 @@ def main() -> None:
             ap.error(f"--runs: expected some of {', '.join(RUN_ALIASES)}, got {a.runs!r}")
         runs = tuple(RUN_ALIASES[r] for r in names)
         snap_learned(a.plan, a.out, a.seed, a.episodes, a.max_steps, a.ppo_steps, a.eval_every,
-                     a.eval_max_steps, a.table1, a.n_goals, a.table1_at, runs, a.agent_out)
+                     a.eval_max_steps, a.table1, a.n_goals, a.table1_at, runs, a.agent_out,
+                     a.checkpoint_dir, a.checkpoint_every, a.resume, a.stop_at)
     elif a.snap_table1:
         snap_table1(a.out, a.n_goals, a.seed)
     elif a.method:
-        train_one(a.method, a.plan, a.steps, a.seed, a.out, a.table1, a.n_goals)
+        stem = f"{a.method}_{a.plan}_s{a.seed}"
+        train_one(a.method, a.plan, a.steps, a.seed, a.out, a.table1, a.n_goals,
+                  _checkpoint(a.checkpoint_dir, stem, a.checkpoint_every, a.resume), a.stop_at)
     else:
         ap.error("give --method, --snap-table1 or --assemble")
 

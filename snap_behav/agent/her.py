@@ -291,6 +291,7 @@ def train_her(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: i
     curve.insert(0, "method", "her")
     curve.attrs["config"] = asdict(config)
     curve.attrs["eval_s"] = cb.eval_s
+    curve.attrs["elapsed_s"] = time.perf_counter() - cb.t0  # every sitting's, with checkpoints
     return curve, model
 
 

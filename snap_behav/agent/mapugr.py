@@ -347,5 +347,6 @@ def train_mapugr(layout: str | Any = "fourroom", total_steps: int = 20_000, seed
     curve.attrs["config"] = asdict(config)
     curve.attrs["map_config"] = asdict(map_config)
     curve.attrs["eval_s"] = curve_cb.eval_s
+    curve.attrs["elapsed_s"] = time.perf_counter() - curve_cb.t0  # every sitting's
     curve.attrs["wall_s"] = time.perf_counter() - t0
     return curve, model
