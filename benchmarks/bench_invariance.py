@@ -10,7 +10,7 @@ each side, so a pair of 100 % rates has a finite error); equivalent when both on
 
 Usage::
 
-    python benchmarks/bench_invariance.py [--n 200] [--seed 0] [--margin 3]
+    python benchmarks/bench_invariance.py [--n 200] [--seed 0] [--margin 3] [--tasks T5]
 """
 
 from __future__ import annotations
@@ -40,8 +40,9 @@ def tost(x1: int, n1: int, x2: int, n2: int, margin: float) -> tuple[float, floa
     return d, se, max(p_low, p_high)
 
 
-def run(venue: Venue, n: int, seed: int) -> pd.DataFrame:
-    samples, _ = simulate_agents(venue, n=n, seed=seed)
+def run(venue: Venue, n: int, seed: int, tasks: list[str] | None) -> pd.DataFrame:
+    chosen = [t for t in venue.tasks if tasks is None or t.id in tasks]
+    samples, _ = simulate_agents(venue, tasks=chosen, n=n, seed=seed)
     return trial_metrics(samples, {venue.name: venue})
 
 
@@ -50,19 +51,22 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--margin", type=float, default=3.0, help="points")
+    ap.add_argument("--tasks", help="comma-separated task ids (default: all)")
     a = ap.parse_args()
     base = load_venue("deepmind")
     lay, tasks = moved(base.layout, base.tasks, offset=(1000.0, -500.0), rotation_deg=90.0)
     from dataclasses import replace
 
     turned = Venue(replace(lay, name="deepmind-moved"), tasks)
-    print(f"problem: deepmind, {len(base.tasks)} tasks x {a.n} agents, original vs moved "
+    ids = [t.strip() for t in a.tasks.split(",")] if a.tasks else None
+    chosen = [t for t in base.tasks if ids is None or t.id in ids]
+    print(f"problem: deepmind, {len(chosen)} tasks x {a.n} agents, original vs moved "
           f"(+1000, -500) m and turned 90 deg, seed {a.seed}, margin +-{a.margin} points")
     t0 = time.perf_counter()
-    m0 = run(base, a.n, a.seed)
-    m1 = run(turned, a.n, a.seed)
+    m0 = run(base, a.n, a.seed, ids)
+    m1 = run(turned, a.n, a.seed, ids)
     rows = []
-    for task in base.tasks:
+    for task in chosen:
         r0, r1 = m0[m0["task"] == task.id], m1[m1["task"] == task.id]
         for col in ("reached_goal", "detour_success", "shortcut_taken"):
             v0, v1 = r0[col].dropna().astype(bool), r1[col].dropna().astype(bool)
