@@ -8,8 +8,9 @@ half agent, half human; subjects of ``--per-subject`` consecutive trials; five t
 random; path length = 30 + 3 * task index - 4 * agent + subject effect (sd 3) + noise (sd 5).
 
 Each fit runs in its own process: wall and CPU seconds of the fit alone (the table is built
-first), the process's peak resident memory (table included) and how far the fit raised it
-above the resident memory before the fit (``fit_peak_over_table_mb``). Run::
+first), and the process's peak resident memory from the end of the table's building on
+(``peak_mb``: the peak is reset there through Linux ``/proc/self/clear_refs``) and how far the
+fit raised it above the resident memory before the fit (``fit_peak_over_table_mb``). Run::
 
     nice -n 10 .venv/bin/python benchmarks/bench_lmm.py --sizes 20000 1000000 10000000 \\
         --out benchmarks/results/dask
@@ -71,6 +72,7 @@ def fit_once(n: int, per_subject: int, fitter: str) -> dict:
     t0 = time.perf_counter()
     df = table(n, per_subject, 0)
     build = time.perf_counter() - t0
+    Path("/proc/self/clear_refs").write_text("5")  # VmHWM := VmRSS (the table's peak is past)
     rss0 = _status_mb("VmRSS")
     load0 = os.getloadavg()[0]
     t0, c0 = time.perf_counter(), time.process_time()

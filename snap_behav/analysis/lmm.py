@@ -305,6 +305,7 @@ def grouped_stats_cells(design: np.ndarray, cell: np.ndarray, y: np.ndarray,
     # order whatever the input order (rows tied on the key and y hold the same values)
     order = np.lexsort((y, key))
     key, y = key[order], y[order]
+    del order
     cell = key % C
     g = key // C
     count = np.bincount(cell, minlength=C).astype(float)

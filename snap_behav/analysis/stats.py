@@ -298,11 +298,16 @@ def _fit_grouped(df: pd.DataFrame, rhs: str, groups: np.ndarray):
 
     sc, su = pd.factorize(df["source"], sort=True)
     tc, tu = pd.factorize(df["task"], sort=True)
-    uc, cell = np.unique(sc.astype(np.int64) * len(tu) + tc, return_inverse=True)
+    code = sc.astype(np.int64) * len(tu) + tc
+    del sc, tc
+    uc = np.flatnonzero(np.bincount(code, minlength=len(su) * len(tu)))  # the cells seen
+    cell = lmm._group_codes(code)  # 0..C-1 in the order of uc
+    del code
     cells = pd.DataFrame({"source": su[uc // len(tu)], "task": tu[uc % len(tu)]})
     design = patsy.dmatrix(rhs, cells, return_type="dataframe")
-    stats = lmm.grouped_stats_cells(design.to_numpy(), cell.reshape(-1),
-                                    df["y"].to_numpy(float), groups, tuple(design.columns))
+    stats = lmm.grouped_stats_cells(design.to_numpy(), cell, df["y"].to_numpy(float), groups,
+                                    tuple(design.columns))
+    del cell
     fit = lmm.fit_reml(stats)
     return (pd.Series(fit.fe, index=design.columns), pd.Series(fit.se, index=design.columns),
             fit.group_var, list(fit.notes))
