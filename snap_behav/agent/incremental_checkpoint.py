@@ -256,6 +256,12 @@ def _fsync(path: Path) -> None:
         os.close(fd)
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _safe_name(name: str) -> bool:
     return bool(name) and name not in (".", "..") and "/" not in name and "\\" not in name \
         and not name.startswith(".")
@@ -309,8 +315,11 @@ def write_checkpoint(folder: str | Path, name: str, kind: str, run: Mapping[str,
                "files": {TENSORS: _sha256(tmp / TENSORS), ARRAYS: _sha256(tmp / ARRAYS)},
                **jsonable(dict(state))}
         (tmp / STATE).write_text(json.dumps(doc, indent=1, sort_keys=True))
+        mask = _umask()  # mkdtemp makes 0700 (and safetensors may write 0600): normal modes
         for f in (TENSORS, ARRAYS, STATE):
             _fsync(tmp / f)
+            os.chmod(tmp / f, 0o666 & ~mask)
+        os.chmod(tmp, 0o777 & ~mask)
         if final.exists():
             shutil.rmtree(final)
         os.rename(tmp, final)

@@ -75,6 +75,13 @@ def test_algorithm1_resume_gives_the_same_bytes(alg1_runs):
     sa.pop("extra"), sb.pop("extra")
     assert sa == sb
     assert seen == {}  # the first sitting stored no caller state
+    # files and folder get the modes of ordinary files (not mkdtemp's / safetensors' 0600)
+    plain_file = root / "plain-file"
+    plain_file.write_text("x")
+    for f in (TENSORS, ARRAYS, STATE):
+        assert (b / f).stat().st_mode & 0o777 == plain_file.stat().st_mode & 0o777
+    (root / "plain-dir").mkdir()
+    assert b.stat().st_mode & 0o777 == (root / "plain-dir").stat().st_mode & 0o777
     # one checkpoint is kept, no pickle anywhere
     assert sorted(p.name for p in (root / "split").iterdir()) == [POINTER, "episode-000004"]
     assert not list(root.rglob("*.pt")) and not list(root.rglob("*.pkl"))
