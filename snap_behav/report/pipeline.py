@@ -468,6 +468,14 @@ def run_comparison(
                 seeds.update(a.seeds)
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
+            if any(a.simulated for a in agent_sides):  # the agents ran the shipped controller
+                from snap_behav.agent.controller import DEFAULT_CONTROLLER, DEFAULT_FRAME
+
+                inputs = (*inputs, InputRecord.from_file(
+                    "controller", DEFAULT_CONTROLLER,
+                    note=f"shipped portable controller, applied in the {DEFAULT_FRAME} frame",
+                    shown_as=f"(shipped) agent/models/{DEFAULT_CONTROLLER.name}"))
+                agent_params = {**agent_params, "controller_frame": DEFAULT_FRAME}
             analysis_params = config_dict(cfg)
             params = {"run": parameters, "agent": agent_params, "analysis": analysis_params,
                       "humans": humans.parameters,
