@@ -161,3 +161,23 @@ def test_a_plan_is_shared_only_while_the_planner_removed_nothing(controller):
     r = AdaptivePlanner(cmap, task.goal)
     r.step(xy, 1.0, 1.0, 0)
     assert q.shared_plans and q.target_node == r.target_node and q.route == r.route
+
+
+def test_per_agent_look_ups_beyond_the_table_limit_give_the_same_bytes(controller, mirrored,
+                                                                        monkeypatch):
+    # a large plan's agents: no stacked ARR rows, no route-aim table (look-ups per agent)
+    monkeypatch.setattr(batch, "MAX_TABLE", 1)
+    seen = []
+    real = batch.BatchPlanner.__init__
+
+    def init(self, planners):
+        real(self, planners)
+        seen.append((self._R is None, set(self._slot.tolist())))
+
+    monkeypatch.setattr(batch.BatchPlanner, "__init__", init)
+    venue = load_venue("deepmind")
+    tasks = [t for t in venue.tasks if t.id == "T5"]
+    (s1, t1), (s2, t2), stats = _both(venue, tasks, 8, controller, monkeypatch)
+    assert _bytes(s1, t1) == _bytes(s2, t2)
+    assert seen and all(no_rows and slots <= {-1, -2} for no_rows, slots in seen)
+    assert sum(q for q, _ in stats) > 0
