@@ -67,7 +67,10 @@ class SimConfig:
     gamma
         SR discount.
     planner, env
-        :class:`PlannerConfig`, :class:`EnvConfig`.
+        :class:`PlannerConfig`, :class:`EnvConfig`; the agent's BVC rays are cast on a 0.25 m
+        raster (``bvc_resolution``, the BVC lattice's spacing) instead of the plan's 1 m grid:
+        +4.7 points on the dev suite (docs/architecture.md, "Session 8"); training keeps
+        :class:`EnvConfig`'s 1 m, what the shipped controller was trained with.
     deterministic
         Take the policy's mean heading (no sampling).
     """
@@ -79,7 +82,7 @@ class SimConfig:
     tau: float | str = 16.0
     gamma: float = 0.95
     planner: PlannerConfig = field(default_factory=PlannerConfig)
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(bvc_resolution=0.25))
     deterministic: bool = False
 
 

@@ -95,6 +95,10 @@ class EnvConfig:
         7.8; 0.1 gives a decoded goal vector off by 7 cm on average, docs/architecture.md).
     goal_scale
         Metres at which the goal-vector length input saturates (tau, 3.5: 16 m).
+    bvc_resolution
+        Cell size (m) of the occupancy raster the BVC rays are cast on (1 m: the plan's grid,
+        what the shipped controller was trained with; walls of a plan turned off the grid's
+        axes become staircases up to ~0.7 m off on it).
     """
 
     step_length: float = 0.5
@@ -109,12 +113,13 @@ class EnvConfig:
     observation: str = "portable"
     rate_noise: float = 0.1
     goal_scale: float = 16.0
+    bvc_resolution: float = 1.0
 
     def __post_init__(self) -> None:
         if self.observation not in OBSERVATIONS:
             raise ValueError(f"EnvConfig.observation: expected one of {OBSERVATIONS}, "
                              f"got {self.observation!r}")
-        for name in ("step_length", "dt", "goal_scale", "target_radius"):
+        for name in ("step_length", "dt", "goal_scale", "target_radius", "bvc_resolution"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"EnvConfig.{name}: expected a finite number > 0, got {v!r}")
@@ -161,7 +166,9 @@ class NavWorld:
         shapely.prepare(shrunk)
         self.collision: GridMap = _collision_raster(layout, shrunk, self.grid, self.config,
                                                     cache)
-        self.bvc_field = BVCField(self.bvc, self.grid,
+        ray_grid = (self.grid if self.config.bvc_resolution == 1.0
+                    else rasterize(layout, self.config.bvc_resolution))
+        self.bvc_field = BVCField(self.bvc, ray_grid,
                                   base=base.bvc_field if base is not None else None,
                                   cache=cache)
         self.goal_dim = 3 if self.config.observation == "portable" else self.gc.n_cells + 2

@@ -22,7 +22,10 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``snap-with-<extension>[+<extension>...]``: the default agent with candidate extensions
   switched on as well (how a new extension is tried on the dev suite before it is kept);
 - ``snap-frame-<frame>``: the default agent with its controller applied in another frame
-  (:data:`~snap_behav.agent.controller.FRAMES`).
+  (:data:`~snap_behav.agent.controller.FRAMES`);
+- ``snap-bvc-<metres>``: the default agent with its BVC rays cast on a raster of that cell
+  size (:attr:`~snap_behav.agent.world.EnvConfig.bvc_resolution`; the default is 0.25,
+  ``snap-bvc-1`` the plan's 1 m grid).
 
 Trips are measured with the analysis layer's one definition for humans and agents
 (:func:`snap_behav.analysis.metrics.trial_metrics`). Each controller is also run alone on local
@@ -89,10 +92,21 @@ class EvalConfig:
             raise UsageError(f"local_n: expected >= 0, got {self.local_n}")
         known = (set(agent_names(ablation=True)) | {"paper-observation", "snap-all-extensions"}
                  | {f"snap-no-{e}" for e in EXTENSIONS} | {f"snap-frame-{f}" for f in FRAMES})
-        bad = [a for a in self.agents if a not in known and not (
-            _candidates(a) and all(e in EXTENSIONS for e in _candidates(a)))]
+        bad = [a for a in self.agents if a not in known and _bvc_resolution(a) is None
+               and not (_candidates(a) and all(e in EXTENSIONS for e in _candidates(a)))]
         if bad:
             raise UsageError(f"--agents: unknown {bad}; known: {sorted(known)}")
+
+
+def _bvc_resolution(name: str) -> float | None:
+    """The raster cell size (m) of a ``snap-bvc-<metres>`` agent name (None otherwise)."""
+    if not name.startswith("snap-bvc-"):
+        return None
+    try:
+        res = float(name[len("snap-bvc-"):])
+    except ValueError:
+        return None
+    return res if 0 < res <= 5 else None
 
 
 def _candidates(name: str) -> list[str]:
@@ -145,6 +159,8 @@ def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     if name.startswith("snap-no-"):
         ext = name[len("snap-no-"):]
         return controller, replace(sim, planner=sim.planner.without(ext))
+    if _bvc_resolution(name) is not None:
+        return controller, replace(sim, env=replace(sim.env, bvc_resolution=_bvc_resolution(name)))
     if name.startswith("snap-frame-"):
         return controller.with_frame(name[len("snap-frame-"):]), sim
     if _candidates(name):  # candidate extensions on top of the default
