@@ -169,12 +169,14 @@ class MixedModelResult:
 #: no p-value in a table comes from an unconverged fit.
 MIXEDLM_METHODS = ("bfgs", "lbfgs", "cg", "powell", "nm")
 
-#: Trials (rows with a value) up to which :func:`mixed_model` fits with statsmodels' MixedLM
-#: (so the tables of studies of that size stay as they were); above it, with the grouped REML
-#: of :mod:`snap_behav.analysis.lmm`, the same maximum from per-subject sums (MixedLM loops
-#: over the subjects in Python at every step: 24 CPU-s at 20,000 trials, no convergence in
-#: 20 CPU-min at 1 M).
-MIXEDLM_MAX_ROWS = 10_000
+#: Trials (rows with a value) up to which :func:`mixed_model` fits with statsmodels' MixedLM;
+#: above it, with the grouped REML of :mod:`snap_behav.analysis.lmm`, the same maximum from
+#: per-subject sums (MixedLM loops over the subjects in Python at every step: 24 CPU-s at 20,000
+#: trials, no convergence in 20 CPU-min at 1 M). 0: the grouped REML always (``fitter="auto"``),
+#: since on the shipped MAGELLAN town F table MixedLM reported "converged" at a subject variance
+#: of 0.173, 0.15 below the REML maximum the grouped fit finds (0.0178); MixedLM stays the
+#: reference in the tests and ``fitter="mixedlm"``.
+MIXEDLM_MAX_ROWS = 0
 
 #: ``fitter`` values of :func:`mixed_model`.
 FITTERS = ("auto", "mixedlm", "reml-grouped")

@@ -180,7 +180,9 @@ def test_mixed_model_grouped_equals_a_tight_statsmodels_fit_and_auto_switches(mo
     s = st.mixed_model(df, fitter="mixedlm")
     assert s.method == "mixedlm" and list(s.terms["term"]) == list(g.terms["term"])
     np.testing.assert_allclose(s.terms["estimate"], g.terms["estimate"], rtol=1e-3)
-    # auto: statsmodels up to MIXEDLM_MAX_ROWS trials, grouped above
+    # auto: statsmodels up to MIXEDLM_MAX_ROWS trials (0 by default: never), grouped above
+    assert st.mixed_model(df).method == "reml-grouped"
+    monkeypatch.setattr(st, "MIXEDLM_MAX_ROWS", 10_000)
     assert st.mixed_model(df).method == "mixedlm"
     monkeypatch.setattr(st, "MIXEDLM_MAX_ROWS", 50)
     auto = st.mixed_model(df)

@@ -33,7 +33,7 @@ def test_mixed_model_recovers_a_built_in_source_effect():
     assert row.ci_low < -6.0 < row.ci_high
     assert row.estimate == pytest.approx(-6.0, abs=2.5)
     assert row.p < 0.01
-    assert res.method == "mixedlm" and res.n_groups == 40
+    assert res.method == "reml-grouped" and res.n_groups == 40  # the default fitter
     # the subject variance (3^2) is found too, roughly
     assert 2.0 < res.terms.set_index("term").loc["subject variance", "estimate"] < 25.0
     null = mixed_model(generated(0.0, seed=2)).terms.set_index("term").loc["source[agent]"]
@@ -53,7 +53,7 @@ def test_an_unconverged_mixed_model_falls_back_to_clustered_ols_and_says_so(monk
         return res
 
     monkeypatch.setattr(MixedLM, "fit", unconverged)
-    res = mixed_model(generated(-6.0, seed=1))
+    res = mixed_model(generated(-6.0, seed=1), fitter="mixedlm")
     assert res.method == "ols-cluster" and res.converged
     assert any("did not converge" in w for w in res.warnings)
     row = res.terms.set_index("term").loc["source[agent]"]
