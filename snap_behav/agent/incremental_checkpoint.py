@@ -26,7 +26,6 @@ and the field.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import random
@@ -40,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from snap_behav.errors import InputError
+from snap_behav.io.safe import sha256_of
 
 __all__ = ["CheckpointConfig", "CheckpointError", "Checkpoint", "write_checkpoint",
            "read_checkpoint", "has_checkpoint", "generator_state", "set_generator_state",
@@ -240,14 +240,6 @@ def _write_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
             zf.writestr(info, buf.getvalue())
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _fsync(path: Path) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -312,7 +304,7 @@ def write_checkpoint(folder: str | Path, name: str, kind: str, run: Mapping[str,
         save_file(dict(tensors), str(tmp / TENSORS))
         _write_npz(tmp / ARRAYS, arrays)
         doc = {"kind": kind, "format": FORMAT, "name": name, "run": jsonable(dict(run)),
-               "files": {TENSORS: _sha256(tmp / TENSORS), ARRAYS: _sha256(tmp / ARRAYS)},
+               "files": {TENSORS: sha256_of(tmp / TENSORS), ARRAYS: sha256_of(tmp / ARRAYS)},
                **jsonable(dict(state))}
         (tmp / STATE).write_text(json.dumps(doc, indent=1, sort_keys=True))
         mask = _umask()  # mkdtemp makes 0700 (and safetensors may write 0600): normal modes
@@ -476,7 +468,7 @@ def read_checkpoint(folder: str | Path, kind: str, run: Mapping[str, Any]) -> Ch
         if not fp.is_file():
             raise CheckpointError("file missing", source=fp, field=f)
         want = files.get(f) if isinstance(files, dict) else None
-        if _sha256(fp) != want:
+        if sha256_of(fp) != want:
             raise CheckpointError(f"corrupted: its SHA-256 differs from {sp}'s field "
                                   f"'files.{f}'", source=fp, field=f)
     try:
