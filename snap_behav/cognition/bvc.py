@@ -26,11 +26,12 @@ import numpy as np
 
 from snap_behav.spatial.grid import GridMap
 
-__all__ = ["BVCConfig", "BVCField", "BoundaryVectorCells", "grid_ray_distances"]
+__all__ = ["BVCConfig", "BVCField", "BoundaryVectorCells", "RayGrid", "grid_ray_distances"]
 
 
 def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
-                       max_range: float) -> np.ndarray:
+                       max_range: float, *, method: str = "skip",
+                       prepared: RayGrid | None = None) -> np.ndarray:
     """Exact distance (m) from points to the first wall cell along each ray (grid traversal).
 
     Amanatides & Woo (1987) voxel traversal on the occupancy grid, vectorised over all
@@ -38,11 +39,247 @@ def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
     faster than marching (:func:`snap_behav.spatial.paths.cast_rays` gives the same distances
     up to its step). Cells outside the grid count as walls.
 
+    Parameters
+    ----------
+    grid
+        The occupancy grid.
+    xy
+        ``(n, 2)`` ray origins (world metres).
+    angles
+        ``(k,)`` ray directions (rad).
+    max_range
+        Rays are followed this far (m).
+    method
+        ``"skip"`` (default): the traversal jumps over cells that a chessboard distance
+        transform shows free (:class:`RayGrid`); ``"plain"``: one cell per step. Both return
+        the same bits (the skip replays the plain traversal's floating-point sums exactly).
+    prepared
+        The grid's :class:`RayGrid` (``"skip"`` only), to build it once for many calls.
+
     Returns
     -------
     ndarray
         ``(n, k)`` distances, capped at ``max_range``.
     """
+    if method == "plain":
+        return _plain_ray_distances(grid, xy, angles, max_range)
+    if method != "skip":
+        raise ValueError(f"grid_ray_distances: method must be 'skip' or 'plain', got {method!r}")
+    rg = prepared if prepared is not None else RayGrid(grid)
+    if rg.grid is not grid:
+        raise ValueError("grid_ray_distances: `prepared` was built for another grid")
+    return rg.cast(xy, angles, max_range)
+
+
+class RayGrid:
+    """A grid prepared for :func:`grid_ray_distances`'s skipping traversal (issue 18).
+
+    The traversal of the plain caster visits the cells a ray crosses in the order of its
+    crossing parameters ``t``: ``X_j``, where it crosses its ``j``-th vertical cell line
+    (``X_0`` from the origin's offset in its cell, then ``X_{j+1} = X_j + 1/|dx|``, summed in
+    floating point one step at a time), merged with the horizontal crossings ``Y_j``; equal
+    ``X`` and ``Y`` are a diagonal step through a corner, which a ray passes only if both cells
+    beside it are free. After ``a`` vertical and ``b`` horizontal crossings the ray is in cell
+    ``(row0 + b * step_r, col0 + a * step_c)``, and it stops at the first crossing into a wall
+    (its distance is that crossing's ``t``) or at the first ``t >= max_range``.
+
+    This class keeps the chessboard distance ``D`` from every free cell to the nearest wall
+    (cells outside the grid are walls): every cell within ``D - 1`` rows and columns of a free
+    cell is free, corners included. From a state ``(a, b)`` in a cell at distance ``D``, the ray
+    thus takes, with no wall to check, every crossing before ``T = min(X_{a+m}, Y_{b+m})`` with
+    ``m = D - 1``; the new state is ``(#{X_j < T}, #{Y_j < T})`` (two binary searches), then
+    one plain step follows (the crossing that may enter a wall). ``X_j`` and ``Y_j`` are the
+    plain caster's sums, taken once per distinct origin coordinate and angle with a sequential
+    ``np.add.accumulate``, so the distances returned are the plain caster's bits.
+    """
+
+    def __init__(self, grid: GridMap, reach: int = 64) -> None:
+        self.grid = grid
+        rows, cols = grid.shape
+        pad = np.zeros((rows + 2, cols + 2), dtype=bool)
+        pad[1:-1, 1:-1] = grid.free
+        self.width = cols + 2
+        self.n_pad = pad.size
+        self.blocked = ~pad.ravel()  # (rows + 2) x (cols + 2), a ring of walls around the grid
+        # layers 0-3: free squares towards (row step, col step) = (-,-), (-,+), (+,-), (+,+);
+        # 4, 5: free run along the row towards -col, +col; 6, 7: along the column, -row, +row
+        cap = max(int(reach), 1)
+        self.reach = cap
+        layers = [_free_squares(pad, sr, sc, cap) for sr in (-1, 1) for sc in (-1, 1)]
+        layers += [_free_run(pad, axis, sgn, cap) for axis in (1, 0) for sgn in (-1, 1)]
+        self.free_box = np.concatenate([lay.ravel() for lay in layers]).astype(np.int64)
+
+    def cast(self, xy: np.ndarray, angles: np.ndarray, max_range: float) -> np.ndarray:
+        """``(n, k)`` distances (m) to the first wall, capped at ``max_range``."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        ang = np.asarray(angles, dtype=float)
+        s = self.grid.cell_size
+        length = int(math.ceil(max_range / s)) + 4 + self.reach
+        n_coord = len(np.unique(xy[:, 0])) + len(np.unique(xy[:, 1]))
+        if len(xy) > 1 and n_coord * len(ang) * length > _TABLE_BUDGET:
+            half = len(xy) // 2  # crossing tables too large: cast the points in two halves
+            return np.concatenate([self.cast(xy[:half], ang, max_range),
+                                   self.cast(xy[half:], ang, max_range)])
+        return self._cast(xy, ang, max_range, length)
+
+    def _cast(self, xy: np.ndarray, ang: np.ndarray, max_range: float,
+              length: int) -> np.ndarray:
+        grid = self.grid
+        s = grid.cell_size
+        n, k = len(xy), len(ang)
+        rows, cols = grid.shape
+        limit = max_range / s
+        cx, cy = _unit_vectors(ang)
+        px = (xy[:, 0] - grid.origin[0]) / s
+        py = (xy[:, 1] - grid.origin[1]) / s
+        # one table of crossings: per distinct x (then y) origin coordinate and angle, ``length``
+        # crossings; a ray's pointers xp, yp index its next vertical and horizontal crossing
+        ux, ix = np.unique(px, return_inverse=True)
+        uy, iy = np.unique(py, return_inverse=True)
+        tab = np.concatenate([_crossings(ux, cx, length), _crossings(uy, cy, length)])
+        a_idx = np.tile(np.arange(k), n)
+        xp = (np.repeat(ix.ravel(), k) * k + a_idx) * length
+        yp = (np.repeat(iy.ravel(), k) * k + a_idx + len(ux) * k) * length
+        col = np.repeat(np.floor(px).astype(np.int64), k)
+        row = np.repeat(np.floor(py).astype(np.int64), k)
+        w = self.width
+        step_c = np.broadcast_to(np.where(cx > 0, 1, -1), (n, k)).ravel()
+        step_rw = np.broadcast_to(np.where(cy > 0, w, -w), (n, k)).ravel()
+        # the free-box layer each ray reads (RayGrid.__init__): its quadrant's squares, or the
+        # run along its row (column) for a ray that never leaves it
+        layer = np.where(cy > 0, 2, 0) + np.where(cx > 0, 1, 0)
+        layer = np.where(np.abs(cy) <= 1e-12, np.where(cx > 0, 5, 4), layer)
+        layer = np.where(np.abs(cx) <= 1e-12, np.where(cy > 0, 7, 6), layer)
+        box_off = np.broadcast_to(layer * self.n_pad, (n, k)).ravel()
+        out = np.full(n * k, limit)
+        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
+        cell = np.where(inside, (row + 1) * w + col + 1, 0)  # flat index in the padded grid
+        start_block = ~inside | self.blocked[cell]
+        out[start_block] = 0.0
+        active = np.flatnonzero(~start_block)
+        cell, xp, yp = cell[active], xp[active], yp[active]
+        sc, srw, bo = step_c[active], step_rw[active], box_off[active]
+        blocked, box = self.blocked, self.free_box
+        while len(active):
+            gone = np.zeros(len(active), dtype=bool)
+            # jump: all crossings before min(X[a + m], Y[b + m]) stay in the free box
+            m = box[bo + cell] - 1
+            j = np.flatnonzero(m > 0)
+            if len(j):
+                mj = m[j]
+                xj, yj = xp[j] + mj, yp[j] + mj
+                tx, ty = tab[xj], tab[yj]
+                t_end = np.minimum(tx, ty)
+                done = t_end >= limit  # every crossing short of the range is free: no wall
+                gone[j[done]] = True
+                go = np.flatnonzero(~done)
+                jg, xf, t_end = j[go], tx[go] <= ty[go], t_end[go]
+                # the limiting axis takes its m crossings, the other its crossings below t_end
+                cnt = _first_at_least(tab, np.where(xf, yp[jg], xp[jg]),
+                                      np.where(xf, yj[go], xj[go]), t_end)
+                new_x = np.where(xf, xj[go], cnt)
+                new_y = np.where(xf, cnt, yj[go])
+                cell[jg] += (new_x - xp[jg]) * sc[jg] + (new_y - yp[jg]) * srw[jg]
+                xp[jg], yp[jg] = new_x, new_y
+            # one plain step (Amanatides-Woo, as the plain caster's)
+            mx, my = tab[xp], tab[yp]
+            ax = mx < my
+            ay = my < mx
+            corner = np.flatnonzero(~ax & ~ay)  # through a cell corner exactly
+            t = np.where(ax, mx, my)
+            squeeze = blocked[cell[corner] + sc[corner]] | blocked[cell[corner] + srw[corner]]
+            cell += np.where(ax, sc, srw)
+            cell[corner] += sc[corner]
+            xp += ~ay
+            yp += ~ax
+            hit = blocked[cell]
+            hit[corner] |= squeeze
+            far = t >= limit
+            hit &= ~far & ~gone
+            out[active[hit]] = t[hit]
+            keep = np.flatnonzero(~hit & ~far & ~gone)
+            active, cell, xp, yp = active[keep], cell[keep], xp[keep], yp[keep]
+            sc, srw, bo = sc[keep], srw[keep], bo[keep]
+        return np.minimum(out * s, max_range).reshape(n, k)
+
+
+#: Most entries (float64) of one call's crossing tables in :meth:`RayGrid.cast` (32 MB).
+_TABLE_BUDGET = 1 << 22
+
+
+def _crossings(coord: np.ndarray, direction: np.ndarray, n_cross: int) -> np.ndarray:
+    """Flat ``(len(coord) * len(direction) * n_cross)`` table of a ray's crossing parameters of
+    the cell lines along one axis: for origin coordinate ``coord[u]`` (cells) and direction
+    component ``direction[a]``, entry ``j`` is the plain caster's ``t`` after ``j`` steps along
+    the axis (its first crossing, then ``+ 1/|d|`` at a time, accumulated in order)."""
+    u = coord[:, None]
+    d = direction[None, :]
+    cell = np.floor(u).astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        td = np.where(np.abs(d) > 1e-12, 1.0 / np.abs(d), np.inf)
+        first = np.where(d > 0, (cell + 1 - u), (u - cell)) * td
+    first = np.nan_to_num(first, nan=np.inf)
+    seq = np.empty(first.shape + (n_cross,))
+    seq[..., 0] = first
+    seq[..., 1:] = np.broadcast_to(td, first.shape)[..., None]
+    np.add.accumulate(seq, axis=-1, out=seq)  # sequential: the same sums as ``t += td``
+    return seq.ravel()
+
+
+def _first_at_least(tab: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                    t: np.ndarray) -> np.ndarray:
+    """Per ray, the least index ``i`` in ``[lo, hi]`` with ``tab[i] >= t``, given that the table
+    rises from ``lo`` to ``hi`` in near-equal steps and ``tab[hi] >= t``: a guess from the first
+    step's size, then moved by single entries until exact (the answer does not depend on the
+    guess)."""
+    t0 = tab[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        step = tab[np.minimum(lo + 1, len(tab) - 1)] - t0
+        guess = np.ceil((t - t0) / step)
+    guess = np.where((t0 < t) & np.isfinite(guess), guess, 0.0)
+    i = np.clip(lo + guess.astype(np.int64), lo, hi)
+    while True:  # up while below t, down while the one before is not
+        up = np.flatnonzero(tab[i] < t)
+        i[up] += 1
+        dn = np.flatnonzero(i > lo)
+        dn = dn[tab[i[dn] - 1] >= t[dn]]
+        i[dn] -= 1
+        if not len(up) and not len(dn):
+            return i
+
+
+def _free_squares(free: np.ndarray, step_r: int, step_c: int, cap: int) -> np.ndarray:
+    """Per cell, the side ``S`` (at most ``cap``) of the largest all-free square with a corner in
+    the cell and extending towards ``(step_r, step_c)``: cells ``(r + i * step_r, c + j *
+    step_c)``, ``0 <= i, j < S``, are free (0 in a wall). ``free`` must end in walls."""
+    a = free[:: -1 if step_r < 0 else 1, :: -1 if step_c < 0 else 1]
+    sq = a.astype(np.int16)
+    for _ in range(cap - 1):  # S = 1 + min(S below, S beside, S diagonal), to a fixed point
+        nb = np.zeros_like(sq)
+        nb[:-1, :-1] = np.minimum(np.minimum(sq[1:, :-1], sq[:-1, 1:]), sq[1:, 1:])
+        new = np.where(a, np.minimum(nb + 1, cap), 0).astype(np.int16)
+        if np.array_equal(new, sq):
+            break
+        sq = new
+    return sq[:: -1 if step_r < 0 else 1, :: -1 if step_c < 0 else 1]
+
+
+def _free_run(free: np.ndarray, axis: int, step: int, cap: int) -> np.ndarray:
+    """Per cell, how many cells from it on (itself included, at most ``cap``) are free going
+    ``step`` along ``axis`` (0 in a wall). ``free`` must end in walls."""
+    a = free if axis == 1 else free.T
+    a = a[:, ::-1] if step < 0 else a
+    idx = np.arange(a.shape[1])
+    wall = np.where(a, a.shape[1], idx[None, :])
+    nxt = np.minimum.accumulate(wall[:, ::-1], axis=1)[:, ::-1]  # next wall at or after
+    run = np.minimum(nxt - idx[None, :], cap).astype(np.int16)
+    run = run[:, ::-1] if step < 0 else run
+    return run if axis == 1 else run.T
+
+
+def _plain_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
+                         max_range: float) -> np.ndarray:
+    """The plain traversal of :func:`grid_ray_distances` (one cell per step; the reference)."""
     xy = np.atleast_2d(np.asarray(xy, dtype=float))
     ang = np.asarray(angles, dtype=float)
     s = grid.cell_size
@@ -214,9 +451,11 @@ class BoundaryVectorCells:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         c = self.config
         out = np.empty((len(xy), c.n_rays))
+        reach = int(math.ceil(c.max_range / grid.cell_size)) + 4
+        prepared = RayGrid(grid, reach) if len(xy) else None
         for i in range(0, len(xy), chunk):
             out[i:i + chunk] = grid_ray_distances(grid, xy[i:i + chunk], self.ray_angles,
-                                                  c.max_range)
+                                                  c.max_range, prepared=prepared)
         return np.where(out >= c.max_range - 1e-9, np.inf, out)
 
     def rates_from_rays(self, rays: np.ndarray) -> np.ndarray:
