@@ -114,7 +114,7 @@ class RayGrid:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         ang = np.asarray(angles, dtype=float)
         s = self.grid.cell_size
-        length = int(math.ceil(max_range / s)) + 4 + self.reach
+        length = int(math.ceil(max_range / s)) + 4  # X_j >= j: the last ones are past the range
         n_coord = len(np.unique(xy[:, 0])) + len(np.unique(xy[:, 1]))
         if len(xy) > 1 and n_coord * len(ang) * length > _TABLE_BUDGET:
             half = len(xy) // 2  # crossing tables too large: cast the points in two halves
@@ -166,8 +166,10 @@ class RayGrid:
             m = box[bo + cell] - 1
             j = np.flatnonzero(m > 0)
             if len(j):
-                mj = m[j]
-                xj, yj = xp[j] + mj, yp[j] + mj
+                mj, x0, y0 = m[j], xp[j], yp[j]
+                # at most to the rows' last crossings (past the range)
+                xj = np.minimum(x0 + mj, x0 - x0 % length + (length - 1))
+                yj = np.minimum(y0 + mj, y0 - y0 % length + (length - 1))
                 tx, ty = tab[xj], tab[yj]
                 t_end = np.minimum(tx, ty)
                 done = t_end >= limit  # every crossing short of the range is free: no wall
