@@ -646,6 +646,14 @@ def _teleports(chk: FileCheck, rs: np.ndarray | None, gs: np.ndarray, t: np.ndar
                 last = i
 
 
+def _finite(val: object) -> bool:
+    """Whether a raw cell holds a finite number (text that parses as one counts)."""
+    try:
+        return math.isfinite(float(val))  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+
+
 def _fmt(val: object) -> str:
     """A raw cell value for a message: text quoted, numbers plain."""
     if isinstance(val, np.generic):
@@ -667,6 +675,14 @@ def describe(chk: FileCheck, row: int, can: Canonical, raw: pd.DataFrame, venue:
         col = chk.colname.get(ours) or ours
         val = raw[col].iloc[row] if col in raw.columns else None
         if reason == "non_finite":
+            if ours in ("x", "y") and _finite(val):
+                # a transform's rotation mixes the position columns: name the one that is not
+                # a finite number (the check ran on the transformed x / y)
+                for other in ("x", "y"):
+                    oc = chk.colname.get(other) or other
+                    if oc in raw.columns and not _finite(raw[oc].iloc[row]):
+                        col, val = oc, raw[oc].iloc[row]
+                        break
             return col, f"expected a finite number, got {_fmt(val)}"
         if val is None or (isinstance(val, float) and math.isnan(val)):
             return col, f"expected {_EXPECT[ours]}, found an empty cell"

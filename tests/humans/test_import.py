@@ -175,3 +175,20 @@ def test_cli_raise_prints_one_line_and_leaves_no_output(clean_log, tmp_path, cap
     assert code == 1
     assert err == f"error: {path}: row 5: field 'y': expected a finite number, got nan\n"
     assert list(tmp_path.iterdir()) == [path]
+
+
+def test_an_empty_position_cell_is_named_by_its_column_under_a_rotation(deepmind, tmp_path):
+    """The finite-number check runs on the transformed x / y, which a rotation mixes: the
+    error still names the file's empty column, not the other one."""
+    w = walk(deepmind, "T2")
+    df = pd.DataFrame({"t": w["t"], "subject": "A", "task": "T2", "trial": 1,
+                       "px": w["y"] - 2.0, "py": -(w["x"] + 3.0)})
+    df["py"] = df["py"].astype(object)
+    df.loc[6, "py"] = None
+    path = tmp_path / "r.csv"
+    df.to_csv(path, index=False)
+    mapping = {"position": {"columns": {"x": "px", "y": "py"}},
+               "transform": {"rotation_deg": 90, "offset": [-3.0, 2.0]}}
+    with pytest.raises(InputError, match=r"row 7: field 'py': expected a finite number, "
+                                         r"got nan"):
+        import_logs([path], deepmind, mapping, on_error="raise")
