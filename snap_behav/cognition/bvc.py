@@ -65,10 +65,17 @@ def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
         return _plain_ray_distances(grid, xy, angles, max_range)
     if method != "skip":
         raise ValueError(f"grid_ray_distances: method must be 'skip' or 'plain', got {method!r}")
+    if prepared is None and not _worth_preparing(grid, len(np.atleast_2d(xy)) * np.size(angles)):
+        return _plain_ray_distances(grid, xy, angles, max_range)  # the same bits, no set-up
     rg = prepared if prepared is not None else RayGrid(grid)
     if rg.grid is not grid:
         raise ValueError("grid_ray_distances: `prepared` was built for another grid")
     return rg.cast(xy, angles, max_range)
+
+
+def _worth_preparing(grid: GridMap, n_rays: int) -> bool:
+    """Whether a :class:`RayGrid` (a few passes over the grid) pays for ``n_rays`` rays."""
+    return n_rays >= 4 * grid.free.size
 
 
 class RayGrid:
@@ -83,14 +90,29 @@ class RayGrid:
     ``(row0 + b * step_r, col0 + a * step_c)``, and it stops at the first crossing into a wall
     (its distance is that crossing's ``t``) or at the first ``t >= max_range``.
 
-    This class keeps the chessboard distance ``D`` from every free cell to the nearest wall
-    (cells outside the grid are walls): every cell within ``D - 1`` rows and columns of a free
-    cell is free, corners included. From a state ``(a, b)`` in a cell at distance ``D``, the ray
-    thus takes, with no wall to check, every crossing before ``T = min(X_{a+m}, Y_{b+m})`` with
-    ``m = D - 1``; the new state is ``(#{X_j < T}, #{Y_j < T})`` (two binary searches), then
-    one plain step follows (the crossing that may enter a wall). ``X_j`` and ``Y_j`` are the
-    plain caster's sums, taken once per distinct origin coordinate and angle with a sequential
-    ``np.add.accumulate``, so the distances returned are the plain caster's bits.
+    A ray only ever enters cells on its side of its origin: ``step_c`` along the columns and
+    ``step_r`` along the rows. This class keeps, for every free cell and each of the four
+    quadrants, the side ``S`` of the largest all-free square with a corner in the cell that
+    extends towards the quadrant (cells outside the grid are walls), and for rays along an axis
+    the free run along the cell's row or column. From a state ``(a, b)`` in a cell with
+    ``S > 1``, every crossing before ``T = min(X_{a+m}, Y_{b+m})``, ``m = S - 1``, stays in the
+    square, and so does every corner step's pair of side cells: the ray takes them all with no
+    wall to check. The axis that reaches ``T`` takes its ``m`` crossings; the other takes
+    ``#{Y_j < T}`` (or ``#{X_j < T}``), found by a guess from its step and exact single-entry
+    corrections; a ray whose ``T`` is past ``max_range`` is done (no wall in range). One plain
+    step then follows (the crossing that may enter a wall), and the two repeat. ``X_j`` and
+    ``Y_j`` are the plain caster's sums, taken once per distinct origin coordinate and angle
+    with a sequential ``np.add.accumulate`` (the same additions in the same order as its
+    ``t += 1/|d|``), and a distance is always one of them, so the distances returned are the
+    plain caster's bits (``tests/cognition/test_bvc_skip.py``).
+
+    Parameters
+    ----------
+    grid
+        The occupancy grid.
+    reach
+        Largest square side / run kept (cells); jumps are at most this long. The range over the
+        cell size (+ a few) is all a ray can use.
     """
 
     def __init__(self, grid: GridMap, reach: int = 64) -> None:
@@ -454,7 +476,7 @@ class BoundaryVectorCells:
         c = self.config
         out = np.empty((len(xy), c.n_rays))
         reach = int(math.ceil(c.max_range / grid.cell_size)) + 4
-        prepared = RayGrid(grid, reach) if len(xy) else None
+        prepared = RayGrid(grid, reach) if _worth_preparing(grid, len(xy) * c.n_rays) else None
         for i in range(0, len(xy), chunk):
             out[i:i + chunk] = grid_ray_distances(grid, xy[i:i + chunk], self.ray_angles,
                                                   c.max_range, prepared=prepared)
