@@ -111,8 +111,8 @@ class RayGrid:
     grid
         The occupancy grid.
     reach
-        Largest square side / run kept (cells); jumps are at most this long. The range over the
-        cell size (+ a few) is all a ray can use.
+        Largest square side / run kept (cells, at most 64); jumps are at most this long. The
+        range over the cell size (+ a few) is all a ray can use.
     """
 
     def __init__(self, grid: GridMap, reach: int = 64) -> None:
@@ -125,11 +125,11 @@ class RayGrid:
         self.blocked = ~pad.ravel()  # (rows + 2) x (cols + 2), a ring of walls around the grid
         # layers 0-3: free squares towards (row step, col step) = (-,-), (-,+), (+,-), (+,+);
         # 4, 5: free run along the row towards -col, +col; 6, 7: along the column, -row, +row
-        cap = max(int(reach), 1)
+        cap = max(min(int(reach), _MAX_REACH), 1)
         self.reach = cap
         layers = [_free_squares(pad, sr, sc, cap) for sr in (-1, 1) for sc in (-1, 1)]
         layers += [_free_run(pad, axis, sgn, cap) for axis in (1, 0) for sgn in (-1, 1)]
-        self.free_box = np.concatenate([lay.ravel() for lay in layers]).astype(np.int64)
+        self.free_box = np.concatenate([lay.ravel() for lay in layers]).astype(np.int32)
 
     def cast(self, xy: np.ndarray, angles: np.ndarray, max_range: float) -> np.ndarray:
         """``(n, k)`` distances (m) to the first wall, capped at ``max_range``."""
@@ -227,6 +227,9 @@ class RayGrid:
         return np.minimum(out * s, max_range).reshape(n, k)
 
 
+#: Longest square side / run a :class:`RayGrid` keeps (cells): longer jumps save little, and
+#: the squares take one pass over the grid per cell of side.
+_MAX_REACH = 64
 #: Most entries (float64) of one call's crossing tables in :meth:`RayGrid.cast` (32 MB).
 _TABLE_BUDGET = 1 << 22
 

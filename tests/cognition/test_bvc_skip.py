@@ -51,8 +51,10 @@ def _lattice(grid: GridMap, spacing: float = 0.25) -> np.ndarray:
 
 
 def _both(grid: GridMap, xy: np.ndarray, angles: np.ndarray, max_range: float,
-          chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-    prepared = RayGrid(grid, int(math.ceil(max_range / grid.cell_size)) + 4)
+          chunk: int = 4096, reach: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    if reach is None:
+        reach = int(math.ceil(max_range / grid.cell_size)) + 4
+    prepared = RayGrid(grid, reach)
     plain, skip = [], []
     for i in range(0, len(xy), chunk):
         plain.append(grid_ray_distances(grid, xy[i:i + chunk], angles, max_range,
@@ -93,7 +95,8 @@ def test_skip_equals_plain_on_random_grids_and_awkward_rays():
             grid.origin) / cell) * cell)
         angles = np.concatenate([np.arange(8) * math.pi / 4, rng.uniform(0, 2 * math.pi, 24)])
         max_range = float(rng.choice([0.7, 3.0, 9.0, 40.0])) * cell * (1 + trial % 3)
-        plain, skip = _both(grid, xy, angles, max_range, chunk=97)
+        reach = [None, 1, 2, 5][trial % 4]  # short jumps: many jump + step rounds per ray
+        plain, skip = _both(grid, xy, angles, max_range, chunk=97, reach=reach)
         assert np.array_equal(skip, plain), (trial, np.abs(skip - plain).max())
 
 
