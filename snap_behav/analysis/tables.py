@@ -109,9 +109,13 @@ def rates(trials: pd.DataFrame) -> ResultTable:
     for (layout, task, source), g in df.groupby(["layout", "task", "source"], sort=True):
         kind = str(g["kind"].iloc[0])
         rows.append(_rate_row(layout, task, source, kind, g))
+    # the paper's pooled rates stand beside a pool of the paper's own layouts only (not a
+    # user's plan, nor a pool that mixes one in)
+    papers = {str(k[0]).lower() for k in paper.TABLE2}
     for (source, kind), g in df.groupby(["source", "kind"], sort=True):
         if kind in ("detour", "shortcut"):
-            rows.append(_rate_row("all", f"all {kind}", source, kind, g))
+            own = bool(set(g["layout"].astype(str).str.lower()) <= papers)
+            rows.append(_rate_row("all", f"all {kind}", source, kind, g, with_paper=own))
     out = pd.DataFrame(rows)
     if len(out):
         order = {t: i for i, t in enumerate(_task_order(out["task"]))}
@@ -130,11 +134,12 @@ def _pct(s: pd.Series) -> float:
     return float(100.0 * s.mean()) if len(s) else np.nan
 
 
-def _rate_row(layout: str, task: str, source: str, kind: str, g: pd.DataFrame) -> dict:
+def _rate_row(layout: str, task: str, source: str, kind: str, g: pd.DataFrame,
+              with_paper: bool = False) -> dict:
     rate = {"detour": "detour_success", "shortcut": "shortcut_taken"}.get(kind)
     value = _pct(g[rate]) if rate else np.nan
     # the paper quotes pooled rates only: beside the pooled rows, never a single layout's
-    pv = paper.rate_value(source, rate) if rate and layout == "all" else None
+    pv = paper.rate_value(source, rate) if rate and layout == "all" and with_paper else None
     return {
         "layout": layout, "task": task, "source": source, "kind": kind, "n": int(len(g)),
         "reached_goal_pct": _pct(g["reached_goal"]),

@@ -76,6 +76,18 @@ def test_table3_and_rates_match_hand_computation():
     assert np.isnan(r.loc[("deepmind", "T5", "human"), "paper_pct"])
 
 
+def test_paper_rates_stand_beside_the_papers_layouts_only():
+    """A user's own plan (or a pool that mixes one in) gets no paper value beside it."""
+    own = tiny().assign(layout="my-office")
+    r = rates(own).data.set_index(["layout", "task", "source"])
+    assert r.loc[("all", "all shortcut", "agent"), "rate_pct"] == pytest.approx(
+        rates(tiny()).data.set_index(["layout", "task", "source"]).loc[
+            ("all", "all shortcut", "agent"), "rate_pct"])
+    assert r["paper_pct"].isna().all()
+    mixed = rates(pd.concat([tiny(), own], ignore_index=True)).data
+    assert mixed.loc[mixed["layout"] == "all", "paper_pct"].isna().all()
+
+
 def test_synthetic_tables_say_so():
     real, syn = table2(tiny(False)), table2(tiny(True))
     assert SYNTHETIC_CAPTION not in real.caption and not real.synthetic
