@@ -20,7 +20,12 @@ import argparse
 import numpy as np
 import pandas as pd
 
-from snap_behav.study.evaluate import KEEP_POINTS, _score, _task_scores
+from snap_behav.study.evaluate import (
+    KEEP_POINTS,
+    _score,
+    _task_scores,
+    paired_score_difference,
+)
 
 
 def _load(spec: str) -> tuple[str, pd.DataFrame]:
@@ -41,11 +46,8 @@ def compare(base: pd.DataFrame, new: pd.DataFrame, n_boot: int = 2000, seed: int
     """Score of ``new`` minus ``base`` on their common tasks, with a paired bootstrap CI."""
     common = base.index.intersection(new.index)
     b, a = base.loc[common].reset_index(), new.loc[common].reset_index()
-    idx = np.random.default_rng(seed).integers(0, len(common), size=(n_boot, len(common)))
-    boots = [_score(a.iloc[i]) - _score(b.iloc[i]) for i in idx]
-    lo, hi = np.percentile(boots, [2.5, 97.5])
+    diff, lo, hi = paired_score_difference(a, b, np.random.default_rng(seed), n_boot)
     (br, bd, bs), (nr, nd, ns) = _parts(b), _parts(a)
-    diff = _score(a) - _score(b)
     return {"tasks": len(common), "base_reached_pct": br, "base_detour_success_pct": bd,
             "base_shortcut_taken_pct": bs, "reached_pct": nr, "detour_success_pct": nd,
             "shortcut_taken_pct": ns, "base_score": _score(b), "score": _score(a),

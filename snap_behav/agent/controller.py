@@ -53,7 +53,8 @@ PAPER_CONTROLLER = Path(__file__).parent / "models" / "paper_controller.safetens
 #: observation (each turned back), the noise added in the goal-quadrant frame.
 FRAMES = ("allocentric", "goal-quadrant", "quarter-turn-mean")
 #: The frame of the shipped controller and of any portable controller file that names none
-#: (:func:`load_controller`): decided on the dev suite (docs/architecture.md, "Dev, session 8").
+#: (:func:`load_controller`): decided on the dev suite (docs/architecture.md, "Session 8: the
+#: controller's frame").
 DEFAULT_FRAME = "quarter-turn-mean"
 
 

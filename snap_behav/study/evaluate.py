@@ -53,7 +53,7 @@ from snap_behav.errors import UsageError
 
 __all__ = ["EvalConfig", "EvalResult", "evaluate", "summary_table", "local_table",
            "BASE_AGENTS", "agent_names", "plan_kind", "targets_report", "ablation_table",
-           "KEEP_POINTS"]
+           "KEEP_POINTS", "paired_score_difference"]
 
 log = logging.getLogger(__name__)
 
@@ -291,6 +291,20 @@ def _score(ts: pd.DataFrame) -> float:
     return float(np.mean(parts))
 
 
+def paired_score_difference(a: pd.DataFrame, b: pd.DataFrame, rng: np.random.Generator,
+                            n_boot: int = 2000) -> tuple[float, float, float]:
+    """Score of ``a`` minus score of ``b`` (per-task measures of two agents on the same tasks,
+    row for row) and its paired 95 % bootstrap interval: tasks resampled with replacement,
+    both agents' values of a task kept together; ``rng`` draws the resamples."""
+    diff = _score(a) - _score(b)
+    if not len(a):
+        return diff, np.nan, np.nan
+    idx = rng.integers(0, len(a), size=(n_boot, len(a)))
+    boots = [_score(a.iloc[i]) - _score(b.iloc[i]) for i in idx]
+    lo, hi = np.nanpercentile(boots, [2.5, 97.5])
+    return diff, float(lo), float(hi)
+
+
 def ablation_table(trials: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> pd.DataFrame:
     """The planner extensions' ablation: per ``snap-no-<extension>`` agent, its measures beside
     the full agent's on the same tasks, the score difference (full minus ablated, points) with
@@ -311,11 +325,7 @@ def ablation_table(trials: pd.DataFrame, n_boot: int = 2000, seed: int = 0) -> p
         ab = _task_scores(trials[trials["agent"] == agent]).set_index(["plan", "task"])
         common = full.index.intersection(ab.index)
         f, a = full.loc[common].reset_index(), ab.loc[common].reset_index()
-        diff = _score(f) - _score(a)
-        idx = rng.integers(0, len(common), size=(n_boot, len(common))) if len(common) else None
-        boots = ([_score(f.iloc[i]) - _score(a.iloc[i]) for i in idx] if idx is not None
-                 else [np.nan])
-        lo, hi = np.nanpercentile(boots, [2.5, 97.5])
+        diff, lo, hi = paired_score_difference(f, a, rng, n_boot)
         rows.append({"extension": agent[len("snap-no-"):], "tasks": len(common),
                      "reached_pct": a["reached"].mean(),
                      "detour_success_pct": a.loc[a["kind"] == "detour", "measure"].mean(),

@@ -33,6 +33,17 @@ def _turn(xy, deg, offset):
     return xy @ r.T + np.asarray(offset)
 
 
+def _observed_turned(pairs):
+    """Observations on the plan, on the plan moved by (+1000, -500) m and turned 90 deg (same
+    agents and targets, moved with it), and the first turned exactly (:func:`symmetry`)."""
+    layout, world, xy, tg = pairs
+    lay2, _ = moved(layout, offset=(1000.0, -500.0), rotation_deg=90.0)
+    w2 = NavWorld(lay2, world.config)
+    o1 = world.observe(xy, tg)
+    o2 = w2.observe(_turn(xy, 90, (1000, -500)), _turn(tg, 90, (1000, -500)))
+    return o1, o2, symmetry(o1, None, 1, False)[0]
+
+
 def test_observation_unchanged_when_the_plan_is_moved(pairs):
     layout, world, xy, tg = pairs
     lay2, _ = moved(layout, offset=(1000.0, -500.0))
@@ -43,12 +54,7 @@ def test_observation_unchanged_when_the_plan_is_moved(pairs):
 
 
 def test_observation_turns_with_the_plan(pairs):
-    layout, world, xy, tg = pairs
-    lay2, _ = moved(layout, offset=(1000.0, -500.0), rotation_deg=90.0)
-    w2 = NavWorld(lay2, world.config)
-    o1 = world.observe(xy, tg)
-    o2 = w2.observe(_turn(xy, 90, (1000, -500)), _turn(tg, 90, (1000, -500)))
-    turned, _ = symmetry(o1, None, 1, False)
+    o1, o2, turned = _observed_turned(pairs)
     assert np.abs(o2 - turned).max() <= 1e-6
     assert np.abs(o2 - o1).max() > 0.1  # allocentric: it did turn
 
@@ -125,12 +131,7 @@ def test_controller_in_an_equivariant_frame_turns_its_actions_with_the_plan(pair
     for bit; the allocentric actor on the same observations does not."""
     from snap_behav.agent.controller import default_controller
 
-    layout, world, xy, tg = pairs
-    lay2, _ = moved(layout, offset=(1000.0, -500.0), rotation_deg=90.0)
-    w2 = NavWorld(lay2, world.config)
-    o1 = world.observe(xy, tg)
-    o2 = w2.observe(_turn(xy, 90, (1000, -500)), _turn(tg, 90, (1000, -500)))
-    o1_turned, _ = symmetry(o1, None, 1, False)
+    o1, o2, o1_turned = _observed_turned(pairs)
     noise = np.random.default_rng(1).standard_normal((len(o1), 2))
     gq = default_controller().with_frame(frame)
     a1 = gq.act(o1, noise)
