@@ -49,6 +49,8 @@ def check_name(name: object, source: object | None = None) -> str:
 
 #: Largest gap (m) between a door's footprint and a wall that still counts as touching it.
 DOOR_WALL_TOLERANCE = 0.1
+#: Walls thinner than this (m) are floating-point slivers, not walls (:func:`door_wall_contacts`).
+SLIVER_M = 1e-3
 
 
 def _door_width(geom: BaseGeometry) -> float:
@@ -69,6 +71,13 @@ def door_wall_contacts(walkable: BaseGeometry, footprint: BaseGeometry) -> int:
     and one leaning on a single wall touches one. "Touching" allows a gap of
     :data:`DOOR_WALL_TOLERANCE` m, or a quarter of the footprint's width when that is smaller.
 
+    Floating-point slivers are not walls: a door and a walkable polygon turned (or rounded)
+    separately meet along hairline cracks, sub-micron wide, which would join the two jamb
+    contacts into one. Before counting, wall parts thinner than :data:`SLIVER_M` (1 mm) are
+    removed (a morphological opening: shrink by half of it, grow back), and contact pieces of
+    less than :data:`SLIVER_M` squared (1 mm^2) are not counted. A real wall, even 1 cm thin,
+    is kept; a gap of 1 mm or more between door and wall still counts as a gap.
+
     Parameters
     ----------
     walkable
@@ -76,12 +85,17 @@ def door_wall_contacts(walkable: BaseGeometry, footprint: BaseGeometry) -> int:
     footprint
         The door's (or a group of touching doors') footprint.
     """
-    x0, y0, x1, y1 = walkable.bounds
-    pad = 1.0 + 0.01 * max(x1 - x0, y1 - y0)
-    walls = shapely.box(x0 - pad, y0 - pad, x1 + pad, y1 + pad).difference(walkable)
     tol = max(1e-6, min(DOOR_WALL_TOLERANCE, 0.25 * _door_width(footprint)))
+    # walls near the footprint only (the area outside the walkable counts as wall); the margin
+    # keeps the cut edges of the window far from the footprint's tolerance band
+    fx0, fy0, fx1, fy1 = footprint.bounds
+    m = tol + 10 * SLIVER_M + 0.01 * max(fx1 - fx0, fy1 - fy0, 1.0)
+    window = shapely.box(fx0 - m, fy0 - m, fx1 + m, fy1 + m)
+    walls = window.difference(walkable)
+    walls = walls.buffer(-SLIVER_M / 2, join_style="mitre").buffer(SLIVER_M / 2,
+                                                                  join_style="mitre")
     near = footprint.intersection(walls.buffer(tol, join_style="mitre"))
-    return sum(1 for part in shapely.get_parts(near) if part.area > 0)
+    return sum(1 for part in shapely.get_parts(near) if part.area >= SLIVER_M ** 2)
 
 
 def check_doors_bridge_walls(walkable: BaseGeometry,

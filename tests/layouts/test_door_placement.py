@@ -117,6 +117,55 @@ def test_geojson_door_overlapping_the_wall_edges_loads():
     assert parse_geojson(doc, source="t.geojson").door("mid").is_open
 
 
+def _turned_office(door: tuple, decimals: int, angle: float = 37.0) -> dict:
+    """A 12 x 20 m floor split by a 0.3 m wall at y in [9.7, 10]; one door box; everything
+    turned by ``angle`` deg about (0, 0), moved far from the origin and rounded to
+    ``decimals`` decimals, as a CAD export writes it (the walkable and the door are turned
+    separately)."""
+    from shapely import affinity
+    from shapely.geometry import mapping
+
+    def place(g):
+        return affinity.translate(affinity.rotate(g, angle, origin=(0, 0)), 2300.0, -4100.0)
+
+    def rnd(o):
+        if isinstance(o, float):
+            return round(o, decimals)
+        if isinstance(o, list | tuple):
+            return [rnd(v) for v in o]
+        if isinstance(o, dict):
+            return {k: rnd(v) for k, v in o.items()}
+        return o
+
+    walk = box(0, 0, 12, 20).difference(box(0, 9.7, 12, 10.0))
+    return {"type": "FeatureCollection", "properties": {"name": "turned"},
+            "features": rnd(json.loads(json.dumps([
+                feat("walkable", mapping(place(walk))),
+                feat("door", mapping(place(box(*door))), name="r1_door")])))}
+
+
+@pytest.mark.parametrize("decimals", [4, 9])
+def test_turned_door_filling_its_gap_exactly_loads(decimals):
+    # the door is exactly the 1.2 x 0.3 m gap; turned separately from the walkable, the two meet
+    # along sub-micron cracks that used to count as wall and join both jambs into one contact
+    doc = _turned_office((5.0, 9.7, 6.2, 10.0), decimals)
+    lay = parse_geojson(doc, source="turned.geojson")
+    assert door_wall_contacts(lay.walkable, lay.door("r1_door").geometry) == 2
+    # the same door at 0 deg, for reference
+    flat = parse_geojson(_turned_office((5.0, 9.7, 6.2, 10.0), decimals, 0.0), source="flat")
+    assert door_wall_contacts(flat.walkable, flat.door("r1_door").geometry) == 2
+
+
+@pytest.mark.parametrize("decimals", [4, 9])
+def test_turned_door_touching_one_wall_only_is_still_refused(decimals):
+    # a 1.2 x 1 m door standing on the wall's south face, out in room R1: one contact only
+    doc = _turned_office((5.0, 8.7, 6.2, 9.7), decimals)
+    msg = _refused(parse_geojson, doc, source="turned.geojson")
+    assert msg == ("turned.geojson: feature 1: field 'geometry': door 'r1_door' touches a wall "
+                   "in one place only; expected a door to fill a gap in a wall, touching walls "
+                   "on both sides"), msg
+
+
 # --- IMDF ------------------------------------------------------------------------------------
 def test_imdf_opening_in_the_middle_of_a_unit_is_refused(tmp_path):
     doc = imdf_sample()
