@@ -203,9 +203,19 @@ def _label(value: Any) -> str | None:
     return None
 
 
-def _feature_item(i: int, feat: Mapping) -> str:
-    fid = feat.get("id")
-    return f"feature {i}" + (f" (id {fid})" if fid is not None else "")
+def _feature_item(i: int, feat: Any) -> str:
+    """How a message names feature ``i`` (0-based index into ``features``): its number counted
+    from 1, as log rows are, with its ``id`` and ``properties.name`` when it has them, e.g.
+    ``feature 12 (name 'G')``, ``feature 6 (id o1, name 'door_a')``."""
+    tags = []
+    if isinstance(feat, Mapping):
+        if feat.get("id") is not None:
+            tags.append(f"id {feat['id']}")
+        props = feat.get("properties")
+        nm = _label(props.get("name")) if isinstance(props, Mapping) else None
+        if nm:
+            tags.append(f"name {nm[:60]!r}")
+    return f"feature {i + 1}" + (f" ({', '.join(tags)})" if tags else "")
 
 
 # --------------------------------------------------------------------------------------------
@@ -319,7 +329,7 @@ def parse_geojson(doc: Any, source: str = "<geojson>", name: str | None = None, 
     for i, f in enumerate(feats):
         if not isinstance(f, Mapping) or f.get("type") != "Feature":
             raise LayoutError("expected a GeoJSON Feature object", source=source,
-                              item=f"feature {i}", field="type")
+                              item=_feature_item(i, f), field="type")
     for i, f in enumerate(feats):
         ft = f.get("feature_type")
         if ft is not None and not isinstance(ft, str):

@@ -89,8 +89,8 @@ def test_geojson_door_in_open_floor_is_refused_naming_feature_and_id():
     doc["features"][2] = feat("door", poly(1, 1, 2, 2), name="mid")
     doc["features"][2]["id"] = "d-7"
     msg = _refused(parse_geojson, doc, source="two.geojson")
-    assert msg.startswith("two.geojson: feature 2 (id d-7): field 'geometry': door 'mid' stands "
-                          "in open floor (touches no wall)"), msg
+    assert msg.startswith("two.geojson: feature 3 (id d-7, name 'mid'): field 'geometry': "
+                          "door 'mid' stands in open floor (touches no wall)"), msg
 
 
 def test_geojson_door_drawn_as_a_line_in_open_floor_is_refused():
@@ -161,9 +161,9 @@ def test_turned_door_touching_one_wall_only_is_still_refused(decimals):
     # a 1.2 x 1 m door standing on the wall's south face, out in room R1: one contact only
     doc = _turned_office((5.0, 8.7, 6.2, 9.7), decimals)
     msg = _refused(parse_geojson, doc, source="turned.geojson")
-    assert msg == ("turned.geojson: feature 1: field 'geometry': door 'r1_door' touches a wall "
-                   "in one place only; expected a door to fill a gap in a wall, touching walls "
-                   "on both sides"), msg
+    assert msg == ("turned.geojson: feature 2 (name 'r1_door'): field 'geometry': door "
+                   "'r1_door' touches a wall in one place only; expected a door to fill a gap "
+                   "in a wall, touching walls on both sides"), msg
 
 
 # --- IMDF ------------------------------------------------------------------------------------
@@ -175,7 +175,8 @@ def test_imdf_opening_in_the_middle_of_a_unit_is_refused(tmp_path):
     p = tmp_path / "venue.geojson"
     p.write_text(json.dumps(doc))
     msg = _refused(load_geojson, p)
-    assert f"{p}: feature 5 (id o1): field 'geometry': door 'door_a' stands in open floor" in msg
+    assert (f"{p}: feature 6 (id o1, name 'door_a'): field 'geometry': door 'door_a' stands "
+            "in open floor") in msg
 
 
 def test_imdf_entrance_on_the_outline_is_kept_without_the_wall_check():

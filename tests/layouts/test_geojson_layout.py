@@ -98,43 +98,45 @@ def _bad(doc, match, **kw):
 def test_unclosed_ring():
     doc = two_rooms()
     doc["features"][0]["geometry"]["coordinates"][0].pop()
-    _bad(doc, r"plan.geojson: feature 0: field 'geometry.coordinates': outer ring is not closed")
+    _bad(doc, r"plan.geojson: feature 1: field 'geometry.coordinates': outer ring is not closed")
 
 
 def test_self_intersecting_polygon():
     doc = two_rooms()
     doc["features"][1]["geometry"] = {
         "type": "Polygon", "coordinates": [[[5, 0], [6, 4], [6, 0], [5, 4], [5, 0]]]}
-    _bad(doc, r"feature 1: field 'geometry': invalid polygon \(Self-intersection")
+    _bad(doc, r"feature 2: field 'geometry': invalid polygon \(Self-intersection")
 
 
 def test_unknown_and_missing_role():
     doc = two_rooms()
     doc["features"][5]["properties"]["role"] = "stairs"
-    _bad(doc, r"feature 5: field 'properties.role': unknown role 'stairs'; expected one of")
+    _bad(doc, r"feature 6 \(name 'east_room'\): field 'properties.role': unknown role "
+              r"'stairs'; expected one of")
     doc["features"][5]["properties"].pop("role")
-    _bad(doc, r"feature 5: field 'properties.role': unknown role None")
+    _bad(doc, r"feature 6 \(name 'east_room'\): field 'properties.role': unknown role None")
 
 
 def test_door_touching_no_walkable_area():
     doc = two_rooms()
     doc["features"][2]["geometry"] = poly(20, 20, 21, 21)
-    _bad(doc, r"feature 2: field 'geometry': door 'mid' touches no walkable area")
+    _bad(doc, r"feature 3 \(name 'mid'\): field 'geometry': door 'mid' touches no walkable area")
 
 
 def test_start_and_goal_inside_walls():
     doc = two_rooms()
     doc["features"][3]["geometry"] = pt(5.5, 3.5)  # inside the dividing wall
-    _bad(doc, r"feature 3: field 'geometry': start 'S1' at \(5.50, 3.50\) lies inside a wall")
+    _bad(doc, r"feature 4 \(name 'S1'\): field 'geometry': start 'S1' at \(5.50, 3.50\) "
+              r"lies inside a wall")
     doc = two_rooms()
     doc["features"][4]["geometry"] = pt(30, 30)
-    _bad(doc, r"feature 4: .*goal 'goal' .* outside the walkable area")
+    _bad(doc, r"feature 5 .*goal 'goal' .* outside the walkable area")
 
 
 def test_wrong_geometry_type_and_no_walkable():
     doc = two_rooms()
     doc["features"][3]["geometry"] = poly(1, 1, 2, 2)
-    _bad(doc, r"feature 3: field 'geometry.type': expected geometry type Point")
+    _bad(doc, r"feature 4 \(name 'S1'\): field 'geometry.type': expected geometry type Point")
     doc = two_rooms()
     doc["features"] = doc["features"][1:]
     _bad(doc, "no feature with role 'walkable'")
@@ -220,11 +222,12 @@ def test_imdf_projected_shifted_and_georeferenced(tmp_path):
 def test_imdf_bad_feature_type_and_level():
     doc = imdf_sample()
     doc["features"][1]["feature_type"] = "corridor"
-    _bad(doc, r"feature 1 \(id u1\): field 'feature_type': unknown IMDF feature_type 'corridor'")
+    _bad(doc, r"feature 2 \(id u1, name 'corridor'\): field 'feature_type': unknown IMDF "
+              r"feature_type 'corridor'")
     _bad(imdf_sample(), r"field 'level': no IMDF level with ordinal or id 3", level=3)
     doc = copy.deepcopy(imdf_sample())
     doc["features"][2]["geometry"]["coordinates"][0].pop()
-    _bad(doc, r"feature 2 \(id u2\): .*outer ring is not closed")
+    _bad(doc, r"feature 3 \(id u2\b.*\): .*outer ring is not closed")
 
 
 def test_layout_to_geojson_is_plain_json():

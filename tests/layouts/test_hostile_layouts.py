@@ -121,7 +121,7 @@ def test_tasks_files_latin1_and_billion_laughs(tmp_path):
 
 
 @pytest.mark.parametrize("change,expect", [
-    (lambda d: d["features"][0].update(properties=[1, 2]), "feature 0: field 'properties': "
+    (lambda d: d["features"][0].update(properties=[1, 2]), "feature 1: field 'properties': "
                                                            "expected an object"),
     (lambda d: d["features"][0].update(feature_type=["unit"]), "field 'feature_type': expected "
                                                                "an IMDF feature type name"),
