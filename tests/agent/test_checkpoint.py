@@ -258,6 +258,40 @@ def test_her_resume_gives_the_same_bytes_and_refuses_other_runs(tmp_path):
             tmp_path / "odd", 401))
 
 
+def test_her_sac_resume_gives_the_same_bytes(tmp_path):
+    """SAC (``learner="sac"``): actor, two critics and their targets, three optimisers and the
+    learnt entropy coefficient (``log_ent_coef``, a tensor variable, not a module) all travel
+    through the checkpoint; 400 + resume + 400 equals 800 in one call, byte for byte."""
+    sac = replace(HER, learner="sac")
+
+    def her(**kw):
+        return train_her("fourroom", 800, seed=7, config=sac, eval_every=400, n_test=4, **kw)
+
+    plain_curve, plain = her()
+    assert type(plain).__name__ == "SAC" and plain.ent_coef_optimizer is not None
+    whole_curve, whole = her(checkpoint=CheckpointConfig(tmp_path / "whole", 400))
+    her(checkpoint=CheckpointConfig(tmp_path / "split", 400), stop_at=400)
+    st = json.loads((_current(tmp_path / "split") / STATE).read_text())
+    assert st["counters"]["num_timesteps"] == 400
+    from safetensors import safe_open
+
+    with safe_open(str(_current(tmp_path / "split") / TENSORS), "pt") as f:
+        keys = set(f.keys())
+    assert "var.log_ent_coef" in keys and any(k.startswith("opt.ent_coef_optimizer") for k in keys)
+    split_curve, split = her(checkpoint=CheckpointConfig(tmp_path / "split", 400, resume=True))
+    cols = ["steps", "success"]
+    assert split_curve[cols].equals(whole_curve[cols]) and whole_curve[cols].equals(
+        plain_curve[cols])
+    assert _weights(split) == _weights(whole) == _weights(plain)
+    assert split.log_ent_coef.item() == plain.log_ent_coef.item() != 0.0  # it was learnt
+    for opt in ("actor", "critic"):
+        a = getattr(split, opt).optimizer.state_dict()["state"]
+        b = getattr(plain, opt).optimizer.state_dict()["state"]
+        assert all(np.array_equal(a[k]["exp_avg"].numpy(), b[k]["exp_avg"].numpy()) for k in b)
+    fa, fb = _files(_current(tmp_path / "whole")), _files(_current(tmp_path / "split"))
+    assert fa[TENSORS] == fb[TENSORS] and fa[ARRAYS] == fb[ARRAYS]
+
+
 # --------------------------------------------------------------------------- CLI
 def test_train_incremental_checkpoint_every_and_resume(tmp_path, capsys):
     import pandas as pd
