@@ -323,13 +323,17 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
 
 
 def assemble(out: Path) -> None:
-    cols = ["method", "layout", "seed", "steps", "success", "wall_s"]
-    curves = [pd.read_csv(p)[cols] for p in sorted(out.glob("curve_*.csv"))]
-    if curves:
-        fig7 = pd.concat(curves, ignore_index=True)
+    """``figure7.csv`` (every curve of ``out`` and its subfolders, e.g. ``limit400/``, with its
+    test limit from the run's meta file) and ``table1.csv`` (with the paper's values)."""
+    from snap_behav.report.section4 import figure7_curves
+
+    if any(out.glob("curve_*.csv")) or any(out.glob("*/curve_*.csv")):
+        fig7 = figure7_curves(out)
         fig7.insert(2, "map", "learned-map")
+        fig7["test_limit"] = fig7["test_limit"].astype("Int64")  # NaN: no meta file
         fig7.to_csv(out / "figure7.csv", index=False)
-    parts = [pd.read_csv(p) for p in sorted(out.glob("table1_*.csv"))
+    parts = [pd.read_csv(p).assign(folder="." if p.parent == out else p.parent.name)
+             for p in sorted(out.glob("table1_*.csv")) + sorted(out.glob("*/table1_*.csv"))
              if p.name != "table1.csv"]
     paper = [{"method": name, "map": "learned-map (paper)", "distance_m": D, "mean": m,
               "std": s, "n": np.nan, "train_steps": 1_000_000, "max_steps": np.nan,
