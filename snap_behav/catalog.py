@@ -6,11 +6,16 @@ any); ``load_venue("plans/mall/")`` a folder holding one layout file and ``tasks
 ``load_venue("gen:office:3")`` (or ``gen:KIND:SEED:ROT``, ROT degrees or ``random``) a plan drawn
 by :mod:`snap_behav.layouts.generate`.
 Loading checks every task: start and goal on free ground, the goal reachable on the task's
-test-time layout.
+test-time layout (an unreachable goal is explained: doors the 1 m grid closes are named,
+:mod:`snap_behav.layouts.taskcheck`), and a detour / shortcut task must change a door. Door
+changes that change nothing (a no-op door, or an A* length left at its training value) are
+kept as :attr:`Venue.warnings`, which ``layouts show``, ``simulate`` and ``compare`` print and
+the report lists under Caveats.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -18,10 +23,10 @@ from pathlib import Path
 from snap_behav.errors import LayoutError, UsageError
 from snap_behav.layouts.ascii import load_ascii
 from snap_behav.layouts.model import Layout
+from snap_behav.layouts.taskcheck import check_task_changes, reachability_errors, task_warnings
 from snap_behav.layouts.tasks import Task, load_tasks
 from snap_behav.resources import resource_dir
 from snap_behav.spatial.grid import GridMap, rasterize
-from snap_behav.spatial.paths import shortest_path
 
 ASCII_EXT = {".txt", ".map", ".ascii"}
 GEOJSON_EXT = {".geojson", ".json"}
@@ -36,6 +41,9 @@ class Venue:
 
     layout: Layout
     tasks: tuple[Task, ...] = ()
+    #: ``(task id, one-line warning)`` of door changes that change nothing
+    #: (:func:`snap_behav.layouts.taskcheck.task_warnings`).
+    warnings: tuple[tuple[str, str], ...] = ()
     _grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)
 
     @property
@@ -50,6 +58,11 @@ class Venue:
             f"layout '{self.name}' has no task '{task_id}'; its tasks are "
             f"{[t.id for t in self.tasks]}"
         )
+
+    def warning_lines(self, tasks: Sequence[Task] | None = None) -> list[str]:
+        """The :attr:`warnings` of ``tasks`` (all tasks when None), as ``warning: ...`` lines."""
+        ids = None if tasks is None else {t.id for t in tasks}
+        return [f"warning: {w}" for tid, w in self.warnings if ids is None or tid in ids]
 
     def select(self, task_ids: str | list[str] | None) -> tuple[Task, ...]:
         """Tasks named by a comma-separated list (or list); all tasks when None/empty."""
@@ -117,20 +130,37 @@ def load_layout_file(path: str | Path, **options) -> Layout:
                       source=path)
 
 
+class UnreachableTaskError(LayoutError):
+    """A task whose start or goal is off the free grid, or whose goal cannot be reached.
+
+    The message is the first failing task's; ``errors`` holds one error per failing task and
+    ``venue`` the layout with its tasks as loaded, so ``layouts show`` can still draw the plan.
+    """
+
+    def __init__(self, errors: Sequence[LayoutError], venue: Venue) -> None:
+        first = errors[0]
+        super().__init__(first.detail, source=first.source, item=first.item, field=first.field)
+        self.errors = tuple(errors)
+        self.venue = venue
+
+
 def check_tasks_reachable(layout: Layout, tasks: tuple[Task, ...], source: str) -> None:
-    """Raise :class:`LayoutError` when a task's goal cannot be reached from its start."""
-    for t in tasks:
-        grid = rasterize(t.test_layout(layout))
-        for fld, xy in (("start", t.start), ("goal", t.goal)):
-            if not grid.is_free_xy([xy])[0]:
-                raise LayoutError(f"{fld} {xy} is not on a free grid cell", source=source,
-                                  item=f"task {t.id}", field=fld)
-        if shortest_path(grid, t.start, t.goal, smooth=False) is None:
-            raise LayoutError(
-                f"goal {t.goal} is unreachable from start {t.start} on the test-time layout "
-                f"(doors closed: {list(t.doors_closed)}, opened: {list(t.doors_opened)})",
-                source=source, item=f"task {t.id}", field="goal",
-            )
+    """Raise :class:`UnreachableTaskError` when a task's start or goal is off the free grid or
+    its goal cannot be reached from its start; the message says why, naming the open doors the
+    1 m grid closes (:func:`snap_behav.layouts.taskcheck.reachability_errors`)."""
+    errors = reachability_errors(layout, tasks, source)
+    if errors:
+        raise UnreachableTaskError(errors, Venue(layout, tasks))
+
+
+def checked_venue(layout: Layout, tasks: tuple[Task, ...], source: str) -> Venue:
+    """The venue of ``layout`` and its loaded ``tasks``, after every task check: a detour /
+    shortcut must change a door (:func:`~snap_behav.layouts.taskcheck.check_task_changes`),
+    goals must be reachable (:func:`check_tasks_reachable`); door changes that change nothing
+    become :attr:`Venue.warnings`."""
+    check_task_changes(layout, tasks, source)
+    check_tasks_reachable(layout, tasks, source)
+    return Venue(layout, tasks, tuple(task_warnings(layout, tasks)))
 
 
 def _load_folder(folder: Path, **options) -> Venue:
@@ -146,13 +176,10 @@ def _load_folder(folder: Path, **options) -> Venue:
                 f"expected exactly one layout file ({sorted(LAYOUT_EXT)}) in the folder, found "
                 f"{[p.name for p in files]}", source=folder)
         layout = load_layout_file(files[0], **options)
-    tasks: tuple[Task, ...] = ()
     for cand in ("tasks.yaml", "tasks.yml", "tasks.json"):
         if (folder / cand).exists():
-            tasks = load_tasks(folder / cand, layout)
-            check_tasks_reachable(layout, tasks, str(folder / cand))
-            break
-    return Venue(layout, tasks)
+            return checked_venue(layout, load_tasks(folder / cand, layout), str(folder / cand))
+    return Venue(layout, ())
 
 
 @lru_cache(maxsize=128)
@@ -161,8 +188,7 @@ def _load_generated(spec: str) -> Venue:
 
     kind, seed, rot = parse_spec(spec)
     layout, tasks = generate_venue(kind, seed, rot)
-    check_tasks_reachable(layout, tasks, spec)
-    return Venue(layout, tasks)
+    return checked_venue(layout, tasks, spec)
 
 
 @lru_cache(maxsize=32)
@@ -187,9 +213,7 @@ def load_venue(spec: str | Path, **options) -> Venue:
         layout = load_layout_file(path, **options)
         for cand in (path.with_suffix(".tasks.yaml"), path.parent / "tasks.yaml"):
             if cand.exists():
-                tasks = load_tasks(cand, layout)
-                check_tasks_reachable(layout, tasks, str(cand))
-                return Venue(layout, tasks)
+                return checked_venue(layout, load_tasks(cand, layout), str(cand))
         return Venue(layout, ())
     raise UsageError(
         f"layout '{s}' is neither a shipped layout ({', '.join(shipped_names())}), a generated "

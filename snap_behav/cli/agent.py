@@ -26,10 +26,11 @@ def train(
         "train", "--suite",
         help="generated plans to train on (a suite of snap_behav/layouts/suites.yaml; 'none': "
              "only --layout)"),
-    observation: str = typer.Option(
-        "portable", "--observation",
+    observation: str | None = typer.Option(
+        None, "--observation",
         help="portable (grid-cell goal vector + BVCs: transfers to new plans) or paper "
-             "(Eq. 7 code + location + BVCs, section 3.3)"),
+             "(Eq. 7 code + location + BVCs, section 3.3) [default: portable; --incremental "
+             "from scratch: paper]"),
     timesteps: int = typer.Option(100_000, "--timesteps", help="PPO environment steps"),
     seed: int = typer.Option(0, "--seed", help="seed (targets, PPO init, warm start)"),
     out: Path = typer.Option(..., "--out", help="output folder"),
@@ -58,11 +59,13 @@ def train(
                                               "[default: 4096]"),
     controller_init: str | None = typer.Option(
         None, "--controller-init",
-        help="--incremental: shipped (fine-tune the shipped controller) or scratch (a fresh PPO "
-             "policy, as in the paper) [default: shipped]"),
+        help="--incremental: scratch (a fresh PPO policy, as in the paper's Algorithm 1) or "
+             "shipped (fine-tune the shipped controller: given-map knowledge) [default: "
+             "scratch]"),
     no_controller_training: bool = typer.Option(
         False, "--no-controller-training",
-        help="--incremental: keep the shipped controller fixed during the episodes"),
+        help="--incremental: keep the shipped controller fixed during the episodes (implies "
+             "--controller-init shipped)"),
     checkpoint_every: int | None = typer.Option(
         None, "--checkpoint-every",
         help="--incremental: save each run every N episodes into OUT/checkpoints/<run>/ "
@@ -74,16 +77,17 @@ def train(
     Writes OUT/controller.safetensors (weights only, no pickle), OUT/checkpoint.pt and
     OUT/train_log.json. With --incremental: OUT/incremental_log.csv, Figures 5, 8, 9, the
     controller-success figure and each run's per-plan agent OUT/<run>/ (controller, learnt map;
-    simulate --agent OUT/<run> runs it on that plan only). --controller-init scratch
-    --observation paper is the paper's Algorithm 1: no shipped weights, no true map.
+    simulate --agent OUT/<run> runs it on that plan only). --incremental is the paper's
+    Algorithm 1 (a fresh PPO policy with the paper's observation: no shipped weights, no true
+    map); --controller-init shipped fine-tunes the shipped controller instead.
 
     Example:  snap-behav train --suite train --timesteps 200000 --out runs/ctrl
     Example:  snap-behav train --suite none --layout deepmind,fourroom --observation paper
               --out runs/paper-ctrl
     Example:  snap-behav train --incremental --layout fourroom --episodes 20 --ppo-steps 4096
               --out runs/alg1
-    Example:  snap-behav train --incremental --layout fourroom --controller-init scratch
-              --observation paper --episodes 40 --out runs/alg1-paper
+    Example:  snap-behav train --incremental --layout fourroom --controller-init shipped
+              --episodes 20 --out runs/alg1-finetune
     Example:  snap-behav train --incremental --layout fourroom --episodes 40 --checkpoint-every 5
               --out runs/alg1   (later: the same command with --resume, --episodes may grow)
     """
@@ -114,7 +118,7 @@ def train(
         for opt in ("--episodes", "--max-steps", "--ppo-steps", "--checkpoint-every"):
             if alg1[opt] is not None and alg1[opt] < 1:
                 raise UsageError(f"{opt}: expected a positive number, got {alg1[opt]}")
-        init = controller_init or "shipped"
+        init = controller_init or ("shipped" if no_controller_training else "scratch")
         if init not in CONTROLLER_INITS:
             raise UsageError(f"--controller-init must be {' or '.join(CONTROLLER_INITS)}, "
                              f"got {init!r}")
@@ -125,6 +129,7 @@ def train(
             raise UsageError(f"--incremental runs on one layout, got {len(names)}: {layout}")
         from snap_behav.agent.world import OBSERVATIONS, EnvConfig
 
+        observation = observation or ("paper" if init == "scratch" else "portable")
         if observation not in OBSERVATIONS:
             raise UsageError(f"--observation: expected one of {OBSERVATIONS}, "
                              f"got {observation!r}")
@@ -149,6 +154,7 @@ def train(
     from snap_behav.agent.world import OBSERVATIONS
     from snap_behav.layouts.suites import SUITE_NAMES
 
+    observation = observation or "portable"
     if observation not in OBSERVATIONS:
         raise UsageError(f"--observation: expected one of {OBSERVATIONS}, got {observation!r}")
     if suite != "none" and suite not in SUITE_NAMES:
@@ -225,6 +231,8 @@ def simulate(
     if n < 1:
         raise UsageError(f"--n: expected at least 1 agent, got {n}")
     venue = load_venue(layout)
+    for line in venue.warning_lines(venue.select(tasks)):  # door changes that change nothing
+        typer.echo(line, err=True)
     if agent is not None:
         _simulate_plan_agent(agent, venue, tasks, n, seed, study, controller, like, no_vector,
                              out, quiet)

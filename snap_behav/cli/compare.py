@@ -163,6 +163,8 @@ def _warn_shortfalls(res: object) -> None:
     line = shortfall_line(getattr(res, "agent_shortfalls", ()))
     if line:
         typer.echo(line, err=True)
+    for w in getattr(res, "task_warnings", ()):  # door changes that change nothing
+        typer.echo(f"warning: {w}", err=True)
 
 
 @app.command("reproduce", help=REPRODUCE_HELP, epilog=REPRODUCE_EPILOG)

@@ -69,7 +69,10 @@ def show_layout(
 
     LAYOUT is a shipped name (fourroom, antmaze, deepmind, fep), a layout file (ASCII .txt,
     GeoJSON / IMDF .geojson, mesh .obj .glb .gltf .stl .ply) or a folder holding one layout file
-    and tasks.yaml. With --task the task's test-time doors are applied.
+    and tasks.yaml. With --task the task's test-time doors are applied. Starts are triangles,
+    goals stars; open doors that the 1 m grid closes are hatched red. A plan whose tasks fail
+    (an unreachable goal) is still drawn: each failure is printed as a warning and the exit code
+    is 1, since no other command accepts the plan until it is fixed.
 
     Examples:
 
@@ -81,12 +84,24 @@ def show_layout(
 
       snap-behav layouts show scan.glb -o up=y -o height=1.2 --out scan.png
     """
-    from snap_behav.catalog import load_venue
+    from snap_behav.catalog import UnreachableTaskError, load_venue
+    from snap_behav.errors import LayoutError, one_line
     from snap_behav.plots.layout import save_layout_figure
 
-    venue = load_venue(layout, **parse_options(option))
+    try:
+        venue, failed = load_venue(layout, **parse_options(option)), ()
+    except UnreachableTaskError as exc:  # draw the plan anyway, so the user can look at it
+        venue, failed = exc.venue, exc.errors
+    for line in venue.warning_lines():
+        typer.echo(line, err=True)
     save_layout_figure(venue, venue.task(task) if task else None, out)
     typer.echo(str(out))
+    if failed:
+        for err in failed:
+            typer.echo(f"warning: {one_line(err)}", err=True)
+        raise LayoutError(f"drew {out}, but {len(failed)} of {len(venue.tasks)} task(s) fail "
+                          "(the warnings above); no other command accepts this plan until "
+                          "they are fixed", source=failed[0].source)
 
 
 @layouts_app.command("generate")

@@ -96,11 +96,13 @@ def draw_layout(layout: Layout, ax: Axes | None = None, *, doors: bool = True,
     return ax
 
 
-def mark_point(ax: Axes, xy, kind: str, label: str | None = None) -> Axes:
-    """Mark a start (triangle) or goal (star)."""
+def mark_point(ax: Axes, xy, kind: str, label: str | None = None,
+               legend: str | None = None) -> Axes:
+    """Mark a start (triangle) or goal (star); ``legend``: its entry in the axes' legend."""
     style = {"start": dict(marker="^", color="#ff7f0e", s=90),
              "goal": dict(marker="*", color="#9467bd", s=180)}[kind]
-    ax.scatter([xy[0]], [xy[1]], zorder=6, edgecolors="black", linewidths=0.6, **style)
+    ax.scatter([xy[0]], [xy[1]], zorder=6, edgecolors="black", linewidths=0.6, label=legend,
+               **style)
     if label:
         ax.annotate(label, xy, xytext=(4, 4), textcoords="offset points", fontsize=7, zorder=6)
     return ax

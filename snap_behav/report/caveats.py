@@ -59,6 +59,9 @@ class CaveatInputs:
         The humans' own trials table (the importer's, or the one stored beside a trajectories
         table), when there is one; its ``task_by_rule`` flag marks trials whose task came from
         the mapping's ``ids.task_by_goal`` rule.
+    task_warnings
+        One line per compared task whose door change changes nothing
+        (:func:`snap_behav.layouts.taskcheck.task_warnings`).
     """
 
     trials: pd.DataFrame | None
@@ -72,6 +75,7 @@ class CaveatInputs:
     start_adjustments: dict[tuple[str, str], tuple[int, int, float]] = field(
         default_factory=dict)
     human_trials: pd.DataFrame | None = None
+    task_warnings: Sequence[str] = ()
 
 
 def _tasks_text(items: Sequence[str]) -> str:
@@ -260,6 +264,15 @@ def _caveat_task_rule(d: CaveatInputs) -> list[str]:
                if aside else "")]
 
 
+def _caveat_task_changes(d: CaveatInputs) -> list[str]:
+    """Detour / shortcut tasks whose door change changes nothing (stranger check s8, item 4)."""
+    if not d.task_warnings:
+        return []
+    return [f"{len(d.task_warnings)} door change(s) of the compared tasks change nothing, so "
+            "those tasks' detour / shortcut rates measure no detour or shortcut: "
+            + _tasks_text(d.task_warnings) + "."]
+
+
 def _caveat_paper(d: CaveatInputs) -> list[str]:
     out = []
     rates = d.rates
@@ -285,14 +298,15 @@ def _caveat_paper(d: CaveatInputs) -> list[str]:
 
 #: The caveat builders, in report order.
 CAVEAT_BUILDERS: tuple[Callable[[CaveatInputs], list[str]], ...] = (
-    _caveat_synthetic, _caveat_stand_in, _caveat_agent_goal, _caveat_timeouts,
+    _caveat_synthetic, _caveat_stand_in, _caveat_task_changes, _caveat_agent_goal,
+    _caveat_timeouts,
     _caveat_few_trials, _caveat_task_rule, _caveat_starts, _caveat_after_goal, _caveat_off_area,
     _caveat_import, _caveat_paper,
 )
 
 
 _WITHOUT_TRIALS = (_caveat_stand_in, _caveat_import, _caveat_starts, _caveat_agent_goal,
-                   _caveat_task_rule)
+                   _caveat_task_rule, _caveat_task_changes)
 
 
 def data_caveats(inputs: CaveatInputs) -> list[str]:

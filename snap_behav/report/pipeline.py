@@ -93,6 +93,8 @@ class ComparisonResult:
     seconds: float
     #: ``(layout, task, percent, n)`` where fewer than 95% of the agents reached the goal
     agent_shortfalls: tuple[tuple[str, str, float, int], ...] = ()
+    #: one line per compared task whose door change changes nothing (``Venue.warnings``)
+    task_warnings: tuple[str, ...] = ()
 
 
 class _Progress:
@@ -435,6 +437,8 @@ def run_comparison(
     and the manifest. ``out`` appears only when all of it succeeded.
     """
     t0 = time.perf_counter()
+    task_notes = tuple(w for v in venues for tid, w in v.warnings
+                       if tid in {t.id for t in tasks.get(v.name, v.tasks)})
     steps = [f"agents on {v.name}" for v in venues] + ["analysis", "report", "manifest"]
     bar = _Progress(steps, quiet)
     analysis = analysis or _default_analysis()
@@ -515,7 +519,7 @@ def run_comparison(
                                           None),
                 agents_simulated=any(a.simulated for a in agent_sides),
                 agent_starts=start_modes, start_adjustments=start_adjust,
-                human_trials=humans.trials)
+                human_trials=humans.trials, task_warnings=task_notes)
             shortfalls = tuple(agent_goal_shortfalls(cav.trials, cav.agent_trials))
             report = build_report(title=title, manifest=manifest, analysis_dir=tmp,
                                   layouts=[v.layout for v in venues],
@@ -531,7 +535,7 @@ def run_comparison(
     finally:
         bar.close()
     return ComparisonResult(out, tuple(out / f for f in files), manifest.to_dict(),
-                            time.perf_counter() - t0, shortfalls)
+                            time.perf_counter() - t0, shortfalls, task_notes)
 
 
 @contextlib.contextmanager
@@ -569,8 +573,10 @@ def _summary(humans: pd.DataFrame, agents: Sequence[pd.DataFrame],
         kind = "synthetic humans" if h["synthetic"].any() else "humans"
         n_h = h.groupby(["task", "subject", "trial"]).ngroups if len(h) else 0
         n_a = a.groupby(["task", "subject", "trial"]).ngroups if len(a) else 0
+        studies = sorted(str(x) for x in h["study"].dropna().unique()) if "study" in h else []
+        study = f"study {', '.join(repr(x) for x in studies)}; " if studies else ""
         lines.append(
-            f"{v.name}: {h['subject'].nunique()} {kind} ({n_h} trials) and "
+            f"{v.name}: {h['subject'].nunique()} {kind} ({study}{n_h} trials) and "
             f"{a['subject'].nunique()} SNAP agents ({n_a} trials) on tasks "
             f"{', '.join(sorted(h['task'].unique()))}"
             + (" (stand-in plan)" if v.layout.approximation else ""))
