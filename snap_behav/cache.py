@@ -21,6 +21,7 @@ geometry and the configuration is written here and read back by later runs.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -79,6 +80,21 @@ def _feed(h: Any, value: Any) -> None:
         h.update(f"js:{len(text)}:{text};".encode())
 
 
+@functools.cache
+def _sklearn_version() -> str:
+    """scikit-learn's version from its installed metadata (the same string as
+    ``sklearn.__version__``) without importing it: a run whose maps come from the disk cache
+    never clusters, and the import costs a new process ~1.5 CPU-s (issue 18)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("scikit-learn")
+    except metadata.PackageNotFoundError:  # not installed as a distribution: ask the module
+        import sklearn
+
+        return str(sklearn.__version__)
+
+
 def content_key(kind: str, *parts: Any) -> str:
     """SHA-256 (hex) of ``kind``, ``parts``, the package version and :data:`FORMAT`.
 
@@ -86,11 +102,10 @@ def content_key(kind: str, *parts: Any) -> str:
     scalars (floats by their shortest round-trip repr, so 0.1 and 0.1000000001 differ).
     """
     import scipy
-    import sklearn
 
     h = hashlib.sha256()
     _feed(h, ["snap-behav-cache", FORMAT, kind, _version(), np.__version__, scipy.__version__,
-              sklearn.__version__])
+              _sklearn_version()])
     _feed(h, list(parts))
     return h.hexdigest()
 

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from sklearn.cluster import KMeans
 
 from snap_behav.cognition.sr import (
     SRSolver,
@@ -458,12 +457,16 @@ def cluster_subgoals(grid: GridMap, feats: SRFeatures, k: int, method: str = "sr
     if not 1 <= k <= len(members):
         raise ValueError(f"k: expected 1 <= k <= {len(members)} (states to cluster), got {k}")
     large = large or LargePlan()
+    # scikit-learn is imported here, not with the module: a run whose maps come from the disk
+    # cache never clusters, and the import costs a new process ~1.5 CPU-s (issue 18)
     if kmeans == "minibatch" or (kmeans == "auto" and feats.large):
         from sklearn.cluster import MiniBatchKMeans
 
         km = MiniBatchKMeans(n_clusters=k, init="k-means++", n_init=large.n_init,
                              random_state=seed, batch_size=large.batch_size)
     else:
+        from sklearn.cluster import KMeans
+
         km = KMeans(n_clusters=k, init="k-means++", n_init=n_init, random_state=seed)
     features = feats.features
     lab = km.fit_predict(features)
