@@ -83,6 +83,10 @@ def test_train_incremental_trains_and_writes_controllers(tmp_path):
     c = Controller.load(out / "sr-entropy_no_planner" / "controller.safetensors")
     assert c.meta["incremental_config"]["ppo_steps"] == 64
     assert c.meta["incremental_config"]["max_steps"] == 80
+    # the bare command is the paper's Algorithm 1: a fresh policy with the paper's observation
+    # (issue 14: no shipped weights, so no given-map knowledge)
+    assert c.meta["incremental_config"]["controller_init"] == "scratch"
+    assert c.observation == "paper"
 
 
 def test_train_incremental_bad_values_are_one_line_errors(tmp_path, capsys):

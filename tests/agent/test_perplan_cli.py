@@ -40,7 +40,8 @@ def test_train_writes_per_plan_agents_that_simulate_runs_on_their_plan_only(tmp_
 
 def test_bad_combinations_are_one_line_errors(tmp_path, capsys):
     base = ["train", "--incremental", "--layout", "fourroom", "--out", str(tmp_path / "x")]
-    assert main([*base, "--observation", "paper"]) == 1  # the shipped controller is portable
+    # the shipped controller is portable: it cannot take the paper's observation
+    assert main([*base, "--controller-init", "shipped", "--observation", "paper"]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--controller-init scratch" in err
     assert main(["simulate", "--layout", "fourroom", "--agent", str(tmp_path), "--out",
