@@ -434,6 +434,10 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             h = np.arctan2(a[:, 1], a[:, 0])
         run.move(world, t, idx, p, h)
     bp.flush_all()
+    # the route aims computed in this run, to the disk cache (the next process reads them)
+    for ra in {id(r): r for p in planners if (r := getattr(p, "_route", None)) is not None
+               }.values():
+        ra.store()
     out = run.rollout(planners)
     out.planner_steps = (bp.quiet, bp.events)  # type: ignore[attr-defined]
     return out

@@ -15,7 +15,11 @@ even with vector navigation switched off; the paper's shortcuts come from vector
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import logging
 import weakref
+from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +27,26 @@ from snap_behav.cognition.arr import OptimalARR
 from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import lines_of_sight
 
-__all__ = ["RouteAim", "route_aim_for"]
+__all__ = ["RouteAim", "route_aim_for", "AIMS_KIND", "MAX_STORED_AIMS"]
+
+log = logging.getLogger(__name__)
+
+#: Disk-cache kind (:mod:`snap_behav.cache`) of the route aims of an optimal ARR's map.
+AIMS_KIND = "route-aims"
+#: Most aims kept in one stored entry (12 bytes each); beyond, new aims stay in memory only.
+MAX_STORED_AIMS = 1 << 22
+#: The code an aim depends on (its key holds their source): this module, the line of sight,
+#: the geodesic distances and the grid's cells and adjacency.
+_AIM_CODE = ("agent/route.py", "spatial/paths.py", "cognition/arr.py", "spatial/grid.py")
+
+
+@functools.cache
+def _aim_code_key() -> str:
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for name in _AIM_CODE:
+        h.update(name.encode() + b"\0" + (root / name).read_bytes())
+    return h.hexdigest()
 
 
 class RouteAim:
@@ -41,9 +64,16 @@ class RouteAim:
     cache
         Keep every computed aim (valid while the ARR does not change: the optimal ARR, or one
         episode of incremental learning).
+    stored
+        Also read the aims stored on disk (:mod:`snap_behav.cache`, kind :data:`AIMS_KIND`)
+        for this grid and clearance, and add the new ones with :meth:`store` (issue 18: a
+        warm run of the study computes no aim). Only for an ARR whose distances are the
+        grid's geodesics (:class:`~snap_behav.cognition.arr.OptimalARR`): the key is the
+        grid's cells, the clearance and the source of the code an aim depends on.
     """
 
-    def __init__(self, grid: GridMap, arr, clearance: float = 0.25, cache: bool = True) -> None:
+    def __init__(self, grid: GridMap, arr, clearance: float = 0.25, cache: bool = True, *,
+                 stored: bool = False) -> None:
         self.grid = grid
         self.arr = arr
         self.clearance = float(clearance)
@@ -52,6 +82,67 @@ class RouteAim:
         self._aims: dict[tuple[int, int], int] = {}
         self._all = np.arange(grid.n_free)
         self._centres = grid.xy_of_state(self._all)
+        self._key: str | None = None
+        self._new = 0  # aims computed here since the disk entry was read
+        if stored and cache:
+            if not isinstance(arr, OptimalARR):
+                raise ValueError("RouteAim(stored=True) needs an OptimalARR (its distances "
+                                 f"are the grid's geodesics); got {type(arr).__name__}")
+            self._key = self._store_key()
+            self._aims.update(self._read())
+
+    def _store_key(self) -> str | None:
+        from snap_behav import cache
+        from snap_behav.cognition.cogmap import grid_fingerprint
+
+        if cache.cache_dir(AIMS_KIND) is None:
+            return None
+        return cache.content_key(AIMS_KIND, grid_fingerprint(self.grid), self.clearance,
+                                 _aim_code_key())
+
+    def _read(self) -> dict[tuple[int, int], int]:
+        """The aims stored under this grid's key ({} where none, or a bad entry)."""
+        from snap_behav import cache
+
+        got = None if self._key is None else cache.load(AIMS_KIND, self._key)
+        if got is None:
+            return {}
+        arrays, _ = got
+        try:
+            s, t, a = (np.asarray(arrays[k]) for k in ("state", "target", "aim"))
+            n = self.grid.n_free
+            if not (s.shape == t.shape == a.shape and s.ndim == 1
+                    and all(x.dtype.kind == "i" and (len(x) == 0 or (x.min() >= 0
+                                                                    and x.max() < n))
+                            for x in (s, t, a))):
+                raise ValueError("arrays of unequal shape, or states off the grid")
+        except (KeyError, ValueError) as exc:
+            log.warning("route aims: ignoring the stored entry %s (%s)", self._key[:12], exc)
+            return {}
+        return dict(zip(zip(s.tolist(), t.tolist(), strict=True), a.tolist(), strict=True))
+
+    def store(self) -> bool:
+        """Write the aims computed since the disk entry was read, merged with what it holds
+        now (another process may have added some); True when an entry was written. A no-op
+        without ``stored=True``, with the cache off, or with nothing new."""
+        from snap_behav import cache
+
+        if self._key is None or self._new == 0:
+            return False
+        merged = self._read()
+        merged.update(self._aims)
+        if len(merged) > MAX_STORED_AIMS:
+            return False
+        keys = np.array(list(merged), dtype=np.int64).reshape(-1, 2)
+        aims = np.fromiter(merged.values(), dtype=np.int64, count=len(merged))
+        wrote = cache.save(AIMS_KIND, self._key, {"state": keys[:, 0].astype(np.int32),
+                                                  "target": keys[:, 1].astype(np.int32),
+                                                  "aim": aims.astype(np.int32)},
+                           {"n_states": self.grid.n_free, "clearance": self.clearance},
+                           compress=True) is not None
+        if wrote:
+            self._new = 0
+        return wrote
 
     def next_hops(self, target_state: int) -> np.ndarray:
         """Per state, the neighbouring state one step along the route to ``target_state``
@@ -99,6 +190,7 @@ class RouteAim:
             out = path[k - 1] if k > 0 else path[0]  # the next route cell is always aimed at
         if self._cache:
             self._aims[key] = out
+            self._new += 1
         return out
 
     def aim(self, xy: np.ndarray, state: int, target_state: int, target_xy: np.ndarray
@@ -117,10 +209,11 @@ _SHARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 def route_aim_for(cmap) -> RouteAim:
     """The :class:`RouteAim` of a cognitive map: shared by every agent of a map whose ARR is the
-    optimal one (it never changes), a fresh one otherwise (an ARR that learns)."""
+    optimal one (it never changes; its aims also read from and stored in the disk cache,
+    ``stored=True``), a fresh one otherwise (an ARR that learns)."""
     if isinstance(cmap.arr, OptimalARR):
         ra = _SHARED.get(cmap.arr)
         if ra is None or ra.grid is not cmap.grid:
-            ra = _SHARED[cmap.arr] = RouteAim(cmap.grid, cmap.arr)
+            ra = _SHARED[cmap.arr] = RouteAim(cmap.grid, cmap.arr, stored=True)
         return ra
     return RouteAim(cmap.grid, cmap.arr)
