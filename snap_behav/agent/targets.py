@@ -15,7 +15,7 @@ import numpy as np
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import ARR, OptimalARR
 from snap_behav.errors import InputError
-from snap_behav.spatial.paths import line_of_sight
+from snap_behav.spatial.paths import line_of_sight, segments_line_of_sight
 
 __all__ = ["LocalTargets", "TargetConfig"]
 
@@ -135,10 +135,7 @@ class LocalTargets:
         return np.vstack(starts), np.vstack(targets), np.concatenate(vis)
 
 
-def _segments_free(grid, a: np.ndarray, b: np.ndarray, step: float = 0.1) -> np.ndarray:
-    """Vectorised :func:`~snap_behav.spatial.paths.line_of_sight` for many segments."""
-    length = np.hypot(*(b - a).T)
-    k = max(2, int(np.ceil(length.max(initial=0.0) / step)) + 1)
-    t = np.linspace(0.0, 1.0, k)
-    pts = a[:, None, :] + (b - a)[:, None, :] * t[None, :, None]
-    return grid.is_free_xy(pts.reshape(-1, 2)).reshape(len(a), k).all(axis=1)
+def _segments_free(grid, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Vectorised exact :func:`~snap_behav.spatial.paths.line_of_sight` for many segments
+    (:func:`~snap_behav.spatial.paths.segments_line_of_sight`)."""
+    return segments_line_of_sight(grid, a, b)

@@ -36,6 +36,14 @@ a closed door opened), each checked on the 1 m occupancy grid (:func:`task_measu
 * every goal is reachable at test time; goal radius 1 m; time limit 3 x the test-time A* length
   at 1 m/s, rounded up to 10 s, at least 30 s.
 
+These checks use the old *sampled* line of sight (points every 0.1 m in free cells,
+:func:`~snap_behav.spatial.paths.sampled_lines_of_sight`) for visibility and for the smoothed
+A* lengths, so that the committed seed lists (``suites.yaml``) keep defining the same plans,
+tasks and time limits; everything else in the package uses the exact line of sight (every cell
+the segment passes through is free). A goal hidden under the sampled rule is hidden under the
+exact one too; the lengths (and so the time limits) may be a little shorter than the exact
+smoothed A* lengths, where the sampled smoothing slipped through a wall corner.
+
 Each door is checked on the grid (:func:`check_doors`): open it passes a 1 m grid, closed it
 blocks. Plans are 20-150 m across with a free area of at most :data:`MAX_FREE_AREA` m^2; the
 plan's lower-left lies anywhere in +-5 km (drawn from the seed; coordinates are kept as given).
@@ -63,7 +71,13 @@ from snap_behav.errors import LayoutError, UsageError
 from snap_behav.layouts.model import Door, Layout
 from snap_behav.layouts.tasks import Task
 from snap_behav.spatial.grid import GridMap, rasterize
-from snap_behav.spatial.paths import distance_field, line_of_sight, lines_of_sight, shortest_path
+from snap_behav.spatial.paths import (
+    distance_field,
+    line_of_sight,
+    sampled_line_of_sight,
+    sampled_lines_of_sight,
+    shortest_path,
+)
 
 KINDS = ("office", "hall", "corridors", "maze", "streets")
 GENERATOR_VERSION = 1
@@ -485,8 +499,21 @@ def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.hypot(*(p - q).T)
 
 
-def task_measures(layout: Layout, task: Task, grids: dict | None = None) -> dict[str, Any]:
+def task_measures(layout: Layout, task: Task, grids: dict | None = None, *,
+                  sampled: bool = False) -> dict[str, Any]:
     """The checked quantities of one task on the 1 m grid.
+
+    Parameters
+    ----------
+    layout, task
+        The training layout and the task.
+    grids
+        Cache of rasterised test-time grids, keyed by ``(doors_closed, doors_opened)``.
+    sampled
+        Measure with the old *sampled* line of sight
+        (:func:`~snap_behav.spatial.paths.sampled_line_of_sight`), as the generator's own task
+        choice does (:func:`task_ok`, :func:`pick_tasks`): kept only so that the committed suite
+        seeds define the same tasks and time limits. Default: the exact line of sight.
 
     Returns
     -------
@@ -507,10 +534,11 @@ def task_measures(layout: Layout, task: Task, grids: dict | None = None) -> dict
 
     g0 = grid(((), ()))
     gt = grid((tuple(task.doors_closed), tuple(task.doors_opened)))
-    train = shortest_path(g0, task.start, task.goal)
-    test = shortest_path(gt, task.start, task.goal)
+    train = shortest_path(g0, task.start, task.goal, sampled=sampled)
+    test = shortest_path(gt, task.start, task.goal, sampled=sampled)
+    seen = sampled_line_of_sight if sampled else line_of_sight
     out: dict[str, Any] = {
-        "out_of_sight": not line_of_sight(gt, task.start, task.goal),
+        "out_of_sight": not seen(gt, task.start, task.goal),
         "train_length": None if train is None else train[1],
         "test_length": None if test is None else test[1],
     }
@@ -564,9 +592,12 @@ class _Picker:
         return distance_field(grid, np.asarray([xy], float))
 
     def hidden(self, grid: GridMap, goal, cands: np.ndarray) -> np.ndarray:
+        """Candidates hidden from ``goal`` by the old *sampled* line of sight
+        (:func:`~snap_behav.spatial.paths.sampled_lines_of_sight`), kept so that the committed
+        suite seeds define the same tasks; sampled-hidden implies hidden under the exact rule."""
         out = np.zeros(len(cands), bool)
         for k in range(0, len(cands), 64):  # bounded memory
-            out[k:k + 64] = ~lines_of_sight(grid, goal, cands[k:k + 64])
+            out[k:k + 64] = ~sampled_lines_of_sight(grid, goal, cands[k:k + 64])
         return out
 
     def fresh(self, xy: np.ndarray) -> np.ndarray:
@@ -640,7 +671,7 @@ class _Picker:
             sub = self.choose(line, 200)
             if len(sub) == 0:  # next to the training route instead
                 for si in self.choose(ok, 15):
-                    res = shortest_path(g0, xy[si], goal)
+                    res = shortest_path(g0, xy[si], goal, sampled=True)
                     if res is not None and _seg_dist(c, res[0][:-1], res[0][1:]).min() <= \
                             _PICK_DOOR_DIST:
                         sub = np.array([si])
@@ -665,9 +696,15 @@ def _make_task(tid: str, kind: str, pair: tuple, length: float) -> Task:
                 doors_closed=tuple(closed), doors_opened=tuple(opened), description=desc)
 
 
-def task_ok(layout: Layout, task: Task, grids: dict | None = None) -> bool:
-    """Whether ``task`` meets its kind's constraints (see the module docstring) on the grid."""
-    m = task_measures(layout, task, grids)
+def task_ok(layout: Layout, task: Task, grids: dict | None = None, *,
+            sampled: bool = True) -> bool:
+    """Whether ``task`` meets its kind's constraints (see the module docstring) on the grid.
+
+    The generator's own acceptance rule: by default measured with the old sampled line of
+    sight (``task_measures(..., sampled=True)``), so that the committed suite seeds keep
+    defining the same tasks; a goal hidden under it is hidden under the exact rule too.
+    """
+    m = task_measures(layout, task, grids, sampled=sampled)
     if m["test_length"] is None or m["train_length"] is None:
         return False
     if task.kind == "detour":
@@ -703,7 +740,7 @@ def pick_tasks(layout: Layout, detour_doors: Sequence[str], shortcut_doors: Sequ
             return False
         tid = f"{prefix[kind]}{len(found[kind]) + 1}"
         probe = _make_task(tid, kind, pair, 0.0)
-        m = task_measures(layout, probe, pk.grids)
+        m = task_measures(layout, probe, pk.grids, sampled=True)
         if m["test_length"] is None:
             return False
         task = _make_task(tid, kind, pair, m["test_length"])

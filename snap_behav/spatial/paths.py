@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -186,12 +187,267 @@ def polyline_length(xy: np.ndarray) -> float:
     return float(np.hypot(*np.diff(xy, axis=0).T).sum())
 
 
-def line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
-                  step: float | None = None, clearance: float = 0.0) -> bool:
-    """Whether the straight segment a -> b (world metres) stays in free cells.
+#: Tolerance (in cells) within which a segment counts as passing through a grid line or a cell
+#: corner (:func:`segments_line_of_sight`): such a touch counts the cells on both sides.
+LOS_EPS = 1e-9
+#: Most crossing points handled at once by :func:`segments_line_of_sight` (bounded memory).
+_LOS_CHUNK = 1 << 18
 
-    Sampled every ``step`` metres (default a tenth of a cell). With ``clearance`` > 0 the two
-    parallel segments offset by ``clearance`` must be free too (keeps smoothed paths off corners).
+_PADDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _padded_free(grid: GridMap) -> np.ndarray:
+    """The grid's free mask with a one-cell wall border, flattened (cached per grid)."""
+    flat = _PADDED.get(grid)
+    if flat is None:
+        rows, cols = grid.shape
+        pad = np.zeros((rows + 2, cols + 2), dtype=bool)
+        pad[1:-1, 1:-1] = grid.free
+        flat = pad.ravel()
+        flat.setflags(write=False)
+        _PADDED[grid] = flat
+    return flat
+
+
+def _index(x: np.ndarray, n: int) -> np.ndarray:
+    """Floored grid coordinates -> padded-array indices (0 .. n + 1; off the grid -> border)."""
+    i = x.astype(np.int64)
+    np.maximum(i, -1, out=i)
+    np.minimum(i, n, out=i)
+    i += 1
+    return i
+
+
+def _crossings_free(flat: np.ndarray, shape: tuple[int, int], p0: np.ndarray, dp: np.ndarray,
+                    q0: np.ndarray, dq: np.ndarray, p_is_col: bool) -> np.ndarray:
+    """Per segment, whether the cells on both sides of every crossing of a grid line
+    ``p = integer`` (strictly inside the segment) are free; where the crossing point lies on
+    (within :data:`LOS_EPS` of) a perpendicular grid line too -- a cell corner -- all four
+    cells around it must be free."""
+    rows, cols = shape
+    w = cols + 2
+    p1 = p0 + dp
+    lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
+    first = np.floor(lo) + 1.0
+    n = np.maximum(np.ceil(hi) - first, 0.0).astype(np.int64)
+    out = np.ones(len(p0), dtype=bool)
+    todo = np.flatnonzero(n)
+    if len(todo) == 0:
+        return out
+    nt = n[todo]
+    # one flat list of crossings, grouped by segment (no padding to the longest segment)
+    start = np.cumsum(nt) - nt
+    seg = np.repeat(np.arange(len(todo)), nt)
+    i = first[todo][seg] + (np.arange(int(nt.sum())) - start[seg])
+    t = (i - p0[todo][seg]) / dp[todo][seg]
+    q = q0[todo][seg] + t * dq[todo][seg]
+    pn, qn = (cols, rows) if p_is_col else (rows, cols)
+    qa, qb = _index(np.floor(q - LOS_EPS), qn), _index(np.floor(q + LOS_EPS), qn)
+    pa, pb = _index(i - 1.0, pn), _index(i, pn)
+    if p_is_col:  # q is the row
+        qa *= w
+        qb *= w
+    else:
+        pa *= w
+        pb *= w
+    ok = flat[qa + pa] & flat[qa + pb] & flat[qb + pa] & flat[qb + pb]
+    out[todo] = np.logical_and.reduceat(ok, start)
+    return out
+
+
+def _segments_clear(grid: GridMap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Exact supercover test of ``(k, 2)`` world segments ``a -> b`` (see
+    :func:`segments_line_of_sight`)."""
+    flat = _padded_free(grid)
+    shape = rows, cols = grid.shape
+    w = cols + 2
+    s = float(grid.cell_size)
+    ox, oy = float(grid.origin[0]), float(grid.origin[1])
+    # grid units; the same arithmetic as GridMap.world_to_cell, so the end cells agree with
+    # GridMap.is_free_xy exactly
+    u0, v0 = (a[:, 0] - ox) / s, (a[:, 1] - oy) / s
+    u1, v1 = (b[:, 0] - ox) / s, (b[:, 1] - oy) / s
+    ok = flat[_index(np.floor(v0), rows) * w + _index(np.floor(u0), cols)]
+    ok &= flat[_index(np.floor(v1), rows) * w + _index(np.floor(u1), cols)]
+    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)  # covers a segment lying on a grid line
+    ra, rb = _index(np.floor(vm - LOS_EPS), rows) * w, _index(np.floor(vm + LOS_EPS), rows) * w
+    ca, cb = _index(np.floor(um - LOS_EPS), cols), _index(np.floor(um + LOS_EPS), cols)
+    ok &= flat[ra + ca] & flat[ra + cb] & flat[rb + ca] & flat[rb + cb]
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return ok
+    du, dv = u1 - u0, v1 - v0
+    ok[idx] &= _crossings_free(flat, shape, u0[idx], du[idx], v0[idx], dv[idx], p_is_col=True)
+    idx = idx[ok[idx]]
+    ok[idx] &= _crossings_free(flat, shape, v0[idx], dv[idx], u0[idx], du[idx], p_is_col=False)
+    return ok
+
+
+_PADDED_LIST: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _padded_list(grid: GridMap) -> list[bool]:
+    """:func:`_padded_free` as a Python list (fast single lookups; cached per grid)."""
+    out = _PADDED_LIST.get(grid)
+    if out is None:
+        out = _padded_free(grid).tolist()
+        _PADDED_LIST[grid] = out
+    return out
+
+
+#: Segments crossing more grid lines than this are tested with arrays, not in plain Python.
+_PY_MAX_CROSSINGS = 64
+
+
+def _segment_clear_py(grid: GridMap, ax: float, ay: float, bx: float, by: float) -> bool:
+    """:func:`_segments_clear` for one segment in plain Python (the same arithmetic, the same
+    answer; no array set-up, so short segments cost microseconds). Long segments go to
+    :func:`_segments_clear`."""
+    s = float(grid.cell_size)
+    ox, oy = float(grid.origin[0]), float(grid.origin[1])
+    if abs(bx - ax) + abs(by - ay) > _PY_MAX_CROSSINGS * s:
+        return bool(_segments_clear(grid, np.array([[ax, ay]]), np.array([[bx, by]]))[0])
+    flat = _padded_list(grid)
+    rows, cols = grid.shape
+    w = cols + 2
+    floor = math.floor
+    eps = LOS_EPS
+
+    def free(r: float, c: float) -> bool:
+        r = min(max(int(r), -1), rows)
+        c = min(max(int(c), -1), cols)
+        return flat[(r + 1) * w + c + 1]
+
+    u0, v0 = (ax - ox) / s, (ay - oy) / s
+    u1, v1 = (bx - ox) / s, (by - oy) / s
+    if not (free(floor(v0), floor(u0)) and free(floor(v1), floor(u1))):
+        return False
+    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+    for rr in (floor(vm - eps), floor(vm + eps)):
+        for cc in (floor(um - eps), floor(um + eps)):
+            if not free(rr, cc):
+                return False
+    du, dv = u1 - u0, v1 - v0
+    for p0, dp, q0, dq, p_is_col in ((u0, du, v0, dv, True), (v0, dv, u0, du, False)):
+        lo, hi = (p0, p0 + dp) if dp >= 0 else (p0 + dp, p0)
+        first = floor(lo) + 1
+        for i in range(first, math.ceil(hi)):
+            t = (i - p0) / dp
+            q = q0 + t * dq
+            qa, qb = floor(q - eps), floor(q + eps)
+            if p_is_col:
+                ok = free(qa, i - 1) and free(qa, i) and free(qb, i - 1) and free(qb, i)
+            else:
+                ok = free(i - 1, qa) and free(i, qa) and free(i - 1, qb) and free(i, qb)
+            if not ok:
+                return False
+    return True
+
+
+def segments_line_of_sight(grid: GridMap, a: np.ndarray | Sequence, b: np.ndarray | Sequence,
+                           *, clearance: float = 0.0) -> np.ndarray:
+    """Exact line of sight of many segments ``a[i] -> b[i]`` (world metres) at once.
+
+    A segment has line of sight iff **every cell it passes through is free** (a supercover
+    traversal, as Amanatides & Woo's but keeping every cell touched): the cells holding its two
+    end points (the cell :meth:`GridMap.is_free_xy` reads), and every cell whose closed square
+    the rest of the segment meets. So a segment passing exactly through a cell corner needs all
+    four cells around the corner free -- both neighbours of the diagonal step, the rule A*'s
+    moves follow here (no corner cutting, :func:`astar`): a segment may not slip between two
+    wall cells that touch at a corner, and the smoothed A* path never leaves the free cells. A
+    segment lying on a grid line needs the cells on both sides. "Exactly" means within
+    :data:`LOS_EPS` cells, so floating-point noise never opens a corner.
+
+    Computed from the points where the segment crosses the grid lines (about
+    ``|dx| + |dy|`` cells per segment, without sampling): the cells on both sides of each
+    crossing, four where it is a corner, plus the end cells and the midpoint's cells.
+
+    Parameters
+    ----------
+    grid
+        Occupancy grid (cells off the grid are walls).
+    a, b
+        ``(k, 2)`` start and end points; either may be one ``(2,)`` point shared by all.
+    clearance
+        With ``clearance`` > 0 (m) the two parallel segments offset sideways by ``clearance``
+        must have line of sight too (keeps smoothed paths and aims off wall corners).
+
+    Returns
+    -------
+    ndarray
+        ``(k,)`` bool.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    k = max(len(a) if a.ndim == 2 else 1, len(b) if b.ndim == 2 else 1)
+    a = np.broadcast_to(a, (k, 2))
+    b = np.broadcast_to(b, (k, 2))
+    if k == 0:
+        return np.zeros(0, dtype=bool)
+    d = b - a
+    if clearance > 0:  # the segment and its two offset copies, tested in one pass
+        length = np.hypot(d[:, 0], d[:, 1])
+        nrm = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
+        off = nrm * clearance
+        off[length <= 0] = 0.0
+        a = np.concatenate([a, a + off, a - off])
+        b = np.concatenate([b, b + off, b - off])
+    # chunks of bounded crossing count
+    cells = np.abs(b - a).sum(axis=1) / float(grid.cell_size) + 2.0
+    total = float(cells.sum())
+    if total <= _LOS_CHUNK:
+        ok = _segments_clear(grid, a, b)
+    else:
+        bounds = np.searchsorted(np.cumsum(cells),
+                                 np.arange(1, int(total // _LOS_CHUNK) + 1) * _LOS_CHUNK)
+        ok = np.concatenate([_segments_clear(grid, a[lo:hi], b[lo:hi])
+                             for lo, hi in zip(np.r_[0, bounds], np.r_[bounds, len(a)],
+                                               strict=True) if hi > lo])
+    return ok.reshape(-1, k).all(axis=0) if clearance > 0 else ok
+
+
+def line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
+                  clearance: float = 0.0) -> bool:
+    """Whether the straight segment a -> b (world metres) passes through free cells only.
+
+    Exact: every cell the segment passes through must be free, a segment through a cell corner
+    needs both neighbours free (:func:`segments_line_of_sight`, which states the rule; this is
+    the same test for one segment, in plain Python). With ``clearance`` > 0 the two parallel
+    segments offset by ``clearance`` must be free too (keeps smoothed paths off corners).
+    """
+    ax, ay = float(a[0]), float(a[1])
+    bx, by = float(b[0]), float(b[1])
+    if not _segment_clear_py(grid, ax, ay, bx, by):
+        return False
+    if clearance > 0:
+        dx, dy = bx - ax, by - ay
+        length = float(np.hypot(dx, dy))
+        if length > 0:
+            n = max(length, 1e-12)
+            ox, oy = -dy / n * clearance, dx / n * clearance
+            for sgn in (1.0, -1.0):
+                if not _segment_clear_py(grid, ax + sgn * ox, ay + sgn * oy,
+                                         bx + sgn * ox, by + sgn * oy):
+                    return False
+    return True
+
+
+def lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
+                   clearance: float = 0.0) -> np.ndarray:
+    """:func:`line_of_sight` from one point ``a`` to each of ``bs`` ``(k, 2)`` at once (exact,
+    :func:`segments_line_of_sight`)."""
+    bs = np.asarray(bs, dtype=float).reshape(-1, 2)
+    return segments_line_of_sight(grid, np.asarray(a, dtype=float), bs, clearance=clearance)
+
+
+def sampled_line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
+                          step: float | None = None, clearance: float = 0.0) -> bool:
+    """The old, *sampled* line of sight: points every ``step`` m (default a tenth of a cell)
+    along a -> b lie in free cells. **Not exact**: a segment may slip diagonally between two
+    wall cells that touch at a corner. Use :func:`line_of_sight`; this is kept only for the task
+    generator's suite-stable choices (``smooth_path(..., sampled=True)``, see
+    :func:`sampled_lines_of_sight`) and to compare with the exact rule (tests,
+    ``benchmarks/bench_los.py``).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
@@ -206,9 +462,15 @@ def line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
     return bool(grid.is_free_xy(pts).all())
 
 
-def lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
-                   clearance: float = 0.0) -> np.ndarray:
-    """:func:`line_of_sight` from one point ``a`` to each of ``bs`` ``(k, 2)`` at once.
+def sampled_lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
+                           clearance: float = 0.0) -> np.ndarray:
+    """The old, *sampled* line of sight from ``a`` to each of ``bs`` ``(k, 2)`` -- kept only so
+    that the committed seed lists of the task suites (``snap_behav/layouts/suites.yaml``) keep
+    defining the same plans and tasks: the generator (:mod:`snap_behav.layouts.generate`)
+    chooses goals hidden from the start with it. A pair it calls hidden is hidden under the
+    exact rule too (the exact rule refuses every segment this one refuses -- a sample in a wall
+    cell lies on a cell the segment passes through), so the chosen goals stay truly hidden.
+    Everything else uses the exact :func:`lines_of_sight`.
 
     Every segment is sampled at the same number of points, a tenth of a cell apart along the
     longest one (so shorter segments are sampled more densely); with ``clearance`` > 0 the two
@@ -228,32 +490,54 @@ def lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
     return ok
 
 
-def smooth_path(grid: GridMap, xy: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+def smooth_path(grid: GridMap, xy: np.ndarray, clearance: float = 0.0, *,
+                sampled: bool = False) -> np.ndarray:
     """Any-angle smoothing by line of sight (string pulling) of a world polyline.
 
     Keeps the first point, then repeatedly jumps to the farthest later point visible from the
-    last kept one. The result is never longer than the input and never crosses a wall cell.
+    last kept one (exact :func:`line_of_sight`, with ``clearance``; the candidates are tested
+    in batches from the far end). The result is never longer than the input and, when the
+    input's consecutive points see each other (an A* cell path does), passes through free
+    cells only. ``sampled=True`` uses the old sampled :func:`sampled_line_of_sight` instead,
+    one candidate at a time, as it always did -- kept only for the task generator's
+    suite-stable choices (:mod:`snap_behav.layouts.generate`).
     """
     xy = np.asarray(xy, dtype=float)
     if len(xy) <= 2:
         return xy.copy()
     out = [0]
     i = 0
-    while i < len(xy) - 1:
-        j = len(xy) - 1
-        while j > i + 1 and not line_of_sight(grid, xy[i], xy[j], clearance=clearance):
-            j -= 1
+    n = len(xy)
+    while i < n - 1:
+        j = i + 1  # the next point is always kept reachable
+        if sampled:
+            j = n - 1
+            while j > i + 1 and not sampled_line_of_sight(grid, xy[i], xy[j],
+                                                          clearance=clearance):
+                j -= 1
+        else:
+            hi = n - 1
+            while hi > i + 1:
+                lo = max(i + 2, hi - 63)
+                cand = np.arange(hi, lo - 1, -1)
+                seen = lines_of_sight(grid, xy[i], xy[cand], clearance=clearance)
+                if seen.any():
+                    j = int(cand[int(np.argmax(seen))])
+                    break
+                hi = lo - 1
         out.append(j)
         i = j
     return xy[out]
 
 
 def shortest_path(grid: GridMap, start_xy: Sequence[float], goal_xy: Sequence[float], *,
-                  smooth: bool = True) -> tuple[np.ndarray, float] | None:
+                  smooth: bool = True, sampled: bool = False,
+                  ) -> tuple[np.ndarray, float] | None:
     """Shortest path between two world points: A* between their cells, then any-angle smoothing.
 
     The returned polyline starts exactly at ``start_xy`` and ends at ``goal_xy``; its length is in
-    metres. None when unreachable (or either point is not on a free cell).
+    metres. None when unreachable (or either point is not on a free cell). ``sampled`` smooths
+    with the old sampled line of sight (:func:`smooth_path`; only for the task generator).
     """
     s = grid.world_to_cell(np.asarray(start_xy, dtype=float))
     g = grid.world_to_cell(np.asarray(goal_xy, dtype=float))
@@ -268,7 +552,7 @@ def shortest_path(grid: GridMap, start_xy: Sequence[float], goal_xy: Sequence[fl
     if len(pts) == 1:
         pts = np.vstack([pts, pts])
     if smooth:
-        pts = smooth_path(grid, pts)
+        pts = smooth_path(grid, pts, sampled=sampled)
     return pts, polyline_length(pts)
 
 

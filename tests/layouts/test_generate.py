@@ -30,13 +30,15 @@ from snap_behav.spatial.paths import shortest_path
 
 @pytest.fixture(scope="module")
 def dev():
-    """The dev suite's venues with each task's measures (computed once)."""
+    """The dev suite's venues with each task's measures (computed once): the generator's own
+    (sampled line of sight, which defines the suites) and the exact ones."""
     venues = suite_venues("dev")
     rows = []
     for v in venues:
         grids: dict = {}
         for t in v.tasks:
-            rows.append((v, t, task_measures(v.layout, t, grids)))
+            rows.append((v, t, task_measures(v.layout, t, grids, sampled=True),
+                         task_measures(v.layout, t, grids)))
     return venues, rows
 
 
@@ -145,15 +147,17 @@ def test_dev_suite_task_counts(dev):
 
 def test_dev_suite_task_constraints(dev):
     _, rows = dev
-    hidden = [m["out_of_sight"] for _, _, m in rows]
+    hidden = [m["out_of_sight"] for _, _, m, _ in rows]
     assert np.mean(hidden) >= 0.70
-    for v, t, m in rows:
+    for v, t, m, exact in rows:
         where = f"{v.name} {t.id}"
         assert m["test_length"] is not None and m["train_length"] is not None, where
         assert t.goal_radius == 1.0
         assert t.time_limit == max(30.0, math.ceil(3 * m["test_length"] / 10 - 1e-9) * 10), where
         if t.kind == "shortest":
             assert m["out_of_sight"], where
+        if m["out_of_sight"]:  # hidden from the sampled rule: hidden from the exact one too
+            assert exact["out_of_sight"], where
         if t.kind == "detour":
             assert m["test_length"] >= (1 + DETOUR_MIN_ADDED) * m["train_length"], where
             assert all(v.layout.door(n).is_open for n in t.doors_closed), where
