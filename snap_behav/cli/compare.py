@@ -118,6 +118,10 @@ def compare_command(
                                  help="raw-log import: raise (stop at the first bad row) or "
                                       "quarantine (set bad rows aside, counted in the report; "
                                       "the default, as for import)"),
+    max_quarantined: float = typer.Option(
+        0.5, "--max-quarantined-share",
+        help="raw-log import: refuse the run when more than this share of the rows is "
+             "quarantined (as for import); 1: no limit"),
     likeness: int | None = typer.Option(
         None, "--likeness", help="add the human-likeness section: score each human trial "
         "against this many SNAP routes and the A* route (energy score, Frechet and DTW; issue "
@@ -136,6 +140,8 @@ def compare_command(
     _quiet_logging(quiet)
     check_on_error(on_error)
     n_agents = int(option(n_agents, "--n-agents", minimum=1, maximum=MAX_AGENTS))
+    max_quarantined = option(max_quarantined, "--max-quarantined-share", minimum=0.0,
+                             maximum=1.0)
     if likeness is not None:
         likeness = int(option(likeness, "--likeness", minimum=2, maximum=1000))
         if not agents and likeness > n_agents:
@@ -144,6 +150,7 @@ def compare_command(
     check_folder_target(out)
     res = compare(layout, _expand(humans), out, agents=_expand(agents) if agents else None,
                   n_agents=n_agents, tasks=tasks, seed=seed, mapping=mapping, on_error=on_error,
+                  max_quarantined_share=max_quarantined,
                   quiet=quiet, likeness_routes=likeness,
                   command=_command_line("compare", layout=layout, humans=humans, agents=agents,
                                         n_agents=None if agents else n_agents, tasks=tasks,

@@ -38,13 +38,20 @@ def import_command(
                                           "window, seconds"),
     trim_at_goal: bool = typer.Option(False, "--trim-at-goal", help="clean: cut at goal arrival"),
     block_m: float = typer.Option(100.0, "--block-m", help="magellan: metres per city block"),
+    max_quarantined: float = typer.Option(
+        0.5, "--max-quarantined-share",
+        help="refuse the import (exit 1, nothing written) when more than this share of the rows "
+             "read is quarantined (a wrong unit or transform sets nearly all aside); 1: no "
+             "limit"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="print nothing but errors"),
 ) -> None:
     """Import human trajectory logs into a validated trajectories table plus a report.
 
     Writes OUT.parquet, OUT.trials.parquet, OUT.report.json, OUT.report.txt and (if rows were
     set aside) OUT.quarantine.csv. With --on-error raise the first problem is printed as one line
-    (file, row, column, expectation), the exit code is 1 and no output file is left.
+    (file, row, column, expectation), the exit code is 1 and no output file is left. An import
+    that quarantines more than --max-quarantined-share of its rows (default half) is refused
+    the same way.
 
     Examples: snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h.parquet
 
@@ -53,7 +60,13 @@ def import_command(
     snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h/   (a dataset folder)
     """
     from snap_behav.humans.clean import CleaningConfig
-    from snap_behav.humans.importer import side_paths, summary_text, write_import
+    from snap_behav.humans.importer import (
+        require_kept_rows,
+        require_quarantine_share,
+        side_paths,
+        summary_text,
+        write_import,
+    )
     from snap_behav.humans.validate import ValidationConfig
     from snap_behav.io.safe import check_file_target
 
@@ -81,6 +94,8 @@ def import_command(
                          maximum=CleaningConfig.MAX_HZ)
     smooth_s = option(smooth_s, "--smooth-s", positive=True, maximum=3600.0)
     block_m = option(block_m, "--block-m", positive=True, maximum=1e4)
+    max_quarantined = option(max_quarantined, "--max-quarantined-share", minimum=0.0,
+                             maximum=1.0)
     for name, path in side_paths(out).items():  # refuse a device, folder or symlink first
         if out.name.endswith(".parquet") or name not in ("samples", "trials"):
             check_file_target(path)
@@ -108,6 +123,8 @@ def import_command(
         result = import_logs(files, venue, m, on_error=on_error, config=cfg, cleaning=cleaning)
     else:
         raise UsageError(f"--source must be 'logs' or 'magellan', got {source!r}")
+    require_kept_rows(result)
+    require_quarantine_share(result, max_quarantined)  # before anything is written
     paths = write_import(result, out, extra_metadata={"magellan_block_m": block_m}
                          if source == "magellan" else None)
     for hint in result.report.get("hints", []):

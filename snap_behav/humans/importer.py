@@ -14,6 +14,7 @@ header excluded), the column and the expectation; nothing is written.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -125,7 +126,7 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
                               source="<import>")
         trials = goal_facts(samples, venue)
     elif heads is not None:
-        trials = heads.assign(layout=venue.name, source="human", synthetic=False)
+        trials = heads.assign(layout=venue.name, source="human", synthetic=m.synthetic)
         trials = trials[list(KEY) + ["synthetic"]]
         facts = _facts(starts, goals, *(samples[c].to_numpy() for c in ("t", "x", "y")),
                        increasing=True)  # validation: time increases within a trial
@@ -470,7 +471,7 @@ def _assemble(parts: list[_Part], venue: Venue, m: ColumnMapping,
         data[c] = pd.concat([p.texts[c] for p in parts], ignore_index=True)
     if m.time_zero == "trial":
         data["t"] -= np.repeat(data["t"][starts], counts)  # our own copy of the kept rows
-    data["synthetic"] = np.zeros(n, dtype=bool)
+    data["synthetic"] = np.full(n, m.synthetic, dtype=bool)  # the mapping's 'synthetic' key
     df = pd.DataFrame({c: data[c] for c in SAMPLE_COLS if c in data}, copy=False)
     used = np.unique(tc)  # the file's other task ids (unknown ones) have no goal
     goals = np.full((len(tasks), 4), np.nan)
@@ -539,6 +540,7 @@ def _report(files, trials, empty, venue, m, cfg, cleaning, on_error) -> dict[str
             reasons[k] = reasons.get(k, 0) + v
     return {
         "layout": venue.name, "mapping": m.source, "on_error": on_error,
+        "synthetic": bool(m.synthetic),
         "validation": {"max_speed_m_s": cfg.max_speed, "wall_tolerance_m": cfg.wall_tolerance},
         "cleaning": cleaning.record() if cleaning.active else None,
         "files": files, "totals": totals, "reasons": reasons,
@@ -629,6 +631,45 @@ def require_kept_rows(result: ImportResult) -> None:
                          source=first.get("file"), item=f"row {first.get('row')}",
                          field=first.get("column"))
     raise InputError(msg + "; the files hold no sample rows")
+
+
+#: Largest share of the rows read that an import may quarantine; above it the import is refused
+#: and nothing is written (``--max-quarantined-share``; 1 turns the check off). A wrong unit or
+#: transform sign quarantines nearly every row (the stranger check s8: 97 %).
+MAX_QUARANTINED_SHARE = 0.5
+
+
+def require_quarantine_share(result: ImportResult,
+                             max_share: float = MAX_QUARANTINED_SHARE) -> None:
+    """Refuse an import that quarantined more than ``max_share`` of the rows it read.
+
+    Raises
+    ------
+    InputError
+        Naming the mapping, the share quarantined and the limit, the commonest reason with its
+        hint, the first quarantined row (file, row, column, expectation) and the option that
+        overrides the limit.
+    """
+    totals = result.report.get("totals", {})
+    read, q = int(totals.get("rows_read", 0)), int(totals.get("rows_quarantined", 0))
+    if not read or q <= max_share * read:
+        return
+    share = q / read
+    reasons = {k: v for k, v in result.report.get("reasons", {}).items() if k != "ok" and v}
+    top = max(reasons.items(), key=lambda kv: kv[1])[0] if reasons else None
+    why = f", mostly {top} ({reasons[top]})" if top else ""
+    hint = f"; hint: {HINTS[top]}" if top in HINTS else ""
+    first = ""
+    if len(result.quarantine):
+        r = result.quarantine.iloc[0]
+        first = (f"; first: {r.get('file')}: row {r.get('row')}: field '{r.get('column')}': "
+                 f"{r.get('detail')}")
+    allow = math.ceil(share * 100) / 100
+    raise InputError(
+        f"{q} of {read} rows ({100 * share:.1f}%) were quarantined{why}; expected at most "
+        f"{100 * max_share:g}% of the rows read, so nothing was written{first}{hint}; to "
+        f"import the {read - q} rows kept anyway, pass --max-quarantined-share {allow:g}",
+        source=result.report.get("mapping"))
 
 
 def write_import(result: ImportResult, out: str | Path,

@@ -54,6 +54,8 @@ class ColumnMapping:
     """
 
     study: str = "imported"
+    #: the logs are generated, not recorded: every imported row is flagged ``synthetic``
+    synthetic: bool = False
     format: str = "auto"
     delimiter: str | None = None
     names: tuple[str, ...] | None = None
@@ -232,6 +234,7 @@ def parse_mapping(data: Any, source: str = "<mapping>") -> ColumnMapping:
                                  minimum=0.0, maximum=1e3)
     return ColumnMapping(
         study=data.get("study", "imported"),
+        synthetic=bool(data.get("synthetic", False)),
         format=data.get("format", "auto"),
         delimiter=delimiter,
         names=tuple(names) if names is not None else None,

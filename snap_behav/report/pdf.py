@@ -100,14 +100,23 @@ class _PageFlow:
             self.new_page()
 
     # -- content -------------------------------------------------------------------------------
-    def text(self, text: str, *, size: float = 9.0, bold: bool = False, colour: str = "#222",
-             indent: float = 0.0, gap: float = 0.06, box: str | None = None) -> None:
-        pad = 0.08 if box else 0.0
+    def _lines(self, text: str, size: float, bold: bool, indent: float, pad: float) -> list[str]:
         width_in = self.page[0] - 2 * MARGIN - indent - 2 * pad
         chars = max(20, int(width_in * 72 / (size * (0.62 if bold else 0.55))))
         lines = []
         for para in str(text).splitlines() or [""]:
             lines.extend(textwrap.wrap(para, chars, break_long_words=True) or [""])
+        return lines
+
+    def text_height(self, text: str, *, size: float = 9.0, bold: bool = False,
+                    indent: float = 0.0) -> float:
+        """Height (inches) the lines of :meth:`text` take on the current page (gap excluded)."""
+        return len(self._lines(text, size, bold, indent, 0.0)) * size * 1.45 / 72
+
+    def text(self, text: str, *, size: float = 9.0, bold: bool = False, colour: str = "#222",
+             indent: float = 0.0, gap: float = 0.06, box: str | None = None) -> None:
+        pad = 0.08 if box else 0.0
+        lines = self._lines(text, size, bold, indent, pad)
         line_h = size * 1.45 / 72
         if box:
             block = len(lines) * line_h + 2 * pad
@@ -168,7 +177,11 @@ class _PageFlow:
             col_w, heads = layout(size)
         row_h = size * 1.7 / 72
         n_head = max(len(h) for h in heads) if heads else 1
+        # the title stays with the header and the first rows (no title alone at a page's foot)
+        self.need(10.5 * 3.5 / 72 + row_h * (n_head + 2))
         self.heading(title, 2)
+        # the caption stays with the last rows: it never falls alone onto a page of its own
+        cap_h = self.text_height(caption, size=7.5) + 0.05 if caption else 0.0
         part = 0
         i = 0
         while i < len(rows) or (part == 0 and not rows):
@@ -176,6 +189,12 @@ class _PageFlow:
             if part:
                 self.text(f"{title} (continued)", size=8, colour="#555")
             n_fit = max(1, int((self.y - MARGIN) / row_h) - n_head)
+            left = len(rows) - i
+            if caption and left <= n_fit:
+                head_h = row_h * (n_head * 0.8 + 0.4)  # as _header draws it
+                with_caption = int((self.y - MARGIN - head_h - cap_h) / row_h)
+                if with_caption < left:  # the caption would not fit below the last row
+                    n_fit = max(1, min(with_caption, left - 1))
             chunk = rows[i:i + n_fit]
             self._header(heads, col_w, row_h, size, n_head)
             for r in chunk:
@@ -184,6 +203,8 @@ class _PageFlow:
             part += 1
             if not rows:
                 break
+            if i < len(rows):  # the rest (and the caption) continue on the next page
+                self.new_page()
         if caption:
             self.y -= 0.05
             self.text(caption, size=7.5, colour="#444")

@@ -156,17 +156,29 @@ def read_side(paths: Sequence[str | Path], role: str) -> Side:
 
 
 def import_side(paths: Sequence[str | Path], venue: Venue, mapping: str | Path,
-                on_error: str = ON_ERROR_DEFAULT) -> Side:
+                on_error: str = ON_ERROR_DEFAULT,
+                max_quarantined_share: float | None = None) -> Side:
     """Import raw logs through the humans importer (a column mapping) into a trajectories table.
+
+    Refused (before any agent runs) when no row was kept or more than
+    ``max_quarantined_share`` of the rows were quarantined
+    (:data:`snap_behav.humans.importer.MAX_QUARANTINED_SHARE` when None).
 
     The imported table, its validation report and any quarantined rows are written into the
     output folder's ``trajectories/`` by :func:`compare`.
     """
-    from snap_behav.humans.importer import import_logs, require_kept_rows
+    from snap_behav.humans.importer import (
+        MAX_QUARANTINED_SHARE,
+        import_logs,
+        require_kept_rows,
+        require_quarantine_share,
+    )
     from snap_behav.humans.readers import expand_files
 
     result = import_logs([str(p) for p in paths], venue, mapping, on_error=on_error)
     require_kept_rows(result)
+    share = MAX_QUARANTINED_SHARE if max_quarantined_share is None else max_quarantined_share
+    require_quarantine_share(result, share)
     files = expand_files([str(p) for p in paths])
     synthetic = bool(result.samples["synthetic"].any())
     inputs = [InputRecord.from_file("humans (raw log)", p, synthetic=synthetic,
@@ -175,7 +187,7 @@ def import_side(paths: Sequence[str | Path], venue: Venue, mapping: str | Path,
     if mp.is_file():
         inputs.append(InputRecord.from_file("column mapping", mp))
     totals = result.report.get("totals", {})
-    params = {"mapping": str(mapping), "on_error": on_error,
+    params = {"mapping": str(mapping), "on_error": on_error, "max_quarantined_share": share,
               **{f"rows {k}": v for k, v in totals.items() if isinstance(v, int | float)}}
     return Side(result.samples, result.trials, tuple(inputs), parameters=params,
                 import_result=result)
@@ -597,6 +609,7 @@ def compare(
     seed: int = 0,
     mapping: str | Path | None = None,
     on_error: str = ON_ERROR_DEFAULT,
+    max_quarantined_share: float | None = None,
     agent_config: Any = None,
     quiet: bool = False,
     analysis: AnalysisFn | None = None,
@@ -625,6 +638,9 @@ def compare(
         Seed of the agents' simulation and of the analysis's bootstrap.
     mapping, on_error
         Column mapping and error policy for raw logs (the humans importer's).
+    max_quarantined_share
+        Raw logs: refuse the run when more than this share of the rows is quarantined
+        (default :data:`snap_behav.humans.importer.MAX_QUARANTINED_SHARE`).
     analysis, simulate
         Replace :func:`snap_behav.analysis.pipeline.run_analysis` / the agent's
         ``simulate_agents`` (for tests and experiments; the defaults are the package's).
@@ -639,7 +655,7 @@ def compare(
     venue = _load_venue(layout)
     selected = venue.select(list(tasks) if isinstance(tasks, list | tuple) else tasks)
     if mapping is not None:
-        side = import_side(humans, venue, mapping, on_error)
+        side = import_side(humans, venue, mapping, on_error, max_quarantined_share)
     else:
         side = read_side(humans, "humans")
     side = _for_venue(side, venue, selected, "humans")
