@@ -105,3 +105,36 @@ def test_max_quarantined_share_out_of_range_is_a_usage_error(venue_dir, tmp_path
     assert main(["import", str(log), "--layout", str(venue_dir), "--out",
                  str(tmp_path / "o.parquet"), "--max-quarantined-share", "1.5"]) == 1
     assert "--max-quarantined-share" in capsys.readouterr().err
+
+
+def test_compare_on_raw_logs_marked_synthetic_labels_the_report(tmp_path):
+    """The mapping's ``synthetic: true`` reaches the report's banner, the manifest's flag and
+    the inputs table; its ``study`` is named in the summary."""
+    from snap_behav.io.tables import write_trajectories
+    from tests.report.standins import noisy_astar_table
+
+    plan = tmp_path / "plan"
+    plan.mkdir()
+    (plan / "plan.txt").write_text(PLAN)
+    (plan / "tasks.yaml").write_text("tasks:\n  - {id: T1, start: S1, goal: G}\n")
+    venue = load_venue(plan)
+    people = noisy_astar_table(venue, ["P01", "P02"], source="human", seed=1)
+    csv = tmp_path / "relogged.csv"
+    people[["t", "x", "y", "subject", "task", "trial"]].to_csv(csv, index=False)
+    agents = write_trajectories(noisy_astar_table(venue, ["agent-000", "agent-001"],
+                                                  source="agent", seed=2, noise=0.05),
+                                tmp_path / "agents.parquet")
+    mapping = tmp_path / "m.yaml"
+    mapping.write_text("study: s9-SYNTHETIC-relogged\nsynthetic: true\n")
+    out = tmp_path / "out"
+    assert main(["compare", "--layout", str(plan), "--humans", str(csv), "--mapping",
+                 str(mapping), "--agents", str(agents), "--quiet", "--out", str(out)]) == 0
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["flags"]["human_synthetic"] is True
+    assert all(i["synthetic"] for i in man["inputs"] if i["role"] == "humans (raw log)")
+    html = (out / "report.html").read_text()
+    assert ('<p class="warning">The human side is SYNTHETIC: generated (by snap-behav&#39;s '
+            "human-like wayfinding model, synth-humans, or logs whose import mapping says "
+            "synthetic: true)") in html
+    assert ("<li>two: 2 synthetic humans (study &#39;s9-SYNTHETIC-relogged&#39;; 2 trials) and "
+            "2 SNAP agents (2 trials) on tasks T1</li>") in html
