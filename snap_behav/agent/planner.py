@@ -22,7 +22,8 @@ each step; the heading always comes from the PPO policy.
   through it is removed too (``route_slack``).
 - **Open-line retry** (ours): vector navigation is retried, every step, while the BVC ray in the
   goal heading sees no boundary in range and past every earlier vector failure near that line
-  (``retry_clear``): an opened door on the straight line to the goal is taken.
+  (``retry_clear``): an opened door on the straight line to the goal is taken. Off by default
+  since 2026-12-17 (session 9): on the dev suite it no longer earned its place.
 - **Fallback** (3.3): with no path, subgoals in descending ARR-sum order, then the goal.
 
 Edges between the temporary start / goal nodes and subgoals are removed per trial in the same way
@@ -53,9 +54,9 @@ _GOAL = -2
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
 
-    The default is section 3.5 plus the four :data:`EXTENSIONS` that earned their place in the
-    ablation on the dev suite (:data:`KEPT`: open_line, route_memory, route_aim, bridge); the
-    other seven are off (their settings at their off values) and can be switched back on with
+    The default is section 3.5 plus the three :data:`EXTENSIONS` that earned their place in the
+    ablation on the dev suite (:data:`KEPT`: route_memory, route_aim, bridge); the other eight
+    are off (their settings at their off values) and can be switched back on with
     :meth:`with_extensions`.
 
     Attributes
@@ -86,7 +87,7 @@ class PlannerConfig:
         met the boundary is remembered; a retry through an open line is allowed only if the
         ray now reaches at least ``retry_margin`` past every remembered point lying within
         ``retry_radius`` m of the new line (the BVCs see past the place of the last failure).
-        None: off.
+        None: off (the default; the ``open_line`` extension sets 9 m).
     retry_radius
         See ``retry_clear`` (3 m: 1 m let the FEP agents retry along lines just beside their
         last failure, T4 0.87 -> 0.70).
@@ -160,9 +161,9 @@ class PlannerConfig:
     bvc_within: float = 4.5
     switch_on: float = 0.6
     switch_off: float = 0.6
-    open_line_upper: bool = True
+    open_line_upper: bool = False
     retry_margin: float = 0.0
-    retry_clear: float | None = 9.0
+    retry_clear: float | None = None
     retry_radius: float = 3.0
     vector_lookahead: float = 1e9
     rpe_signal: float = 0.5
@@ -309,10 +310,13 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: The extensions on by default: those whose removal cost the full agent at least one point of
 #: the ablation score on the dev suite (``snap-behav evaluate --suite dev --ablation``,
 #: 2026-12-17, 15 plans, 89 tasks, 5 agents each; :func:`snap_behav.study.evaluate.ablation_table`):
-#: route_memory +21.1 points (95 % CI 14.0-28.0), open_line +6.0 (1.6-11.2), route_aim +5.5
-#: (-0.6-12.0), bridge +4.0 (-0.2-9.5). Dropped: retry_margin +0.7, hysteresis +0.5,
-#: vector_lookahead +0.4, dwell 0.0, leg_budget 0.0, blocked_cone -0.6, max_detour -1.2.
-KEPT: tuple[str, ...] = ("open_line", "route_memory", "route_aim", "bridge")
+#: route_memory +21.1 points (95 % CI 14.0-28.0), route_aim +5.5 (-0.6-12.0), bridge +4.0
+#: (-0.2-9.5). Dropped: retry_margin +0.7, hysteresis +0.5, vector_lookahead +0.4, dwell 0.0,
+#: leg_budget 0.0, blocked_cone -0.6, max_detour -1.2; open_line (+6.0 then) was dropped on
+#: 2026-12-17 after the controller's frame and the 0.25 m BVC rays: removing it then gained
+#: +2.03 points on dev (-1.46-5.86; long corridors pointing at a far goal made agents alternate
+#: between a vector attempt and the graph until time-out; docs/architecture.md, session 9).
+KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
