@@ -19,7 +19,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
-from scipy import ndimage
 
 from snap_behav.errors import LayoutError
 from snap_behav.layouts.model import Door, Layout
@@ -42,14 +41,62 @@ def door_span(door: Door) -> float:
     return float(max(np.hypot(*(xy[1] - xy[0])), np.hypot(*(xy[2] - xy[1]))))
 
 
+#: Sides of a door: the free area within this many cells of its footprint; a door is crossed
+#: by a free-cell path within this many cells of it (a grid move across the door joins two
+#: cells whose centres lie within sqrt(2) cells of its footprint).
+SIDE_CELLS = 1.5
+
+
+def _local_groups(grid: GridMap, local: np.ndarray, r0: int, c0: int) -> np.ndarray:
+    """Group labels (-1 off ``local``) of the cells of the window ``local`` (top-left cell
+    ``(r0, c0)`` of ``grid``) joined by the grid's moves between window cells: orthogonal, and
+    diagonal where both orthogonal cells are free in the whole grid (no corner cutting)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    h, w = local.shape
+    idx = np.full(local.shape, -1, dtype=np.int64)
+    idx[local] = np.arange(int(local.sum()))
+    rows, cols = grid.shape
+    src, dst = [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        ra, rb = max(0, -dr), h - max(0, dr)  # rows / columns of the moves' first ends
+        ca, cb = max(0, -dc), w - max(0, dc)
+        if rb <= ra or cb <= ca:
+            continue
+        both = local[ra:rb, ca:cb] & local[ra + dr:rb + dr, ca + dc:cb + dc]
+        rr, cc = np.nonzero(both)
+        rr, cc = rr + ra, cc + ca
+        if dr and dc:  # a diagonal needs both orthogonal cells free (in the whole grid)
+            gr, gc = rr + r0, cc + c0
+            ok = ((gr + dr >= 0) & (gr + dr < rows) & (gc + dc >= 0) & (gc + dc < cols))
+            ok &= grid.free[np.clip(gr + dr, 0, rows - 1), gc]
+            ok &= grid.free[gr, np.clip(gc + dc, 0, cols - 1)]
+            rr, cc = rr[ok], cc[ok]
+        src.append(idx[rr, cc])
+        dst.append(idx[rr + dr, cc + dc])
+    n = int(local.sum())
+    src_a = np.concatenate(src) if src else np.zeros(0, dtype=np.int64)
+    dst_a = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int64)
+    graph = coo_matrix((np.ones(len(src_a)), (src_a, dst_a)), shape=(n, n))
+    _, lab = connected_components(graph, directed=False)
+    out = np.full(local.shape, -1, dtype=np.int64)
+    out[local] = lab
+    return out
+
+
 def grid_closed_doors(layout: Layout, grid: GridMap) -> list[Door]:
     """The open doors of ``layout`` that ``grid`` closes: no free-cell path crosses them.
 
-    For each open door, the free area within 1.5 cells of its footprint (the footprint itself
-    left out) falls into the sides it joins; the door is closed by the grid when no connected
-    group of free cells (4-neighbours: the 8-connected moves without corner cutting join the same
-    cells) has a cell centre on every side. A door with fewer than two sides (an entrance on the
-    plan's outline) is not judged.
+    A door's sides are the parts of the free area within :data:`SIDE_CELLS` cells of its
+    footprint (the footprint itself left out) that touch it; pieces under 1 % of a cell's area
+    (floating-point slivers at a turned door's jambs) are not sides. The door is closed by the
+    grid when
+    no group of free cells within :data:`SIDE_CELLS` cells of the door, joined by the grid's
+    moves (8-connected, no corner cutting), has a cell centre on every side: no grid path
+    crosses the door there, whatever routes exist elsewhere (two doors closer together than
+    about 1.5 cells count as one). A door with fewer than two sides (an entrance on the plan's
+    outline) is not judged.
 
     Parameters
     ----------
@@ -58,32 +105,35 @@ def grid_closed_doors(layout: Layout, grid: GridMap) -> list[Door]:
     grid
         Its occupancy grid (:func:`snap_behav.spatial.grid.rasterize`).
     """
-    labels, _ = ndimage.label(grid.free)
     cs = grid.cell_size
     free = layout.free_area
+    rows, cols = grid.shape
     closed = []
     for door in layout.doors:
         if not door.is_open:
             continue
         foot = door.geometry
-        near = free.intersection(foot.buffer(1.5 * cs)).difference(foot)
+        near = free.intersection(foot.buffer(SIDE_CELLS * cs)).difference(foot)
         sides = [p for p in shapely.get_parts(near)
-                 if p.area > 1e-9 and p.distance(foot) < 1e-6]
+                 if p.area > 0.01 * cs * cs and p.distance(foot) < 1e-6]  # no slivers
         if len(sides) < 2:
             continue
+        region = foot.buffer(SIDE_CELLS * cs)
+        x0, y0, x1, y1 = region.bounds
+        (r0, c0), (r1, c1) = grid.world_to_cell(np.array([[x0, y0], [x1, y1]]))
+        r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1, rows - 1), min(c1, cols - 1)
+        if r1 < r0 or c1 < c0:
+            closed.append(door)
+            continue
+        rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+        xy = grid.cell_to_world(np.stack([rr, cc], axis=-1))
+        local = grid.free[r0:r1 + 1, c0:c1 + 1] & shapely.contains_xy(region, xy[..., 0],
+                                                                       xy[..., 1])
+        labels = _local_groups(grid, local, r0, c0)
         common: set[int] | None = None
         for side in sides:
-            x0, y0, x1, y1 = side.bounds
-            (r0, c0), (r1, c1) = grid.world_to_cell(np.array([[x0, y0], [x1, y1]]))
-            r0, c0 = max(r0, 0), max(c0, 0)
-            r1, c1 = min(r1, grid.shape[0] - 1), min(c1, grid.shape[1] - 1)
-            rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
-            rr, cc = rr.ravel(), cc.ravel()
-            keep = grid.free[rr, cc]
-            rr, cc = rr[keep], cc[keep]
-            xy = grid.cell_to_world(np.stack([rr, cc], axis=-1))
-            inside = shapely.contains_xy(side, xy[:, 0], xy[:, 1]) if len(xy) else keep[:0]
-            found = set(labels[rr[inside], cc[inside]].tolist())
+            on = local & shapely.contains_xy(side, xy[..., 0], xy[..., 1])
+            found = set(labels[on].tolist())
             common = found if common is None else common & found
         if not common:
             closed.append(door)

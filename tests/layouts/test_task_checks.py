@@ -126,6 +126,50 @@ def test_a_closed_door_is_named_exactly_when_the_grid_splits(deg, width):
     assert (grid_closed_doors(lay, grid) != []) == (pieces > 1)
 
 
+#: Two rooms at 0.5 m per character joined by a 0.5 m door (closed by the grid) and, 3 m away,
+#: a 2.5 m one.
+TWO_DOORS = """---
+name: twodoors
+cell_size: 0.5
+legend:
+  D: {role: door, name: narrow}
+  W: {role: door, name: wide}
+  S: {role: start, name: S1}
+  G: {role: goal, name: G}
+---
+###################
+#........#........#
+#...S....D....G...#
+#........#........#
+#........#........#
+#........#........#
+#........#........#
+#........#........#
+#........#........#
+#........W........#
+#........W........#
+#........W........#
+#........W........#
+#........W........#
+#........#........#
+###################
+"""
+
+
+def test_a_door_the_grid_closes_is_named_even_when_another_joins_the_rooms(tmp_path):
+    folder = _folder(tmp_path, TWO_DOORS, "  - {id: T1, start: S1, goal: G}\n")
+    lay = load_venue(folder).layout  # reachable through 'wide'
+    assert [d.name for d in grid_closed_doors(lay, rasterize(lay))] == ["narrow"]
+
+
+@pytest.mark.parametrize("spec", ["deepmind", "fep", "gen:maze:3004:random",
+                                  "gen:office:1005:random", "gen:maze:1003:random"])
+def test_shipped_and_turned_suite_plans_have_no_grid_closed_door(spec):
+    # the three suite plans are turned; slivers at their door jambs were once taken for sides
+    lay = load_venue(spec).layout
+    assert grid_closed_doors(lay, rasterize(lay)) == []
+
+
 def test_unreachable_because_the_closed_doors_leave_no_route(tmp_path):
     folder = _folder(tmp_path, THREE, "  - {id: X, kind: detour, start: S1, goal: G, "
                                       "doors_closed: [mid, west]}\n")
