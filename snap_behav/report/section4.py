@@ -269,13 +269,14 @@ def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
     """Claim (a) on the data: at equal environment steps SNAP's success above HER's and
     MAP-UGR's for most of training, per plan, baseline and SNAP test limit.
 
-    The grid is SNAP's own checkpoints up to the largest step count every curve of the plan
-    reached (``common_steps``); each method's seeds are averaged, a baseline's curve (every
-    2,000 steps) linearly interpolated at SNAP's steps. ``above`` / ``equal``: checkpoints where
-    SNAP's success is above / equal to the baseline's; ``mean_difference``: SNAP minus the
-    baseline over the grid; ``most``: SNAP above at more than half of the checkpoints;
-    ``equal_limit``: SNAP's test episodes as long as the baseline's (the primary reading: with
-    a longer limit SNAP's test goals are easier to reach).
+    SNAP is compared at its own checkpoints (every seed's, as measured: SNAP is not
+    interpolated) up to the largest step count every curve of the plan reached
+    (``common_steps``); the baseline there is its seed-mean curve (every 2,000 steps) linearly
+    interpolated at SNAP's step count. ``checkpoints``: (SNAP seed, checkpoint) pairs;
+    ``above`` / ``equal``: pairs where SNAP's success is above / equal to the baseline's;
+    ``mean_difference``: SNAP minus the baseline over the pairs; ``most``: SNAP above at more
+    than half of them; ``equal_limit``: SNAP's test episodes as long as the baseline's (the
+    primary reading: with a longer limit SNAP's test goals are easier to reach).
     """
     if "test_limit" not in curves.columns:
         curves = curves.assign(test_limit=np.nan)
@@ -287,27 +288,34 @@ def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
         common = int(gp.groupby(["method", "seed", "test_limit"], dropna=False)["steps"]
                      .max().min())
         for limit, gs in snap.groupby("test_limit", sort=True, dropna=False):
-            grid = np.unique(gs["steps"].to_numpy())
-            grid = grid[grid <= common]
-            s = _mean_curve(gs, grid) if len(grid) else np.array([])
+            pts = gs[gs["steps"] <= common].sort_values(["seed", "steps"])
+            steps = pts["steps"].to_numpy(float)
+            s = pts["success"].to_numpy(float)
+            seeds = sorted(set(pts["seed"]))
+            if len(seeds) > 1:
+                where = "; ".join(f"seed {k}: " + " ".join(str(int(v)) for v in g["steps"])
+                                  for k, g in pts.groupby("seed"))
+            else:
+                where = " ".join(str(int(v)) for v in steps)
             for m in ("her", "mapugr"):
                 gb = gp[gp["method"] == m]
                 if gb.empty:
                     continue
                 b_limits = sorted(set(gb["test_limit"].dropna()))
-                b = _mean_curve(gb, grid) if len(grid) else np.array([])
+                b = _mean_curve(gb, steps) if len(steps) else np.array([])
                 rows.append({
                     "layout": plan, "baseline": METHOD_NAMES[m], "snap_test_limit": limit,
                     "baseline_test_limit": b_limits[0] if len(b_limits) == 1 else np.nan,
                     "equal_limit": bool(not np.isnan(limit) and b_limits == [limit]),
-                    "common_steps": common, "checkpoints": len(grid),
-                    "checkpoint_steps": " ".join(str(int(v)) for v in grid),
+                    "common_steps": common, "snap_seeds": len(seeds),
+                    "baseline_seeds": int(gb["seed"].nunique()), "checkpoints": len(steps),
+                    "checkpoint_steps": where,
                     "snap_success": " ".join(f"{v:.2f}" for v in s),
                     "baseline_success": " ".join(f"{v:.2f}" for v in b),
                     "above": int(np.sum(s > b + 1e-9)),
                     "equal": int(np.sum(np.abs(s - b) <= 1e-9)),
-                    "mean_difference": float(np.mean(s - b)) if len(grid) else np.nan,
-                    "most": bool(len(grid) and np.sum(s > b + 1e-9) > len(grid) / 2)})
+                    "mean_difference": float(np.mean(s - b)) if len(steps) else np.nan,
+                    "most": bool(len(steps) and np.sum(s > b + 1e-9) > len(steps) / 2)})
     return pd.DataFrame(rows)
 
 
@@ -340,7 +348,10 @@ def _claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> tuple[list[str], list[
             held = bool(g["most"].all())
             verdicts.setdefault(plan, []).append(held)
             thin = " (on fewer than 3 checkpoints: weak evidence)" if n < 3 else ""
-            out.append(f"{head}, at SNAP's checkpoints {g['checkpoint_steps'].iloc[0]} (up to "
+            seeds = int(g["snap_seeds"].iloc[0])
+            who = ("SNAP's checkpoints" if seeds == 1 else
+                   f"SNAP's {n} checkpoints of {seeds} seeds")
+            out.append(f"{head}, at {who} {g['checkpoint_steps'].iloc[0]} (up to "
                        f"{int(g['common_steps'].iloc[0]):,} steps, the most every method "
                        f"reached): SNAP {', '.join(parts)}: claim (a) "
                        f"{'holds' if held else 'does not hold'} on this plan{thin}")

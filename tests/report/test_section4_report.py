@@ -176,3 +176,20 @@ def test_reproduce_study_section4_cli(tmp_path, capsys):
     assert main(["reproduce", "--study", "section4", "--tasks", "T1", "--out",
                  str(tmp_path / "x")]) == 1
     assert "--tasks" in capsys.readouterr().err
+
+
+def test_claim_a_pools_snap_seeds_at_their_own_checkpoints():
+    """Two SNAP seeds with checkpoints at different steps: each (seed, checkpoint) is compared
+    as measured (SNAP is not interpolated), against the baseline interpolated there."""
+    rows = [("her", 0, 2000, 0.0), ("her", 0, 4000, 0.4), ("her", 0, 6000, 0.4),
+            ("snap", 0, 3000, 0.3), ("snap", 0, 5000, 0.3), ("snap", 0, 7000, 1.0),
+            ("snap", 1, 2500, 0.0), ("snap", 1, 4500, 0.5), ("snap", 1, 6500, 0.5)]
+    curves = pd.DataFrame(rows, columns=["method", "seed", "steps", "success"]).assign(
+        layout="fourroom", wall_s=1.0, test_limit=400.0)
+    r = claim_a(curves).iloc[0]
+    assert r["snap_seeds"] == 2 and r["checkpoints"] == 4  # past HER's 6,000: not read
+    assert r["checkpoint_steps"] == "seed 0: 3000 5000; seed 1: 2500 4500"
+    assert r["snap_success"] == "0.30 0.30 0.00 0.50"
+    assert r["baseline_success"] == "0.20 0.40 0.10 0.40"
+    assert r["above"] == 2 and not r["most"]  # 2 of 4 is not more than half
+    assert r["mean_difference"] == pytest.approx((0.1 - 0.1 - 0.1 + 0.1) / 4)
