@@ -473,13 +473,20 @@ class BoundaryVectorCells:
             out[i:i + chunk] = acc.reshape(len(z), -1)  # (m, distances x directions)
         return (out / self._norm).astype(float).reshape(*lead, self.n_cells)
 
-    def ray_distances(self, grid: GridMap, xy: np.ndarray, chunk: int = 4096) -> np.ndarray:
-        """Distance (m) to the nearest wall along each ray; ``inf`` beyond ``max_range``."""
+    def prepare(self, grid: GridMap) -> RayGrid:
+        """The :class:`RayGrid` :meth:`ray_distances` builds for ``grid`` (to share it across
+        calls on parts of one lattice)."""
+        return RayGrid(grid, int(math.ceil(self.config.max_range / grid.cell_size)) + 4)
+
+    def ray_distances(self, grid: GridMap, xy: np.ndarray, chunk: int = 4096,
+                      prepared: RayGrid | None = None) -> np.ndarray:
+        """Distance (m) to the nearest wall along each ray; ``inf`` beyond ``max_range``
+        (``prepared``: :meth:`prepare`'s grid, else built here where it pays)."""
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         c = self.config
         out = np.empty((len(xy), c.n_rays))
-        reach = int(math.ceil(c.max_range / grid.cell_size)) + 4
-        prepared = RayGrid(grid, reach) if _worth_preparing(grid, len(xy) * c.n_rays) else None
+        if prepared is None and _worth_preparing(grid, len(xy) * c.n_rays):
+            prepared = self.prepare(grid)
         for i in range(0, len(xy), chunk):
             out[i:i + chunk] = grid_ray_distances(grid, xy[i:i + chunk], self.ray_angles,
                                                   c.max_range, prepared=prepared)
@@ -541,6 +548,9 @@ class BoundaryVectorCells:
 #: same inputs (disk caches of the tables put it in their keys). 2: blocked lattice points take
 #: the nearest free point's activity (was all zero).
 FIELD_VERSION = 2
+#: Lattice points whose rays and rates a :class:`BVCField` computes at once (bounds the float64
+#: temporaries to ~100 MB; the numbers do not depend on it).
+FIELD_CHUNK = 1 << 16
 
 
 def _fill_blocked(table: np.ndarray, rays: np.ndarray, free: np.ndarray) -> None:
@@ -625,10 +635,16 @@ class BVCField:
             table[redo] = 0.0
             rays[redo] = 0.0
         free = redo[grid.is_free_xy(pts[redo])]
-        if len(free):
-            r = bvc.ray_distances(grid, pts[free])
-            rays[free] = np.minimum(r, bvc.config.max_range)
-            table[free] = bvc.rates_from_rays(r)
+        # in parts of FIELD_CHUNK points (the float64 rays and rates of all of them at once
+        # were ~3 GB at 2.5 M points, issue 18), one prepared grid for all: every point's
+        # rays and rates are computed on their own, so the numbers are the same
+        prepared = (bvc.prepare(grid) if len(free)
+                    and _worth_preparing(grid, len(free) * bvc.config.n_rays) else None)
+        for i in range(0, len(free), FIELD_CHUNK):
+            part = free[i:i + FIELD_CHUNK]
+            r = bvc.ray_distances(grid, pts[part], prepared=prepared)
+            rays[part] = np.minimum(r, bvc.config.max_range)
+            table[part] = bvc.rates_from_rays(r)
         return table, rays
 
     def _changed_since(self, base: BVCField | None, pts: np.ndarray) -> np.ndarray | None:
