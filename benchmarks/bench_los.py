@@ -1,13 +1,14 @@
 """Benchmark: exact line of sight (supercover) against the old sampled one (stranger check s8).
 
-Two parts, both on the same random pairs of free-cell centres (fixed seed):
+Two parts, on random pairs of free-cell centres (fixed seeds):
 
 - ``verdicts``: per plan (the shipped deepmind, fep, fourroom, antmaze, MAGELLAN town A, and
   generated plans turned 37 deg), how many pairs each rule calls visible, how many change verdict
-  (the exact rule never sees where the sampled one saw a wall), and how many visible pairs leave
-  the plan's free area by more than 1 cm (shapely: a segment that slips through a wall corner or
-  through a wall). On a 1 m raster the exact rule's residue is a segment grazing a wall corner
-  that lies inside a free cell (a partial cell), not a wall crossed.
+  (``old only``: the sampled rule saw, through a wall corner or between two samples; ``new
+  only``: the segment grazes a single wall corner and a sample rounded onto it read the wall),
+  and how many visible pairs leave the plan's free area by more than 1 cm (shapely), with how
+  deep into the wall they reach. On a 1 m raster the exact rule's residue is a segment grazing
+  part of a wall that lies inside a free cell (a jamb, a corner; less than half a cell deep).
 - ``cpu``: CPU seconds (``time.process_time``, best of ``--repeat``) of the calls on the hot
   paths, old and new in the same run: one ``line_of_sight`` per segment (``topograph``,
   ``targets``), ``lines_of_sight`` from one point to a route's cells (``agent/route.py``), one
@@ -58,11 +59,25 @@ def _sampled_segments(grid, a, b, step=0.1):
     return grid.is_free_xy(pts.reshape(-1, 2)).reshape(len(a), k).all(axis=1)
 
 
+def _depth(outside, area) -> np.ndarray:
+    """How far (m) each segment's part outside the free area reaches into the walls."""
+    out = np.zeros(len(outside))
+    for k, geom in enumerate(outside):
+        if geom.is_empty:
+            continue
+        parts = [p for p in shapely.get_parts(geom) if p.length > 0]
+        probe = [shapely.line_interpolate_point(p, np.linspace(0, 1, 30), normalized=True)
+                 for p in parts]
+        out[k] = max((float(shapely.distance(q, area).max()) for q in probe), default=0.0)
+    return out
+
+
 def verdicts(n: int) -> None:
-    print(f"verdicts: {n} random pairs of free-cell centres per plan (seed 0); "
-          "'leave' = visible pairs whose segment leaves the free area by > 1 cm")
-    print(f"{'plan':<16} {'cells':>6} {'old vis':>8} {'new vis':>8} {'changed':>8} "
-          f"{'old leave':>10} {'new leave':>10}")
+    print(f"verdicts: {n} random pairs of free-cell centres per plan (seed 0); 'leave' = visible "
+          "pairs whose segment leaves the free area by > 1 cm (count, % of visible, median and "
+          "max depth into the wall, m)")
+    print(f"{'plan':<16} {'cells':>6} {'old vis':>8} {'new vis':>8} {'old only':>8} "
+          f"{'new only':>8} {'old leave':>24} {'new leave':>24}")
     rng = np.random.default_rng(0)
     for name, lay in plans():
         g = rasterize(lay)
@@ -71,13 +86,17 @@ def verdicts(n: int) -> None:
         a, b = xy[i], xy[j]
         old = np.array([sampled_line_of_sight(g, p, q) for p, q in zip(a, b, strict=True)])
         new = segments_line_of_sight(g, a, b)
-        assert not (new & ~old).any()
         segs = shapely.linestrings(np.stack([a, b], axis=1))
-        leave = shapely.length(shapely.difference(segs, lay.free_area)) > 0.01
-        print(f"{name:<16} {g.n_free:>6} {old.sum():>8} {new.sum():>8} {(old != new).sum():>8} "
-              f"{(old & leave).sum():>5} {100 * (old & leave).sum() / max(old.sum(), 1):>3.0f}% "
-              f"{(new & leave).sum():>5} {100 * (new & leave).sum() / max(new.sum(), 1):>3.0f}%",
-              flush=True)
+        outside = shapely.difference(segs, lay.free_area)
+        leave = shapely.length(outside) > 0.01
+        cols = []
+        for m in (old, new):
+            sel = m & leave
+            d = _depth(outside[sel], lay.free_area) if sel.any() else np.zeros(1)
+            cols.append(f"{sel.sum():>5} {100 * sel.sum() / max(m.sum(), 1):>3.0f}% "
+                        f"{np.median(d):5.2f} {d.max():5.2f}")
+        print(f"{name:<16} {g.n_free:>6} {old.sum():>8} {new.sum():>8} {(old & ~new).sum():>8} "
+              f"{(new & ~old).sum():>8} {cols[0]:>24} {cols[1]:>24}", flush=True)
 
 
 def best(fn, repeat: int, *args) -> float:

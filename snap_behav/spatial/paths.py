@@ -218,12 +218,28 @@ def _index(x: np.ndarray, n: int) -> np.ndarray:
     return i
 
 
+def _corner_rule(ll, lh, hl, hh, corner, sign):
+    """Whether a segment may pass a grid-line crossing, given the four cells around it.
+
+    ``ll`` .. ``hh``: the cells low/high in the crossed line's own coordinate ``q`` (first
+    letter) and before/after the line in the crossing direction ``p`` (second letter); away
+    from a corner ``ll is hl`` and ``lh is hh`` (the cell before and the cell after, both must
+    be free). At a corner (``corner``) the segment passes from one cell to the diagonal one
+    (``sign`` = sign of dp * dq): both must be free and at least one of the two others, so a
+    corner between two wall cells touching diagonally blocks while a single wall corner may be
+    grazed; a segment lying along the grid line (``sign == 0``) needs one side free before and
+    after the corner, on the same side (no slipping between two diagonal walls along it)."""
+    plain = ll & lh
+    diag = np.where(sign > 0, ll & hh & (lh | hl), hl & lh & (ll | hh))
+    along = plain | (hl & hh)
+    return np.where(corner, np.where(sign == 0, along, diag), plain)
+
+
 def _crossings_free(flat: np.ndarray, shape: tuple[int, int], p0: np.ndarray, dp: np.ndarray,
                     q0: np.ndarray, dq: np.ndarray, p_is_col: bool) -> np.ndarray:
-    """Per segment, whether the cells on both sides of every crossing of a grid line
-    ``p = integer`` (strictly inside the segment) are free; where the crossing point lies on
-    (within :data:`LOS_EPS` of) a perpendicular grid line too -- a cell corner -- all four
-    cells around it must be free."""
+    """Per segment, whether every crossing of a grid line ``p = integer`` (strictly inside the
+    segment) may be passed (:func:`_corner_rule`; the crossing point is a corner where it lies
+    within :data:`LOS_EPS` of a perpendicular grid line too)."""
     rows, cols = shape
     w = cols + 2
     p1 = p0 + dp
@@ -242,7 +258,8 @@ def _crossings_free(flat: np.ndarray, shape: tuple[int, int], p0: np.ndarray, dp
     t = (i - p0[todo][seg]) / dp[todo][seg]
     q = q0[todo][seg] + t * dq[todo][seg]
     pn, qn = (cols, rows) if p_is_col else (rows, cols)
-    qa, qb = _index(np.floor(q - LOS_EPS), qn), _index(np.floor(q + LOS_EPS), qn)
+    fa, fb = np.floor(q - LOS_EPS), np.floor(q + LOS_EPS)
+    qa, qb = _index(fa, qn), _index(fb, qn)
     pa, pb = _index(i - 1.0, pn), _index(i, pn)
     if p_is_col:  # q is the row
         qa *= w
@@ -250,7 +267,9 @@ def _crossings_free(flat: np.ndarray, shape: tuple[int, int], p0: np.ndarray, dp
     else:
         pa *= w
         pb *= w
-    ok = flat[qa + pa] & flat[qa + pb] & flat[qb + pa] & flat[qb + pb]
+    sign = (np.sign(dp) * np.sign(dq))[todo][seg]
+    ok = _corner_rule(flat[qa + pa], flat[qa + pb], flat[qb + pa], flat[qb + pb], fb > fa,
+                      sign)
     out[todo] = np.logical_and.reduceat(ok, start)
     return out
 
@@ -269,10 +288,6 @@ def _segments_clear(grid: GridMap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     u1, v1 = (b[:, 0] - ox) / s, (b[:, 1] - oy) / s
     ok = flat[_index(np.floor(v0), rows) * w + _index(np.floor(u0), cols)]
     ok &= flat[_index(np.floor(v1), rows) * w + _index(np.floor(u1), cols)]
-    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)  # covers a segment lying on a grid line
-    ra, rb = _index(np.floor(vm - LOS_EPS), rows) * w, _index(np.floor(vm + LOS_EPS), rows) * w
-    ca, cb = _index(np.floor(um - LOS_EPS), cols), _index(np.floor(um + LOS_EPS), cols)
-    ok &= flat[ra + ca] & flat[ra + cb] & flat[rb + ca] & flat[rb + cb]
     idx = np.flatnonzero(ok)
     if len(idx) == 0:
         return ok
@@ -322,23 +337,27 @@ def _segment_clear_py(grid: GridMap, ax: float, ay: float, bx: float, by: float)
     u1, v1 = (bx - ox) / s, (by - oy) / s
     if not (free(floor(v0), floor(u0)) and free(floor(v1), floor(u1))):
         return False
-    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-    for rr in (floor(vm - eps), floor(vm + eps)):
-        for cc in (floor(um - eps), floor(um + eps)):
-            if not free(rr, cc):
-                return False
     du, dv = u1 - u0, v1 - v0
     for p0, dp, q0, dq, p_is_col in ((u0, du, v0, dv, True), (v0, dv, u0, du, False)):
         lo, hi = (p0, p0 + dp) if dp >= 0 else (p0 + dp, p0)
-        first = floor(lo) + 1
-        for i in range(first, math.ceil(hi)):
+        sign = (dp > 0) - (dp < 0)
+        sign *= (dq > 0) - (dq < 0)
+        for i in range(floor(lo) + 1, math.ceil(hi)):
             t = (i - p0) / dp
             q = q0 + t * dq
             qa, qb = floor(q - eps), floor(q + eps)
             if p_is_col:
-                ok = free(qa, i - 1) and free(qa, i) and free(qb, i - 1) and free(qb, i)
+                ll, lh, hl, hh = free(qa, i - 1), free(qa, i), free(qb, i - 1), free(qb, i)
             else:
-                ok = free(i - 1, qa) and free(i, qa) and free(i - 1, qb) and free(i, qb)
+                ll, lh, hl, hh = free(i - 1, qa), free(i, qa), free(i - 1, qb), free(i, qb)
+            if qb == qa:
+                ok = ll and lh
+            elif sign == 0:
+                ok = (ll and lh) or (hl and hh)
+            elif sign > 0:
+                ok = ll and hh and (lh or hl)
+            else:
+                ok = hl and lh and (ll or hh)
             if not ok:
                 return False
     return True
@@ -349,18 +368,24 @@ def segments_line_of_sight(grid: GridMap, a: np.ndarray | Sequence, b: np.ndarra
     """Exact line of sight of many segments ``a[i] -> b[i]`` (world metres) at once.
 
     A segment has line of sight iff **every cell it passes through is free** (a supercover
-    traversal, as Amanatides & Woo's but keeping every cell touched): the cells holding its two
-    end points (the cell :meth:`GridMap.is_free_xy` reads), and every cell whose closed square
-    the rest of the segment meets. So a segment passing exactly through a cell corner needs all
-    four cells around the corner free -- both neighbours of the diagonal step, the rule A*'s
-    moves follow here (no corner cutting, :func:`astar`): a segment may not slip between two
-    wall cells that touch at a corner, and the smoothed A* path never leaves the free cells. A
-    segment lying on a grid line needs the cells on both sides. "Exactly" means within
-    :data:`LOS_EPS` cells, so floating-point noise never opens a corner.
+    traversal, Amanatides & Woo's kept exact: no sampling): the cells holding its two end points
+    (the cell :meth:`GridMap.is_free_xy` reads) and every cell whose interior it enters. Where
+    it passes **exactly through a cell corner** it goes from one cell to the diagonal one; both
+    must be free, and so must at least one of the corner's two other cells (its "neighbours"):
+    two wall cells touching at a corner are one continuous wall (a diagonal wall, or a thin
+    wall rasterised at an angle), so the segment may not slip between them -- the leak of the
+    old sampled rule, which let segments through such corners on turned plans. A single wall
+    corner may be grazed: the segment then only touches the wall's corner point, as a taut
+    shortest path around a corner does, and on plans drawn on the grid (ASCII) the old answers
+    and lengths stay (the stricter rule, both neighbours free as A*'s own diagonal steps need,
+    would change 10 % of fourroom's visible pairs, all of them only touching a wall corner). A
+    segment lying along a grid line may run beside a wall cell, with a free cell on the other
+    side. "Exactly" is within :data:`LOS_EPS` cells, so floating-point noise neither opens nor
+    closes a corner.
 
     Computed from the points where the segment crosses the grid lines (about
-    ``|dx| + |dy|`` cells per segment, without sampling): the cells on both sides of each
-    crossing, four where it is a corner, plus the end cells and the midpoint's cells.
+    ``|dx| + |dy|`` per segment, in cells): at each, the cells before and after it, four at a
+    corner.
 
     Parameters
     ----------
@@ -410,10 +435,11 @@ def line_of_sight(grid: GridMap, a: Sequence[float], b: Sequence[float], *,
                   clearance: float = 0.0) -> bool:
     """Whether the straight segment a -> b (world metres) passes through free cells only.
 
-    Exact: every cell the segment passes through must be free, a segment through a cell corner
-    needs both neighbours free (:func:`segments_line_of_sight`, which states the rule; this is
-    the same test for one segment, in plain Python). With ``clearance`` > 0 the two parallel
-    segments offset by ``clearance`` must be free too (keeps smoothed paths off corners).
+    Exact: every cell the segment passes through must be free; through a cell corner the two
+    diagonal cells and at least one of the other two (:func:`segments_line_of_sight` states the
+    rule; this is the same test for one segment, in plain Python). With ``clearance`` > 0 the
+    two parallel segments offset by ``clearance`` must be free too (keeps smoothed paths off
+    corners).
     """
     ax, ay = float(a[0]), float(a[1])
     bx, by = float(b[0]), float(b[1])
@@ -468,9 +494,11 @@ def sampled_lines_of_sight(grid: GridMap, a: Sequence[float], bs: np.ndarray, *,
     that the committed seed lists of the task suites (``snap_behav/layouts/suites.yaml``) keep
     defining the same plans and tasks: the generator (:mod:`snap_behav.layouts.generate`)
     chooses goals hidden from the start with it. A pair it calls hidden is hidden under the
-    exact rule too (the exact rule refuses every segment this one refuses -- a sample in a wall
-    cell lies on a cell the segment passes through), so the chosen goals stay truly hidden.
-    Everything else uses the exact :func:`lines_of_sight`.
+    exact rule too (a sample in a wall cell lies in a cell the segment passes through), so the
+    chosen goals stay truly hidden -- but for a segment that only touches a wall cell's corner
+    or edge, which the exact rule lets graze while a sample rounded onto that corner or edge
+    reads the wall cell (every dev, test and train suite task was checked: none). Everything
+    else uses the exact :func:`lines_of_sight`.
 
     Every segment is sampled at the same number of points, a tenth of a cell apart along the
     longest one (so shorter segments are sampled more densely); with ``clearance`` > 0 the two

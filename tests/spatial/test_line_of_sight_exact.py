@@ -1,7 +1,8 @@
 """Exact line of sight (stranger check s8, item 1): a segment sees iff every cell it passes
-through is free, a cell corner counting both neighbours; no slipping between two wall cells that
-touch at a corner, no seeing through a 0.3 m wall of a plan turned 37 deg; the old sampled rule
-agrees wherever it was right; the generator's suite-stable sampled rule is kept apart."""
+through is free; through a cell corner it needs the two diagonal cells and at least one of the
+other two (no slipping between two wall cells that touch at a corner; a single wall corner may be
+grazed); no seeing through a 0.3 m wall of a plan turned 37 deg; the old sampled rule agrees
+wherever it was right; the generator's suite-stable sampled rule is kept apart."""
 
 from __future__ import annotations
 
@@ -49,15 +50,23 @@ def test_two_walls_touching_at_a_corner_block_the_diagonal_the_sampled_rule_let_
     a = np.array([s[0] for s in segs])
     b = np.array([s[1] for s in segs])
     assert segments_line_of_sight(g, a, b).tolist() == [False, False, True, False]
-    # a corner needs both its neighbours free, as an A* diagonal step does: one wall cell
-    # touching the segment at its corner is enough to block it
+    # a single wall corner may be grazed (the segment touches its corner point only, as a taut
+    # path around a corner does); A*'s own diagonal steps still go round it
     one = np.ones((3, 3), bool)
     one[0, 1] = False
     g1 = GridMap(one)
     assert sampled_line_of_sight(g1, (0.5, 0.5), (2.5, 2.5))
-    assert not line_of_sight(g1, (0.5, 0.5), (2.5, 2.5))
+    assert line_of_sight(g1, (0.5, 0.5), (2.5, 2.5))
+    assert not line_of_sight(g1, (0.5, 0.5), (2.5, 2.4))  # enters the wall cell's corner
     assert paths.astar(g1, (0, 0), (1, 1)).tolist() == [[0, 0], [1, 0], [1, 1]]
     assert line_of_sight(g1, (0.5, 0.5), (0.5, 2.5))  # the free west column
+    # along a grid line (x = 1): beside one wall cell is fine, between two diagonal ones not
+    left = np.ones((3, 3), bool)
+    left[0, 0] = False
+    assert line_of_sight(GridMap(left), (1.0, 2.5), (1.0, 0.5))
+    pinch = np.ones((3, 3), bool)
+    pinch[0, 0] = pinch[1, 1] = False
+    assert not line_of_sight(GridMap(pinch), (1.0, 0.5), (1.0, 2.5))
     # end points: the cell GridMap.is_free_xy reads; off the grid is a wall
     assert not line_of_sight(g1, (1.5, 0.5), (2.5, 2.5))
     assert not line_of_sight(g1, (-0.5, 0.5), (0.5, 0.5))
@@ -78,13 +87,22 @@ def test_clearance_keeps_its_meaning_two_offset_segments_must_see_too():
 
 
 def _wall_oracle(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Independent check with shapely: the segment meets no closed wall square (cells off the
-    grid are walls), for end points strictly inside cells."""
+    """Independent check with shapely, for end points strictly inside cells: the segment meets
+    no wall square's interior (cells off the grid are walls) and passes through no corner where
+    two wall cells touch diagonally."""
     rows, cols = free.shape
     walls = [box(c, r, c + 1, r + 1) for r, c in np.argwhere(~free)]
     walls.append(box(-1, -1, cols + 1, rows + 1).difference(box(0, 0, cols, rows)))
+    wall = unary_union(walls)
+    pad = np.zeros((rows + 2, cols + 2), bool)
+    pad[1:-1, 1:-1] = free
+    wl = ~pad  # corner (x = c, y = r) has cells pad[r..r+1, c..c+1] around it
+    pinch = (wl[:-1, :-1] & wl[1:, 1:]) | (wl[:-1, 1:] & wl[1:, :-1])
+    pts = shapely.points(np.argwhere(pinch)[:, ::-1].astype(float))
     segs = shapely.linestrings(np.stack([a, b], axis=1))
-    return ~shapely.intersects(segs, unary_union(walls))
+    inside = shapely.relate_pattern(segs, wall, "T********")
+    pinched = shapely.intersects(segs, shapely.multipoints(pts)) if len(pts) else False
+    return ~(inside | pinched)
 
 
 @settings(max_examples=60, deadline=None)
@@ -104,9 +122,12 @@ def test_exact_rule_equals_the_closed_squares_oracle_on_random_grids(free, seed)
     a, b = np.vstack([pa, ca]), np.vstack([pb, cb])
     want = _wall_oracle(free, a, b)
     assert segments_line_of_sight(g, a, b).tolist() == want.tolist()
-    # the sampled rule never sees more than... it only ever sees more (never less) than exact
+    # where the segment meets no wall cell at all, the sampled rule sees too
     old = np.array([sampled_line_of_sight(g, p, q) for p, q in zip(a, b, strict=True)])
-    assert not (want & ~old).any()
+    segs = shapely.linestrings(np.stack([a, b], axis=1))
+    walls = [box(c, r, c + 1, r + 1) for r, c in np.argwhere(~free)]
+    untouched = ~shapely.intersects(segs, unary_union(walls)) if walls else np.ones(len(a), bool)
+    assert old[untouched & want].all()
 
 
 @pytest.mark.parametrize("name", ["deepmind", "fourroom"])
@@ -122,9 +143,17 @@ def test_old_and_new_agree_on_axis_aligned_plans_wherever_the_old_was_right(name
         ox, oy = g.origin
         oracle = _wall_oracle(g.free, (a - (ox, oy)) / g.cell_size, (b - (ox, oy)) / g.cell_size)
         assert new.tolist() == oracle.tolist()
-        assert not (new & ~old).any()  # exact never sees where sampling saw a wall
-        assert (old[oracle]).all()  # where the segment meets no wall cell, both see
-        assert new.sum() > 100
+        walls = unary_union([box(c, r, c + 1, r + 1) for r, c in np.argwhere(~g.free)])
+        segs = shapely.linestrings(np.stack([(a - (ox, oy)) / g.cell_size,
+                                             (b - (ox, oy)) / g.cell_size], axis=1))
+        touch = shapely.intersects(segs, walls)
+        # where the segment meets no wall cell at all, both see; where the two differ the
+        # segment touches a wall cell: at a corner point only (exact sees: it grazes; a sample
+        # rounded onto the corner read the wall) or entering it (exact refuses; the sampled rule
+        # missed it between two samples)
+        assert (old[~touch] == new[~touch]).all() and new[~touch].all() == old[~touch].all()
+        assert touch[old != new].all()
+        assert new.sum() > 100 and (old == new).mean() > 0.97
 
 
 def test_one_call_per_segment_equals_the_batch_and_chunking(monkeypatch):
@@ -217,7 +246,7 @@ def test_no_line_of_sight_through_a_wall_of_a_turned_plan(turned):
     a, b = xy[i], xy[j]
     new = segments_line_of_sight(g, a, b)
     old = np.array([sampled_line_of_sight(g, p, q) for p, q in zip(a, b, strict=True)])
-    assert new.sum() > 500 and not (new & ~old).any()
+    assert new.sum() > 500
     through_old, body_old = _crossing(pieces, a[old], b[old], g.cell_size)
     through_new, body_new = _crossing(pieces, a[new], b[new], g.cell_size)
     assert body_old.sum() >= 10  # the sampled rule saw through walls (about 5 % of its pairs)
@@ -232,8 +261,8 @@ def test_smoothed_a_star_paths_on_the_turned_plan_stay_in_free_cells_and_off_wal
     rng = np.random.default_rng(2)
     xy = g.cell_to_world(g.free_cells)
     area = lay.free_area
-    worst_old = worst_new = 0.0
-    crossed_old = 0
+    worst = 0.0
+    crossed_old = crossed_new = 0
     for _ in range(80):
         s, t = xy[rng.integers(len(xy), size=2)]
         new = shortest_path(g, s, t)
@@ -241,24 +270,19 @@ def test_smoothed_a_star_paths_on_the_turned_plan_stay_in_free_cells_and_off_wal
         assert new is not None and old is not None
         pts = new[0]
         assert segments_line_of_sight(g, pts[:-1], pts[1:]).all()
-        assert not _crossing(pieces, pts[:-1], pts[1:], g.cell_size)[0].any()
+        crossed_new += int(_crossing(pieces, pts[:-1], pts[1:], g.cell_size)[1].sum())
         crossed_old += int(_crossing(pieces, old[0][:-1], old[0][1:], g.cell_size)[1].sum())
         raw = shortest_path(g, s, t, smooth=False)
         assert new[1] <= raw[1] + 1e-9
-        for p, key in ((pts, "new"), (old[0], "old")):
-            out = shapely.difference(shapely.LineString(p), area)
-            if out.is_empty:
-                continue
-            probe = [shapely.line_interpolate_point(part, np.linspace(0, 1, 40), normalized=True)
-                     for part in shapely.get_parts(out)]
-            deep = max(float(shapely.distance(q, area).max()) for q in probe)
-            if key == "new":
-                worst_new = max(worst_new, deep)
-            else:
-                worst_old = max(worst_old, deep)
-    assert crossed_old >= 1  # the old smoothing went through walls on this plan
-    # the exact smoothing only grazes a wall's corner inside a free cell, by a few cm
-    assert worst_new <= 0.1 < worst_old
+        out = shapely.difference(shapely.LineString(pts), area)
+        for part in shapely.get_parts(out):
+            probe = shapely.line_interpolate_point(part, np.linspace(0, 1, 40), normalized=True)
+            worst = max(worst, float(shapely.distance(probe, area).max()))
+    assert crossed_old >= 5  # the old smoothing went through the walls of this plan
+    assert crossed_new == 0  # the exact one never goes through a wall's body ...
+    # ... and leaves the free area only where a free cell holds part of a wall (a jamb's or
+    # a wall's corner): never deeper than half a cell
+    assert worst < 0.5 * g.cell_size
 
 
 def test_generator_keeps_its_sampled_choice():
@@ -266,8 +290,8 @@ def test_generator_keeps_its_sampled_choice():
     # their tasks; on this plan it differs from the exact rule
     from snap_behav.layouts import generate
 
-    venue = load_venue("fourroom")
-    pk = generate._Picker(venue.layout, np.random.default_rng(0))
+    layout, _ = generate.generate_venue("office", 7, 37.0)
+    pk = generate._Picker(layout, np.random.default_rng(0))
     g = pk.g0
     xy = g.cell_to_world(g.free_cells)
     cands = xy[::3][:64]  # one batch of the generator's (it tests 64 at a time)
@@ -276,4 +300,6 @@ def test_generator_keeps_its_sampled_choice():
         assert got.tolist() == (~sampled_lines_of_sight(g, goal, cands)).tolist()
     exact = np.concatenate([~lines_of_sight(g, goal, cands) for goal in xy[::25]])
     sampled = np.concatenate([pk.hidden(g, goal, cands) for goal in xy[::25]])
-    assert (sampled <= exact).all() and (sampled < exact).any()  # sampled-hidden => hidden
+    assert (sampled < exact).any()  # the sampled rule saw through walls here
+    # sampled-hidden => hidden, but for segments that only touch a wall corner (grazing)
+    assert (sampled & ~exact).sum() <= 0.01 * sampled.sum()
