@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "efecd2f04bbf45af496bc123ddf18430886f5058685fda2aae24b60ea680972c"
+MIRROR_SHA256 = "86c1d5ba9245983b9ab7544386344f9fe79c544a17c11f079d95c9045d8880e6"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64

@@ -88,6 +88,12 @@ class PlannerConfig:
         ray now reaches at least ``retry_margin`` past every remembered point lying within
         ``retry_radius`` m of the new line (the BVCs see past the place of the last failure).
         None: off (the default; the ``open_line`` extension sets 9 m).
+    open_line_memory
+        With ``retry_clear``: a vector attempt begun through an open line that fails (meets a
+        boundary) at straight distance ``r`` from the goal ends the open-line retries until the
+        agent is closer than ``r``: the clear ray only says no boundary lies within its range,
+        and in a long corridor pointing at a far goal the wall beyond it stops every retry at
+        the same place (the agents alternated between that wall and the graph).
     retry_radius
         See ``retry_clear`` (3 m: 1 m let the FEP agents retry along lines just beside their
         last failure, T4 0.87 -> 0.70).
@@ -164,6 +170,7 @@ class PlannerConfig:
     open_line_upper: bool = False
     retry_margin: float = 0.0
     retry_clear: float | None = None
+    open_line_memory: bool = False
     retry_radius: float = 3.0
     vector_lookahead: float = 1e9
     rpe_signal: float = 0.5
@@ -420,6 +427,8 @@ class AdaptivePlanner:
         self._rebridged_for: tuple[int, int] | None = None  # (removals, boundaries) last tried
         self.vector_fail_distance = math.inf
         self.vector_fail_points: list[np.ndarray] = []
+        self.open_fail_distance = math.inf  # open_line_memory: where an open-line attempt failed
+        self._via_open_line = False  # the current vector attempt began through an open line
         self._vector_r0 = math.inf  # distance to the goal when vector navigation began
         self._vector_since = 0  # vector_steps before that
         self.blocked_headings: list[float] = []
@@ -760,17 +769,22 @@ class AdaptivePlanner:
                 self.vector_fail_distance = r_goal
                 u = (self.goal - xy) / max(r_goal, 1e-9)
                 self.vector_fail_points.append(xy + min(goal_ray, r_goal) * u)
+                if self._via_open_line and c.open_line_memory:
+                    self.open_fail_distance = min(self.open_fail_distance, r_goal)
         else:
             open_line = (c.retry_clear is not None
                          and goal_ray >= min(c.retry_clear, r_goal - 0.5) - 1e-6
-                         and self._sees_past_failures(xy, r_goal, goal_ray))
+                         and self._sees_past_failures(xy, r_goal, goal_ray)
+                         and r_goal < self.open_fail_distance)
             # an open line (the ray sees no boundary up to the goal / its range) switches at
             # the upper threshold: a door frame beside the line raises the signal, not the ray
+            by_distance = (goal_signal < c.switch_off
+                           and r_goal < self.vector_fail_distance - c.retry_margin)
             want_vector = c.vector_navigation and (
-                (goal_signal < c.switch_off
-                 and r_goal < self.vector_fail_distance - c.retry_margin)
+                by_distance
                 or (open_line and goal_signal < (c.switch_on if c.open_line_upper
                                                  else c.switch_off)))
+            self._via_open_line = want_vector and not by_distance
         if want_vector:
             if self.mode != VECTOR:
                 if self.mode is not None:

@@ -1,11 +1,13 @@
 """Adaptive planner (paper 3.5): a blocked door cuts every route through it; open-line retry."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
-from snap_behav.agent.simulate import SimConfig, agent_maps
+from snap_behav.agent.simulate import SimConfig, agent_maps, simulate_agents
 
 
 def _planner_at_west_door(deepmind):
@@ -101,3 +103,55 @@ def test_vector_rpe_ends_a_vector_attempt_that_makes_no_progress(deepmind):
     allowed = int(c.rpe_threshold / (c.rpe_efficiency * 0.5))
     assert modes["on"][:allowed + 1] == ["vector"] * (allowed + 1)
     assert modes["on"][allowed + 1] == "topological"
+
+
+def test_open_line_memory_stops_retrying_a_failed_open_line_from_farther_away(deepmind):
+    """open_line_memory: an attempt begun through an open line that meets a boundary r m from
+    the goal ends the open-line retries until the agent is closer than r (without it the
+    same open line is retried at once)."""
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    goal = np.array([15.5, 11.5])
+    far = goal + np.array([0.0, 12.0])
+    results = {}
+    for memory in (False, True):
+        cfg = replace(PlannerConfig().with_extensions("open_line"), open_line_memory=memory)
+        pl = AdaptivePlanner(cmap, goal, cfg)
+        pl.step(far, 0.0, 0.0, 0)  # quiet: vector navigation (the base rule)
+        pl.step(far + [0.0, -2.0], 1.0, 0.0, 1, True, 9.0, 1.0)  # a boundary: topological
+        assert pl.mode == "topological" and pl.vector_fail_distance == pytest.approx(10.0)
+        pl.step(far, 0.0, 0.0, 2, True, 9.0, 9.0)  # 12 m out, the ray clear: an open line
+        assert pl.mode == "vector" and pl._via_open_line
+        pl.step(far + [0.0, -1.0], 1.0, 0.0, 3, True, 9.0, 1.0)  # it fails 11 m out
+        assert pl.mode == "topological"
+        pl.step(far, 0.0, 0.0, 4, True, 9.0, 9.0)  # the same open line again
+        results[memory] = pl.mode
+        if memory:
+            assert pl.open_fail_distance == pytest.approx(11.0)
+            pl.step(goal + [0.0, 9.0], 0.0, 0.0, 5, True, 9.0, 8.5)  # closer than 11 m
+            assert pl.mode == "vector"
+    assert results == {False: "vector", True: "topological"}
+
+
+def test_open_line_memory_batched_rollouts_give_the_per_agent_bytes(controller, monkeypatch):
+    from snap_behav.agent import batch
+    from snap_behav.catalog import load_venue
+
+    monkeypatch.setattr(batch, "MIRROR_SHA256", batch.mirror_source_sha256())
+    venue = load_venue("gen:corridors:2000")
+    tasks = [t for t in venue.tasks if t.id == "S1"]
+    cfg = SimConfig(n_maps=2, planner=replace(PlannerConfig().with_extensions("open_line"),
+                                              open_line_memory=True))
+    out = []
+    for batched in (False, True):
+        s, t = simulate_agents(venue, tasks, n=4, seed=1, config=cfg, controller=controller,
+                               batched=batched)
+        out.append(tuple(_parquet_bytes(df) for df in (s, t)))
+    assert out[0] == out[1]
+
+
+def _parquet_bytes(df) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    df.to_parquet(buf)
+    return buf.getvalue()
