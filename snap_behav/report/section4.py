@@ -66,7 +66,9 @@ for plan in fourroom antmaze deepmind; do
   T=''; E=2; [ $plan = antmaze ] && T=--table1 && E=3
   S="--snap-learned --plan $plan --episodes 12 --max-steps 1500 --ppo-steps 2048 --eval-every $E"
   $B $S $T --eval-max-steps 1200 --runs sr-entropy --out $O
-  $B $S $T --eval-max-steps 400 --runs sr-entropy --out $O/limit400
+  for s in 0 1 2; do
+    $B $S $T --seed $s --eval-max-steps 400 --runs sr-entropy --out $O/limit400
+  done
   $B $S --runs sr-options,no-planner --out $O          # Figures 5, 8, 9
 done
 $B --snap-table1 --out $O                              # SNAP given-map (reference only)
@@ -265,9 +267,15 @@ def _mean_curve(g: pd.DataFrame, grid: np.ndarray) -> np.ndarray:
     return np.mean(vals, axis=0)
 
 
+#: The readings of claim (a): SNAP at the baselines' test limit with every seed shipped (the
+#: primary one), SNAP at another (its own, longer) limit, and SNAP at the baselines' limit on
+#: only the seeds the other limit has (so the two differ by the limit alone).
+READINGS = ("equal limits", "own limit", "equal limits, own-limit seeds")
+
+
 def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
     """Claim (a) on the data: at equal environment steps SNAP's success above HER's and
-    MAP-UGR's for most of training, per plan, baseline and SNAP test limit.
+    MAP-UGR's for most of training, per plan, baseline and reading (:data:`READINGS`).
 
     SNAP is compared at its own checkpoints (every seed's, as measured: SNAP is not
     interpolated) up to the largest step count every curve of the plan reached
@@ -275,8 +283,8 @@ def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
     interpolated at SNAP's step count. ``checkpoints``: (SNAP seed, checkpoint) pairs;
     ``above`` / ``equal``: pairs where SNAP's success is above / equal to the baseline's;
     ``mean_difference``: SNAP minus the baseline over the pairs; ``most``: SNAP above at more
-    than half of them; ``equal_limit``: SNAP's test episodes as long as the baseline's (the
-    primary reading: with a longer limit SNAP's test goals are easier to reach).
+    than half of them; ``equal_limit``: SNAP's test episodes as long as the baseline's (with a
+    longer limit SNAP's test goals are easier to reach); ``seeds_used``: SNAP's seeds.
     """
     if "test_limit" not in curves.columns:
         curves = curves.assign(test_limit=np.nan)
@@ -287,27 +295,38 @@ def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
             continue
         common = int(gp.groupby(["method", "seed", "test_limit"], dropna=False)["steps"]
                      .max().min())
+        base = {m: gp[gp["method"] == m] for m in ("her", "mapugr")}
+        base = {m: g for m, g in base.items() if len(g)}
+        b_lims = {m: sorted(set(g["test_limit"].dropna())) for m, g in base.items()}
+        equal = {lim for v in b_lims.values() if len(v) == 1 for lim in v}
+        readings = []
         for limit, gs in snap.groupby("test_limit", sort=True, dropna=False):
+            readings.append(("equal limits" if limit in equal else "own limit", limit, gs))
+        own_seeds = {frozenset(gs["seed"]) for r, _, gs in readings if r == "own limit"}
+        for r, limit, gs in list(readings):
+            if r == "equal limits":
+                for seeds in own_seeds:
+                    if seeds != frozenset(gs["seed"]) and seeds & set(gs["seed"]):
+                        readings.append((READINGS[2], limit, gs[gs["seed"].isin(seeds)]))
+        for reading, limit, gs in readings:
             pts = gs[gs["steps"] <= common].sort_values(["seed", "steps"])
             steps = pts["steps"].to_numpy(float)
             s = pts["success"].to_numpy(float)
-            seeds = sorted(set(pts["seed"]))
+            seeds = sorted(set(gs["seed"]))
             if len(seeds) > 1:
                 where = "; ".join(f"seed {k}: " + " ".join(str(int(v)) for v in g["steps"])
                                   for k, g in pts.groupby("seed"))
             else:
                 where = " ".join(str(int(v)) for v in steps)
-            for m in ("her", "mapugr"):
-                gb = gp[gp["method"] == m]
-                if gb.empty:
-                    continue
-                b_limits = sorted(set(gb["test_limit"].dropna()))
+            for m, gb in base.items():
                 b = _mean_curve(gb, steps) if len(steps) else np.array([])
                 rows.append({
-                    "layout": plan, "baseline": METHOD_NAMES[m], "snap_test_limit": limit,
-                    "baseline_test_limit": b_limits[0] if len(b_limits) == 1 else np.nan,
-                    "equal_limit": bool(not np.isnan(limit) and b_limits == [limit]),
+                    "layout": plan, "baseline": METHOD_NAMES[m], "reading": reading,
+                    "snap_test_limit": limit,
+                    "baseline_test_limit": b_lims[m][0] if len(b_lims[m]) == 1 else np.nan,
+                    "equal_limit": bool(not np.isnan(limit) and b_lims[m] == [limit]),
                     "common_steps": common, "snap_seeds": len(seeds),
+                    "seeds_used": " ".join(str(int(k)) for k in seeds),
                     "baseline_seeds": int(gb["seed"].nunique()), "checkpoints": len(steps),
                     "checkpoint_steps": where,
                     "snap_success": " ".join(f"{v:.2f}" for v in s),
@@ -319,43 +338,46 @@ def claim_a(curves: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> tuple[list[str], list[str]]:
-    """The report's claim (a) sentences, each made from :func:`claim_a`'s rows: ``(equal,
-    beside)``, the equal-limit reading per plan (primary) and SNAP at any other test limit,
-    labelled as not an equal comparison."""
+def _claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> dict[str, list[str]]:
+    """The report's claim (a) sentences per reading (:data:`READINGS`), each made from
+    :func:`claim_a`'s rows: a line per plan and a count; the primary reading also names the
+    plans it could not test."""
+    said: dict[str, list[str]] = {r: [] for r in READINGS}
     if ca.empty:
-        return ["claim (a) untested: no SNAP curve beside a baseline's"], []
-    said: dict[bool, list[str]] = {True: [], False: []}
-    for primary in (True, False):
-        out = said[primary]
-        sel = ca[ca["equal_limit"] == primary]
+        said[READINGS[0]].append("claim (a) untested: no SNAP curve beside a baseline's")
+        return said
+    for reading in READINGS:
+        out = said[reading]
+        sel = ca[ca["reading"] == reading]
         verdicts = {}
         for (plan, limit), g in sel.groupby(["layout", "snap_test_limit"], sort=False,
                                             dropna=False):
             n = int(g["checkpoints"].iloc[0])
             b_lim = " / ".join(f"{r.baseline} {_limit_text(r.baseline_test_limit)}"
                                for r in g.itertuples())
-            head = (f"{plan}, SNAP tested with {_limit_text(limit)}-step episodes "
-                    + ("(as the baselines: equal limits)" if primary else
-                       f"(its own limit; baselines {b_lim}: NOT an equal comparison)"))
+            seeds = str(g["seeds_used"].iloc[0])
+            seeds_txt = f"seed{'s' if ' ' in seeds else ''} {seeds}"
+            head = (f"{plan}, SNAP ({seeds_txt}) tested with {_limit_text(limit)}-step "
+                    "episodes " + ("(its own limit; baselines " + b_lim + ": NOT an equal "
+                                   "comparison)" if reading == "own limit" else
+                                   "(as the baselines: equal limits)"))
             if n == 0:
                 out.append(f"{head}: no SNAP checkpoint within the "
                            f"{int(g['common_steps'].iloc[0]):,} steps every method reached: "
                            "claim (a) untested")
                 continue
-            parts = [f"above {r.baseline} at {r.above} of {n} (equal at {r.equal}; mean "
-                     f"difference {r.mean_difference:+.2f})" for r in g.itertuples()]
+            parts = [f"above {r.baseline} ({r.baseline_seeds} seed"
+                     f"{'s' if r.baseline_seeds > 1 else ''}) at {r.above} of {n} (equal at "
+                     f"{r.equal}; mean difference {r.mean_difference:+.2f})"
+                     for r in g.itertuples()]
             held = bool(g["most"].all())
             verdicts.setdefault(plan, []).append(held)
             thin = " (on fewer than 3 checkpoints: weak evidence)" if n < 3 else ""
-            seeds = int(g["snap_seeds"].iloc[0])
-            who = ("SNAP's checkpoints" if seeds == 1 else
-                   f"SNAP's {n} checkpoints of {seeds} seeds")
-            out.append(f"{head}, at {who} {g['checkpoint_steps'].iloc[0]} (up to "
+            out.append(f"{head}, at SNAP's checkpoints {g['checkpoint_steps'].iloc[0]} (up to "
                        f"{int(g['common_steps'].iloc[0]):,} steps, the most every method "
                        f"reached): SNAP {', '.join(parts)}: claim (a) "
                        f"{'holds' if held else 'does not hold'} on this plan{thin}")
-        if primary:
+        if reading == READINGS[0]:
             for plan in plans:
                 if plan in set(ca["layout"]) and plan not in set(sel["layout"]):
                     lim = ca.loc[ca["layout"] == plan, "baseline_test_limit"].dropna()
@@ -364,17 +386,19 @@ def _claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> tuple[list[str], list[
                                "test limit: claim (a) at equal limits untested on this plan")
         tested = [p for p in plans if p in verdicts]
         holds = [p for p in tested if all(verdicts[p])]
-        label = "at equal test limits" if primary else "with SNAP at its own (longer) test limit"
+        label = {READINGS[0]: "at equal test limits",
+                 READINGS[1]: "with SNAP at its own (longer) test limit",
+                 READINGS[2]: "at equal test limits on the own-limit run's seeds only"}[reading]
         if tested:
             out.append(f"claim (a) {label}: holds on {len(holds)} of {len(tested)} plans"
                        + (f" ({', '.join(holds)})" if holds else "")
                        + (f"; does not hold on {', '.join(p for p in tested if p not in holds)}"
                           if len(holds) < len(tested) else ""))
-        elif primary:
+        elif reading == READINGS[0]:
             out.append("claim (a) at equal test limits untested: no SNAP curve with the "
                        "baselines' test limit (benchmarks/section4.py --snap-learned "
                        "--eval-max-steps <the baselines' limit>)")
-    return said[True], said[False]
+    return said
 
 
 @dataclass(frozen=True)
@@ -421,7 +445,13 @@ def _plot_fig7(curves: pd.DataFrame, path: Path) -> None:
                 for _, gs in g.groupby("seed"):
                     ax.plot(gs["steps"] / 1000, 100 * gs["success"], color=c, alpha=0.25,
                             lw=0.8, ls=ls)
-            mean = g.groupby("steps")["success"].mean()
+            # the seeds' mean per checkpoint (k-th of each seed; SNAP's seeds reach their
+            # checkpoints at different steps: x is the mean of theirs)
+            gk = g.sort_values(["seed", "steps"]).assign(
+                k=lambda d: d.groupby("seed").cumcount())
+            full = gk.groupby("k")["seed"].nunique() == n
+            mean = gk[gk["k"].isin(full[full].index)].groupby("k")[["steps", "success"]].mean()
+            mean = mean.set_index("steps")["success"]
             tag = ("own limit, not equal" if own else "= baselines'") if m == "snap" else ""
             ax.plot(mean.index / 1000, 100 * mean.to_numpy(), color=c, lw=lw, ls=ls,
                     marker=mk, ms=4, alpha=alpha, mfc=mfc,
@@ -438,7 +468,8 @@ def _plot_fig7(curves: pd.DataFrame, path: Path) -> None:
                      for m, v in sorted(limits.items()))
     fig.suptitle("Figure 7 (ours, every method learned-map; SNAP from scratch, paper "
                  f"observation). Test-episode limits in steps: {said}. Thin lines: seeds, thick:"
-                 " their mean; dotted grey: the most steps every curve reached", fontsize=8.5)
+                 " their mean per checkpoint; dotted grey: the most steps every curve reached",
+                 fontsize=8.5)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -579,10 +610,9 @@ def reproduce_section4(out: str | Path, source: str | Path | None = None,
                 files.append(f"figures/{name}")
     plans = [p for p in PLANS if p in set(curves["layout"])] + sorted(
         set(curves["layout"]) - set(PLANS))
-    (a_equal, a_beside), b_lines = _claim_a_lines(ca, plans), _claim_b(t1)
-    claims = tuple(a_equal) + tuple(a_beside) + tuple(b_lines)
-    _write_html(out / "report.html", t1, final, ca, (a_equal, a_beside), b_lines, files, metas,
-                curves)
+    a_lines, b_lines = _claim_a_lines(ca, plans), _claim_b(t1)
+    claims = tuple(c for r in READINGS for c in a_lines[r]) + tuple(b_lines)
+    _write_html(out / "report.html", t1, final, ca, a_lines, b_lines, files, metas, curves)
     files.append("report.html")
     manifest = {"study": "section4", "source": str(folder), "command": command,
                 "inputs": sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
@@ -683,7 +713,7 @@ def _limits_said(curves: pd.DataFrame) -> str:
 
 
 def _write_html(path: Path, t1: pd.DataFrame, final: pd.DataFrame, ca: pd.DataFrame,
-                a_lines: tuple[list[str], list[str]], b_lines: list[str], files: list[str],
+                a_lines: dict[str, list[str]], b_lines: list[str], files: list[str],
                 metas: dict,
                 curves: pd.DataFrame) -> None:
     e = html.escape
@@ -694,7 +724,7 @@ def _write_html(path: Path, t1: pd.DataFrame, final: pd.DataFrame, ca: pd.DataFr
               f"{v.get('eval_max_steps')} steps" for k, v in sorted(snap_meta.items())]
     figs = "".join(f'<figure><img src="{e(f)}" style="max-width:100%"><figcaption>{e(f)}'
                    "</figcaption></figure>" for f in files if f.endswith(".png"))
-    primary, beside = a_lines
+    primary, beside, same_seeds = (a_lines[r] for r in READINGS)
     ca_show = ca.drop(columns=["common_steps"], errors="ignore")
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>SNAP section 4 (ours vs "
@@ -718,6 +748,9 @@ def _write_html(path: Path, t1: pd.DataFrame, final: pd.DataFrame, ca: pd.DataFr
         "".join(f"<li>{e(c)}</li>" for c in primary) or "<li>no equal-limit reading</li>",
         "</ul><h3>(a) beside it: SNAP at its own test limit (not an equal comparison)</h3><ul>",
         "".join(f"<li>{e(c)}</li>" for c in beside) or "<li>none</li>",
+        "</ul><h3>(a) at equal test limits on the own-limit run's seeds only (so it differs "
+        "from the reading above by the limit alone)</h3><ul>",
+        "".join(f"<li>{e(c)}</li>" for c in same_seeds) or "<li>none (the same seeds)</li>",
         "</ul><p>Per checkpoint (SNAP's own checkpoints within the steps every curve reached; "
         "the baselines' curves interpolated there; seeds averaged):</p>", _table_html(ca_show),
         "<h3>(b) SNAP's success at 80 m is at least 0.8 of its success at 20 m (Table 1)</h3>"

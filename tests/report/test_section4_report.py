@@ -193,3 +193,21 @@ def test_claim_a_pools_snap_seeds_at_their_own_checkpoints():
     assert r["baseline_success"] == "0.20 0.40 0.10 0.40"
     assert r["above"] == 2 and not r["most"]  # 2 of 4 is not more than half
     assert r["mean_difference"] == pytest.approx((0.1 - 0.1 - 0.1 + 0.1) / 4)
+
+
+def test_claim_a_reads_equal_limits_on_the_own_limit_seeds_too():
+    """SNAP at 400 steps with seeds 0 and 1, at 1,200 with seed 0 only: beside the primary
+    reading (both seeds, 400) and the own-limit one (seed 0, 1,200), the equal-limit reading on
+    seed 0 alone, which differs from the own-limit one by the limit only."""
+    her = [("her", 0, 400.0, st, v) for st, v in ((2000, 0.2), (4000, 0.2))]
+    snap = [("snap", 0, 1200.0, 3000, 0.9), ("snap", 0, 400.0, 3000, 0.5),
+            ("snap", 1, 400.0, 3000, 0.0)]
+    curves = pd.DataFrame(her + snap, columns=["method", "seed", "test_limit", "steps",
+                                               "success"]).assign(layout="deepmind", wall_s=1.0)
+    ca = claim_a(curves).set_index("reading")
+    assert list(ca.index) == ["equal limits", "own limit", "equal limits, own-limit seeds"]
+    assert ca.loc["equal limits", "seeds_used"] == "0 1" and not ca.loc["equal limits", "most"]
+    assert ca.loc["own limit", "seeds_used"] == "0" and ca.loc["own limit", "most"]
+    same = ca.loc["equal limits, own-limit seeds"]
+    assert same["seeds_used"] == "0" and same["snap_test_limit"] == 400 and same["most"]
+    assert bool(same["equal_limit"]) and not bool(ca.loc["own limit", "equal_limit"])
