@@ -93,7 +93,10 @@ class PlannerConfig:
         boundary) at straight distance ``r`` from the goal ends the open-line retries until the
         agent is closer than ``r``: the clear ray only says no boundary lies within its range,
         and in a long corridor pointing at a far goal the wall beyond it stops every retry at
-        the same place (the agents alternated between that wall and the graph).
+        the same place (the agents alternated between that wall and the graph). Tried on the
+        dev suite with open_line on (2026-12-17): +0.05 points against open_line off (-2.13 to
+        +2.56), under the keep line, so off (one wasted excursion per trial still timed out
+        the long-corridor tasks).
     retry_radius
         See ``retry_clear`` (3 m: 1 m let the FEP agents retry along lines just beside their
         last failure, T4 0.87 -> 0.70).
