@@ -729,8 +729,8 @@ def _write_html(path: Path, t1: pd.DataFrame, final: pd.DataFrame, ca: pd.DataFr
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>SNAP section 4 (ours vs "
         "paper)</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-        "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #aaa;"
-        "padding:2px 6px}</style></head><body>",
+        "table{border-collapse:collapse;font-size:13px;display:block;overflow-x:auto}"
+        "td,th{border:1px solid #aaa;padding:2px 6px}</style></head><body>",
         "<h1>SNAP paper, section 4: our runs beside the paper's numbers</h1>",
         "<p><b>Read first.</b> Rows with source <i>paper</i> are the paper's (policies trained "
         "1 M steps). Ours are far smaller budgets on a shared 2-core CPU (steps in every row). "
@@ -751,8 +751,9 @@ def _write_html(path: Path, t1: pd.DataFrame, final: pd.DataFrame, ca: pd.DataFr
         "</ul><h3>(a) at equal test limits on the own-limit run's seeds only (so it differs "
         "from the reading above by the limit alone)</h3><ul>",
         "".join(f"<li>{e(c)}</li>" for c in same_seeds) or "<li>none (the same seeds)</li>",
-        "</ul><p>Per checkpoint (SNAP's own checkpoints within the steps every curve reached; "
-        "the baselines' curves interpolated there; seeds averaged):</p>", _table_html(ca_show),
+        "</ul><p>Per checkpoint (SNAP's own checkpoints, every seed's as measured, within the "
+        "steps every curve reached; the baselines' seed-mean curves interpolated there):</p>",
+        _table_html(ca_show),
         "<h3>(b) SNAP's success at 80 m is at least 0.8 of its success at 20 m (Table 1)</h3>"
         "<ul>", "".join(f"<li>{e(c)}</li>" for c in b_lines), "</ul>",
         "<h2>Table 1 (Ant Maze)</h2>", _table_html(t1),
