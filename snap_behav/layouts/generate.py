@@ -34,7 +34,7 @@ a closed door opened), each checked on the 1 m occupancy grid (:func:`task_measu
 * a shortcut door lies within 2 m of the straight start-goal line or of the training A* path,
   and opening it shortens the A* path by at least 15 %;
 * every goal is reachable at test time; goal radius 1 m; time limit 3 x the test-time A* length
-  at 1 m/s, rounded up to 10 s, at least 30 s.
+  (smoothed with the exact line of sight) at 1 m/s, rounded up to 10 s, at least 30 s.
 
 These checks use the old *sampled* line of sight (points every 0.1 m in free cells,
 :func:`~snap_behav.spatial.paths.sampled_lines_of_sight`) for visibility and for the smoothed
@@ -746,6 +746,12 @@ def pick_tasks(layout: Layout, detour_doors: Sequence[str], shortcut_doors: Sequ
         task = _make_task(tid, kind, pair, m["test_length"])
         if not task_ok(layout, task, pk.grids):
             return False
+        # the time limit from the real (exact line-of-sight) route: the sampled length may cut
+        # through a wall corner (test gen:maze:3004:random D1: 20 m against an 82 m route);
+        # the choice above is unchanged (it never reads the limit)
+        exact = task_measures(layout, probe, pk.grids)["test_length"]
+        if exact is not None and _time_limit(exact) != task.time_limit:
+            task = _make_task(tid, kind, pair, exact)
         found[kind].append(task)
         pk.used += [task.start, task.goal]
         return True

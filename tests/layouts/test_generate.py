@@ -153,7 +153,9 @@ def test_dev_suite_task_constraints(dev):
         where = f"{v.name} {t.id}"
         assert m["test_length"] is not None and m["train_length"] is not None, where
         assert t.goal_radius == 1.0
-        assert t.time_limit == max(30.0, math.ceil(3 * m["test_length"] / 10 - 1e-9) * 10), where
+        # 3 x the real test-time route (exact line of sight; the sampled length cut corners)
+        assert t.time_limit == max(30.0, math.ceil(3 * exact["test_length"] / 10 - 1e-9) * 10), \
+            where
         if t.kind == "shortest":
             assert m["out_of_sight"], where
         if m["out_of_sight"]:  # hidden from the sampled rule: hidden from the exact one too
