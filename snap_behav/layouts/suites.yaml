@@ -3,8 +3,11 @@
 # Protocol: train the controller on `train`, tune anything (planner extensions, thresholds) on
 # `dev`, report on `test` only. These lists were committed before any evaluation on them; do not
 # edit, reorder or replace entries to improve a result (add a new suite instead). Seeds are
-# disjoint between suites: train 1000-1011, dev 2000-2002, test 3000-3006 (per kind; the kind is
-# part of the generator's seed sequence, so office 1000 and maze 1000 are unrelated plans).
+# disjoint between suites: train 1000-1011, dev 2000-2002, dev2 4000-4005, test 3000-3006 (per
+# kind; the kind is part of the generator's seed sequence, so office 1000 and maze 1000 are
+# unrelated plans). `dev2` (added 2026-12-17, session 9, before any evaluation on it) is a second
+# tuning suite: dev's 19 shortcut tasks, 3 of them with a straight line through the opened door,
+# were too few to decide a shortcut mechanism; decide on dev and dev2 together.
 # `rotation: random` turns the plan by an angle drawn from its seed (about its centre) before
 # tasks are picked; without it the plan is axis-aligned. Read with yaml.safe_load.
 version: 1
@@ -87,6 +90,37 @@ suites:
     - {kind: streets, seed: 2000}
     - {kind: streets, seed: 2001}
     - {kind: streets, seed: 2002, rotation: random}
+  dev2:
+    - {kind: office, seed: 4000}
+    - {kind: office, seed: 4001, rotation: random}
+    - {kind: office, seed: 4002}
+    - {kind: office, seed: 4003, rotation: random}
+    - {kind: office, seed: 4004}
+    - {kind: office, seed: 4005, rotation: random}
+    - {kind: hall, seed: 4000}
+    - {kind: hall, seed: 4001, rotation: random}
+    - {kind: hall, seed: 4002}
+    - {kind: hall, seed: 4003, rotation: random}
+    - {kind: hall, seed: 4004}
+    - {kind: hall, seed: 4005, rotation: random}
+    - {kind: corridors, seed: 4000}
+    - {kind: corridors, seed: 4001, rotation: random}
+    - {kind: corridors, seed: 4002}
+    - {kind: corridors, seed: 4003, rotation: random}
+    - {kind: corridors, seed: 4004}
+    - {kind: corridors, seed: 4005, rotation: random}
+    - {kind: maze, seed: 4000}
+    - {kind: maze, seed: 4001, rotation: random}
+    - {kind: maze, seed: 4002}
+    - {kind: maze, seed: 4003, rotation: random}
+    - {kind: maze, seed: 4004}
+    - {kind: maze, seed: 4005, rotation: random}
+    - {kind: streets, seed: 4000}
+    - {kind: streets, seed: 4001, rotation: random}
+    - {kind: streets, seed: 4002}
+    - {kind: streets, seed: 4003, rotation: random}
+    - {kind: streets, seed: 4004}
+    - {kind: streets, seed: 4005, rotation: random}
   test:
     - {kind: office, seed: 3000}
     - {kind: office, seed: 3001}

@@ -100,18 +100,21 @@ def test_suites_file_sizes_disjoint_seeds_and_safe_load():
     src = inspect.getsource(suites_mod)
     assert "yaml.safe_load(" in src and "yaml.load(" not in src
     doc = yaml.safe_load(SUITES_FILE.read_text())
-    assert set(doc["suites"]) == {"train", "dev", "test"}
-    sizes = {n: len(suite(n)) for n in ("train", "dev", "test")}
-    assert sizes == {"train": 60, "dev": 15, "test": 35}
-    for n, per in (("train", 12), ("dev", 3), ("test", 7)):
+    assert set(doc["suites"]) == {"train", "dev", "dev2", "test"}
+    names = ("train", "dev", "dev2", "test")
+    sizes = {n: len(suite(n)) for n in names}
+    assert sizes == {"train": 60, "dev": 15, "dev2": 30, "test": 35}
+    for n, per in (("train", 12), ("dev", 3), ("dev2", 6), ("test", 7)):
         kinds = [e.kind for e in suite(n)]
         assert all(kinds.count(k) == per for k in KINDS)
     train = suite("train")
     assert sum(e.rotation is not None for e in train) == 30
+    assert sum(e.rotation is not None for e in suite("dev2")) == 15
     assert any(e.rotation is not None for e in suite("test"))
-    seeds = {n: {(e.kind, e.seed) for e in suite(n)} for n in ("train", "dev", "test")}
-    assert not (seeds["train"] & seeds["dev"] or seeds["train"] & seeds["test"]
-                or seeds["dev"] & seeds["test"])
+    seeds = {n: {(e.kind, e.seed) for e in suite(n)} for n in names}
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            assert not seeds[a] & seeds[b], (a, b)
     with pytest.raises(UsageError, match="unknown suite"):
         suite("holdout")
 
