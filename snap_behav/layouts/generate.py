@@ -38,11 +38,11 @@ a closed door opened), each checked on the 1 m occupancy grid (:func:`task_measu
 
 These checks use the old *sampled* line of sight (points every 0.1 m in free cells,
 :func:`~snap_behav.spatial.paths.sampled_lines_of_sight`) for visibility and for the smoothed
-A* lengths, so that the committed seed lists (``suites.yaml``) keep defining the same plans,
-tasks and time limits; everything else in the package uses the exact line of sight (every cell
+A* lengths, so that the committed seed lists (``suites.yaml``) keep defining the same plans and
+tasks; the time limit and everything else in the package use the exact line of sight (every cell
 the segment passes through is free). A goal hidden under the sampled rule is hidden under the
-exact one too; the lengths (and so the time limits) may be a little shorter than the exact
-smoothed A* lengths, where the sampled smoothing slipped through a wall corner.
+exact one too; the sampled lengths may be shorter than the exact smoothed A* lengths, where the
+sampled smoothing slipped through a wall corner.
 
 Each door is checked on the grid (:func:`check_doors`): open it passes a 1 m grid, closed it
 blocks. Plans are 20-150 m across with a free area of at most :data:`MAX_FREE_AREA` m^2; the
@@ -513,7 +513,7 @@ def task_measures(layout: Layout, task: Task, grids: dict | None = None, *,
         Measure with the old *sampled* line of sight
         (:func:`~snap_behav.spatial.paths.sampled_line_of_sight`), as the generator's own task
         choice does (:func:`task_ok`, :func:`pick_tasks`): kept only so that the committed suite
-        seeds define the same tasks and time limits. Default: the exact line of sight.
+        seeds define the same tasks. Default: the exact line of sight.
 
     Returns
     -------
@@ -704,12 +704,17 @@ def task_ok(layout: Layout, task: Task, grids: dict | None = None, *,
     sight (``task_measures(..., sampled=True)``), so that the committed suite seeds keep
     defining the same tasks; a goal hidden under it is hidden under the exact rule too.
     """
-    m = task_measures(layout, task, grids, sampled=sampled)
+    return _meets(task.kind, task_measures(layout, task, grids, sampled=sampled))
+
+
+def _meets(kind: str, m: dict[str, Any]) -> bool:
+    """Whether a task of ``kind`` with measures ``m`` (:func:`task_measures`) meets its kind's
+    constraints."""
     if m["test_length"] is None or m["train_length"] is None:
         return False
-    if task.kind == "detour":
+    if kind == "detour":
         return m["out_of_sight"] and m["test_length"] >= (1 + DETOUR_MIN_ADDED) * m["train_length"]
-    if task.kind == "shortcut":
+    if kind == "shortcut":
         near = min(m["door_line_dist"], m.get("door_route_dist", math.inf))
         return (near <= SHORTCUT_DOOR_DIST
                 and m["test_length"] <= (1 - SHORTCUT_MIN_GAIN) * m["train_length"])
@@ -740,18 +745,12 @@ def pick_tasks(layout: Layout, detour_doors: Sequence[str], shortcut_doors: Sequ
             return False
         tid = f"{prefix[kind]}{len(found[kind]) + 1}"
         probe = _make_task(tid, kind, pair, 0.0)
-        m = task_measures(layout, probe, pk.grids, sampled=True)
-        if m["test_length"] is None:
-            return False
-        task = _make_task(tid, kind, pair, m["test_length"])
-        if not task_ok(layout, task, pk.grids):
+        if not _meets(kind, task_measures(layout, probe, pk.grids, sampled=True)):
             return False
         # the time limit from the real (exact line-of-sight) route: the sampled length may cut
         # through a wall corner (test gen:maze:3004:random D1: 20 m against an 82 m route);
-        # the choice above is unchanged (it never reads the limit)
-        exact = task_measures(layout, probe, pk.grids)["test_length"]
-        if exact is not None and _time_limit(exact) != task.time_limit:
-            task = _make_task(tid, kind, pair, exact)
+        # the choice above never reads it
+        task = _make_task(tid, kind, pair, task_measures(layout, probe, pk.grids)["test_length"])
         found[kind].append(task)
         pk.used += [task.start, task.goal]
         return True
