@@ -123,8 +123,8 @@ class LocalTargets:
             sxy = self.world.random_free_points(rng, s)
             cand = self.usable[pick]  # (m, candidates)
             txy = self.world.random_free_points(rng, cand.ravel()).reshape(m, candidates, 2)
-            los = _segments_free(g, np.repeat(sxy, candidates, axis=0),
-                                 txy.reshape(-1, 2)).reshape(m, candidates)
+            los = segments_line_of_sight(g, np.repeat(sxy, candidates, axis=0),
+                                         txy.reshape(-1, 2)).reshape(m, candidates)
             valid = np.take_along_axis(ok, pick, axis=1)
             match = valid & (los == want[:, None])
             j = np.where(match.any(axis=1), match.argmax(axis=1), 0)
@@ -133,9 +133,3 @@ class LocalTargets:
             targets.append(txy[rows, j[rows]])
             vis.append(los[rows, j[rows]])
         return np.vstack(starts), np.vstack(targets), np.concatenate(vis)
-
-
-def _segments_free(grid, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Vectorised exact :func:`~snap_behav.spatial.paths.line_of_sight` for many segments
-    (:func:`~snap_behav.spatial.paths.segments_line_of_sight`)."""
-    return segments_line_of_sight(grid, a, b)
