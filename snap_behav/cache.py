@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ENV", "FORMAT", "cache_dir", "content_key", "load", "save"]
+__all__ = ["ENV", "FORMAT", "cache_dir", "content_key", "load", "save", "source_key"]
 
 log = logging.getLogger(__name__)
 
@@ -93,6 +93,18 @@ def _sklearn_version() -> str:
         import sklearn
 
         return str(sklearn.__version__)
+
+
+@functools.cache
+def source_key(*modules: str) -> str:
+    """SHA-256 of the source of ``modules`` (paths inside the package, e.g.
+    ``"spatial/paths.py"``), for a key that must change whenever the code that made an entry
+    changes (the package version alone does not change between commits)."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for name in modules:
+        h.update(name.encode() + b"\0" + (root / name).read_bytes())
+    return h.hexdigest()
 
 
 def content_key(kind: str, *parts: Any) -> str:

@@ -15,11 +15,8 @@ even with vector navigation switched off; the paper's shortcuts come from vector
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import logging
 import weakref
-from pathlib import Path
 
 import numpy as np
 
@@ -38,15 +35,6 @@ MAX_STORED_AIMS = 1 << 22
 #: The code an aim depends on (its key holds their source): this module, the line of sight,
 #: the geodesic distances and the grid's cells and adjacency.
 _AIM_CODE = ("agent/route.py", "spatial/paths.py", "cognition/arr.py", "spatial/grid.py")
-
-
-@functools.cache
-def _aim_code_key() -> str:
-    root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for name in _AIM_CODE:
-        h.update(name.encode() + b"\0" + (root / name).read_bytes())
-    return h.hexdigest()
 
 
 class RouteAim:
@@ -98,7 +86,7 @@ class RouteAim:
         if cache.cache_dir(AIMS_KIND) is None:
             return None
         return cache.content_key(AIMS_KIND, grid_fingerprint(self.grid), self.clearance,
-                                 _aim_code_key())
+                                 cache.source_key(*_AIM_CODE))
 
     def _read(self) -> dict[tuple[int, int], int]:
         """The aims stored under this grid's key ({} where none, or a bad entry)."""

@@ -14,13 +14,10 @@ clustering and the graph per seed, and keeps the result in the disk cache
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
-from hashlib import sha256
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -171,16 +168,13 @@ _MAP_CODE = ("cognition/arr.py", "cognition/banded.py", "cognition/cogmap.py", "
              "spatial/paths.py")
 
 
-@functools.cache
 def code_key() -> str:
     """SHA-256 of the source of the modules that make a map (:data:`_MAP_CODE`): an edited
     SR, subgoal or graph module never reads a map the old code stored (the package version
     alone does not change between commits)."""
-    root = Path(__file__).resolve().parent.parent
-    h = sha256()
-    for name in _MAP_CODE:
-        h.update(name.encode() + b"\0" + (root / name).read_bytes())
-    return h.hexdigest()
+    from snap_behav import cache as disk
+
+    return disk.source_key(*_MAP_CODE)
 
 
 def grid_fingerprint(grid: GridMap) -> dict:
