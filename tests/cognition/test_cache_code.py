@@ -3,6 +3,8 @@ module never reads a map stored by the old code."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -21,7 +23,7 @@ def _tmp_cache(tmp_path, monkeypatch):
 def test_code_key_hashes_the_map_modules():
     key = cogmap.code_key()
     assert len(key) == 64 and int(key, 16) >= 0
-    root = cogmap.Path(cogmap.__file__).resolve().parent.parent
+    root = Path(cogmap.__file__).resolve().parent.parent
     assert all((root / name).is_file() for name in cogmap._MAP_CODE)
     assert "cognition/subgoals.py" in cogmap._MAP_CODE
 
