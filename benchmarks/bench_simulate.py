@@ -298,9 +298,12 @@ def rooms_venue(n_cells: int, room: int = 12, door: int = 2, hops: int = 3):
 
 def _big_child(n_cells: int, n: int) -> None:
     """One task x ``n`` agents on :func:`rooms_venue` in this (new) process, as JSON."""
+    import hashlib
+    import io
     import json
     import resource
 
+    from snap_behav.agent import batch
     from snap_behav.spatial.grid import cell_cap
 
     c0, w0 = time.process_time(), time.perf_counter()
@@ -316,12 +319,32 @@ def _big_child(n_cells: int, n: int) -> None:
         base = sim._world(venue.layout, env)
         sim._world(venue.tasks[0].test_layout(venue.layout), env, base)
         c3, w3 = time.process_time(), time.perf_counter()
-        s, t = sim.simulate_agents(venue, n=n, seed=0, controller=ctrl)
+        acc = {"planner": 0.0}
+        bstep0 = batch.BatchPlanner.step
+
+        def timed(*a, **k):
+            c = time.process_time()
+            try:
+                return bstep0(*a, **k)
+            finally:
+                acc["planner"] += time.process_time() - c
+
+        batch.BatchPlanner.step = timed
+        try:
+            s, t = sim.simulate_agents(venue, n=n, seed=0, controller=ctrl)
+        finally:
+            batch.BatchPlanner.step = bstep0
         c4, w4 = time.process_time(), time.perf_counter()
+    h = hashlib.sha256()
+    for df in (s, t):
+        buf = io.BytesIO()
+        df.to_parquet(buf)
+        h.update(buf.getvalue())
     print(json.dumps({
         "cells": cells, "k": len(maps[0].subgoals.states), "plan_cpu": c1 - c0,
         "maps_cpu": c2 - c1, "maps_wall": w2 - w1, "worlds_cpu": c3 - c2, "worlds_wall": w3 - w2,
-        "rollout_cpu": c4 - c3, "rollout_wall": w4 - w3, "total_cpu": c4 - c0,
+        "rollout_cpu": c4 - c3, "rollout_wall": w4 - w3, "planner_cpu": acc["planner"],
+        "sha256": h.hexdigest(), "total_cpu": c4 - c0,
         "total_wall": w4 - w0, "agent_steps": int(t["steps"].sum()),
         "reached": float(t["reached_goal"].mean()),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
@@ -349,8 +372,9 @@ def big(n_cells: int, n: int) -> None:
     print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task x {n} "
           f"agents, cold, new process: {wall:.1f} s wall, {r['total_cpu']:.1f} CPU-s (plan "
           f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, 2 worlds {r['worlds_cpu']:.1f}, "
-          f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps), peak "
-          f"{r['peak_rss_mb']:.0f} MB; reached {100 * r['reached']:.0f} %; load average "
+          f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps, of them "
+          f"the planner {r['planner_cpu']:.1f}), peak {r['peak_rss_mb']:.0f} MB; reached "
+          f"{100 * r['reached']:.0f} %; trajectory sha256 {r['sha256'][:16]}; load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
 
 

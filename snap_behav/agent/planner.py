@@ -529,21 +529,35 @@ class AdaptivePlanner:
         else:
             src = S
             s = self._state(xy)
-            d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
             md = self.config.max_detour
-            blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
-            via = self._via_boundary(s, g.states, d) if k else np.zeros(0, bool)
-            blocked = blocked | via
+            # a numeric tau: only distances up to tau can make an edge, so the search from here
+            # stops at tau (the same values below it; issue 18); the whole field only where
+            # the bridge needs the nearest subgoal beyond tau
+            within = getattr(self.arr, "distance_within", None)
+            bounded = within is not None and k > 0 and g.tau not in ("auto", "los")
+            if bounded:
+                tau = float(g.tau)
+                d = np.asarray(within(s, g.states, tau), dtype=float)
+                dg = float(within(s, [self.goal_state], tau)[0])
+            else:
+                d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
             if md is None and g.tau != "los":  # the rule of ARR distances, as an array
                 rule = np.isfinite(d) & (True if g.tau == "auto" else d <= float(g.tau))
             else:
                 rule = np.array([g.edge_rule(xy, g.xy[i], d[i]) and _straight_enough(
                     xy, g.xy[i], d[i], md) for i in range(k)], dtype=bool)
+            if bounded and self.config.bridge and not rule.any():
+                bounded = False  # the nearest subgoal may lie beyond tau: the whole field
+                d = np.asarray(self.arr.distance([s], g.states)).ravel()
+            blocked = self._towards_blocked_all(xy, g.xy) if k else np.zeros(0, bool)
+            via = self._via_boundary(s, g.states, d) if k else np.zeros(0, bool)
+            blocked = blocked | via
             if self.config.bridge and k and not rule.any() and np.isfinite(d).any():
                 rule[int(np.argmin(d))] = True  # no subgoal within the rule: the nearest
             adj[S] = {i: float(d[i]) for i in range(k)
                       if i not in self.leg_bans and not blocked[i] and rule[i]}
-            dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
+            if not bounded:
+                dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
                     and not self._towards_blocked(xy, self.goal)

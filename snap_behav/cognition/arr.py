@@ -194,11 +194,25 @@ class OptimalARR:
         self._adj = grid_adjacency(grid)
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._cache_size = int(cache)
+        # bounded fields (distance_within): (state, limit) -> (sorted reached states, distances)
+        self._near: OrderedDict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    def _dijkstra(self, indices, limit: float = np.inf) -> np.ndarray:
+        """Dijkstra distance fields ``(len(indices), n)`` from ``indices``.
+
+        The adjacency is symmetric (:func:`~snap_behav.spatial.paths.grid_adjacency`), so it is
+        searched as a directed graph: the same distances, bit for bit (each is the minimum
+        over the same neighbour sums ``d(u) + w(u, v)``, whatever order the search visits
+        them), without the transposed copy scipy builds for an undirected search on every call
+        (~4 ms at 160,000 cells; most of a bounded search's cost, issue 18).
+        """
+        return np.atleast_2d(csgraph.dijkstra(self._adj, directed=True, indices=indices,
+                                              limit=limit))
 
     def _fields(self, states: np.ndarray) -> np.ndarray:
         missing = [int(s) for s in dict.fromkeys(states.tolist()) if s not in self._cache]
         if missing:
-            d = np.atleast_2d(csgraph.dijkstra(self._adj, directed=False, indices=missing))
+            d = self._dijkstra(missing)
             for s, row in zip(missing, d, strict=True):
                 self._cache[s] = row
         out = np.stack([self._cache[int(s)] for s in states])
@@ -224,6 +238,39 @@ class OptimalARR:
         rows = self._fields(a)
         return rows if b is None else rows[:, _as_states(b)]
 
+    def distance_within(self, a: int, b: int | Sequence[int] | np.ndarray, limit: float,
+                        cache: int = 64) -> np.ndarray:
+        """Geodesic distances (m) ``(len(b),)`` from state ``a`` that are at most ``limit``;
+        ``inf`` for the longer ones.
+
+        The values at most ``limit`` are those of :meth:`distance`, bit for bit; Dijkstra stops
+        at ``limit`` (a few hundred cells for a tau of 16 m instead of the whole plan: the
+        planner's edges from a free position, issue 18). A field :meth:`distance` already holds
+        is read instead; the bounded fields are kept apart (the last ``cache`` of them, as
+        the reached states and their distances), never in :meth:`distance`'s cache.
+        """
+        s = int(a)
+        lim = float(limit)
+        b = _as_states(b)
+        row = self._cache.get(s)
+        if row is not None:
+            d = row[b]
+            return np.where(d <= lim, d, np.inf)
+        key = (s, lim)
+        hit = self._near.get(key)
+        if hit is None:
+            full = self._dijkstra([s], lim)[0]
+            idx = np.flatnonzero(np.isfinite(full))
+            hit = (idx, full[idx])
+            self._near[key] = hit
+            while len(self._near) > cache:
+                self._near.popitem(last=False)
+        else:
+            self._near.move_to_end(key)
+        idx, vals = hit
+        pos = np.minimum(np.searchsorted(idx, b), len(idx) - 1)
+        return np.where(idx[pos] == b, vals[pos], np.inf)
+
     def value(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:
         """``D[a, b] = exp(-lambda * d)``."""
         return np.exp(-self.lam * self.distance(a, b))
@@ -240,8 +287,7 @@ class OptimalARR:
         a, b = _as_states(a), _as_states(b)
         out = np.empty((len(a), len(b)))
         for i in range(0, len(a), chunk):
-            d = csgraph.dijkstra(self._adj, directed=False, indices=a[i:i + chunk], limit=limit)
-            out[i:i + chunk] = np.atleast_2d(d)[:, b]
+            out[i:i + chunk] = self._dijkstra(a[i:i + chunk], limit)[:, b]
         return out
 
     def sums(self, states: int | Sequence[int]) -> np.ndarray:
@@ -252,7 +298,7 @@ class OptimalARR:
             return self.value(s).sum(axis=1)
         out = np.empty(len(s))
         for i in range(0, len(s), 64):
-            d = np.atleast_2d(csgraph.dijkstra(self._adj, directed=False, indices=s[i:i + 64]))
+            d = self._dijkstra(s[i:i + 64])
             out[i:i + 64] = np.exp(-self.lam * d).sum(axis=1)
         return out
 
