@@ -165,30 +165,34 @@ def _picks(new: dict, exact_entropy: np.ndarray) -> tuple[int, int, int]:
 
 def _row(n, route, r, note=""):
     print(f"{n:8d} {route:>10} {r['k']:6d} {r['wall_s']:8.1f} {r['cpu_s']:8.1f} "
-          f"{r['peak_mb']:8.0f}  {note}", flush=True)
+          f"{r['peak_mb']:8.0f}  {note} (load {os.getloadavg()[0]:.1f})", flush=True)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Run the sweep (``argv``: the command line's arguments, default ``sys.argv[1:]``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="10000,40000,160000")
     ap.add_argument("--old-max", type=int, default=40000,
                     help="largest size to run the old path at (it grows ~cells^2.2)")
     ap.add_argument("--no-maps5", action="store_true", help="skip the 5-seed cold/warm rows")
+    ap.add_argument("--maps5-max", type=int, default=10**9,
+                    help="largest size to run the 5-seed cold/warm rows at")
     ap.add_argument("--worker", nargs=3, metavar=("ROUTE", "N", "OUT"), help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.worker:
         route, n, out = args.worker
         _worker(route, int(n), out)
         return
     print(f"cognitive map of rooms-and-doors grids, tau={TAU} m, seed={SEED}, one BLAS thread; "
-          f"{os.cpu_count()} cores (shared: timings are of a loaded box, ratios of this run)")
+          f"{os.cpu_count()} cores (shared: timings are of a loaded box, ratios of this run); "
+          f"load average {os.getloadavg()[0]:.1f} at the start")
     print(f"{'cells':>8} {'route':>10} {'k':>6} {'wall s':>8} {'cpu s':>8} {'peak MB':>8}  notes")
     sweep = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(s) for s in args.sizes.split(",")):
             new = _run("new", n, os.path.join(tmp, f"new{n}"))
             cells = new["cells"]
-            sweep.append((cells, new["cpu_s"]))
+            sweep.append((cells, new["cpu_s"], new["wall_s"]))
             ph = ", ".join(f"{k} {v:.1f}" for k, v in new.get("phases", {}).items())
             _row(cells, "new", new, f"max entropy bound {new['bound'].max():.1e} nats; "
                  f"CPU-s {ph}")
@@ -203,7 +207,7 @@ def main() -> None:
                 print(f"{cells:8d} {'accuracy':>10} max |H_win - H_exact| {err.max():.1e} "
                       f"vs max bound {new['bound'].max():.1e}, all within own bound: {within}; "
                       f"picks equal {eq}, within bounds {acc}, wrong {bad}", flush=True)
-            if not args.no_maps5:
+            if not args.no_maps5 and cells <= args.maps5_max:
                 env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, f"cache{n}"))
                 cold = _run("maps5", n, os.path.join(tmp, f"cold{n}"), env)
                 _row(cells, "5 maps cold", cold, "simulate's set-up, empty cache")
@@ -212,10 +216,10 @@ def main() -> None:
                 speed = cold["wall_s"] / warm["wall_s"]
                 _row(cells, "5 maps warm", warm, f"from the cache, {speed:.0f}x faster than "
                      f"cold; same subgoals: {same}")
-    if len(sweep) >= 2:
-        (n1, t1), (n2, t2) = sweep[-2], sweep[-1]
-        print(f"fitted exponent of the new path's CPU time, {n1} -> {n2} cells: "
-              f"{math.log(t2 / t1) / math.log(n2 / n1):.2f}")
+    for (n1, t1, w1), (n2, t2, w2) in zip(sweep[:-1], sweep[1:], strict=True):
+        print(f"fitted exponent of the new path's time (cells^p), {n1} -> {n2} cells: "
+              f"CPU {math.log(t2 / t1) / math.log(n2 / n1):.2f}, "
+              f"wall {math.log(w2 / w1) / math.log(n2 / n1):.2f}")
 
 
 if __name__ == "__main__":

@@ -17,9 +17,16 @@ machine), peak RSS and the time ratios, and at every size where both ran
 the accuracy: the largest entropy difference over all states and whether the subgoals are the
 same. At 40,000 cells, ours is checked against exact float64 LU rows on a sample of states.
 
+``--sweep`` (issue 18's size sweep): :func:`build_cognitive_map` end to end on rooms-and-doors
+plans of 10,000, 40,000, 160,000 and 500,000 cells with ``simulate``'s k rule, the exact
+method beside it at 10,000 and 40,000 cells (entropy bounds, subgoal picks), ``simulate``'s
+5-map set-up cold and warm up to 160,000 cells, and the fitted exponents: the same run as
+``benchmarks/bench_cogmap.py`` (where it is implemented) with these sizes.
+
 Usage::
 
     python benchmarks/bench_subgoals.py [--sizes 2500,10000,40000] [--threads 1]
+    python benchmarks/bench_subgoals.py --sweep [10000,40000,160000,500000]
 """
 
 from __future__ import annotations
@@ -40,6 +47,8 @@ GAMMA = 0.95
 K = 16
 SEED = 0
 DIM = 32
+#: The sizes of issue 18's sweep (``--sweep``).
+SWEEP = "10000,40000,160000,500000"
 
 
 def _grid(n_cells: int):
@@ -114,11 +123,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="2500,10000,40000")
     ap.add_argument("--threads", type=int, default=1, help="BLAS threads for both routes")
+    ap.add_argument("--sweep", nargs="?", const=SWEEP, default=None, metavar="SIZES",
+                    help="issue 18's size sweep of build_cognitive_map on rooms-and-doors "
+                         f"plans (benchmarks/bench_cogmap.py; default sizes {SWEEP})")
     ap.add_argument("--worker", nargs=3, metavar=("ROUTE", "N", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         route, n, out = args.worker
         _worker(route, int(n), out, args.threads)
+        return
+    if args.sweep:
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import bench_cogmap
+
+        bench_cogmap.main(["--sizes", args.sweep, "--old-max", "40000", "--maps5-max", "160000"])
         return
     print(f"subgoal discovery, gamma={GAMMA}, k={K}, seed={SEED}, embedding dim={DIM}, "
           f"BLAS threads={args.threads}")
