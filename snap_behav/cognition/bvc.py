@@ -578,6 +578,14 @@ def _fill_blocked(table: np.ndarray, rays: np.ndarray, free: np.ndarray) -> None
 class BVCField:
     """BVC activity precomputed on a lattice over a grid, for fast look-up in batched rollouts.
 
+    Only the lattice points in free grid cells have rows of their own; a point in a blocked
+    cell reads the row of the nearest free point (:func:`_fill_blocked`'s rule, through an
+    index per lattice point), and a field built from a ``base`` shares the base's rows
+    wherever no grid change is within the rays' reach (the task worlds of one plan hold
+    only the rows their doors change, not a copy of the whole table; issue 18). The numbers
+    read are those of a dense table over the whole lattice, bit for bit (:attr:`table` and
+    :attr:`rays` build that dense table on request).
+
     Parameters
     ----------
     bvc
@@ -587,8 +595,8 @@ class BVCField:
     spacing
         Lattice spacing (m); a query takes the nearest lattice point.
     base
-        A field of the same lattice over a grid with other doors: its rows are reused where no
-        change is within the rays' reach (the same numbers, less work).
+        A field of the same lattice over a grid with other doors: its rows are shared where no
+        change is within the rays' reach (the same numbers, less work and memory).
     cache
         Read the tables from / write them to the disk cache (:mod:`snap_behav.cache`, off
         when ``$SNAP_BEHAV_CACHE`` is ``off``); the numbers are the same either way.
@@ -608,40 +616,64 @@ class BVCField:
         ys = self.origin[1] + (np.arange(self.ny) + 0.5) * spacing
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx.ravel(), gy.ravel()], -1)
-        stored = _FieldStore(self, pts) if cache else None
+        free = grid.is_free_xy(pts)
+        redo = self._changed_since(base, pts)  # None: every point (no usable base)
+        own = np.flatnonzero(free) if redo is None else redo[free[redo]]
+        stored = _FieldStore(self, free) if cache else None
         hit = stored.load() if stored is not None else None
         if hit is not None:
             table, rays = hit
+            if redo is not None:  # keep the rows the base does not share
+                rank = np.cumsum(free) - 1
+                table, rays = table[rank[own]], rays[rank[own]]
         else:
-            table, rays = self._compute(pts, base)
-            if stored is not None:
-                stored.save(table, rays)
-        _fill_blocked(table, rays, grid.is_free_xy(pts).reshape(self.ny, self.nx))
-        self.table = table
-        self.rays = rays  # capped at max_range
+            table, rays = self._compute(pts[own])
+        shared = base._parts if redo is not None else []
+        off = sum(len(t) for t, _ in shared)
+        # global row of every lattice point: its own row, the base's, or (blocked cell) the
+        # nearest free point's
+        index = np.full(len(pts), -1, dtype=np.int64)
+        if redo is not None:
+            keep = np.ones(len(pts), dtype=bool)
+            keep[redo] = False
+            index[keep] = base._index_rows[keep]
+        index[own] = off + np.arange(len(own))
+        parts = [*shared, (table, rays)]
+        if free.any() and not free.all():
+            from scipy.ndimage import distance_transform_edt
 
-    def _compute(self, pts: np.ndarray, base: BVCField | None
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Rays and activity at every lattice point in a free cell (others 0), cast afresh or
-        taken from ``base`` where no grid change is within reach."""
+            iy, ix = distance_transform_edt(~free.reshape(self.ny, self.nx),
+                                            return_distances=False, return_indices=True)
+            src = (iy * self.nx + ix).ravel()
+            blocked = np.flatnonzero(~free)
+            index[blocked] = index[src[blocked]]
+        if (index < 0).any():  # no free point at all: rows of zeros (as a dense table held)
+            zero = (np.zeros((1, bvc.n_cells), np.float32),
+                    np.zeros((1, bvc.config.n_rays), np.float32))
+            index[index < 0] = off + len(own)
+            parts[-1] = (np.concatenate([table, zero[0]]), np.concatenate([rays, zero[1]]))
+        self._parts = parts
+        self._index_rows = index
+        if hit is None and stored is not None:
+            if redo is None:
+                stored.save(table, rays)
+            else:  # the free points' rows in lattice order (shared ones included)
+                rows = index[np.flatnonzero(free)]
+                stored.save(self._gather(0, rows), self._gather(1, rows))
+
+    def _compute(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rays (capped at ``max_range``) and activity of the lattice points ``pts`` (all in
+        free cells), float32."""
         bvc, grid = self.bvc, self.grid
-        redo = self._changed_since(base, pts)
-        if redo is None:
-            table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
-            rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
-            redo = np.arange(len(pts))
-        else:
-            table, rays = base.table.copy(), base.rays.copy()
-            table[redo] = 0.0
-            rays[redo] = 0.0
-        free = redo[grid.is_free_xy(pts[redo])]
+        table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
+        rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
         # in parts of FIELD_CHUNK points (the float64 rays and rates of all of them at once
         # were ~3 GB at 2.5 M points, issue 18), one prepared grid for all: every point's
         # rays and rates are computed on their own, so the numbers are the same
-        prepared = (bvc.prepare(grid) if len(free)
-                    and _worth_preparing(grid, len(free) * bvc.config.n_rays) else None)
-        for i in range(0, len(free), FIELD_CHUNK):
-            part = free[i:i + FIELD_CHUNK]
+        prepared = (bvc.prepare(grid) if len(pts)
+                    and _worth_preparing(grid, len(pts) * bvc.config.n_rays) else None)
+        for i in range(0, len(pts), FIELD_CHUNK):
+            part = slice(i, i + FIELD_CHUNK)
             r = bvc.ray_distances(grid, pts[part], prepared=prepared)
             rays[part] = np.minimum(r, bvc.config.max_range)
             table[part] = bvc.rates_from_rays(r)
@@ -667,29 +699,69 @@ class BVCField:
         rc = np.clip(g.world_to_cell(pts), 0, np.array(g.shape) - 1)
         return np.flatnonzero(near[rc[:, 0], rc[:, 1]])
 
+    def _gather(self, which: int, rows: np.ndarray, col: np.ndarray | None = None
+                ) -> np.ndarray:
+        """Rows ``rows`` (global row numbers) of the activity (``which`` 0) or rays (1), or
+        with ``col`` the one entry ``col`` of each."""
+        parts = self._parts
+        first = parts[0][which]
+        if len(parts) == 1:
+            return first[rows] if col is None else first[rows, col]
+        # the first part (the base's rows: most reads), then the few rows of the others
+        lo = len(first)
+        head = np.minimum(rows, lo - 1)
+        out = first[head] if col is None else first[head, col]
+        for j, part in enumerate(parts[1:], 2):
+            a = part[which]
+            sel = np.flatnonzero((rows >= lo) if j == len(parts)
+                                 else (rows >= lo) & (rows < lo + len(a)))
+            if len(sel):
+                out[sel] = a[rows[sel] - lo] if col is None else a[rows[sel] - lo, col[sel]]
+            lo += len(a)
+        return out
+
+    @property
+    def n_rows(self) -> int:
+        """Rows this field holds itself (not shared with its base)."""
+        return len(self._parts[-1][0])
+
+    @property
+    def table(self) -> np.ndarray:
+        """``(ny * nx, n_cells)`` activity of every lattice point, as a new dense array."""
+        return self._gather(0, self._index_rows)
+
+    @property
+    def rays(self) -> np.ndarray:
+        """``(ny * nx, n_rays)`` capped ray distances of every lattice point (a new array)."""
+        return self._gather(1, self._index_rows)
+
     def _index(self, xy: np.ndarray) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, float))
         ix = np.clip(((xy[:, 0] - self.origin[0]) / self.spacing).astype(int), 0, self.nx - 1)
         iy = np.clip(((xy[:, 1] - self.origin[1]) / self.spacing).astype(int), 0, self.ny - 1)
-        return iy * self.nx + ix
+        return self._index_rows[iy * self.nx + ix]
 
     def rates(self, xy: np.ndarray) -> np.ndarray:
         """``(n, n_cells)`` activity at the nearest lattice point of each query."""
-        return self.table[self._index(xy)]
+        return self._gather(0, self._index(xy))
 
     def rays_at(self, xy: np.ndarray) -> np.ndarray:
         """``(n, n_rays)`` distances (m) to the wall along every cast ray (capped)."""
-        return self.rays[self._index(xy)]
+        return self._gather(1, self._index(xy))
 
     def ray_toward(self, xy: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """Distance (m) to the wall along the cast ray nearest each heading (capped)."""
-        n_rays = self.rays.shape[1]
+        n_rays = self.bvc.config.n_rays
         k = np.rint((np.asarray(heading, float) % (2 * math.pi)) / (2 * math.pi / n_rays))
-        return self.rays[self._index(xy), k.astype(int) % n_rays]
+        rows = self._index(xy)
+        col = k.astype(int) % n_rays
+        if col.shape != rows.shape:
+            col = np.broadcast_to(col, rows.shape)
+        return self._gather(1, rows, col)
 
     def nearest_boundary(self, xy: np.ndarray) -> np.ndarray:
         """Distance (m) to the nearest wall seen by any ray (capped at ``max_range``)."""
-        return self.rays[self._index(xy)].min(axis=1)
+        return self.rays_at(xy).min(axis=1)
 
 
 #: Cache kind of the BVC lattice tables (:mod:`snap_behav.cache`).
@@ -711,7 +783,7 @@ class _FieldStore:
     (the rebuilt-in-part field equals a fresh one bit for bit), so it is not in the key.
     """
 
-    def __init__(self, field: BVCField, pts: np.ndarray) -> None:
+    def __init__(self, field: BVCField, free: np.ndarray) -> None:
         from dataclasses import asdict
         from hashlib import sha256
         from pathlib import Path
@@ -720,8 +792,8 @@ class _FieldStore:
 
         self.disk = disk
         self.field = field
-        self.rows = np.flatnonzero(field.grid.is_free_xy(pts))
-        self.n = len(pts)
+        self.rows = np.flatnonzero(free)
+        self.n = len(free)
         g = field.grid
         self.key = "" if disk.cache_dir() is None else disk.content_key(
             FIELD_KIND, {"free": np.packbits(g.free, axis=None), "shape": list(g.shape),
@@ -731,7 +803,8 @@ class _FieldStore:
             sha256(Path(__file__).read_bytes()).hexdigest())
 
     def load(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """The dense ``(table, rays)`` from the stored rows, or None (absent, off, unusable)."""
+        """The stored ``(table, rays)`` rows of the free lattice points (in lattice order), or
+        None (absent, off, unusable)."""
         if not self.key:
             return None
         hit = self.disk.load(FIELD_KIND, self.key)
@@ -748,15 +821,11 @@ class _FieldStore:
             logging.getLogger(__name__).warning(
                 "cache: BVC table %s does not fit its grid; rebuilding", self.key[:12])
             return None
-        table = np.zeros((self.n, bvc.n_cells), dtype=np.float32)
-        rays = np.zeros((self.n, bvc.config.n_rays), dtype=np.float32)
-        table[self.rows] = a["table"]
-        rays[self.rows] = a["rays"]
-        return table, rays
+        return a["table"], a["rays"]
 
     def save(self, table: np.ndarray, rays: np.ndarray) -> None:
+        """Store the free lattice points' rows ``table``, ``rays`` (in lattice order)."""
         if self.key:
-            self.disk.save(FIELD_KIND, self.key, {"table": table[self.rows],
-                                                  "rays": rays[self.rows]},
+            self.disk.save(FIELD_KIND, self.key, {"table": table, "rays": rays},
                            {"lattice": [self.field.ny, self.field.nx],
                             "rows": int(len(self.rows))}, compress=True)
