@@ -393,7 +393,9 @@ def _link_rows(graph: TopologicalGraph, inside: np.ndarray, other: np.ndarray,
     of that bound until it exceeds the best link found (with a relative margin of 1e-9, far
     above the rounding of a path's length): the shortest link, and every link tied with it,
     lies in a computed row, so ``argmin`` picks what it picks over all rows. On a 160,000-cell
-    plan (162 pieces) bridging computed 1,993 fields (149 CPU-s per map) for all rows.
+    plan (162 pieces) bridging computed 1,993 fields (149 CPU-s per map) for all rows. After
+    the first row, a row's Dijkstra stops at the best link so far (entries beyond it are
+    ``inf``: none of them can be the shortest link or tie with it).
     Other ARRs: every row."""
     from snap_behav.cognition.arr import OptimalARR
 
@@ -406,9 +408,15 @@ def _link_rows(graph: TopologicalGraph, inside: np.ndarray, other: np.ndarray,
     bound = np.sqrt((diff * diff).sum(axis=-1)).min(axis=1)
     best = math.inf
     for r in np.argsort(bound, kind="stable"):
-        if bound[r] > best * (1.0 + 1e-9) + 1e-9:
+        reach = best * (1.0 + 1e-9) + 1e-9
+        if bound[r] > reach:
             break
-        row = np.asarray(graph.arr.distance([st[inside[r]]], st), dtype=float).reshape(k)
+        if math.isfinite(reach):  # only links up to the best so far can win: a bounded field
+            # (exact up to ``reach``, inf beyond: the same best, the same argmin; issue 18)
+            row = np.asarray(graph.arr.distance_within(int(st[inside[r]]), st, reach),
+                             dtype=float)
+        else:
+            row = np.asarray(graph.arr.distance([st[inside[r]]], st), dtype=float).reshape(k)
         out[r] = row
         link = np.where(other, row, np.inf)
         if forbid is not None:

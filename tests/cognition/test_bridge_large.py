@@ -63,25 +63,30 @@ def _large_graph(seed: int, tau: float):
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 @pytest.mark.parametrize("tau", [5.0, 8.0])
 def test_bridging_a_large_plan_adds_the_same_edges(seed, tau, monkeypatch):
-    grid, states, arr, known = _large_graph(seed, tau)
-    ours = TopologicalGraph(grid, states, arr, tau=tau, dist=known)
+    grid, states, _, known = _large_graph(seed, tau)
+    # fresh ARRs: no distance field held from computing ``known``
+    ours = TopologicalGraph(grid, states, OptimalARR(grid), tau=tau, dist=known)
     ref = TopologicalGraph(grid, states, OptimalARR(grid), tau=tau, dist=known)
     assert int(ours.components().max()) >= 2  # several pieces to join
     fields = []
+    bounded = []
     real = arr_mod.csgraph.dijkstra
 
     def counted(*a, **k):
         fields.append(len(np.atleast_1d(k.get("indices"))))
+        bounded.append(math.isfinite(k.get("limit", math.inf)))
         return real(*a, **k)
 
     monkeypatch.setattr(arr_mod.csgraph, "dijkstra", counted)
     got = bridge_components(ours)
     n_ours = sum(fields)
+    n_bounded = sum(bounded)
     fields.clear()
     want = _every_row(ref)
     assert got == want
     assert ours.edges == ref.edges
     assert n_ours <= sum(fields)
+    assert n_bounded > 0  # rows after a piece's first stop at the best link found so far
 
 
 def test_bridging_with_forbidden_pairs_adds_the_same_edges():
