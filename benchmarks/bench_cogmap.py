@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="largest size to run the old path at (it grows ~cells^2.2)")
     ap.add_argument("--no-maps5", action="store_true", help="skip the 5-seed cold/warm rows")
     ap.add_argument("--maps5-max", type=int, default=10**9,
-                    help="largest size to run the 5-seed cold/warm rows at")
+                    help="largest size (as asked for) to run the 5-seed cold/warm rows at")
     ap.add_argument("--worker", nargs=3, metavar=("ROUTE", "N", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -207,7 +207,7 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"{cells:8d} {'accuracy':>10} max |H_win - H_exact| {err.max():.1e} "
                       f"vs max bound {new['bound'].max():.1e}, all within own bound: {within}; "
                       f"picks equal {eq}, within bounds {acc}, wrong {bad}", flush=True)
-            if not args.no_maps5 and cells <= args.maps5_max:
+            if not args.no_maps5 and n <= args.maps5_max:
                 env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, f"cache{n}"))
                 cold = _run("maps5", n, os.path.join(tmp, f"cold{n}"), env)
                 _row(cells, "5 maps cold", cold, "simulate's set-up, empty cache")

@@ -575,6 +575,62 @@ def _fill_blocked(table: np.ndarray, rays: np.ndarray, free: np.ndarray) -> None
     rays[blocked] = rays[src[blocked]]
 
 
+#: Lattice points from which a :class:`BVCField` with ``lazy=None`` computes its rows on first
+#: read instead of all at once (agents visit a small part of a large plan; issue 18).
+LAZY_POINTS = 1 << 20
+
+
+class _Rows:
+    """One field's own rows: the activity and capped rays of lattice points ``pts`` (all in
+    free cells of ``grid``), computed at once, given (``table``, ``rays``), or each on its
+    first read (``lazy``: the arrays are allocated zero, pages the reads never reach stay
+    unused). A row is computed from its point's rays alone, so the numbers do not depend on
+    when or with which others it is computed."""
+
+    def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, pts: np.ndarray,
+                 table: np.ndarray | None = None, rays: np.ndarray | None = None,
+                 lazy: bool = False) -> None:
+        self.bvc, self.grid, self.pts = bvc, grid, pts
+        self.done: np.ndarray | None = None  # None: every row computed
+        self.prepared = None
+        if table is not None:
+            self.table, self.rays = table, rays
+            return
+        self.table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
+        self.rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
+        if lazy and len(pts):
+            self.done = np.zeros(len(pts), dtype=bool)
+        else:
+            self._compute(np.arange(len(pts)))
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def _compute(self, rows: np.ndarray) -> None:
+        bvc, grid = self.bvc, self.grid
+        # in parts of FIELD_CHUNK points (the float64 rays and rates of all of them at once
+        # were ~3 GB at 2.5 M points, issue 18), one prepared grid for all: every point's
+        # rays and rates are computed on their own, so the numbers are the same
+        if self.prepared is None and len(rows) and _worth_preparing(
+                grid, len(rows) * bvc.config.n_rays):
+            self.prepared = bvc.prepare(grid)
+        for i in range(0, len(rows), FIELD_CHUNK):
+            part = rows[i:i + FIELD_CHUNK]
+            r = bvc.ray_distances(grid, self.pts[part], prepared=self.prepared)
+            self.rays[part] = np.minimum(r, bvc.config.max_range)
+            self.table[part] = bvc.rates_from_rays(r)
+
+    def ensure(self, rows: np.ndarray) -> None:
+        """Compute the rows among ``rows`` not computed yet."""
+        if self.done is None:
+            return
+        need = rows[~self.done[rows]]
+        if len(need):
+            need = np.unique(need)
+            self._compute(need)
+            self.done[need] = True
+
+
 class BVCField:
     """BVC activity precomputed on a lattice over a grid, for fast look-up in batched rollouts.
 
@@ -600,10 +656,16 @@ class BVCField:
     cache
         Read the tables from / write them to the disk cache (:mod:`snap_behav.cache`, off
         when ``$SNAP_BEHAV_CACHE`` is ``off``); the numbers are the same either way.
+    lazy
+        Compute each row on its first read instead of all at once (a field read by a few
+        agents on a large plan needs a small part of its rows; issue 18). None: where the
+        lattice has more than :data:`LAZY_POINTS` points and no stored table is found. A lazy
+        field is not stored on disk. The numbers are the same either way.
     """
 
     def __init__(self, bvc: BoundaryVectorCells, grid: GridMap, spacing: float = 0.25,
-                 base: BVCField | None = None, cache: bool = False) -> None:
+                 base: BVCField | None = None, cache: bool = False,
+                 lazy: bool | None = None) -> None:
         self.bvc = bvc
         self.grid = grid
         self.spacing = spacing
@@ -621,15 +683,19 @@ class BVCField:
         own = np.flatnonzero(free) if redo is None else redo[free[redo]]
         stored = _FieldStore(self, free) if cache else None
         hit = stored.load() if stored is not None else None
+        if lazy is None:
+            lazy = hit is None and len(pts) > LAZY_POINTS
+        self.lazy = bool(lazy) and hit is None
         if hit is not None:
             table, rays = hit
             if redo is not None:  # keep the rows the base does not share
                 rank = np.cumsum(free) - 1
                 table, rays = table[rank[own]], rays[rank[own]]
+            mine = _Rows(bvc, grid, pts[own], table, rays)
         else:
-            table, rays = self._compute(pts[own])
+            mine = _Rows(bvc, grid, pts[own], lazy=self.lazy)
         shared = base._parts if redo is not None else []
-        off = sum(len(t) for t, _ in shared)
+        off = sum(len(p) for p in shared)
         # global row of every lattice point: its own row, the base's, or (blocked cell) the
         # nearest free point's
         index = np.full(len(pts), -1, dtype=np.int64)
@@ -638,7 +704,7 @@ class BVCField:
             keep[redo] = False
             index[keep] = base._index_rows[keep]
         index[own] = off + np.arange(len(own))
-        parts = [*shared, (table, rays)]
+        parts = [*shared, mine]
         if free.any() and not free.all():
             from scipy.ndimage import distance_transform_edt
 
@@ -648,36 +714,19 @@ class BVCField:
             blocked = np.flatnonzero(~free)
             index[blocked] = index[src[blocked]]
         if (index < 0).any():  # no free point at all: rows of zeros (as a dense table held)
-            zero = (np.zeros((1, bvc.n_cells), np.float32),
-                    np.zeros((1, bvc.config.n_rays), np.float32))
-            index[index < 0] = off + len(own)
-            parts[-1] = (np.concatenate([table, zero[0]]), np.concatenate([rays, zero[1]]))
+            index[index < 0] = off + len(mine)  # mine holds no row here: replaced
+            parts[-1] = _Rows(bvc, grid, np.zeros((1, 2)),
+                              np.zeros((1, bvc.n_cells), np.float32),
+                              np.zeros((1, bvc.config.n_rays), np.float32))
+        self._shared = shared
         self._parts = parts
         self._index_rows = index
-        if hit is None and stored is not None:
+        if hit is None and stored is not None and not self.lazy:
             if redo is None:
-                stored.save(table, rays)
+                stored.save(mine.table, mine.rays)
             else:  # the free points' rows in lattice order (shared ones included)
                 rows = index[np.flatnonzero(free)]
                 stored.save(self._gather(0, rows), self._gather(1, rows))
-
-    def _compute(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rays (capped at ``max_range``) and activity of the lattice points ``pts`` (all in
-        free cells), float32."""
-        bvc, grid = self.bvc, self.grid
-        table = np.zeros((len(pts), bvc.n_cells), dtype=np.float32)
-        rays = np.zeros((len(pts), bvc.config.n_rays), dtype=np.float32)
-        # in parts of FIELD_CHUNK points (the float64 rays and rates of all of them at once
-        # were ~3 GB at 2.5 M points, issue 18), one prepared grid for all: every point's
-        # rays and rates are computed on their own, so the numbers are the same
-        prepared = (bvc.prepare(grid) if len(pts)
-                    and _worth_preparing(grid, len(pts) * bvc.config.n_rays) else None)
-        for i in range(0, len(pts), FIELD_CHUNK):
-            part = slice(i, i + FIELD_CHUNK)
-            r = bvc.ray_distances(grid, pts[part], prepared=prepared)
-            rays[part] = np.minimum(r, bvc.config.max_range)
-            table[part] = bvc.rates_from_rays(r)
-        return table, rays
 
     def _changed_since(self, base: BVCField | None, pts: np.ndarray) -> np.ndarray | None:
         """Lattice points whose rays can differ from ``base``'s (None: compute all).
@@ -704,26 +753,39 @@ class BVCField:
         """Rows ``rows`` (global row numbers) of the activity (``which`` 0) or rays (1), or
         with ``col`` the one entry ``col`` of each."""
         parts = self._parts
-        first = parts[0][which]
+        p0 = parts[0]
         if len(parts) == 1:
+            p0.ensure(rows)
+            first = p0.rays if which else p0.table
             return first[rows] if col is None else first[rows, col]
         # the first part (the base's rows: most reads), then the few rows of the others
-        lo = len(first)
+        lo = len(p0)
         head = np.minimum(rows, lo - 1)
+        if p0.done is not None:
+            p0.ensure(rows[rows < lo])
+        first = p0.rays if which else p0.table
         out = first[head] if col is None else first[head, col]
         for j, part in enumerate(parts[1:], 2):
-            a = part[which]
             sel = np.flatnonzero((rows >= lo) if j == len(parts)
-                                 else (rows >= lo) & (rows < lo + len(a)))
+                                 else (rows >= lo) & (rows < lo + len(part)))
             if len(sel):
-                out[sel] = a[rows[sel] - lo] if col is None else a[rows[sel] - lo, col[sel]]
-            lo += len(a)
+                local = rows[sel] - lo
+                part.ensure(local)
+                a = part.rays if which else part.table
+                out[sel] = a[local] if col is None else a[local, col[sel]]
+            lo += len(part)
         return out
 
     @property
     def n_rows(self) -> int:
         """Rows this field holds itself (not shared with its base)."""
-        return len(self._parts[-1][0])
+        return sum(len(p) for p in self._parts[len(self._shared):])
+
+    @property
+    def rows_computed(self) -> int:
+        """Rows this field has computed or read so far (all of them unless ``lazy``)."""
+        own = self._parts[len(self._shared):]
+        return sum(len(p) if p.done is None else int(p.done.sum()) for p in own)
 
     @property
     def table(self) -> np.ndarray:

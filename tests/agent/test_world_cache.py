@@ -38,7 +38,7 @@ def _no_building(monkeypatch):
     def refuse(*_a, **_k):
         raise AssertionError("built although the cache holds it")
 
-    monkeypatch.setattr(BVCField, "_compute", refuse)
+    monkeypatch.setattr("snap_behav.cognition.bvc._Rows._compute", refuse)
     monkeypatch.setattr("snap_behav.agent.world._raster", refuse)
 
 

@@ -97,7 +97,7 @@ def test_stored_rows_read_back_the_same_with_and_without_a_base(tmp_path, monkey
     def refuse(*a, **k):
         raise AssertionError("computed instead of read")
 
-    monkeypatch.setattr(BVCField, "_compute", refuse)
+    monkeypatch.setattr(bvcmod._Rows, "_compute", refuse)
     for b in (base, None):
         warm = BVCField(bvc, test, spacing=0.5, base=b, cache=True)
         assert warm.table.tobytes() == cold.table.tobytes()
@@ -110,3 +110,46 @@ def test_a_plan_without_free_lattice_points_reads_zeros():
     f = BVCField(BoundaryVectorCells(), grid, spacing=0.5)
     assert not f.rates(np.array([[1.0, 1.0]])).any()
     assert not f.rays.any()
+
+
+@pytest.mark.parametrize("base_lazy", [False, True])
+def test_a_lazy_field_computes_rows_on_first_read_with_the_same_numbers(base_lazy):
+    train, test = _grids()
+    bvc = BoundaryVectorCells()
+    eager = BVCField(bvc, test, spacing=0.5, base=BVCField(bvc, train, spacing=0.5))
+    base = BVCField(bvc, train, spacing=0.5, lazy=base_lazy)
+    lazy = BVCField(bvc, test, spacing=0.5, base=base, lazy=True)
+    assert lazy.rows_computed == 0
+    one = np.array([[10.3, 2.2], [10.4, 2.1], [40.0, 5.0]])
+    small = BVCField(bvc, test, spacing=0.5, base=BVCField(bvc, train, spacing=0.5, lazy=True),
+                     lazy=True)
+    a = small.rates(one)
+    assert 0 < small.rows_computed + sum(
+        int(p.done.sum()) for p in small._parts[:-1] if p.done is not None) <= 3
+    assert a.tobytes() == eager.rates(one).tobytes()
+    for s in (11, 12, 11):  # reads in several steps: some rows new, some computed before
+        g = _reads(lazy, np.random.default_rng(s))
+        w = _reads(eager, np.random.default_rng(s))
+        for x, y in zip(g, w, strict=True):
+            assert x.tobytes() == y.tobytes()
+    assert lazy.table.tobytes() == eager.table.tobytes()  # every row now
+    assert lazy.rays.tobytes() == eager.rays.tobytes()
+
+
+def test_large_lattices_are_lazy_and_not_stored(tmp_path, monkeypatch):
+    monkeypatch.setenv("SNAP_BEHAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(bvcmod, "LAZY_POINTS", 100)
+    train, _ = _grids()
+    bvc = BoundaryVectorCells()
+    f = BVCField(bvc, train, spacing=0.5, cache=True)
+    assert f.lazy and f.rows_computed == 0
+    f.rates(np.array([[5.0, 5.0]]))
+    assert f.rows_computed == 1
+    assert not list(tmp_path.rglob("*bvc*"))  # a lazy field is not stored
+    monkeypatch.setattr(bvcmod, "LAZY_POINTS", 10**9)
+    g = BVCField(bvc, train, spacing=0.5, cache=True)  # small: computed and stored
+    assert not g.lazy and list(tmp_path.rglob("*"))
+    monkeypatch.setattr(bvcmod, "LAZY_POINTS", 100)
+    h = BVCField(bvc, train, spacing=0.5, cache=True)  # a stored table is read, not lazy
+    assert not h.lazy and h.rows_computed == h.n_rows
+    assert h.table.tobytes() == f.table.tobytes() == g.table.tobytes()
