@@ -317,7 +317,7 @@ def _big_child(n_cells: int, n: int) -> None:
         maps = sim.agent_maps(venue, cfg, 0)
         c2, w2 = time.process_time(), time.perf_counter()
         base = sim._world(venue.layout, env)
-        sim._world(venue.tasks[0].test_layout(venue.layout), env, base)
+        task_world = sim._world(venue.tasks[0].test_layout(venue.layout), env, base)
         c3, w3 = time.process_time(), time.perf_counter()
         acc = {"planner": 0.0}
         bstep0 = batch.BatchPlanner.step
@@ -343,6 +343,7 @@ def _big_child(n_cells: int, n: int) -> None:
     print(json.dumps({
         "cells": cells, "k": len(maps[0].subgoals.states), "plan_cpu": c1 - c0,
         "maps_cpu": c2 - c1, "maps_wall": w2 - w1, "worlds_cpu": c3 - c2, "worlds_wall": w3 - w2,
+        "worlds": 1 if task_world is base else 2,
         "rollout_cpu": c4 - c3, "rollout_wall": w4 - w3, "planner_cpu": acc["planner"],
         "sha256": h.hexdigest(), "total_cpu": c4 - c0,
         "total_wall": w4 - w0, "agent_steps": int(t["steps"].sum()),
@@ -371,7 +372,8 @@ def big(n_cells: int, n: int) -> None:
     r = json.loads(proc.stdout.strip().splitlines()[-1])
     print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task x {n} "
           f"agents, cold, new process: {wall:.1f} s wall, {r['total_cpu']:.1f} CPU-s (plan "
-          f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, 2 worlds {r['worlds_cpu']:.1f}, "
+          f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, {r.get('worlds', 2)} world(s) "
+          f"{r['worlds_cpu']:.1f} (the task's layout has no door change: one world when 1), "
           f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps, of them "
           f"the planner {r['planner_cpu']:.1f}), peak {r['peak_rss_mb']:.0f} MB; reached "
           f"{100 * r['reached']:.0f} %; trajectory sha256 {r['sha256'][:16]}; load average "
