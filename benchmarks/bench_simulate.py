@@ -373,7 +373,7 @@ def big(n_cells: int, n: int) -> None:
     print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task x {n} "
           f"agents, cold, new process: {wall:.1f} s wall, {r['total_cpu']:.1f} CPU-s (plan "
           f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, {r.get('worlds', 2)} world(s) "
-          f"{r['worlds_cpu']:.1f} (the task's layout has no door change: one world when 1), "
+          f"{r['worlds_cpu']:.1f}, "
           f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps, of them "
           f"the planner {r['planner_cpu']:.1f}), peak {r['peak_rss_mb']:.0f} MB; reached "
           f"{100 * r['reached']:.0f} %; trajectory sha256 {r['sha256'][:16]}; load average "
