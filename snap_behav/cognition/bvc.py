@@ -744,7 +744,11 @@ class BVCField:
 
         changed = base.grid.free != g.free
         reach = int(math.ceil(self.bvc.config.max_range / g.cell_size)) + 1
-        near = binary_dilation(changed, np.ones((2 * reach + 1, 2 * reach + 1), bool))
+        # the square's dilation as a column's then a row's (the same cells: a square is the
+        # Minkowski sum of the two segments), 2 (2 reach + 1) instead of (2 reach + 1)^2
+        # operations per cell (~12 CPU-s at 160,000 m2 at 0.25 m cells; issue 18)
+        near = binary_dilation(binary_dilation(changed, np.ones((2 * reach + 1, 1), bool)),
+                               np.ones((1, 2 * reach + 1), bool))
         rc = np.clip(g.world_to_cell(pts), 0, np.array(g.shape) - 1)
         return np.flatnonzero(near[rc[:, 0], rc[:, 1]])
 

@@ -153,3 +153,25 @@ def test_large_lattices_are_lazy_and_not_stored(tmp_path, monkeypatch):
     h = BVCField(bvc, train, spacing=0.5, cache=True)  # a stored table is read, not lazy
     assert not h.lazy and h.rows_computed == h.n_rows
     assert h.table.tobytes() == f.table.tobytes() == g.table.tobytes()
+
+
+def test_points_near_a_change_are_those_within_reach_of_a_changed_cell():
+    """_changed_since's dilation in two passes (column, row) marks exactly the lattice points
+    whose cell lies within the rays' reach (Chebyshev) of a changed cell."""
+    from scipy.ndimage import binary_dilation
+
+    train, test = _grids()
+    bvc = BoundaryVectorCells()
+    base = BVCField(bvc, train, spacing=0.5, lazy=True)
+    f = BVCField(bvc, test, spacing=0.5, base=base, lazy=True)
+    xs = f.origin[0] + (np.arange(f.nx) + 0.5) * f.spacing
+    ys = f.origin[1] + (np.arange(f.ny) + 0.5) * f.spacing
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.stack([gx.ravel(), gy.ravel()], -1)
+    reach = int(np.ceil(bvc.config.max_range / test.cell_size)) + 1
+    square = binary_dilation(train.free != test.free, np.ones((2 * reach + 1,) * 2, bool))
+    rc = np.clip(test.world_to_cell(pts), 0, np.array(test.shape) - 1)
+    want = np.flatnonzero(square[rc[:, 0], rc[:, 1]])
+    got = f._changed_since(base, pts)
+    assert 0 < len(got) < len(pts)
+    assert np.array_equal(got, want)
