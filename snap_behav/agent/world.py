@@ -439,14 +439,22 @@ def _collision_raster(layout: Layout, shrunk, grid: GridMap, config: EnvConfig,
     return out
 
 
+#: Raster rows whose cell centres :func:`_raster` tests at once (bounds its coordinate arrays:
+#: the whole raster's were ~1.2 GB at 160,000 m2 and 0.05 m; issue 18).
+RASTER_ROWS = 256
+
+
 def _raster(area, grid: GridMap, res: float) -> GridMap:
     rows, cols = grid.shape
     nr = int(round(rows * grid.cell_size / res))
     nc = int(round(cols * grid.cell_size / res))
     xs = grid.origin[0] + (np.arange(nc) + 0.5) * res
     ys = grid.origin[1] + (np.arange(nr) + 0.5) * res
-    gx, gy = np.meshgrid(xs, ys)
-    return GridMap(shapely.contains_xy(area, gx, gy), res, grid.origin)
+    free = np.empty((nr, nc), dtype=bool)
+    for r in range(0, nr, RASTER_ROWS):  # a point's test does not depend on the others
+        gx, gy = np.meshgrid(xs, ys[r:r + RASTER_ROWS])
+        free[r:r + RASTER_ROWS] = shapely.contains_xy(area, gx, gy)
+    return GridMap(free, res, grid.origin)
 
 
 _CODE = (_collision_raster, _raster)  # the functions as defined (not as patched in a test)
