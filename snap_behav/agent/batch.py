@@ -402,6 +402,7 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     run = Steps(starts, goal_xy, goal_radius, max_steps, n)
     goal, mode, prev_target = run.goal, run.mode, run.prev_target
     within = planners[0].config.bvc_within if planners else 4.5
+    cone = planners[0].config.goal_cone if planners else 0.0
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
@@ -412,7 +413,7 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             break
         p = run.xy[idx]
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
-                                                              within)
+                                                              within, cone)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

@@ -95,11 +95,16 @@ class Steps:
 
 
 def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.ndarray,
-             within: float) -> tuple[np.ndarray, ...]:
+             within: float, cone: float = 0.0) -> tuple[np.ndarray, ...]:
     """What the planner senses this step at positions ``p`` ``(m, 2)`` (3.5): the BVC rates,
     the boundary signal and ray distance in the goal's heading (signal within ``within`` m and
     1 m short of the goal), the same in the previous target's heading (0.5 m short of it), and
     whether that ray reaches the target (within 0.25 m).
+
+    With ``cone`` > 0 (rad, the planner's ``goal_cone``) the goal's boundary signal is the
+    weakest over the headings within ``cone`` of the goal's, in steps of at most 15 deg (half
+    the BVCs' direction spacing): a boundary lies *towards the goal* only when no heading near
+    it is open, so a door jamb beside the straight line does not count as a barrier.
 
     Returns
     -------
@@ -111,7 +116,14 @@ def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.n
     dg = goal - p
     dist_g = np.hypot(*dg.T)
     h_g = np.arctan2(dg[:, 1], dg[:, 0])
-    sig_g = bvc.boundary_signal(rates, h_g, np.minimum(within, dist_g - 1.0))
+    w_g = np.minimum(within, dist_g - 1.0)
+    sig_g = bvc.boundary_signal(rates, h_g, w_g)
+    if cone > 0:
+        m = int(math.ceil(cone / math.radians(15.0) - 1e-9))
+        for k in range(1, m + 1):
+            off = cone * k / m
+            sig_g = np.minimum(sig_g, bvc.boundary_signal(rates, h_g + off, w_g))
+            sig_g = np.minimum(sig_g, bvc.boundary_signal(rates, h_g - off, w_g))
     ray_g = world.bvc_field.ray_toward(p, h_g)
     dt_ = prev_target - p
     h_t = np.arctan2(dt_[:, 1], dt_[:, 0])
@@ -147,13 +159,14 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     run = Steps(starts, goal_xy, goal_radius, max_steps, len(planners))
     goal, mode, prev_target = run.goal, run.mode, run.prev_target
     within = planners[0].config.bvc_within if planners else 4.5
+    cone = planners[0].config.goal_cone if planners else 0.0
     for t in range(max_steps):
         idx = run.active(t)
         if len(idx) == 0:
             break
         p = run.xy[idx]
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
-                                                              within)
+                                                              within, cone)
         targets = np.empty((len(idx), 2))
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,

@@ -65,6 +65,12 @@ class PlannerConfig:
         Allow vector navigation (3.5); False = topological only (the ablation of the tests).
     bvc_within
         Only BVCs preferring boundaries at most this far (m) gate vector navigation.
+    goal_cone
+        A boundary lies towards the goal only when the BVC boundary signal exceeds the
+        threshold in every heading within ``goal_cone`` (rad) of the goal's
+        (:func:`~snap_behav.agent.navigator.percepts`): an agent in a doorway whose straight
+        line to the goal clips the jamb still sees a way through. 0: the goal's heading alone
+        (3.5; the default). The ``goal_cone`` extension sets 30 deg.
     switch_on, switch_off
         Hysteresis of the BVC boundary signal: switch to topological navigation above
         ``switch_on``, back to vector navigation below ``switch_off``.
@@ -168,6 +174,7 @@ class PlannerConfig:
 
     vector_navigation: bool = True
     bvc_within: float = 4.5
+    goal_cone: float = 0.0
     switch_on: float = 0.6
     switch_off: float = 0.6
     open_line_upper: bool = False
@@ -310,6 +317,12 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "whose start and goal lie in different pieces can only wander (3.3 fallback). "
               "Done again when removals leave no path (never through what was removed).",
               on={"bridge": True}),
+    Extension("goal_cone", {"goal_cone": 0.0},
+              "A boundary lies towards the goal only when every heading within 30 degrees of "
+              "the goal's is blocked: an agent standing in a newly opened doorway whose straight "
+              "line to the goal clips the door jamb read 'boundary' and turned back to the "
+              "training route (dev2 shortcut tasks with the door beside the start, session 10).",
+              on={"goal_cone": math.radians(30)}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
