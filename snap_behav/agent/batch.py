@@ -136,6 +136,9 @@ class BatchPlanner:
         self.target_node = np.zeros(n, dtype=np.int64)
         self.target_state = np.zeros(n, dtype=np.int64)
         self.fail_distance = np.zeros(n)
+        # vector_rpe: where the current vector attempt began (vector steps, goal distance)
+        self.vec_since = np.zeros(n, dtype=np.int64)
+        self.vec_r0 = np.zeros(n)
         self.leg_budget = np.zeros(n)
         self.rows: list[np.ndarray | None] = [None] * n
         self.dirty = np.zeros(n, dtype=bool)
@@ -182,6 +185,8 @@ class BatchPlanner:
         self.target_state[i] = p.goal_state if tn == _GOAL else (
             int(p.graph.states[tn]) if tn >= 0 else -1)
         self.fail_distance[i] = p.vector_fail_distance
+        self.vec_since[i] = getattr(p, "_vector_since", 0)
+        self.vec_r0[i] = getattr(p, "_vector_r0", 0.0)
         self.leg_budget[i] = p.leg_budget
         row = p._target_row
         if row is not self.rows[i]:
@@ -268,8 +273,14 @@ class BatchPlanner:
         tol = _TOL * (1.0 + r_goal)
         # vector navigation goes on: the BVCs still see no boundary towards the goal
         qv = (mode == 0) & (sig_g < c.switch_on) & (r_goal < c.vector_lookahead - tol)
-        if getattr(c, "vector_rpe", False):  # its progress check is the planner's
-            qv[:] = False
+        if c.vector_rpe and qv.any():
+            # the planner's progress check (AdaptivePlanner.step), surely passed: the RPE
+            # stays below its threshold by more than the rounding of the goal distance
+            i = idx[qv]
+            steps = self.vector_steps[i] - self.vec_since[i]
+            rpe = (c.rpe_efficiency * self.planners[0].L * steps
+                   - (self.vec_r0[i] - r_goal[qv]))
+            qv[qv] = rpe < c.rpe_threshold - tol[qv]
         event = ~qv
         if qv.any():
             k = np.flatnonzero(qv)

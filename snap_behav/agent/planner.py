@@ -70,7 +70,9 @@ class PlannerConfig:
         threshold in every heading within ``goal_cone`` (rad) of the goal's
         (:func:`~snap_behav.agent.navigator.percepts`): an agent in a doorway whose straight
         line to the goal clips the jamb still sees a way through. 0: the goal's heading alone
-        (3.5; the default). The ``goal_cone`` extension sets 30 deg.
+        (3.5). The ``goal_cone`` extension sets 30 deg, the default since session 10 (dev +
+        dev2, 260 tasks: +5.60 points with ``vector_rpe``, 95 % CI +2.35 to +9.01; 20 deg
+        +4.83, 45 deg +4.28).
     switch_on, switch_off
         Hysteresis of the BVC boundary signal: switch to topological navigation above
         ``switch_on``, back to vector navigation below ``switch_off``.
@@ -141,7 +143,10 @@ class PlannerConfig:
         ``rpe_threshold`` the attempt fails like one that met a boundary (topological
         navigation, retried only closer to the goal). Without it an agent pressed into a
         corner whose BVC signal stays under ``switch_on`` pushes at the wall until time-out.
-        Off: +0.9 points on the dev suite, under the 1-point keep line (docs/architecture.md).
+        On by default since session 10, with ``goal_cone``: alone it changes almost nothing
+        (dev + dev2: 0.00 points; the goal heading's signal ends a stuck attempt first), but
+        with the cone an agent can face a wall with an open heading beside the goal's and
+        push at it; removing it from the new default costs 2.81 points (docs/architecture.md).
     leg_step_factor, leg_step_slack
         A leg may take at most ``factor * predicted steps + slack`` steps before its edge is
         removed (a stuck controller is an RPE too).
@@ -174,7 +179,7 @@ class PlannerConfig:
 
     vector_navigation: bool = True
     bvc_within: float = 4.5
-    goal_cone: float = 0.0
+    goal_cone: float = math.pi / 6
     switch_on: float = 0.6
     switch_off: float = 0.6
     open_line_upper: bool = False
@@ -189,7 +194,7 @@ class PlannerConfig:
     blocked_cone: float = 0.0
     boundary_radius: float = 1.0
     route_slack: float | None = 1.5
-    vector_rpe: bool = False
+    vector_rpe: bool = True
     leg_step_factor: float = 1e9
     leg_step_slack: int = 10
     subgoal_radius: float = 0.75
@@ -339,7 +344,11 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: 2026-12-17 after the controller's frame and the 0.25 m BVC rays: removing it then gained
 #: +2.03 points on dev (-1.46-5.86; long corridors pointing at a far goal made agents alternate
 #: between a vector attempt and the graph until time-out; docs/architecture.md, session 9).
-KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge")
+#: goal_cone and vector_rpe joined on 2026-12-18 (session 10; dev + dev2, 45 plans, 260 tasks,
+#: 5 agents each, against the previous default): both +5.60 points (+2.35 to +9.01); without
+#: goal_cone 0.00 (vector_rpe alone changes almost nothing), without vector_rpe +2.79 (-1.08 to
+#: +6.56): each costs at least a point when removed (goal_cone 5.60, vector_rpe 2.81).
+KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

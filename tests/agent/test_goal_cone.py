@@ -62,7 +62,8 @@ def test_the_cone_only_lowers_the_signal_and_more_cone_lowers_it_more(world):
     assert np.any(s30 < s0)
 
 
-def test_extension_is_named_and_off_in_the_paper_and_the_default():
+def test_extension_is_named_off_in_the_paper_and_on_by_default():
     assert EXTENSIONS["goal_cone"].on == {"goal_cone": pytest.approx(math.radians(30))}
     assert PlannerConfig.paper().goal_cone == 0.0
-    assert "goal_cone" in PlannerConfig().with_extensions("goal_cone").extensions_on()
+    assert PlannerConfig().goal_cone == pytest.approx(math.radians(30))
+    assert "goal_cone" not in PlannerConfig().without("goal_cone").extensions_on()

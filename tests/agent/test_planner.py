@@ -90,8 +90,8 @@ def test_vector_rpe_ends_a_vector_attempt_that_makes_no_progress(deepmind):
     goal = np.array([15.5, 11.5])
     xy = goal + np.array([0.0, 6.0])
     modes = {}
-    for name, config in (("off", PlannerConfig()),
-                         ("on", PlannerConfig().with_extensions("vector_rpe"))):
+    for name, config in (("off", PlannerConfig().without("vector_rpe")),
+                         ("on", PlannerConfig())):
         pl = AdaptivePlanner(cmap, goal, config)
         seen = []
         for t in range(40):  # the agent never moves; the BVCs see nothing in the way

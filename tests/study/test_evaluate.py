@@ -95,11 +95,11 @@ def test_ablation_scores_pair_tasks_and_keep_only_what_earns_its_place():
 def test_candidate_agents_switch_extensions_on_top_of_the_default():
     from snap_behav.study.evaluate import _agent_setup
 
-    config = EvalConfig(agents=("snap", "snap-with-vector_rpe+dwell"))
-    _, sim = _agent_setup("snap-with-vector_rpe+dwell", config, None, None)
-    assert sim.planner.vector_rpe and sim.planner.dwell_radius is not None
+    config = EvalConfig(agents=("snap", "snap-with-leg_budget+dwell"))
+    _, sim = _agent_setup("snap-with-leg_budget+dwell", config, None, None)
+    assert sim.planner.leg_step_factor < 1e9 and sim.planner.dwell_radius is not None
     assert set(sim.planner.extensions_on()) == set(config.sim.planner.extensions_on()) | {
-        "vector_rpe", "dwell"}
+        "leg_budget", "dwell"}
     for bad in ("snap-with-nope", "snap-with-", "snap-with-dwell+nope"):
         with pytest.raises(Exception, match="unknown"):
             EvalConfig(agents=(bad,))
