@@ -20,8 +20,8 @@ import time
 import networkx as nx
 import numpy as np
 
-from snap_behav.spatial.grid import GridMap
-from snap_behav.spatial.paths import astar, cell_path_length, distance_field, grid_adjacency
+from snap_behav.spatial.grid import GridMap, grid_adjacency
+from snap_behav.spatial.paths import astar, cell_path_length, distance_field
 
 
 def make_grid(size: int, density: float, seed: int) -> GridMap:

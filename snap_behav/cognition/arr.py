@@ -23,8 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from snap_behav.spatial.grid import GridMap
-from snap_behav.spatial.paths import grid_adjacency
+from snap_behav.spatial.grid import GridMap, grid_adjacency
 
 __all__ = [
     "ARR",
@@ -172,7 +171,7 @@ class OptimalARR:
     """The optimal ARR ``exp(-lambda * geodesic)`` of a grid, computed lazily (paper 5).
 
     Geodesic distances are 8-connected Dijkstra distances in metres between cell centres
-    (:func:`snap_behav.spatial.paths.grid_adjacency`). One distance field per queried state is
+    (:func:`snap_behav.spatial.grid.grid_adjacency`). One distance field per queried state is
     computed on demand and kept in a cache of ``cache`` fields, so queries between a few states
     (subgoals, start, goal) and from any state to one target (the Eq. 8 shaping term) never build
     the ``n x n`` matrix.

@@ -24,8 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from snap_behav.spatial.grid import GridMap
-from snap_behav.spatial.paths import grid_adjacency
+from snap_behav.spatial.grid import GridMap, grid_adjacency
 
 __all__ = [
     "DENSE_LIMIT",

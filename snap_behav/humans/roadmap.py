@@ -42,8 +42,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import csgraph
 
-from snap_behav.spatial.grid import GridMap
-from snap_behav.spatial.paths import grid_adjacency
+from snap_behav.spatial.grid import GridMap, grid_adjacency
 
 #: Axis test: nearest walls of neighbours at least this many clearances apart (see docstring).
 AXIS_RATIO = 1.7

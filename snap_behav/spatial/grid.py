@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 import shapely
 
 from snap_behav.errors import LayoutError
@@ -220,10 +221,8 @@ class GridMap:
 
     @cached_property
     def adjacency(self):
-        """The 8-connected free-cell graph (:func:`snap_behav.spatial.paths.grid_adjacency`),
-        built once per grid and reused by distance fields and state distances. Read-only."""
-        from snap_behav.spatial.paths import grid_adjacency
-
+        """The 8-connected free-cell graph (:func:`grid_adjacency`), built once per grid and
+        reused by distance fields and state distances. Read-only."""
         adj = grid_adjacency(self)
         for a in (adj.data, adj.indices, adj.indptr):
             a.setflags(write=False)
@@ -324,3 +323,43 @@ def _seal(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray,
     db = shapely.distance(shapely.points(pb[leak]), boundary)
     near = np.where((da <= db + 1e-9)[:, None], a[leak], b[leak])
     free[near[:, 0], near[:, 1]] = False
+
+
+# neighbour offsets in increasing state-id order (row-major), so CSR rows come out sorted
+_NEIGHBOUR_ORDER = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def grid_adjacency(grid: GridMap, diagonal: bool = True) -> sp.csr_matrix:
+    """Sparse ``(n_free, n_free)`` adjacency of free cells, weights = step length in metres.
+
+    Symmetric; diagonal moves without corner cutting when ``diagonal``. Built directly in CSR
+    form: the eight neighbour offsets are visited in row-major order, so each row's column
+    indices are already sorted and no COO sort is needed.
+    """
+    free = grid.free
+    rows, cols = free.shape
+    pad = np.zeros((rows + 2, cols + 2), dtype=bool)
+    pad[1:-1, 1:-1] = free
+    itype = np.int32 if grid.n_free < 2**31 - 1 else np.int64
+    pidx = np.full((rows + 2, cols + 2), -1, dtype=itype)
+    pidx[1:-1, 1:-1] = grid.state_index
+
+    def window(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
+        return a[1 + dr: rows + 1 + dr, 1 + dc: cols + 1 + dc]
+
+    moves = [m for m in _NEIGHBOUR_ORDER if diagonal or not (m[0] and m[1])]
+    nbr = np.empty((grid.n_free, len(moves)), dtype=itype)
+    wts = np.empty(len(moves))
+    for k, (dr, dc) in enumerate(moves):
+        ids = window(pidx, dr, dc)
+        if dr and dc:  # no corner cutting: both orthogonal cells passed must be free
+            ok = window(pad, dr, 0) & window(pad, 0, dc)
+            ids = np.where(ok, ids, -1)
+        nbr[:, k] = ids[free]
+        wts[k] = (math.sqrt(2.0) if dr and dc else 1.0) * grid.cell_size
+    valid = nbr >= 0
+    indptr = np.zeros(grid.n_free + 1, dtype=itype)
+    np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
+    data = np.broadcast_to(wts, nbr.shape)[valid]
+    n = grid.n_free
+    return sp.csr_matrix((data, nbr[valid], indptr), shape=(n, n))

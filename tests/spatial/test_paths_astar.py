@@ -12,13 +12,12 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from snap_behav.catalog import load_venue
-from snap_behav.spatial.grid import GridMap
+from snap_behav.spatial.grid import GridMap, grid_adjacency
 from snap_behav.spatial.paths import (
     astar,
     cast_rays,
     cell_path_length,
     distance_field,
-    grid_adjacency,
     line_of_sight,
     lines_of_sight,
     shortest_path,
