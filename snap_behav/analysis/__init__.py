@@ -5,7 +5,7 @@ Public entry points:
 - :func:`trial_metrics` -- one row of metrics per trial (definitions in
   :data:`METRIC_DEFINITIONS`);
 - :func:`table2`, :func:`table3`, :func:`rates` -- group tables beside the paper's numbers
-  (:mod:`snap_behav.analysis.paper`);
+  (:mod:`snap_behav.paper`);
 - :func:`compare_sources`, :func:`mixed_model` -- statistics;
 - :func:`similarity_to_astar`, :func:`source_similarity` -- Frechet / DTW / Hausdorff;
 - :func:`likeness` -- route-prediction scores of candidate models on human trials

@@ -58,10 +58,11 @@ import pandas as pd
 from scipy import stats as sps
 
 from snap_behav.analysis.reference import ReferenceCache, reattach
-from snap_behav.analysis.segments import first_in_group, index_trials
+from snap_behav.analysis.segments import first_in_group
 from snap_behav.analysis.similarity import MEASURES, resample_curve, similarity
 from snap_behav.catalog import Venue
 from snap_behav.errors import InputError, UsageError
+from snap_behav.io.trials import index_trials
 
 log = logging.getLogger(__name__)
 

@@ -30,10 +30,8 @@ import pandas as pd
 from snap_behav.analysis.doors import crossed_door, door_sides, entered_area
 from snap_behav.analysis.reference import ReferenceCache
 from snap_behav.analysis.segments import (
-    TrialIndex,
     distance_to_references,
     first_in_group,
-    index_trials,
     pad_polylines,
     per_trial_sum,
     resample_along_arc,
@@ -41,6 +39,7 @@ from snap_behav.analysis.segments import (
 )
 from snap_behav.catalog import Venue
 from snap_behav.io.tables import KEY
+from snap_behav.io.trials import TrialIndex, index_trials
 from snap_behav.lru import LRUDict
 
 log = logging.getLogger(__name__)

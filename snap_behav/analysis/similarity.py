@@ -22,8 +22,9 @@ import pandas as pd
 
 from snap_behav.analysis.metrics import MetricsConfig, _task_arrays, reference_cache
 from snap_behav.analysis.reference import reattach
-from snap_behav.analysis.segments import index_trials, resample_curves
+from snap_behav.analysis.segments import resample_curves
 from snap_behav.catalog import Venue
+from snap_behav.io.trials import index_trials
 
 MEASURES = ("frechet_m", "dtw_m", "hausdorff_m")
 

@@ -1,5 +1,5 @@
 """The paper's group tables from per-trial metrics: Table 2 (path length), Table 3 (A* overlap)
-and the detour / shortcut rates, each beside the paper's value (:mod:`.paper`).
+and the detour / shortcut rates, each beside the paper's value (:mod:`snap_behav.paper`).
 
 Each builder returns a :class:`ResultTable`: a tidy long frame (one row per layout x task x
 source, plus the "Average" rows) and a caption. A table built from synthetic trials says so in
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from snap_behav.analysis import paper
+from snap_behav import paper
 
 AVERAGE = "Average"
 SYNTHETIC_CAPTION = ("SYNTHETIC data: this table was computed from generated trajectories, "

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 
-from snap_behav.analysis import paper
+from snap_behav import paper
 from snap_behav.plots.base import synthetic_footer
 from snap_behav.plots.trajectories import source_colour
 

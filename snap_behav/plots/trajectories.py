@@ -9,7 +9,6 @@ labelled in the legend and in the figure.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -19,8 +18,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from snap_behav.analysis.segments import index_trials
 from snap_behav.catalog import Venue
+from snap_behav.io.trials import index_trials
 from snap_behav.layouts.tasks import Task
 from snap_behav.plots.base import (
     AGENT_COLOUR,
@@ -30,7 +29,6 @@ from snap_behav.plots.base import (
     SYNTHETIC_NOTE,
     draw_layout,
     mark_point,
-    save_figure,
 )
 
 SOURCE_COLOURS = {"human": HUMAN_COLOUR, "agent": AGENT_COLOUR}
@@ -191,15 +189,3 @@ def trajectory_figure(samples: pd.DataFrame, venue: Venue, *, tasks: Sequence[st
     fig.add_artist(key)
     fig.suptitle(title, fontsize=10, color="black", y=y, va="bottom")
     return fig
-
-
-def save_trajectory_figure(samples: pd.DataFrame, venue: Venue, folder: str | Path, *,
-                           references=None, formats: Sequence[str] = ("png", "svg", "pdf"),
-                           stem: str | None = None) -> list[Path]:
-    """Draw :func:`trajectory_figure` and save it in each format; returns the paths."""
-    fig = trajectory_figure(samples, venue, references=references)
-    stem = stem or f"trajectories_{venue.name}"
-    try:
-        return [save_figure(fig, Path(folder) / f"{stem}.{fmt}") for fmt in formats]
-    finally:
-        plt.close(fig)

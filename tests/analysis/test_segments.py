@@ -9,12 +9,12 @@ from hypothesis import strategies as st
 
 from snap_behav.analysis.segments import (
     distance_to_references,
-    index_trials,
     pad_polylines,
     per_trial_sum,
     resample_along_arc,
     segment_lengths,
 )
+from snap_behav.io.trials import index_trials
 
 
 @settings(max_examples=25, deadline=None)

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from snap_behav.analysis import paper
+from snap_behav import paper
 from snap_behav.analysis.tables import AVERAGE, SYNTHETIC_CAPTION, rates, table2, table3, wide
 from snap_behav.analysis.writers import to_latex, to_markdown, write_result_table
 
