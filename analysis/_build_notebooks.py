@@ -47,14 +47,14 @@ def reproduce_tables() -> nbformat.NotebookNode:
             "# Reproduce the SNAP paper's behavioural study (Tables 2-3)\n\n"
             "The paper's section 5 compares 27 people and 100 SNAP agents per task on two layouts "
             "(`deepmind`, `fep`), five tasks each. This notebook runs the same study with "
-            "`snap_behav.report.pipeline.reproduce` (what `snap-behav reproduce` runs) and shows "
+            "`snap_behav.study.compare.reproduce` (what `snap-behav reproduce` runs) and shows "
             "the tables beside the paper's numbers.\n\n"
             "**The human side is SYNTHETIC** (the shipped cohorts from `synth-humans`, not real "
             "participants) and **the FEP plan is a stand-in** (the paper's floorplan is not "
             "public)."),
         new_code_cell(SETUP.format(name="reproduce")),
         new_code_cell(
-            "from snap_behav.report.pipeline import reproduce\n\n"
+            "from snap_behav.study.compare import reproduce\n\n"
             "N_AGENTS = 2 if SMALL else 100          # paper section 5: 100 agents per task\n"
             "TASKS = \"T1,T5\" if SMALL else None      # all five tasks at full settings\n"
             "FAST = {\"n_boot\": 200, \"formats\": (\"png\",)} if SMALL else None\n"
@@ -199,7 +199,7 @@ def bring_your_own() -> nbformat.NotebookNode:
         new_markdown_cell("## Compare with SNAP agents\nThe same call as `snap-behav compare "
                           "--layout deepmind --humans humans.parquet --out results/`."),
         new_code_cell(
-            "from snap_behav.report.pipeline import compare\n\n"
+            "from snap_behav.study.compare import compare\n\n"
             "result = compare(\"deepmind\", [OUT / \"humans.parquet\"], OUT / \"results\",\n"
             "                 n_agents=3 if SMALL else 100, tasks=TASKS, seed=0, quiet=True,\n"
             "                 analysis_overrides={\"n_boot\": 200} if SMALL else None)\n"
@@ -226,7 +226,7 @@ def magellan() -> nbformat.NotebookNode:
         new_code_cell(SETUP.format(name="magellan")),
         new_code_cell(
             "from snap_behav.humans.magellan import load_magellan\n"
-            "from snap_behav.report.magellan import MAGELLAN_BLOCK_M\n\n"
+            "from snap_behav.study.magellan import MAGELLAN_BLOCK_M\n\n"
             "venues, samples = load_magellan(block_m=MAGELLAN_BLOCK_M)\n"
             "trips = samples.groupby([\"subject\", \"layout\", \"task\"]).ngroups\n"
             "print(f\"{samples.subject.nunique()} participants, {trips} seek trips, \"\n"
@@ -237,7 +237,7 @@ def magellan() -> nbformat.NotebookNode:
                           "settings: one town, two deliveries, one agent per trip (the full "
                           "run: 8 towns, 15 deliveries, 5 agents per trip)."),
         new_code_cell(
-            "from snap_behav.report.magellan import reproduce_magellan\n\n"
+            "from snap_behav.study.magellan import reproduce_magellan\n\n"
             "kw = dict(towns=\"A\", tasks=\"D02,D03\", n_agents=1,\n"
             "          analysis_overrides={\"n_boot\": 200}) if SMALL else {}\n"
             "result = reproduce_magellan(OUT / \"report\", seed=0, quiet=True, **kw)\n"

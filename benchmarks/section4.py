@@ -325,7 +325,7 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
 def assemble(out: Path) -> None:
     """``figure7.csv`` (every curve of ``out`` and its subfolders, e.g. ``limit400/``, with its
     test limit from the run's meta file) and ``table1.csv`` (with the paper's values)."""
-    from snap_behav.report.section4 import figure7_curves
+    from snap_behav.analysis.section4 import figure7_curves
 
     if any(out.glob("curve_*.csv")) or any(out.glob("*/curve_*.csv")):
         fig7 = figure7_curves(out)

@@ -84,7 +84,7 @@ def main() -> None:
         parts.append(both(s, venues, "paper (humans SYNTHETIC)", old))
     if a.magellan:
         from snap_behav.humans.magellan import load_magellan, shipped_participants
-        from snap_behav.report.magellan import MAGELLAN_BLOCK_M
+        from snap_behav.study.magellan import MAGELLAN_BLOCK_M
         venues, humans = load_magellan(shipped_participants(), block_m=MAGELLAN_BLOCK_M)
         files = sorted((a.magellan / "trajectories").glob("agents-magellan-?.parquet"))
         s = pd.concat([humans, *[read_trajectories(f)[0] for f in files]], ignore_index=True)

@@ -1,10 +1,14 @@
-"""The SNAP paper's behavioural-study numbers, stored once; our output stands beside them.
+"""The SNAP paper's reported numbers, stored once; our output stands beside them.
 
 Source: the SNAP paper (Successor eNtropy-based Adaptive Path-planning), section 5 "User study":
 Table 2 (path distance in metres, mean +- SD), Table 3 (share of the path overlapping the A* path)
-and the rates quoted in the text of section 5. Layout ids follow the shipped layouts: the paper's
-"FEP" (Far East Plaza) is ``fep`` and its "DeepMind layout" is ``deepmind``; the paper's "Task k"
-is task id ``Tk``.
+and the rates quoted in the text of section 5; section 4: Table 1 (Ant Maze success per goal
+distance) and the names of its methods and plans.
+
+Layout ids follow the shipped layouts: the paper's "FEP" (Far East Plaza) is ``fep`` and its
+"DeepMind layout" is ``deepmind``; the paper's "Task k" is task id ``Tk``. This module sits below
+:mod:`snap_behav.analysis` and :mod:`snap_behav.plots` (it imports neither), so both read the
+paper's numbers from here.
 
 Nothing here is ever used to compute or calibrate a result: these values are only printed beside
 ours.
@@ -101,3 +105,16 @@ def average_row(means: np.ndarray) -> tuple[float, float]:
     """The paper's "Average" row rule: mean of the task means and their SD with ddof = 0."""
     m = np.asarray(means, dtype=float)
     return float(m.mean()), float(m.std(ddof=0))
+
+
+#: Section 4, Table 1 (Ant Maze): (mean, std) success at 20 / 40 / 60 / 80 one-cell steps from the
+#: start, policies trained 1 M steps.
+TABLE1: dict[str, list[tuple[float, float]]] = {
+    "snap": [(1.0, 0.0), (1.0, 0.0), (0.835, 0.163), (0.307, 0.305)],
+    "mapugr": [(0.985, 0.034), (0.907, 0.138), (0.0, 0.0), (0.0, 0.0)]}
+#: Table 1's goal distances (paper: one-cell steps; ours: metres on the 1 m grid).
+TABLE1_DISTANCES = (20, 40, 60, 80)
+#: Display names of section 4's methods.
+METHOD_NAMES = {"snap": "SNAP", "her": "HER", "mapugr": "MAP-UGR"}
+#: Section 4's plans (Figure 7), in the paper's order.
+SECTION4_PLANS = ("fourroom", "antmaze", "deepmind")

@@ -1,5 +1,10 @@
-"""One analysis run: per-trial metrics, Tables 2-3, rates, statistics and figures, written to a
-folder. ``snap-behav analyze`` and ``snap-behav compare`` both call :func:`run_analysis`.
+"""One analysis run: per-trial metrics, Tables 2-3, rates and statistics, written to a folder.
+``snap-behav analyze`` and ``snap-behav compare`` both call it (through :mod:`snap_behav.study`).
+
+The analysis computes and writes tables only; it draws nothing. The figures
+(``DIR/figures/<name>.png|svg|pdf``) are asked for by the study
+(:func:`snap_behav.study.figures.write_figures`), which reads ``AnalysisConfig.figures`` and
+``formats``.
 
 Output folder layout::
 
@@ -7,7 +12,6 @@ Output folder layout::
     DIR/tables/<name>.csv|md|tex  table2_path_length, table3_astar_overlap, rates,
                                   stats_path_length, stats_overlap, mixed_model_<layout>,
                                   similarity_sources
-    DIR/figures/<name>.png|svg|pdf
 
 Every file is written through a temporary file renamed on success.
 """
@@ -27,12 +31,10 @@ from snap_behav.analysis.metrics import (
     METRIC_DEFINITIONS,
     MetricsConfig,
     _trial_metrics,
-    reference_paths,
 )
 from snap_behav.analysis.similarity import similarity_from_metrics, source_similarity
 from snap_behav.analysis.writers import write_result_table
 from snap_behav.catalog import Venue
-from snap_behav.io.safe import safe_child
 from snap_behav.io.tables import KEY, write_table
 
 log = logging.getLogger(__name__)
@@ -55,9 +57,10 @@ class AnalysisConfig:
     seed
         Seed of the bootstrap, the pair sampling and the plot jitter.
     figures
-        Draw figures.
+        Whether the study draws the figures (:func:`snap_behav.study.figures.write_figures`;
+        the analysis itself draws none).
     formats
-        Figure formats.
+        Figure formats (the study's figure step).
     """
 
     metrics: MetricsConfig = MetricsConfig()
@@ -185,7 +188,8 @@ def _baselines_text(mm: st.MixedModelResult) -> str:
 def run_analysis(samples: pd.DataFrame, venues: Mapping[str, Venue], out_dir: str | Path,
                  config: AnalysisConfig = AnalysisConfig(), *,
                  provenance: Sequence[str] = ()) -> AnalysisResult:
-    """Analyse a trajectories table and write trials, tables and figures under ``out_dir``.
+    """Analyse a trajectories table and write the trials table and the tables under ``out_dir``
+    (no figures: :func:`snap_behav.study.figures.write_figures` draws them).
 
     Parameters
     ----------
@@ -202,15 +206,15 @@ def run_analysis(samples: pd.DataFrame, venues: Mapping[str, Venue], out_dir: st
     """
     out = Path(out_dir)
     res = analyse(samples, venues, config)
-    return write_analysis(res, samples, venues, out, config, provenance=provenance)
+    return write_analysis(res, out, config, provenance=provenance)
 
 
-def write_analysis(res: AnalysisResult, samples: pd.DataFrame, venues: Mapping[str, Venue],
-                   out_dir: str | Path, config: AnalysisConfig = AnalysisConfig(), *,
+def write_analysis(res: AnalysisResult, out_dir: str | Path,
+                   config: AnalysisConfig = AnalysisConfig(), *,
                    provenance: Sequence[str] = ()) -> AnalysisResult:
-    """Write what :func:`analyse` / :func:`summarise` computed: the trials table, the tables and
-    (with ``config.figures``) the figures, drawn from ``samples`` (all trials, or the subset
-    the dask engine gathers for them)."""
+    """Write what :func:`analyse` / :func:`summarise` computed: the trials table (its metadata
+    records ``config`` and ``provenance``) and the tables; the figures are the study's
+    (:func:`snap_behav.study.figures.write_figures`)."""
     out = Path(out_dir)
     meta = {"definitions": METRIC_DEFINITIONS, "config": repr(config),
             "inputs": list(provenance), "synthetic": res.synthetic}
@@ -219,34 +223,4 @@ def write_analysis(res: AnalysisResult, samples: pd.DataFrame, venues: Mapping[s
         display = tb.wide(table) if name in ("table2_path_length", "table3_astar_overlap") else None
         for fmt, path in write_result_table(table, out / "tables", display=display).items():
             res.files[f"{name}.{fmt}"] = path
-    if config.figures:
-        _figures(samples, venues, res, out / "figures", config)
     return res
-
-
-def _figures(samples: pd.DataFrame, venues: Mapping[str, Venue], res: AnalysisResult,
-             folder: Path, config: AnalysisConfig) -> None:
-    import matplotlib.pyplot as plt
-
-    from snap_behav.plots.base import save_figure
-    from snap_behav.plots.departures import departure_figure
-    from snap_behav.plots.distributions import distribution_figure
-    from snap_behav.plots.trajectories import trajectory_figure
-
-    refs = reference_paths(res.trials, venues, config.metrics)
-    for layout in sorted(res.trials["layout"].unique()):
-        venue = venues[layout]
-        figs = {f"trajectories_{layout}": trajectory_figure(samples, venue, references=refs),
-                f"distributions_{layout}": distribution_figure(
-                    res.trials, layout=layout, seed=config.seed,
-                    stand_in=bool(venue.layout.approximation))}
-        if (res.trials.loc[res.trials.layout == layout, "source"] == "human").any():
-            figs[f"departures_{layout}"] = departure_figure(res.trials, venue, references=refs)
-        for name, fig in figs.items():
-            try:
-                for fmt in config.formats:
-                    # figure names carry layout ids: the same safe-name rule as the tables
-                    res.files[f"{name}.{fmt}"] = save_figure(
-                        fig, safe_child(folder, name, suffix=f".{fmt}"))
-            finally:
-                plt.close(fig)

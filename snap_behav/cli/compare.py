@@ -1,6 +1,6 @@
 """``snap-behav compare`` and ``snap-behav reproduce``: the comparisons users run.
 
-Both call :mod:`snap_behav.report.pipeline` (notebooks call the same functions) and print the
+Both call :mod:`snap_behav.study.compare` (notebooks call the same functions) and print the
 output folder and the wall time at the end.
 """
 
@@ -135,7 +135,7 @@ def compare_command(
     """Compare humans with SNAP agents on one layout (see ``COMPARE_HELP``)."""
     from snap_behav.io.checks import option
     from snap_behav.io.safe import check_folder_target
-    from snap_behav.report.pipeline import compare
+    from snap_behav.study.compare import compare
 
     _quiet_logging(quiet)
     check_on_error(on_error)
@@ -201,7 +201,7 @@ def reproduce_command(
     """Reproduce the paper's behavioural study (see ``REPRODUCE_HELP``)."""
     from snap_behav.io.checks import option
     from snap_behav.io.safe import check_folder_target
-    from snap_behav.report import pipeline
+    from snap_behav.study import compare as comparison
 
     _quiet_logging(quiet)
     t0 = time.perf_counter()
@@ -219,17 +219,17 @@ def reproduce_command(
         if not f.is_file():
             raise UsageError(f"--humans: no such file {f}")
     if n_agents is None:   # record the effective value (per task, or per seek trip)
-        from snap_behav.report.magellan import MAGELLAN_N_AGENTS
+        from snap_behav.study.magellan import MAGELLAN_N_AGENTS
 
-        n_agents = MAGELLAN_N_AGENTS if study == "magellan" else pipeline.PAPER_N_AGENTS
+        n_agents = MAGELLAN_N_AGENTS if study == "magellan" else comparison.PAPER_N_AGENTS
     cmd = _command_line("reproduce", study=study, n_agents=n_agents, tasks=tasks, seed=seed,
                         humans=[str(f) for f in files] if files else None, towns=towns)
     if study == "paper":
-        res = pipeline.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
+        res = comparison.reproduce(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
                                  command=cmd)
         typer.echo("the human side is SYNTHETIC (shipped cohorts); the FEP plan is a stand-in")
     elif study == "magellan":
-        from snap_behav.report.magellan import reproduce_magellan
+        from snap_behav.study.magellan import reproduce_magellan
 
         res = reproduce_magellan(out, n_agents=n_agents, seed=seed, tasks=tasks, quiet=quiet,
                                  participants=files, towns=towns, command=cmd)
@@ -251,7 +251,7 @@ def _reproduce_section4(out: Path, n_agents, tasks, humans, towns, t0: float) ->
     if given:
         raise UsageError(f"--study section4: {', '.join(given)} do not apply (it redraws the "
                          "shipped section 4 runs; benchmarks/section4.py makes new ones)")
-    from snap_behav.report.section4 import reproduce_section4
+    from snap_behav.study.section4 import reproduce_section4
 
     res = reproduce_section4(out, command=_command_line("reproduce", study="section4"))
     for line in res.claims:

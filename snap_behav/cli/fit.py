@@ -118,7 +118,7 @@ def fit_humans_command(
         raise UsageError(f"--fit and --test share participants {both}; hold out others")
 
     from snap_behav.humans.magellan import load_magellan, shipped_participants
-    from snap_behav.report.magellan import MAGELLAN_BLOCK_M
+    from snap_behav.study.magellan import MAGELLAN_BLOCK_M
 
     files = {p.stem: p for p in shipped_participants()}
     unknown = sorted(set(fit_ids + test_ids) - set(files))

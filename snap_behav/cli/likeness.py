@@ -52,7 +52,7 @@ def _load(layout: str, humans: list[str], tasks: str | None):
 
     if layout.lower().startswith("magellan"):
         from snap_behav.humans.magellan import load_magellan
-        from snap_behav.report.magellan import MAGELLAN_BLOCK_M
+        from snap_behav.study.magellan import MAGELLAN_BLOCK_M
 
         shipped = [h.lower() for h in humans] in (["shipped"], ["magellan"])
         files = None if shipped else _expand(humans)
@@ -67,7 +67,7 @@ def _load(layout: str, humans: list[str], tasks: str | None):
         block_m = MAGELLAN_BLOCK_M
     else:
         from snap_behav.catalog import load_venue
-        from snap_behav.report.pipeline import read_side
+        from snap_behav.study.compare import read_side
 
         venue = load_venue(layout)
         venues = {venue.name: venue}
@@ -97,7 +97,7 @@ def _agents(paths: list[str] | None, venues: dict, humans, per_trip: int, seed: 
 
     if paths:
         from snap_behav.cli.compare import _expand
-        from snap_behav.report.pipeline import read_side
+        from snap_behav.study.compare import read_side
 
         side = read_side(_expand(paths), "agents")
         s = with_like_columns(side.samples, side.trials)

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from snap_behav import __version__
+from snap_behav.io.jsonable import json_default
 from snap_behav.io.safe import write_text_atomic
 
 #: Fixed report time used when ``SOURCE_DATE_EPOCH`` is not set (reproducible outputs).
@@ -108,15 +109,5 @@ class Manifest:
 
     def write(self, path: str | Path) -> Path:
         """Write ``manifest.json`` atomically (sorted keys, 2-space indent, trailing newline)."""
-        text = json.dumps(self.to_dict(), indent=2, sort_keys=True, default=_jsonable) + "\n"
+        text = json.dumps(self.to_dict(), indent=2, sort_keys=True, default=json_default) + "\n"
         return write_text_atomic(path, text)
-
-
-def _jsonable(value: Any) -> Any:
-    if hasattr(value, "item"):  # numpy scalars
-        return value.item()
-    if isinstance(value, tuple | set | frozenset):
-        return list(value)
-    if isinstance(value, Path):
-        return str(value)
-    return str(value)

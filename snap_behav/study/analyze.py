@@ -38,6 +38,7 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
     from snap_behav.analysis.pipeline import SOURCE_PAIRS, summarise, write_analysis
     from snap_behav.analysis.similarity import draw_source_pairs, pair_similarity, trial_curves
     from snap_behav.io.safe import atomic_dir, check_replaceable
+    from snap_behav.study.figures import write_figures
 
     out = Path(out)
     check_replaceable(out)
@@ -85,7 +86,9 @@ def analyse_units(inputs: AnalysisInputs, venues: Mapping, out: str | Path, conf
         fig = picked[pd.MultiIndex.from_frame(picked[list(KEY)]).isin(want)]
         fig = fig.sort_values([*KEY, "t"], kind="mergesort").reset_index(drop=True)
     with atomic_dir(out) as tmp:
-        write_analysis(res, fig, venues, tmp, config, provenance=provenance)
+        write_analysis(res, tmp, config, provenance=provenance)
+        if config.figures:
+            write_figures(fig, venues, res, Path(tmp) / "figures", config)
         res.files = {k: out / Path(p).resolve().relative_to(Path(tmp).resolve())
                      for k, p in res.files.items()}
     store.remove()

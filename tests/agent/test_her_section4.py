@@ -50,7 +50,7 @@ def test_tiny_version_of_every_benchmark_command(tmp_path):
     report, at a few thousand steps. Shapes and labels only, not values."""
     import json
 
-    from snap_behav.report.section4 import reproduce_section4
+    from snap_behav.study.section4 import reproduce_section4
 
     bench = _bench()
     out = tmp_path / "results"

@@ -85,7 +85,7 @@ def test_on_grid_starts_are_unchanged_and_nothing_is_logged(fourroom, caplog):
 
 def test_compare_snaps_off_grid_human_starts_and_reports_the_counts(fourroom, tmp_path):
     from snap_behav.report.caveats import CaveatInputs, data_caveats
-    from snap_behav.report.pipeline import agent_starts, simulate_side
+    from snap_behav.study.compare import agent_starts, simulate_side
 
     grid = fourroom.grid()
     task = fourroom.tasks[0]

@@ -29,7 +29,7 @@ def test_import_and_compare_share_the_on_error_default():
         == ON_ERROR_DEFAULT == "quarantine"
     from snap_behav.humans.importer import import_logs
     from snap_behav.humans.magellan import import_magellan
-    from snap_behav.report.pipeline import compare, import_side
+    from snap_behav.study.compare import compare, import_side
 
     for fn in (import_logs, import_magellan, compare, import_side):
         assert inspect.signature(fn).parameters["on_error"].default == ON_ERROR_DEFAULT, fn

@@ -13,7 +13,7 @@ from snap_behav.catalog import load_venue
 from snap_behav.cli import main
 from snap_behav.errors import InputError
 from snap_behav.humans.importer import import_logs, require_quarantine_share
-from snap_behav.report.pipeline import _summary
+from snap_behav.study.compare import _summary
 
 PLAN = """---
 name: two

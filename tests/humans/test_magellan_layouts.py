@@ -67,7 +67,7 @@ def test_analyze_finds_the_towns_of_a_magellan_table_and_prints_ratios(town_a, c
 
 
 def test_compare_accepts_a_magellan_town(town_a, tmp_path, capsys):
-    from snap_behav.report.pipeline import layout_inputs
+    from snap_behav.study.compare import layout_inputs
 
     root, table, tasks = town_a
     venue = load_any_venue("magellan:A:10")

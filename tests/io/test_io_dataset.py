@@ -114,7 +114,7 @@ def test_foreign_folders_are_refused(tmp_path):
 
 
 def test_compare_reads_a_dataset_and_records_its_hash(tmp_path):
-    from snap_behav.report.pipeline import read_side
+    from snap_behav.study.compare import read_side
 
     df = table(n_subjects=2)
     out = write_dataset(df, tmp_path / "ds", trials_per_file=3)

@@ -15,7 +15,7 @@ from snap_behav.report.caveats import (
     data_caveats,
     shortfall_line,
 )
-from snap_behav.report.pipeline import agent_starts, simulate_side
+from snap_behav.study.compare import agent_starts, simulate_side
 
 from .standins import noisy_astar_table
 

@@ -9,7 +9,7 @@ import pytest
 
 from snap_behav.catalog import load_venue
 from snap_behav.io.tables import write_trajectories
-from snap_behav.report.pipeline import compare
+from snap_behav.study.compare import compare
 
 from .standins import noisy_astar_table
 

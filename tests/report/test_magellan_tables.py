@@ -4,7 +4,7 @@ import math
 
 import pandas as pd
 
-from snap_behav.report.magellan import street_path_tables
+from snap_behav.analysis.magellan import street_path_tables
 
 
 def _trial(source, subject, shortest, path, start=(0.0, 0.0), reached=True):

@@ -14,7 +14,7 @@ import pytest
 from snap_behav.catalog import load_venue
 from snap_behav.errors import UsageError
 from snap_behav.io.tables import write_trajectories
-from snap_behav.report.pipeline import compare
+from snap_behav.study.compare import compare
 
 from .standins import noisy_astar_table
 
@@ -101,7 +101,7 @@ def test_killed_run_leaves_neither_folder_nor_temporary(tables, tmp_path):
     h, a = tables
     code = textwrap.dedent(f"""
         import os, signal, time
-        from snap_behav.report.pipeline import compare
+        from snap_behav.study.compare import compare
 
         def killed(samples, venues, out_dir, *args, **kwargs):
             (out_dir / "tables").mkdir()

@@ -20,9 +20,9 @@ def mag099(tmp_path):
 
 def test_reproduce_magellan_passes_the_given_files_and_towns(mag099, tmp_path, monkeypatch,
                                                              capsys):
-    import snap_behav.report.magellan as mag
+    import snap_behav.study.magellan as mag
     from snap_behav.cli import main
-    from snap_behav.report.pipeline import ComparisonResult
+    from snap_behav.study.compare import ComparisonResult
 
     seen = {}
 
@@ -58,7 +58,7 @@ def test_reproduce_refuses_humans_it_cannot_use(argv, message, tmp_path, monkeyp
 def test_reproduce_magellan_reads_only_the_given_participant(mag099, tmp_path):
     """The human side is the given file's seek trips (town A, D01: one trip), named as such in
     the manifest; the agents are a stub that walks the human trip (no simulation)."""
-    from snap_behav.report.magellan import reproduce_magellan
+    from snap_behav.study.magellan import reproduce_magellan
 
     seen = {}
 

@@ -8,8 +8,8 @@ import pytest
 
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.errors import UsageError
-from snap_behav.report import pipeline
-from snap_behav.report.pipeline import shipped_cohort, simulate_side
+from snap_behav.study import compare as pipeline
+from snap_behav.study.compare import shipped_cohort, simulate_side
 
 from .standins import noisy_astar_table
 

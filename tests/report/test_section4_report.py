@@ -8,15 +8,9 @@ import json
 import pandas as pd
 import pytest
 
+from snap_behav.analysis.section4 import claim_a, figure7_curves, figure7_final, table1
 from snap_behav.errors import InputError
-from snap_behav.report.section4 import (
-    claim_a,
-    figure7_curves,
-    figure7_final,
-    reproduce_section4,
-    section4_data_dir,
-    table1,
-)
+from snap_behav.study.section4 import reproduce_section4, section4_data_dir
 
 
 def _curve(folder, m, plan, seed, succ, steps=None, limit=None):

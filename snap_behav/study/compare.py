@@ -1,10 +1,11 @@
 """``compare`` and ``reproduce``: humans + SNAP agents -> analysis -> tables, figures, report.
 
-This module sits above humans, analysis and agent (like the CLI), so it may import them all; the
-CLI commands ``snap-behav compare`` / ``reproduce`` and the notebooks call it. It orchestrates
-only: loading is the humans package's, simulation the agent package's, every metric, table and
-figure the analysis package's (:func:`snap_behav.analysis.run_analysis`, the same call
-``snap-behav analyze`` makes).
+A study: it sits above humans, agent, analysis, plots and report, so it may import them all;
+the CLI commands ``snap-behav compare`` / ``reproduce`` and the notebooks call it. It
+orchestrates only: loading is the humans package's, simulation the agent package's, every
+metric and table the analysis package's (:func:`snap_behav.analysis.pipeline.run_analysis`),
+every figure the plots package's (asked for by :mod:`snap_behav.study.figures`), and the
+report's HTML / PDF / manifest the report package's (:mod:`snap_behav.report`).
 
 Everything is written into a temporary folder beside ``out`` that is renamed onto ``out`` only
 when complete (:func:`snap_behav.io.safe.atomic_dir`): an interrupted run leaves no ``out``.
@@ -40,6 +41,7 @@ import pandas as pd
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.errors import InputError, UsageError
 from snap_behav.io.checks import ON_ERROR_DEFAULT
+from snap_behav.io.jsonable import jsonable
 from snap_behav.io.safe import atomic_dir, safe_child, safe_filename
 from snap_behav.io.tables import read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
@@ -333,9 +335,9 @@ def config_dict(config: Any) -> dict[str, Any]:
     if config is None:
         return {}
     if dataclasses.is_dataclass(config):
-        return {k: _plain(v) for k, v in dataclasses.asdict(config).items()}
+        return {k: jsonable(v) for k, v in dataclasses.asdict(config).items()}
     if isinstance(config, dict):
-        return {k: _plain(v) for k, v in config.items()}
+        return {k: jsonable(v) for k, v in config.items()}
     return {"config": repr(config)}
 
 
@@ -351,25 +353,15 @@ def flatten(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    if hasattr(v, "item"):
-        return v.item()
-    if isinstance(v, str | int | float | bool) or v is None:
-        return v
-    return str(v)
-
-
 # --------------------------------------------------------------------------------------------
 # Analysis and report
 # --------------------------------------------------------------------------------------------
 def _default_analysis() -> AnalysisFn:
-    from snap_behav.analysis.pipeline import run_analysis
+    """The analysis step: the analysis package's tables, then the figures the study asks the
+    plots package for (:func:`snap_behav.study.figures.analyse_and_draw`)."""
+    from snap_behav.study.figures import analyse_and_draw
 
-    return run_analysis
+    return analyse_and_draw
 
 
 def analysis_config(seed: int, **overrides: Any) -> Any:
@@ -441,7 +433,7 @@ def run_comparison(
     extra_tables: Callable[[Path, Any], list] | None = None,
 ) -> ComparisonResult:
     """The one comparison run under :func:`compare`, :func:`reproduce` and
-    :func:`snap_behav.report.magellan.reproduce_magellan`.
+    :func:`snap_behav.study.magellan.reproduce_magellan`.
 
     Inside ``atomic_dir(out)``: ``agents_for(venue, tmp)`` per venue (simulate or load), the
     analysis on humans + agents, ``extra_tables(tmp, result)`` (more
@@ -642,7 +634,8 @@ def compare(
         Raw logs: refuse the run when more than this share of the rows is quarantined
         (default :data:`snap_behav.humans.importer.MAX_QUARANTINED_SHARE`).
     analysis, simulate
-        Replace :func:`snap_behav.analysis.pipeline.run_analysis` / the agent's
+        Replace the analysis step (:func:`snap_behav.study.figures.analyse_and_draw`: the
+        analysis's tables, then the figures) / the agent's
         ``simulate_agents`` (for tests and experiments; the defaults are the package's).
     analysis_overrides
         Fields of :class:`snap_behav.analysis.pipeline.AnalysisConfig` to change (e.g.
