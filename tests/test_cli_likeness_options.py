@@ -24,12 +24,12 @@ BASE = ["likeness", "--layout", "fourroom", "--humans", "people.parquet"]
 ])
 def test_bad_options_are_refused_up_front(extra, message, tmp_path, monkeypatch, capsys):
     import snap_behav.agent.simulate as sim
-    import snap_behav.cli.likeness as lk
+    import snap_behav.study.likeness as lk
 
     def never(*a, **k):
         raise AssertionError("loaded or simulated before the options were checked")
 
-    monkeypatch.setattr(lk, "_load", never)
+    monkeypatch.setattr(lk, "load_humans", never)
     monkeypatch.setattr(sim, "simulate_agents", never)
     monkeypatch.chdir(tmp_path)
     assert main([*BASE, *extra, "--out", "out"]) == 1
@@ -40,7 +40,7 @@ def test_bad_options_are_refused_up_front(extra, message, tmp_path, monkeypatch,
 def test_n_routes_above_n_per_trial_is_fine_with_given_agents(monkeypatch, tmp_path, capsys):
     """With --agents nothing is simulated, so --n-per-trial does not bound --n-routes: the
     run goes past the checks to load the tables (stubbed here to stop right there)."""
-    import snap_behav.cli.likeness as lk
+    import snap_behav.study.likeness as lk
 
     class LoadReached(Exception):
         pass
@@ -48,7 +48,7 @@ def test_n_routes_above_n_per_trial_is_fine_with_given_agents(monkeypatch, tmp_p
     def stop(*a, **k):
         raise LoadReached("past the option checks")
 
-    monkeypatch.setattr(lk, "_load", stop)
+    monkeypatch.setattr(lk, "load_humans", stop)
     monkeypatch.chdir(tmp_path)
     rc = main([*BASE, "--agents", "a.parquet", "--n-per-trial", "3", "--n-routes", "5",
                "--out", "out"])

@@ -14,34 +14,6 @@ from snap_behav.cli.options import ENGINE, SCHEDULER, WORKERS
 log = logging.getLogger(__name__)
 
 
-def load_tables(files: list[Path], scales: dict[str, float] | None = None):
-    """Read and concatenate trajectories tables; refuse a trial present in two files.
-
-    ``scales``, if given, receives the metres per block of each MAGELLAN layout the tables name
-    (recorded by ``import --source magellan`` as ``magellan_block_m``)."""
-    import pandas as pd
-
-    from snap_behav.errors import SchemaError
-    from snap_behav.io.tables import KEY, read_trajectories
-
-    parts, seen = [], {}
-    for f in files:
-        samples, _, meta = read_trajectories(f)
-        block = meta.get("magellan_block_m")
-        if scales is not None and isinstance(block, int | float) and not isinstance(block, bool):
-            for name in samples["layout"].unique():
-                if str(name).startswith("magellan-"):
-                    scales[str(name)] = float(block)
-        keys = samples[list(KEY)].drop_duplicates()
-        for k in keys.itertuples(index=False, name=None):
-            if k in seen:
-                raise SchemaError(f"trial {dict(zip(KEY, k, strict=True))} is also in {seen[k]}; "
-                                  "expected each trial in one file only", source=f, field="trial")
-            seen[k] = str(f)
-        parts.append(samples)
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
-
-
 @app.command("analyze")
 @capped("analysis")
 def analyze(
@@ -89,9 +61,7 @@ def analyze(
     """
     from snap_behav.analysis.metrics import MetricsConfig
     from snap_behav.analysis.pipeline import AnalysisConfig
-    from snap_behav.catalog import load_venue, shipped_names
     from snap_behav.errors import UsageError
-    from snap_behav.humans.magellan import load_any_venue, parse_town_spec, town_venue
     from snap_behav.io.checks import option
     from snap_behav.io.safe import check_folder_target
 
@@ -103,7 +73,7 @@ def analyze(
     step = option(step, "--step", positive=True, maximum=1e3)
     similarity_step = option(similarity_step, "--similarity-step", positive=True, maximum=1e3)
     n_boot = int(option(n_boot, "--n-boot", minimum=1, maximum=1e7))
-    from snap_behav.study.analyze import analyse_units
+    from snap_behav.study.analyze import analyse_units, analysis_venues
     from snap_behav.study.engine import EngineConfig
     from snap_behav.study.kernels import plan_analysis
 
@@ -115,24 +85,7 @@ def analyze(
     if not inputs.units:
         raise UsageError(f"{', '.join(str(f) for f in files)}: the tables hold no sample rows "
                          "(nothing to analyse)")
-    scales = inputs.scales
-    venues = {}
-    named = inputs.layouts
-    for spec in layout:
-        v = load_any_venue(spec, block_m=_scale_of(spec, scales))
-        if v.name not in named:
-            raise UsageError(f"--layout {spec}: the tables hold no trials on layout '{v.name}' "
-                             f"(they name {sorted(named)})")
-        venues[v.name] = v
-    for name in sorted(named):
-        if name not in venues and name in shipped_names():
-            venues[name] = load_venue(name)
-        elif name not in venues and parse_town_spec(name) is not None:
-            venues[name] = town_venue(name, scales.get(name))  # MAGELLAN: shipped towns
-    missing = sorted(named - set(venues))
-    if missing:
-        raise UsageError(f"the tables name layout(s) {missing}, which are neither shipped nor "
-                         f"given with --layout (given: {sorted(venues)})")
+    venues = analysis_venues(layout, inputs)
     if wanted:
         inputs = plan_analysis(files, wanted, unit_trials)
         if not inputs.units:
@@ -162,14 +115,6 @@ def analyze(
         line = ratio_line(res.trials)
         if line:
             typer.echo(line)
-
-
-def _scale_of(spec: str, scales: dict[str, float]) -> float | None:
-    """The tables' metres per block for a MAGELLAN spec without its own (``magellan:A``)."""
-    from snap_behav.humans.magellan import parse_town_spec
-
-    parsed = parse_town_spec(spec)
-    return None if parsed is None else scales.get(f"magellan-{parsed[0]}")
 
 
 def ratio_line(trials) -> str | None:

@@ -1,13 +1,12 @@
 """``snap-behav section4``: train HER or MAP-UGR (paper 4.1) and write its Figure 7 curve.
 
-One (method, plan) per call; ``benchmarks/section4.py`` runs all of them, Table 1 included, and
+The command checks its options and calls :func:`snap_behav.study.section4.train_baseline`. One
+(method, plan) per call; ``benchmarks/section4.py`` runs all of them, Table 1 included, and
 joins the parts (docs/architecture.md, "Section 4 baselines").
 """
 
 from __future__ import annotations
 
-import json
-import time
 from pathlib import Path
 
 import typer
@@ -37,29 +36,9 @@ def section4(
         raise UsageError(f"--method: expected her or mapugr, got {method!r}")
     if learner not in ("dqn", "sac"):
         raise UsageError(f"--learner: expected dqn or sac, got {learner!r}")
-    import numpy as np
+    from snap_behav.study.section4 import train_baseline
 
-    from snap_behav.agent.goalenv import GoalNavEnv
-    from snap_behav.agent.her import HERConfig, train_her
-    from snap_behav.agent.mapugr import MapUGRConfig, train_mapugr
-
-    cfg = HERConfig(learner=learner)
-    env = GoalNavEnv(plan, n_headings=cfg.headings, max_steps=cfg.max_steps)
-    t0 = time.perf_counter()
-    if method == "her":
-        curve, _ = train_her(plan, steps, seed=seed, config=cfg, eval_every=eval_every, env=env)
-    else:
-        n_lm = int(np.clip(env.world.layout.free_area.area / 12.0, 32, 128))
-        curve, _ = train_mapugr(plan, steps, seed=seed, config=cfg,
-                                map_config=MapUGRConfig(n_landmarks=n_lm),
-                                eval_every=eval_every, env=env)
-    out.mkdir(parents=True, exist_ok=True)
-    stem = f"{method}_{plan}_s{seed}"
-    curve.insert(2, "map", "learned-map")
-    curve.to_csv(out / f"curve_{stem}.csv", index=False)
-    meta = {"method": method, "plan": plan, "seed": seed, "steps": steps,
-            "wall_s": round(time.perf_counter() - t0, 1), "test_goal_seed": seed + 10_000,
-            "config": curve.attrs.get("config"), "map_config": curve.attrs.get("map_config")}
-    (out / f"meta_{stem}.json").write_text(json.dumps(meta, indent=2, default=str))
+    curve, _ = train_baseline(method, plan, steps, out, seed=seed, eval_every=eval_every,
+                              learner=learner)
     if not quiet:
         typer.echo(curve.to_string(index=False))

@@ -125,3 +125,76 @@ class _Clock:
     def as_dict(self) -> dict:
         return {**self.laps, "driver_cpu_s": self._time.process_time() - self._c,
                 "workers_cpu_s": dict(self.workers_cpu_s)}
+
+def analysis_venues(specs: Sequence[str], inputs: AnalysisInputs) -> dict:
+    """``layout id -> Venue`` for every layout the tables of ``inputs`` name: the ``specs``
+    given (``--layout``: shipped name, file or folder, ``magellan:A[:BLOCK_M]``; a MAGELLAN
+    spec without a scale takes the one its tables were imported with), then the shipped layouts
+    and MAGELLAN towns the tables name. Refuses a spec the tables do not name and a layout that
+    is neither shipped nor given.
+
+    Examples
+    --------
+    >>> inputs = plan_analysis([Path("agents.parquet")], None, 5000)   # doctest: +SKIP
+    >>> analysis_venues(["deepmind"], inputs)                          # doctest: +SKIP
+    {'deepmind': Venue(...)}
+    """
+    from snap_behav.catalog import load_venue, shipped_names
+    from snap_behav.errors import UsageError
+    from snap_behav.humans.magellan import load_any_venue, parse_town_spec, town_venue
+
+    scales = inputs.scales
+    venues = {}
+    named = inputs.layouts
+    for spec in specs:
+        v = load_any_venue(spec, block_m=_scale_of(spec, scales))
+        if v.name not in named:
+            raise UsageError(f"--layout {spec}: the tables hold no trials on layout '{v.name}' "
+                             f"(they name {sorted(named)})")
+        venues[v.name] = v
+    for name in sorted(named):
+        if name not in venues and name in shipped_names():
+            venues[name] = load_venue(name)
+        elif name not in venues and parse_town_spec(name) is not None:
+            venues[name] = town_venue(name, scales.get(name))  # MAGELLAN: shipped towns
+    missing = sorted(named - set(venues))
+    if missing:
+        raise UsageError(f"the tables name layout(s) {missing}, which are neither shipped nor "
+                         f"given with --layout (given: {sorted(venues)})")
+    return venues
+
+
+def _scale_of(spec: str, scales: dict[str, float]) -> float | None:
+    """The tables' metres per block for a MAGELLAN spec without its own (``magellan:A``)."""
+    from snap_behav.humans.magellan import parse_town_spec
+
+    parsed = parse_town_spec(spec)
+    return None if parsed is None else scales.get(f"magellan-{parsed[0]}")
+
+
+def load_tables(files: list[Path], scales: dict[str, float] | None = None):
+    """Read and concatenate trajectories tables; refuse a trial present in two files.
+
+    ``scales``, if given, receives the metres per block of each MAGELLAN layout the tables name
+    (recorded by ``import --source magellan`` as ``magellan_block_m``)."""
+    import pandas as pd
+
+    from snap_behav.errors import SchemaError
+    from snap_behav.io.tables import KEY, read_trajectories
+
+    parts, seen = [], {}
+    for f in files:
+        samples, _, meta = read_trajectories(f)
+        block = meta.get("magellan_block_m")
+        if scales is not None and isinstance(block, int | float) and not isinstance(block, bool):
+            for name in samples["layout"].unique():
+                if str(name).startswith("magellan-"):
+                    scales[str(name)] = float(block)
+        keys = samples[list(KEY)].drop_duplicates()
+        for k in keys.itertuples(index=False, name=None):
+            if k in seen:
+                raise SchemaError(f"trial {dict(zip(KEY, k, strict=True))} is also in {seen[k]}; "
+                                  "expected each trial in one file only", source=f, field="trial")
+            seen[k] = str(f)
+        parts.append(samples)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()

@@ -58,7 +58,7 @@ from snap_behav.errors import InputError
 from snap_behav.plots.section4 import episode_log_figure, figure6_distance, figure7_success
 from snap_behav.report.section4 import write_section4_html
 
-__all__ = ["Section4Result", "reproduce_section4", "section4_data_dir"]
+__all__ = ["Section4Result", "reproduce_section4", "section4_data_dir", "train_baseline"]
 
 
 def section4_data_dir() -> Path:
@@ -154,3 +154,45 @@ def reproduce_section4(out: str | Path, source: str | Path | None = None,
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1, default=str))
     files.append("manifest.json")
     return Section4Result(out, tuple(files), time.perf_counter() - t0, claims)
+
+
+def train_baseline(method: str, plan: str, steps: int, out: str | Path, *, seed: int = 0,
+                   eval_every: int = 2000, learner: str = "dqn") -> tuple[pd.DataFrame, Path]:
+    """Train HER or MAP-UGR (paper 4.1) on ``plan`` from the bottom-left start and write its
+    Figure 7 curve (success of ten test episodes every ``eval_every`` steps) as
+    ``out/curve_<method>_<plan>_s<seed>.csv`` with ``out/meta_<...>.json`` (steps, wall time,
+    seeds, configs): one part of what :func:`reproduce_section4` reads.
+
+    Returns the curve and the curve file's path.
+
+    Examples
+    --------
+    >>> curve, path = train_baseline("her", "fourroom", 20000, "runs/section4")  # doctest: +SKIP
+    """
+    import numpy as np
+
+    from snap_behav.agent.goalenv import GoalNavEnv
+    from snap_behav.agent.her import HERConfig, train_her
+    from snap_behav.agent.mapugr import MapUGRConfig, train_mapugr
+
+    out = Path(out)
+    cfg = HERConfig(learner=learner)
+    env = GoalNavEnv(plan, n_headings=cfg.headings, max_steps=cfg.max_steps)
+    t0 = time.perf_counter()
+    if method == "her":
+        curve, _ = train_her(plan, steps, seed=seed, config=cfg, eval_every=eval_every, env=env)
+    else:
+        n_lm = int(np.clip(env.world.layout.free_area.area / 12.0, 32, 128))
+        curve, _ = train_mapugr(plan, steps, seed=seed, config=cfg,
+                                map_config=MapUGRConfig(n_landmarks=n_lm),
+                                eval_every=eval_every, env=env)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{method}_{plan}_s{seed}"
+    curve.insert(2, "map", "learned-map")
+    path = out / f"curve_{stem}.csv"
+    curve.to_csv(path, index=False)
+    meta = {"method": method, "plan": plan, "seed": seed, "steps": steps,
+            "wall_s": round(time.perf_counter() - t0, 1), "test_goal_seed": seed + 10_000,
+            "config": curve.attrs.get("config"), "map_config": curve.attrs.get("map_config")}
+    (out / f"meta_{stem}.json").write_text(json.dumps(meta, indent=2, default=str))
+    return curve, path

@@ -74,7 +74,7 @@ ANALYZE = ["--layout", "deepmind", "--n-boot", "200", "--formats", "png", "--qui
 def test_analyze_same_bytes_under_both_engines_and_as_before(cohort, cluster, tmp_path):
     from snap_behav.analysis.pipeline import AnalysisConfig, run_analysis
     from snap_behav.catalog import load_venue
-    from snap_behav.cli.analyze import load_tables
+    from snap_behav.study.analyze import load_tables
 
     ds = cohort / "ds"
     assert len(list_dataset(ds)[0]) == 6  # 2 partitions x 3 files of <= 3 trials: 6 units
