@@ -320,6 +320,35 @@ def agent_starts(venue: Venue, tasks: Sequence[Task], humans: pd.DataFrame
     return starts, how
 
 
+def simulate_at_trial_starts(venue: Venue, humans: pd.DataFrame, per_trial: int, seed: int, *,
+                             source: str, label: str, quiet: bool = True):
+    """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
+    ``per_trial`` agents per human trial of each task of ``venue``.
+
+    ``source`` names the humans in the starts' log lines; ``label`` opens the error when no
+    trial starts within :data:`~snap_behav.agent.simulate.START_SNAP_M` of the free grid
+    (``"no seek trip of magellan-A"`` -> ``"no seek trip of magellan-A starts within 1 m of
+    the free grid (3 skipped)"``).
+
+    Returns
+    -------
+    samples, trials, starts
+        The agents' tables and the :class:`~snap_behav.agent.simulate.LikeStarts` they ran
+        (``starts.per_task()``: the starts moved onto the grid or skipped).
+    """
+    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
+
+    starts = starts_like(humans, venue, source=source, snap_m=START_SNAP_M, skip_off_grid=True)
+    if not len(starts):
+        raise UsageError(f"{label} starts within {START_SNAP_M:g} m of the free grid "
+                         f"({len(starts.skipped)} skipped)")
+    tasks = tuple(t for t in venue.tasks if t.id in starts)
+    n = per_trial * max(len(v) for v in starts.values())
+    samples, trials = simulate_agents(venue, tasks, n=n, seed=seed, starts=starts,
+                                      progress=not quiet)
+    return samples, trials, starts
+
+
 def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
     """The Methods entry of one task's agent starts."""
     text = ("each human trial's own first sample (simulate --like)" if how == "human"

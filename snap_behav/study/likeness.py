@@ -104,20 +104,13 @@ def agent_routes(paths: Sequence[Path] | None, venues: dict, humans: pd.DataFram
         side = read_side(list(paths), "agents")
         s = with_like_columns(side.samples, side.trials)
         return s[s["source"] != "human"].reset_index(drop=True), side.trials, False
-    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
+    from snap_behav.study.compare import simulate_at_trial_starts
 
     frames, trial_frames = [], []
     for name in sorted(venues):
-        venue = venues[name]
-        h = humans[humans["layout"] == name]
-        starts = starts_like(h, venue, source="--humans", snap_m=START_SNAP_M,
-                             skip_off_grid=True)
-        if not len(starts):
-            raise UsageError(f"--humans: no trial on {name} starts within {START_SNAP_M:g} m "
-                             f"of the free grid ({len(starts.skipped)} skipped)")
-        tks = tuple(t for t in venue.tasks if t.id in starts)
-        n = per_trip * max(len(v) for v in starts.values())
-        s, t = simulate_agents(venue, tks, n=n, seed=seed, starts=starts, progress=not quiet)
+        s, t, _ = simulate_at_trial_starts(
+            venues[name], humans[humans["layout"] == name], per_trip, seed, source="--humans",
+            label=f"--humans: no trial on {name}", quiet=quiet)
         frames.append(with_like_columns(s, t))
         trial_frames.append(t)
     return pd.concat(frames, ignore_index=True), pd.concat(trial_frames, ignore_index=True), True

@@ -29,6 +29,7 @@ from snap_behav.study.compare import (
     default_agent_config,
     display_path,
     run_comparison,
+    simulate_at_trial_starts,
 )
 
 #: Agents per human seek trip in ``reproduce --study magellan`` when not given (each agent starts
@@ -46,17 +47,9 @@ def simulate_like_trips(venue: Venue, humans: pd.DataFrame, per_trip: int, seed:
                         quiet: bool = True) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
     ``per_trip`` agents per human trial of each task."""
-    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
-
-    starts = starts_like(humans, venue, source="MAGELLAN seek trips", snap_m=START_SNAP_M,
-                         skip_off_grid=True)
-    if not len(starts):
-        raise UsageError(f"no seek trip of {venue.name} starts within {START_SNAP_M:g} m of the "
-                         f"free grid ({len(starts.skipped)} skipped)")
-    tasks = tuple(t for t in venue.tasks if t.id in starts)
-    n = per_trip * max(len(v) for v in starts.values())
-    samples, trials = simulate_agents(venue, tasks, n=n, seed=seed, starts=starts,
-                                      progress=not quiet)
+    samples, trials, starts = simulate_at_trial_starts(
+        venue, humans, per_trip, seed, source="MAGELLAN seek trips",
+        label=f"no seek trip of {venue.name}", quiet=quiet)
     # the starts moved onto the grid or skipped, for the report's methods and caveats
     trials.attrs["start_adjustments"] = starts.per_task()
     return samples, trials
