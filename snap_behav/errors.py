@@ -79,3 +79,18 @@ class UsageError(SnapBehavError):
 
 class UnsafePathError(SnapBehavError):
     """A path built from data that would leave its output folder."""
+
+
+class ConfigError(InputError, ValueError):
+    """A setting of a configuration dataclass outside its range (raised by its
+    ``__post_init__``; also a ``ValueError``, as such checks raised before).
+
+    ``field`` names the setting (``"k"``, ``"cogmap.tau"``, ...); the CLI prints the message as
+    one line, so a command only parses its options and leaves the checks to the dataclass.
+
+    Examples
+    --------
+    >>> from snap_behav.errors import ConfigError
+    >>> str(ConfigError("expected at least 1, got 0", field="episodes"))
+    "field 'episodes': expected at least 1, got 0"
+    """

@@ -15,6 +15,7 @@ clustering and the graph per seed, and keeps the result in the disk cache
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
@@ -48,7 +49,9 @@ class CognitiveMapConfig:
     ----------
     k
         Number of subgoals (3.4: 10 Four Room, 10 Ant Maze, 16 DeepMind). Default 16 (DeepMind,
-        the behavioural-study layout).
+        the behavioural-study layout); ``"auto"``: by the plan's size
+        (:func:`~snap_behav.cognition.subgoals.subgoal_count`, resolved by :meth:`for_grid`
+        when a map is built).
     gamma
         SR discount (Eq. 4). The paper does not state it; 0.95 (horizon ~20 steps).
     lam
@@ -68,9 +71,23 @@ class CognitiveMapConfig:
     large
         The large-plan rule (windowed entropies, mini-batch K-means) for plans above
         ``large.states`` states (:class:`~snap_behav.cognition.subgoals.LargePlan`).
+
+    Raises
+    ------
+    ConfigError
+        A value outside its range (k below 1, gamma outside (0, 1), lam not positive, tau
+        neither a positive distance nor a rule of
+        :data:`~snap_behav.cognition.topograph.TAU_RULES`, an unknown method, ...), naming the
+        field.
+
+    Examples
+    --------
+    >>> from snap_behav.cognition.cogmap import CognitiveMapConfig
+    >>> CognitiveMapConfig(k="auto", tau=16.0).for_grid(599).k
+    32
     """
 
-    k: int = 16
+    k: int | Literal["auto"] = 16
     gamma: float = 0.95
     lam: float = ARR_LAMBDA
     tau: float | Literal["auto", "los"] = "auto"
@@ -78,6 +95,47 @@ class CognitiveMapConfig:
     seed: int = 0
     embedding_dim: int | None = None
     large: LargePlan = LargePlan()
+
+    def __post_init__(self) -> None:
+        from snap_behav.cognition.subgoals import METHODS
+        from snap_behav.cognition.topograph import TAU_RULES
+        from snap_behav.errors import ConfigError
+
+        def number(v: object) -> bool:
+            return isinstance(v, int | float | np.integer | np.floating) and not isinstance(
+                v, bool) and math.isfinite(float(v))
+
+        if self.k != "auto" and not (number(self.k) and int(self.k) == self.k and self.k >= 1):
+            raise ConfigError(f"expected a whole number of subgoals >= 1 or 'auto', got "
+                              f"{self.k!r}", field="k")
+        if not (number(self.gamma) and 0 < self.gamma < 1):
+            raise ConfigError(f"expected an SR discount in (0, 1), got {self.gamma!r}",
+                              field="gamma")
+        if not (number(self.lam) and self.lam > 0):
+            raise ConfigError(f"expected an ARR lambda > 0 (per metre), got {self.lam!r}",
+                              field="lam")
+        if not (self.tau in TAU_RULES or (number(self.tau) and self.tau > 0)):
+            raise ConfigError(f"expected a positive distance in metres or one of {TAU_RULES}, "
+                              f"got {self.tau!r}", field="tau")
+        if self.method not in METHODS:
+            raise ConfigError(f"expected one of {METHODS}, got {self.method!r}", field="method")
+        if not (number(self.seed) and int(self.seed) == self.seed):
+            raise ConfigError(f"expected a whole-number seed, got {self.seed!r}", field="seed")
+        if self.embedding_dim is not None and not (
+                number(self.embedding_dim) and int(self.embedding_dim) == self.embedding_dim
+                and self.embedding_dim >= 1):
+            raise ConfigError(f"expected None or a whole number >= 1, got "
+                              f"{self.embedding_dim!r}", field="embedding_dim")
+
+    def for_grid(self, n_free: int) -> CognitiveMapConfig:
+        """This configuration with ``k = "auto"`` resolved for a grid of ``n_free`` free cells
+        (:func:`~snap_behav.cognition.subgoals.subgoal_count`); itself when ``k`` is a number.
+        """
+        if self.k != "auto":
+            return self
+        from snap_behav.cognition.subgoals import subgoal_count
+
+        return replace(self, k=subgoal_count(int(n_free)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,7 +204,7 @@ def build_cognitive_map(grid: GridMap, config: CognitiveMapConfig | None = None,
     arr
         The ARR to weigh edges with; None = the optimal ARR of ``grid``.
     """
-    config = config or CognitiveMapConfig()
+    config = (config or CognitiveMapConfig()).for_grid(grid.n_free)
     if transitions is not None and visited is None:
         visited = np.unique(np.asarray(transitions, dtype=np.int64))
     subgoals = discover_subgoals(grid, config.k, method=config.method, gamma=config.gamma,
@@ -260,6 +318,7 @@ def build_cognitive_maps(grid: GridMap, config: CognitiveMapConfig, seeds: Seque
     from snap_behav import cache as disk
 
     seeds = [int(s) for s in seeds]
+    config = config.for_grid(grid.n_free)
     configs = [replace(config, seed=s) for s in seeds]
     cache = cache and disk.cache_dir() is not None
     arr = OptimalARR(grid, lam=config.lam)

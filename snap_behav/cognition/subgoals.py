@@ -40,7 +40,7 @@ from snap_behav.spatial.grid import GridMap
 
 __all__ = ["LARGE_PLAN_STATES", "METHODS", "LargePlan", "SRFeatures", "Subgoals",
            "cluster_subgoals", "discover_subgoals", "entropy_bound", "sr_entropy",
-           "sr_entropy_all", "sr_entropy_windowed", "sr_features"]
+           "sr_entropy_all", "sr_entropy_windowed", "sr_features", "subgoal_count"]
 
 METHODS = ("sr-entropy", "sr-options")
 #: Above this many states, cluster spectral coordinates instead of the full SR rows.
@@ -52,6 +52,28 @@ ENTROPY_TIE = 1e-9
 #: Above this many states a plan takes the large-plan rule (:class:`LargePlan`). Every shipped
 #: plan and every generated one (at most 6,000 m^2 at 1 m cells) stays on the exact path.
 LARGE_PLAN_STATES = 6000
+
+
+def subgoal_count(n_free: int) -> int:
+    """Subgoals for a grid of ``n_free`` free cells (``k = "auto"`` of
+    :class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`): one per ~40 free cells, at least
+    32 (DeepMind: 599 cells -> 32; FEP stand-in: 1964 -> 49).
+
+    Large plans (more than :data:`LARGE_PLAN_STATES` = 6,000 cells, issue 18) grow k like the
+    square root of the cells from where the linear rule stops, ``k = 150 sqrt(n / 6000)``
+    (10k cells: 194, 40k: 387, 160k: 775, 500k: 1,369): on a building's floor the subgoals then
+    sit about 2-4 m farther apart than in a small plan instead of K-means and the graph growing
+    with ``k x n``.
+
+    Examples
+    --------
+    >>> from snap_behav.cognition.subgoals import subgoal_count
+    >>> subgoal_count(599), subgoal_count(1964), subgoal_count(10_000)
+    (32, 49, 194)
+    """
+    if n_free > LARGE_PLAN_STATES:
+        return int(round(LARGE_PLAN_STATES / 40 * (n_free / LARGE_PLAN_STATES) ** 0.5))
+    return max(32, int(round(n_free / 40)))
 
 
 @dataclass(frozen=True)
