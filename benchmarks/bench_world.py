@@ -12,7 +12,7 @@ CPU and wall seconds of a build without cache, of the first build with the cache
 write), of a read from the cache, their ratio, the entry's bytes against the dense tables'
 bytes, and checks that the read tables equal the built ones bit for bit. Plans: the shipped
 ``deepmind`` and ``fep``, the first ``--suite-n`` worlds of the controller's training set
-(``training_layouts`` of the default :class:`~snap_behav.agent.controller.TrainConfig`) and
+(``training_layouts`` of the default :class:`~snap_behav.agent.training.TrainConfig`) and
 rooms-and-doors plans (12 x 12 m rooms, 1 m walls, a 2 m door to each neighbour) of about
 ``--rooms`` free cells. One process, one BLAS thread; the box's load average is printed with
 the results (CPU seconds are the comparable figure on a shared box).
@@ -163,7 +163,7 @@ def main() -> None:
 
     plans = [("deepmind", load_layout("deepmind")), ("fep", load_layout("fep"))]
     if args.suite_n > 0:
-        from snap_behav.agent.controller import TrainConfig, training_layouts
+        from snap_behav.agent.training import TrainConfig, training_layouts
 
         for i, lay in enumerate(training_layouts(TrainConfig())[: args.suite_n]):
             plans.append((f"train{i}:{lay.name}", lay))

@@ -2,7 +2,7 @@
 
 For every plan of a suite, 100 local (start, target) episodes (half in line of sight, half
 hidden behind a wall; :func:`snap_behav.agent.evaluate.local_target_success`, seed 0, tau 16 m)
-per frame of :data:`snap_behav.agent.controller.FRAMES`; prints reached % by frame and line of
+per frame of :data:`snap_behav.agent.policy.FRAMES`; prints reached % by frame and line of
 sight with the problem size, and writes the per-episode table.
 
 Usage::
@@ -17,8 +17,8 @@ import time
 
 import pandas as pd
 
-from snap_behav.agent.controller import FRAMES, default_controller
 from snap_behav.agent.evaluate import local_target_success
+from snap_behav.agent.policy import FRAMES, default_controller
 from snap_behav.agent.targets import TargetConfig
 from snap_behav.agent.world import NavWorld
 from snap_behav.layouts.suites import suite_venues

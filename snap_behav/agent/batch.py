@@ -38,9 +38,9 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.controller import Controller
 from snap_behav.agent.navigator import Rollout, Steps, percepts
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import OptimalARR
 

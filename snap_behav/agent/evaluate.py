@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import NavWorld
 

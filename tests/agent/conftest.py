@@ -2,7 +2,7 @@
 
 import pytest
 
-from snap_behav.agent.controller import default_controller
+from snap_behav.agent.policy import default_controller
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.layouts.ascii import parse_ascii
 from snap_behav.layouts.tasks import Task

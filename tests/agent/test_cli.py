@@ -56,7 +56,7 @@ def test_train_tiny_run_resumes_and_exports(tmp_path):
     phases = [r["phase"] for r in json.loads((out / "train_log.json").read_text())]
     assert phases[:2] == ["warm_start", "dagger"]
     assert main([*args[:6], "1024", *args[7:], "--resume"]) == 0
-    from snap_behav.agent.controller import Controller
+    from snap_behav.agent.policy import Controller
 
     c = Controller.load(out / "controller.safetensors")
     assert c.meta["timesteps"] >= 1024
@@ -78,7 +78,7 @@ def test_train_incremental_trains_and_writes_controllers(tmp_path):
     assert (log.groupby("run")["ppo_steps_total"].min() >= 64).all()
     for png in ("fig5_arr_mse", "fig8_subgoal_methods", "fig9_planner", "fig_controller_success"):
         assert (out / f"{png}.png").stat().st_size > 0
-    from snap_behav.agent.controller import Controller
+    from snap_behav.agent.policy import Controller
 
     c = Controller.load(out / "sr-entropy_no_planner" / "controller.safetensors")
     assert c.meta["incremental_config"]["ppo_steps"] == 64

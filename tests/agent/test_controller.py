@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from snap_behav.agent.controller import DEFAULT_CONTROLLER, Controller
+from snap_behav.agent.policy import DEFAULT_CONTROLLER, Controller
 from snap_behav.errors import InputError
 
 
@@ -70,8 +70,8 @@ def test_sampling_uses_each_agents_own_generator(controller):
 
 
 def test_load_actor_puts_a_controller_back_into_a_ppo_policy(controller):
-    from snap_behav.agent.controller import TrainConfig, load_actor, make_ppo
     from snap_behav.agent.env import SnapNavEnv
+    from snap_behav.agent.training import TrainConfig, load_actor, make_ppo
 
     hidden = tuple(w.shape[0] for w, _ in controller.layers[:-1])
     model = make_ppo(SnapNavEnv("fourroom"), TrainConfig(n_steps=64, batch_size=64,
@@ -88,8 +88,8 @@ def test_load_actor_puts_a_controller_back_into_a_ppo_policy(controller):
 
 def test_shipped_controller_reaches_hidden_local_targets():
     """Regression floor for the shipped controller on targets behind a corner (deepmind)."""
-    from snap_behav.agent.controller import default_controller
     from snap_behav.agent.evaluate import local_target_success
+    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.targets import TargetConfig
     from snap_behav.agent.world import NavWorld
     from snap_behav.catalog import load_layout

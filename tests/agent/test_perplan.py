@@ -7,7 +7,6 @@ import zipfile
 import numpy as np
 import pytest
 
-from snap_behav.agent.controller import default_controller
 from snap_behav.agent.perplan import (
     PlanAgent,
     PlanMismatchError,
@@ -16,6 +15,7 @@ from snap_behav.agent.perplan import (
     plan_agent_config,
     train_plan_agent,
 )
+from snap_behav.agent.policy import default_controller
 from snap_behav.agent.simulate import _geometry_key
 from snap_behav.catalog import load_layout
 from snap_behav.errors import InputError

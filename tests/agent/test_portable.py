@@ -111,7 +111,7 @@ def test_a_far_target_is_read_out_in_its_true_direction():
 
 
 def test_goal_quadrant_turns_by_one_with_a_quarter_turn():
-    from snap_behav.agent.controller import goal_quadrant
+    from snap_behav.agent.policy import goal_quadrant
 
     rng = np.random.default_rng(0)
     u = rng.normal(size=(2000, 2))
@@ -129,7 +129,7 @@ def test_goal_quadrant_turns_by_one_with_a_quarter_turn():
 def test_controller_in_an_equivariant_frame_turns_its_actions_with_the_plan(pairs, frame):
     """Turning the plan by 90 degrees turns every action (noise included) by 90 degrees, bit
     for bit; the allocentric actor on the same observations does not."""
-    from snap_behav.agent.controller import default_controller
+    from snap_behav.agent.policy import default_controller
 
     o1, o2, o1_turned = _observed_turned(pairs)
     noise = np.random.default_rng(1).standard_normal((len(o1), 2))
@@ -144,7 +144,7 @@ def test_controller_in_an_equivariant_frame_turns_its_actions_with_the_plan(pair
 
 
 def test_allocentric_frame_is_the_plain_actor():
-    from snap_behav.agent.controller import (
+    from snap_behav.agent.policy import (
         DEFAULT_CONTROLLER,
         DEFAULT_FRAME,
         Controller,
@@ -161,7 +161,7 @@ def test_allocentric_frame_is_the_plain_actor():
 
 
 def test_frame_is_checked():
-    from snap_behav.agent.controller import PAPER_CONTROLLER, Controller, default_controller
+    from snap_behav.agent.policy import PAPER_CONTROLLER, Controller, default_controller
     from snap_behav.errors import InputError
 
     with pytest.raises(InputError, match="unknown controller frame"):

@@ -122,7 +122,7 @@ def test_variant_teacher_takes_an_opening_it_can_see(deepmind_variant):
 def test_unknown_variant_labels_are_refused():
     from dataclasses import replace
 
-    from snap_behav.agent.controller import TrainConfig, _teachers
+    from snap_behav.agent.training import TrainConfig, _teachers
     from snap_behav.errors import InputError
 
     with pytest.raises(InputError, match="variant_labels"):
