@@ -22,8 +22,8 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.evaluate import baseline_trajectories, local_target_success, success_table
+from snap_behav.agent.policy import Controller, default_controller
 from snap_behav.agent.simulate import SimConfig, simulate_agents
 from snap_behav.agent.targets import TargetConfig
 from snap_behav.agent.world import NavWorld
@@ -112,7 +112,7 @@ def main() -> None:
                                          "vector_share", "policy_step_share"]].mean()
         print(extra.round(2).to_string())
         world = NavWorld(venue.layout)
-        tcfg = TargetConfig(tau=SimConfig().tau)
+        tcfg = TargetConfig(tau=SimConfig().cogmap.tau)
         print(f"\n--- {name}: local targets within tau = {tcfg.tau:g} m "
               f"({args.local} episodes, half in line of sight, 200 steps) ---")
         for pol in ("controller", "straight", "random"):

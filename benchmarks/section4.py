@@ -139,10 +139,10 @@ def train_one(method: str, plan: str, steps: int, seed: int, out: Path, table1: 
 
 def snap_table1(out: Path, n_goals: int, seed: int) -> None:
     """SNAP with the given map (true-map SR/ARR, shipped portable controller) on Table 1's goals."""
-    from snap_behav.agent.controller import default_controller
     from snap_behav.agent.goalenv import GoalNavEnv
     from snap_behav.agent.navigator import run_agents
     from snap_behav.agent.planner import AdaptivePlanner
+    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.simulate import subgoal_count
     from snap_behav.agent.world import EnvConfig, NavWorld
     from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
@@ -202,9 +202,9 @@ def snap_learned(plan: str, out: Path, seed: int, episodes: int, max_steps: int,
 
     from snap_behav.agent.goalenv import GoalNavEnv
     from snap_behav.agent.her import test_goals
-    from snap_behav.agent.incremental import RUNS
     from snap_behav.agent.perplan import PlanAgent, plan_agent_config, train_plan_agent
     from snap_behav.agent.world import EnvConfig, NavWorld
+    from snap_behav.study.incremental import RUNS
 
     torch.set_num_threads(1)
     genv = GoalNavEnv(plan)

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from snap_behav.agent.targets import LocalTargets, TargetConfig
-from snap_behav.agent.world import EnvConfig, NavWorld
+from snap_behav.agent.world import EnvConfig, NavWorld, step_reward
 from snap_behav.cognition.arr import OptimalARR
 from snap_behav.layouts.model import Layout
 
@@ -137,14 +137,10 @@ class SnapNavEnv(gym.Env):
         self._steps += 1
         c = self.config
         phi = self._potential(self._xy)
-        reward = -1.0 / c.max_steps + (phi - self._phi)
-        self._phi = phi
         near = bool(self.world.near_obstacle(self._xy[None])[0])
-        if near:
-            reward -= c.obstacle_penalty
         reached = bool(np.hypot(*(self._xy - self._target)) <= c.target_radius)
-        if reached:
-            reward += 1.0
+        reward = step_reward(self._phi, phi, near, reached, c)
+        self._phi = phi
         truncated = (not reached) and self._steps >= c.max_steps
         info = {"blocked": bool(blocked[0]), "near_obstacle": near, "is_success": reached}
         return self._obs(), float(reward), reached, truncated, info

@@ -31,31 +31,35 @@ reached their local target during the update after that episode (``controller_su
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller, default_controller, jsonable
 from snap_behav.agent.incremental_checkpoint import CheckpointConfig
+from snap_behav.agent.navigator import percepts
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.policy import Controller, default_controller, jsonable
 from snap_behav.agent.targets import LocalTargets, TargetConfig
-from snap_behav.agent.world import EnvConfig, NavWorld
+from snap_behav.agent.world import EnvConfig, NavWorld, step_reward
 from snap_behav.cognition.arr import ARR, arr_mse, optimal_arr
 from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
-from snap_behav.errors import InputError
+from snap_behav.errors import ConfigError, InputError
 
 __all__ = ["IncrementalConfig", "IncrementalResult", "Knowledge", "ExperienceTargets",
            "CHECKPOINT_KIND", "LOG_COLUMNS",
-           "incremental_learning", "incremental_log", "run_incremental", "CONTROLLER_INITS"]
+           "incremental_learning", "incremental_log", "CONTROLLER_INITS"]
 
 #: Where the in-loop PPO starts from.
 CONTROLLER_INITS = ("shipped", "scratch")
+
+
+#: The fields of :class:`~snap_behav.cognition.cogmap.CognitiveMapConfig` that
+#: :meth:`IncrementalConfig.updated` routes into ``cogmap`` (``seed`` is the run's own).
+_MAP_FIELDS = tuple(f.name for f in fields(CognitiveMapConfig) if f.name != "seed")
 
 
 @dataclass(frozen=True)
@@ -68,14 +72,16 @@ class IncrementalConfig:
         N, episodes.
     max_steps
         epsilon, steps per episode (3.3: 3000).
-    k
-        Subgoals (3.4: 10 Four Room, 16 DeepMind).
-    method
-        ``sr-entropy`` or ``sr-options`` (Figures 5, 8).
+    cogmap
+        The map rebuilt after every episode
+        (:class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`): ``k`` subgoals (3.4: 10
+        Four Room, 16 DeepMind; fewer while fewer states were visited), ``method``
+        ``sr-entropy`` or ``sr-options`` (Figures 5, 8), the SR discount ``gamma`` and the graph
+        threshold ``tau`` (m, default 16), which also bounds the PPO local targets (3.3) and
+        must therefore be a distance. Its ``seed`` is not read (``seed`` below seeds K-means++)
+        and must be 0 or ``seed``.
     planner
         Use the subgoal planner (Figure 9: with / without).
-    gamma, tau
-        SR discount and graph threshold (m); tau also bounds the PPO local targets (3.3).
     seed
         Seeds goals, action noise, K-means++, PPO (torch, minibatches) and its targets.
     train_controller
@@ -99,15 +105,26 @@ class IncrementalConfig:
         (``boundary_radius=0``, no boundary / route memory): those extensions are for test-time
         doors (docs/architecture.md); while the ARR is still incomplete in a 3000-step episode
         they remembered a boundary at almost every removal and each plan scanned them all.
+
+    Raises
+    ------
+    ConfigError
+        An unknown ``controller_init``, ``scratch`` without controller training, a count below
+        1, a ``cogmap.tau`` that is a rule instead of a distance, or a ``cogmap.seed`` other
+        than 0 or ``seed``; the field is named.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.incremental import IncrementalConfig
+    >>> cfg = IncrementalConfig(episodes=3, max_steps=300).updated(k=8, method="sr-options")
+    >>> cfg.cogmap.k, cfg.cogmap.method, cfg.cogmap.tau
+    (8, 'sr-options', 16.0)
     """
 
     episodes: int = 20
     max_steps: int = 3000
-    k: int = 16
-    method: str = "sr-entropy"
+    cogmap: CognitiveMapConfig = CognitiveMapConfig(k=16, tau=16.0)
     planner: bool = True
-    gamma: float = 0.95
-    tau: float = 16.0
     seed: int = 0
     train_controller: bool = True
     ppo_steps: int = 4096
@@ -121,16 +138,38 @@ class IncrementalConfig:
 
     def __post_init__(self) -> None:
         if self.controller_init not in CONTROLLER_INITS:
-            raise InputError(f"controller_init must be one of {', '.join(CONTROLLER_INITS)}, "
-                             f"got {self.controller_init!r}", field="controller_init")
+            raise ConfigError(f"controller_init must be one of {', '.join(CONTROLLER_INITS)}, "
+                              f"got {self.controller_init!r}", field="controller_init")
         if self.controller_init == "scratch" and not self.train_controller:
-            raise InputError("controller_init='scratch' needs train_controller (an untrained "
-                             "policy would navigate)", field="controller_init")
+            raise ConfigError("controller_init='scratch' needs train_controller (an untrained "
+                              "policy would navigate)", field="controller_init")
         for name in ("episodes", "max_steps", "ppo_steps", "n_train_agents", "ppo_n_steps",
                      "ppo_episode_steps"):
             if int(getattr(self, name)) < 1:
-                raise InputError(f"{name} must be at least 1, got {getattr(self, name)}",
-                                 field=name)
+                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}",
+                                  field=name)
+        if isinstance(self.cogmap.tau, str) or self.cogmap.k == "auto":
+            raise ConfigError("Algorithm 1 needs a number of subgoals and a distance tau (m; "
+                              f"it bounds the PPO local targets), got k={self.cogmap.k!r}, "
+                              f"tau={self.cogmap.tau!r}", field="cogmap")
+        if self.cogmap.seed not in (0, self.seed):
+            raise ConfigError(f"is not read (seed = {self.seed} seeds K-means++ too): leave it "
+                              f"0, got {self.cogmap.seed!r}", field="cogmap.seed")
+
+    def updated(self, **overrides: Any) -> IncrementalConfig:
+        """A copy with ``overrides``; the names of
+        :class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`'s fields (``k``, ``method``,
+        ``gamma``, ``tau``, ...; not ``seed``, which is the run's) set ``cogmap``'s (e.g. the
+        ``method`` of :data:`snap_behav.study.incremental.RUNS`)."""
+        cm = {k: overrides.pop(k) for k in list(overrides) if k in _MAP_FIELDS}
+        if cm:
+            overrides["cogmap"] = replace(overrides.get("cogmap", self.cogmap), **cm)
+        return replace(self, **overrides)
+
+    def map_config(self, n_visited: int) -> CognitiveMapConfig:
+        """The configuration of the map built from ``n_visited`` visited states: ``cogmap``
+        with at most ``n_visited`` subgoals and K-means++ seeded by ``seed``."""
+        return replace(self.cogmap, k=min(int(self.cogmap.k), int(n_visited)), seed=self.seed)
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,12 +291,12 @@ class _InLoopPPO:
 
     def __init__(self, world: NavWorld, arr: ARR, config: IncrementalConfig,
                  controller: Controller, meta: dict[str, Any]) -> None:
-        from snap_behav.agent.controller import TrainConfig, load_actor, make_ppo
+        from snap_behav.agent.training import TrainConfig, load_actor, make_ppo
         from snap_behav.agent.vecenv import BatchedNavVecEnv
 
         self.config = config
         self.meta = meta
-        self.sampler = ExperienceTargets(world, arr, TargetConfig(tau=config.tau))
+        self.sampler = ExperienceTargets(world, arr, TargetConfig(tau=float(config.cogmap.tau)))
         self.venv = BatchedNavVecEnv([world], config.n_train_agents, seed=config.seed,
                                      max_steps=config.ppo_episode_steps,
                                      samplers=[self.sampler], potentials=[arr])
@@ -495,12 +534,10 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
             trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
             if len(trans):  # the map the next episode plans on, rebuilt as at the last save
                 visited = np.unique(trans)
-                k = min(config.k, len(visited))
-                if k >= 2:
+                if min(int(config.cogmap.k), len(visited)) >= 2:
                     with threadpool_limits(1):
-                        cmap = build_cognitive_map(grid, CognitiveMapConfig(
-                            k=k, gamma=config.gamma, tau=config.tau, method=config.method,
-                            seed=config.seed), transitions=trans, visited=visited, arr=arr)
+                        cmap = build_cognitive_map(grid, config.map_config(len(visited)),
+                                                   transitions=trans, visited=visited, arr=arr)
         for ep in range(first_ep, config.episodes):
             goal = centres[rng.choice(usable)]
             goal_state = int(grid.state_of_xy(goal[None])[0])
@@ -519,12 +556,10 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
             arr.update(states, pts)
             trans = np.vstack(transitions) if transitions else np.zeros((0, 2), dtype=np.int64)
             visited = np.unique(trans) if len(trans) else np.unique(states)
-            k = min(config.k, len(visited))
-            if k >= 2 and len(trans):
+            if min(int(config.cogmap.k), len(visited)) >= 2 and len(trans):
                 with threadpool_limits(1):
-                    cmap = build_cognitive_map(grid, CognitiveMapConfig(
-                        k=k, gamma=config.gamma, tau=config.tau, method=config.method,
-                        seed=config.seed), transitions=trans, visited=visited, arr=arr)
+                    cmap = build_cognitive_map(grid, config.map_config(len(visited)),
+                                               transitions=trans, visited=visited, arr=arr)
             c_success = math.nan
             if ppo is not None:  # the controller trains on the agent's own experience
                 with threadpool_limits(1):
@@ -655,22 +690,11 @@ def _episode(world: NavWorld, arr: ARR, controller: Controller | None, cmap,
         if ep == 0 or controller is None:
             heading = arng.uniform(-math.pi, math.pi)
         else:
-            if planner is not None:  # the BVC inputs as in navigator.navigate
-                rates = world.bvc_rates(xy[None])
-                within = config.planner_config.bvc_within
-                dg = goal - xy
-                h_g = np.array([math.atan2(dg[1], dg[0])])
-                sig_g = world.bvc.boundary_signal(
-                    rates, h_g, np.array([min(within, float(np.hypot(*dg)) - 1.0)]))[0]
-                ray_g = float(world.bvc_field.ray_toward(xy[None], h_g)[0])
-                dt_ = target - xy
-                dist_t = float(np.hypot(*dt_))
-                h_t = np.array([math.atan2(dt_[1], dt_[0])])
-                sig_t = world.bvc.boundary_signal(
-                    rates, h_t, np.array([min(within, dist_t - 0.5)]))[0]
-                ray_t = float(world.bvc_field.ray_toward(xy[None], h_t)[0])
-                target = planner.step(xy, float(sig_g), float(sig_t), t, ray_t >= dist_t - 0.25,
-                                      ray_t, ray_g)
+            if planner is not None:  # the planner's BVC percepts, as in a rollout
+                _, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(
+                    world, xy[None], goal, target[None], config.planner_config.bvc_within)
+                target = planner.step(xy, float(sig_g[0]), float(sig_t[0]), t,
+                                      bool(clear_t[0]), float(ray_t[0]), float(ray_g[0]))
             obs = world.observe(xy[None], target[None], arng)
             heading = float(controller.heading(obs, [arng])[0])
         new, _ = world.move(xy[None], np.array([heading]))
@@ -678,91 +702,10 @@ def _episode(world: NavWorld, arr: ARR, controller: Controller | None, cmap,
         path.append(xy.copy())
         s_now = int(grid.state_of_xy(xy[None])[0])
         phi_new = float(arr.value([goal_state], [s_now])[0, 0]) if s_now >= 0 else 0.0
-        reward += -1.0 / env.max_steps + (phi_new - phi)
+        near = bool(world.near_obstacle(xy[None])[0])
+        success = bool(np.hypot(*(xy - goal)) <= env.target_radius)
+        reward += float(step_reward(phi, phi_new, near, success, env))
         phi = phi_new
-        if bool(world.near_obstacle(xy[None])[0]):
-            reward -= env.obstacle_penalty
-        if np.hypot(*(xy - goal)) <= env.target_radius:
-            reward += 1.0
-            success = True
+        if success:
             break
     return path, reward, success
-
-
-#: The three runs of :func:`run_incremental` (Figures 5, 8, 9).
-RUNS = {"sr-entropy": {"method": "sr-entropy", "planner": True},
-        "sr-options": {"method": "sr-options", "planner": True},
-        "sr-entropy, no planner": {"method": "sr-entropy", "planner": False}}
-
-
-def run_incremental(layout: str, config: IncrementalConfig, out: str | Path,
-                    progress: bool = False, env: EnvConfig | None = None,
-                    checkpoint_every: int | None = None, resume: bool = False) -> pd.DataFrame:
-    """Algorithm 1 for SR-entropy and SR-options, with and without the planner.
-
-    Writes into ``out``: ``incremental_log.csv`` (all runs, ``run`` column),
-    ``incremental_config.json``, Figures 5, 8, 9 (``fig5_arr_mse.png``,
-    ``fig8_subgoal_methods.png``, ``fig9_planner.png``), ``fig_controller_success.png`` and, when
-    the controller trains, each run's per-plan agent ``<run>/`` (run names made safe by
-    :func:`~snap_behav.io.safe.safe_filename`): ``controller.safetensors``, ``knowledge.npz``
-    and ``agent.json`` (:class:`~snap_behav.agent.perplan.PlanAgent`; it runs on this plan
-    only). ``env`` sets the observation of a ``scratch`` controller (``"paper"``: the paper's).
-
-    ``checkpoint_every`` saves each run every that many episodes (and after its last) into
-    ``out/checkpoints/<run>/`` (:mod:`~snap_behav.agent.incremental_checkpoint`, no pickle);
-    ``resume`` continues every run that has a checkpoint there (saving every
-    ``checkpoint_every`` episodes, default 1) and starts the others afresh; a finished run is
-    restored without a new episode. ``config.episodes`` may be larger than the first sitting's.
-    """
-    from snap_behav.io.safe import atomic_path, safe_child
-    from snap_behav.plots.agent import plot_arr_mse, plot_controller_success, plot_learning_curves
-    from snap_behav.plots.base import save_figure
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    logs = []
-    items = list(RUNS.items())
-    if progress:
-        from tqdm import tqdm
-
-        items = tqdm(items, desc=f"Algorithm 1 {layout}", unit="run", disable=None)  # no TTY: off
-    from snap_behav.agent.incremental_checkpoint import (
-        POINTER,
-        CheckpointError,
-        has_checkpoint,
-    )
-
-    ck_root = out / "checkpoints"
-    if resume and not any(has_checkpoint(safe_child(ck_root, name)) for name in RUNS):
-        raise CheckpointError("no checkpoint to resume from (expected checkpoints/<run>/"
-                              f"{POINTER}, written by train --incremental --checkpoint-every)",
-                              source=ck_root, field="current")
-    for name, overrides in items:
-        run_cfg = replace(config, **overrides)
-        ck = None
-        if checkpoint_every is not None or resume:
-            folder = safe_child(ck_root, name)
-            ck = CheckpointConfig(folder, checkpoint_every or 1,
-                                  resume=resume and has_checkpoint(folder))
-        res = incremental_learning(layout, run_cfg, env=env, checkpoint=ck)
-        logs.append(res.log.assign(run=name, layout=str(layout)))
-        if config.train_controller:
-            from snap_behav.agent.perplan import PlanAgent
-
-            PlanAgent(res.controller, res.knowledge, run_cfg,
-                      res.controller.env_config(env)).save(safe_child(out, name))
-    log = pd.concat(logs, ignore_index=True)
-    with atomic_path(out / "incremental_log.csv") as tmp:
-        log.to_csv(tmp, index=False)
-    with atomic_path(out / "incremental_config.json") as tmp:
-        tmp.write_text(json.dumps(asdict(config), indent=1))
-    sel = log[log.run.isin(["sr-entropy", "sr-options"])]
-    save_figure(plot_arr_mse(sel).figure, out / "fig5_arr_mse.png")
-    save_figure(plot_learning_curves(sel, "Figure 8: subgoal methods"),
-                out / "fig8_subgoal_methods.png")
-    sel = log[log.run.isin(["sr-entropy", "sr-entropy, no planner"])]
-    save_figure(plot_learning_curves(sel, "Figure 9: with / without planner"),
-                out / "fig9_planner.png")
-    save_figure(plot_controller_success(log).figure, out / "fig_controller_success.png")
-    return log
-

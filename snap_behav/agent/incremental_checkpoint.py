@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from snap_behav.errors import InputError
+from snap_behav.errors import ConfigError, InputError
 from snap_behav.io.safe import sha256_of
 
 __all__ = ["CheckpointConfig", "CheckpointError", "Checkpoint", "write_checkpoint",
@@ -80,8 +80,8 @@ class CheckpointConfig:
 
     def __post_init__(self) -> None:
         if int(self.every) < 1:
-            raise InputError(f"checkpoint every must be at least 1, got {self.every}",
-                             field="every")
+            raise ConfigError(f"checkpoint every must be at least 1, got {self.every}",
+                              field="every")
 
 
 def jsonable(value: Any) -> Any:

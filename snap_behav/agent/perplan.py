@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller
 from snap_behav.agent.incremental import IncrementalConfig, Knowledge, incremental_learning
 from snap_behav.agent.planner import PlannerConfig
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.errors import InputError
 
@@ -56,7 +56,26 @@ def plan_agent_config(**overrides: Any) -> IncrementalConfig:
     "scratch"``), the controller trained in the loop; ``overrides`` set the budget (episodes,
     max_steps, ppo_steps), k, seed, ..."""
     cfg = IncrementalConfig(controller_init="scratch", train_controller=True)
-    return replace(cfg, **overrides)
+    return cfg.updated(**overrides)
+
+
+def _incremental_config(ic: dict[str, Any]) -> IncrementalConfig:
+    """An :class:`IncrementalConfig` from its ``asdict`` record in ``agent.json``; a file
+    written before the map's settings moved into ``cogmap`` holds them at the top level (``k``,
+    ``method``, ``gamma``, ``tau``), where :meth:`IncrementalConfig.updated` still takes them."""
+    from snap_behav.cognition.cogmap import CognitiveMapConfig
+    from snap_behav.cognition.subgoals import LargePlan
+
+    pc = ic.pop("planner_config", None)
+    cm = ic.pop("cogmap", None)
+    if cm is not None:
+        cm = dict(cm)
+        large = cm.pop("large", None)
+        ic["cogmap"] = CognitiveMapConfig(**cm, **({"large": LargePlan(**large)} if large
+                                                   else {}))
+    if pc:
+        ic["planner_config"] = PlannerConfig(**pc)
+    return IncrementalConfig().updated(**ic)
 
 
 def _mismatch(where: str, name: str, key: str, layout) -> PlanMismatchError:
@@ -130,7 +149,7 @@ class PlanAgent:
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
         """Write the agent into ``folder`` (see the module docstring); returns the folder."""
-        from snap_behav.agent.controller import jsonable
+        from snap_behav.agent.policy import jsonable
         from snap_behav.io.safe import atomic_path
 
         folder = Path(folder)
@@ -176,10 +195,7 @@ class PlanAgent:
             if key not in info:
                 raise InputError(f"{src}: field {key!r} is missing", field=key)
         try:
-            ic = dict(info["incremental_config"])
-            pc = ic.pop("planner_config", None)
-            config = IncrementalConfig(**ic, **({"planner_config": PlannerConfig(**pc)}
-                                                if pc else {}))
+            config = _incremental_config(dict(info["incremental_config"]))
             env = EnvConfig(**info["env_config"])
         except (TypeError, ValueError) as exc:
             raise InputError(f"{src}: incremental_config / env_config do not match this "
@@ -231,7 +247,7 @@ class PlanAgent:
         """The agent's own cognitive map of ``grid``: SR from its transitions (Eq. 5), its
         incremental ARR, k subgoals by its method and seed, the graph (3.4-3.5)."""
         from snap_behav.cognition.arr import ARR
-        from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
+        from snap_behav.cognition.cogmap import build_cognitive_map
 
         k = self.knowledge
         if grid.n_free != k.D.shape[0]:
@@ -239,17 +255,15 @@ class PlanAgent:
                              f"{grid.n_free}", field="D")
         arr = ARR(grid.n_free, self.env.arr_lambda, dense=True)
         arr._D = np.array(k.D, dtype=float)  # the learnt matrix (ARR has no setter)
-        c = self.config
-        n_k = min(c.k, len(k.visited))
-        if n_k < 2 or len(k.transitions) == 0:
+        cfg = self.config.map_config(len(k.visited))
+        if cfg.k < 2 or len(k.transitions) == 0:
             raise InputError(f"{self.source}: too little experience for a map "
                              f"({len(k.visited)} states visited)", field="visited")
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(1):
-            return build_cognitive_map(grid, CognitiveMapConfig(
-                k=n_k, gamma=c.gamma, tau=c.tau, method=c.method, seed=c.seed),
-                transitions=k.transitions, visited=k.visited, arr=arr)
+            return build_cognitive_map(grid, cfg, transitions=k.transitions, visited=k.visited,
+                                       arr=arr)
 
     def world(self, layout) -> NavWorld:
         """The agent's world on ``layout`` (checked to be its plan)."""

@@ -27,13 +27,14 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.batch import run_agents_batched
-from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.navigator import max_steps_for, run_agents
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.policy import Controller, default_controller
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.catalog import Venue
 from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig
-from snap_behav.errors import InputError
+from snap_behav.cognition.subgoals import subgoal_count
+from snap_behav.errors import ConfigError, InputError
 from snap_behav.layouts.tasks import Task
 from snap_behav.lru import LRUDict
 
@@ -59,13 +60,13 @@ class SimConfig:
         ``source`` column (``agent``).
     n_maps
         Distinct subgoal-discovery seeds per layout (agent ``i`` uses ``i % n_maps``).
-    k
-        Subgoals; None = :func:`subgoal_count` (16 on DeepMind, the paper's value).
-    tau
-        Graph edge threshold (m): 16 (docs/architecture.md: 12 leaves DeepMind's start and goal
-        unconnected for most seeds at k = 16).
-    gamma
-        SR discount.
+    cogmap
+        The agents' cognitive maps (:class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`):
+        ``k = "auto"`` by the plan's size (:func:`subgoal_count`: 32 on DeepMind), the SR
+        discount ``gamma`` 0.95 and the graph's edge threshold ``tau`` = 16 m
+        (docs/architecture.md: 12 leaves DeepMind's start and goal unconnected for most seeds
+        at k = 16). Its ``seed`` must stay 0: map ``j`` of a run with seed ``s`` is clustered
+        with K-means++ seed ``s * 1000 + j``.
     planner, env
         :class:`PlannerConfig`, :class:`EnvConfig`; the agent's BVC rays are cast on a 0.25 m
         raster (``bvc_resolution``, the BVC lattice's spacing) instead of the plan's 1 m grid:
@@ -73,33 +74,39 @@ class SimConfig:
         :class:`EnvConfig`'s 1 m, what the shipped controller was trained with.
     deterministic
         Take the policy's mean heading (no sampling).
+
+    Raises
+    ------
+    ConfigError
+        ``n_maps`` below 1 or a ``cogmap.seed`` other than 0 (the cognitive map's own values
+        are checked by :class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`).
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from snap_behav.agent.simulate import SimConfig
+    >>> cfg = SimConfig(n_maps=2)
+    >>> cfg.cogmap.k, cfg.cogmap.tau
+    ('auto', 16.0)
+    >>> replace(cfg, cogmap=replace(cfg.cogmap, k=16)).cogmap.k
+    16
     """
 
     study: str = "snap-agent"
     source: str = "agent"
     n_maps: int = 5
-    k: int | None = None
-    tau: float | str = 16.0
-    gamma: float = 0.95
+    cogmap: CognitiveMapConfig = CognitiveMapConfig(k="auto", tau=16.0)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     env: EnvConfig = field(default_factory=lambda: EnvConfig(bvc_resolution=0.25))
     deterministic: bool = False
 
-
-def subgoal_count(n_free: int) -> int:
-    """Subgoals for a grid: one per ~40 free cells, at least 32 (DeepMind: 599 cells -> 32; FEP
-    stand-in: 1964 -> 49).
-
-    Large plans (more than :data:`~snap_behav.cognition.subgoals.LARGE_PLAN_STATES` = 6,000
-    cells, issue 18) grow k like the square root of the cells from where the linear rule stops,
-    ``k = 150 sqrt(n / 6000)`` (10k cells: 194, 40k: 387, 160k: 775, 500k: 1,369): on a
-    building's floor the subgoals then sit about 2-4 m farther apart than in a small plan
-    instead of K-means and the graph growing with ``k x n``."""
-    from snap_behav.cognition.subgoals import LARGE_PLAN_STATES
-
-    if n_free > LARGE_PLAN_STATES:
-        return int(round(LARGE_PLAN_STATES / 40 * (n_free / LARGE_PLAN_STATES) ** 0.5))
-    return max(32, int(round(n_free / 40)))
+    def __post_init__(self) -> None:
+        if isinstance(self.n_maps, bool) or not isinstance(self.n_maps, int) or self.n_maps < 1:
+            raise ConfigError(f"expected a whole number of maps >= 1, got {self.n_maps!r}",
+                              field="n_maps")
+        if self.cogmap.seed != 0:
+            raise ConfigError(f"must be 0 (map j of a run with seed s uses K-means++ seed "
+                              f"s * 1000 + j), got {self.cogmap.seed!r}", field="cogmap.seed")
 
 
 #: In-process caches, least recently used dropped first (issue 16: a worker running units of
@@ -113,23 +120,33 @@ _WORLDS: LRUDict = LRUDict(MAX_WORLDS)
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
     """The ``n_maps`` cognitive maps of the TRAINING layout (cached in-process and on disk:
-    :func:`~snap_behav.cognition.cogmap.build_cognitive_maps`)."""
+    :func:`~snap_behav.cognition.cogmap.build_cognitive_maps`).
+
+    Map ``j`` is built with ``config.cogmap`` (``k = "auto"`` resolved for the plan) and
+    K-means++ seed ``seed * 1000 + j``.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, agent_maps
+    >>> from snap_behav.catalog import load_venue
+    >>> maps = agent_maps(load_venue("deepmind"), SimConfig(n_maps=2), seed=0)
+    >>> len(maps), maps[0].config.k, maps[1].config.seed
+    (2, 32, 1)
+    """
     from snap_behav.cognition.cogmap import build_cognitive_maps
 
     grid = venue.grid()  # training layout
     grid.adjacency  # noqa: B018 - build the cached graph once, before the threads share it
-    k = config.k or subgoal_count(grid.n_free)
+    base = config.cogmap.for_grid(grid.n_free)
     keys = {}
     for j in range(config.n_maps):
         s = seed * 1000 + j
-        keys[s] = (venue.name, _door_key(venue.layout), _geometry_key(venue.layout), k,
-                   config.tau, config.gamma, s)
+        keys[s] = (venue.name, _door_key(venue.layout), _geometry_key(venue.layout), base, s)
     got = {s: _MAPS[key] for s, key in keys.items() if key in _MAPS}
     todo = [s for s in keys if s not in got]
     # SR, entropies and embedding once, the seeds clustered in parallel on one BLAS thread each
     # (same seed, same subgoals whatever the core count), every map from / to the disk cache
     if todo:
-        base = CognitiveMapConfig(k=k, gamma=config.gamma, tau=config.tau)
         for s, cmap in zip(todo, build_cognitive_maps(grid, base, todo), strict=True):
             _MAPS[keys[s]] = got[s] = cmap
     return [got[s] for s in keys]

@@ -26,7 +26,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from snap_behav.agent.targets import LocalTargets, TargetConfig
-from snap_behav.agent.world import NavWorld
+from snap_behav.agent.world import NavWorld, step_reward
 from snap_behav.cognition.arr import OptimalARR
 
 __all__ = ["BatchedNavVecEnv", "PairSampler", "PotentialTable"]
@@ -153,7 +153,6 @@ class BatchedNavVecEnv(VecEnv):
     def step_wait(self):
         a = self._actions
         heading = np.arctan2(a[:, 1], a[:, 0])
-        reward = np.zeros(self.num_envs)
         near = np.zeros(self.num_envs, dtype=bool)
         for w, world in enumerate(self.worlds):
             m = self.world_of == w
@@ -162,10 +161,9 @@ class BatchedNavVecEnv(VecEnv):
         c = self.worlds[0].config
         self.steps += 1
         phi = self._potential(np.arange(self.num_envs))
-        reward = -1.0 / c.max_steps + (phi - self.phi) - c.obstacle_penalty * near
-        self.phi = phi
         reached = np.hypot(*(self.xy - self.target).T) <= c.target_radius
-        reward = reward + reached
+        reward = step_reward(self.phi, phi, near, reached, c)
+        self.phi = phi
         truncated = ~reached & (self.steps >= self.max_steps)
         done = reached | truncated
         self.ep_return += reward

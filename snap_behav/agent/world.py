@@ -49,7 +49,7 @@ from snap_behav.layouts.model import Layout
 from snap_behav.spatial.grid import GridMap, rasterize
 
 __all__ = ["EnvConfig", "NavWorld", "LOCATION_SCALE", "OBSERVATIONS", "symmetry",
-           "observe_batch"]
+           "observe_batch", "step_reward"]
 
 #: Observation kinds (:attr:`EnvConfig.observation`).
 OBSERVATIONS = ("portable", "paper")
@@ -116,21 +116,62 @@ class EnvConfig:
     bvc_resolution: float = 1.0
 
     def __post_init__(self) -> None:
+        from snap_behav.errors import ConfigError
+
         if self.observation not in OBSERVATIONS:
-            raise ValueError(f"EnvConfig.observation: expected one of {OBSERVATIONS}, "
-                             f"got {self.observation!r}")
+            raise ConfigError(f"EnvConfig.observation: expected one of {OBSERVATIONS}, "
+                              f"got {self.observation!r}", field="observation")
         for name in ("step_length", "dt", "goal_scale", "target_radius", "bvc_resolution"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"EnvConfig.{name}: expected a finite number > 0, got {v!r}")
+                raise ConfigError(f"EnvConfig.{name}: expected a finite number > 0, got {v!r}",
+                                  field=name)
         if not (math.isfinite(self.rate_noise) and self.rate_noise >= 0):
-            raise ValueError(f"EnvConfig.rate_noise: expected a finite number >= 0, "
-                             f"got {self.rate_noise!r}")
+            raise ConfigError(f"EnvConfig.rate_noise: expected a finite number >= 0, "
+                              f"got {self.rate_noise!r}", field="rate_noise")
 
     @property
     def speed(self) -> float:
         """Metres per second."""
         return self.step_length / self.dt
+
+
+def step_reward(phi_before, phi_after, near_obstacle, reached, config: EnvConfig):
+    """The controller's reward for one step (paper 3.1, 3.3): ``-1 / max_steps``, plus the ARR
+    shaping term of Eq. 8, ``phi(s') - phi(s)``, less ``obstacle_penalty`` when the nearest wall
+    seen by the BVC rays is closer than ``obstacle_distance``, plus 1 on reaching the target.
+
+    The one definition of the reward: :class:`~.env.SnapNavEnv`, the batched
+    :class:`~.vecenv.BatchedNavVecEnv` and Algorithm 1's episodes
+    (:func:`~.incremental.incremental_learning`) all call it; each supplies its own potential
+    ``phi(s) = D[s, target]`` (the optimal ARR, or the agent's incremental one).
+
+    Parameters
+    ----------
+    phi_before, phi_after
+        The potential before and after the step (scalars or ``(n,)`` arrays).
+    near_obstacle, reached
+        Whether the agent ends the step near a wall / within ``target_radius`` of the target
+        (bools or ``(n,)`` bool arrays).
+    config
+        :class:`EnvConfig` (``max_steps``, ``obstacle_penalty``).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The reward, shaped like the inputs.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.world import EnvConfig, step_reward
+    >>> cfg = EnvConfig()
+    >>> round(float(step_reward(0.5, 0.6, False, False, cfg)), 6)  # -1/3000 + 0.1
+    0.099667
+    >>> round(float(step_reward(0.5, 0.6, True, True, cfg)), 6)  # - 0.01 + 1
+    1.089667
+    """
+    r = -1.0 / config.max_steps + (phi_after - phi_before)
+    return r - config.obstacle_penalty * near_obstacle + reached
 
 
 class NavWorld:

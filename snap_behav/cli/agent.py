@@ -93,7 +93,8 @@ def train(
     """
     from dataclasses import replace
 
-    from snap_behav.agent.controller import TrainConfig, train_controller
+    from snap_behav.agent.training import TrainConfig, train_controller
+    from snap_behav.cli.options import as_options
     from snap_behav.errors import UsageError
 
     if layout is None:
@@ -109,63 +110,38 @@ def train(
         if given:
             raise UsageError(f"{', '.join(given)}: only with --incremental")
     else:
-        from snap_behav.agent.incremental import (
-            CONTROLLER_INITS,
-            IncrementalConfig,
-            run_incremental,
-        )
+        from snap_behav.agent.incremental import IncrementalConfig
+        from snap_behav.agent.incremental_checkpoint import CheckpointConfig
+        from snap_behav.agent.world import EnvConfig
+        from snap_behav.study.incremental import run_incremental
 
-        for opt in ("--episodes", "--max-steps", "--ppo-steps", "--checkpoint-every"):
-            if alg1[opt] is not None and alg1[opt] < 1:
-                raise UsageError(f"{opt}: expected a positive number, got {alg1[opt]}")
-        init = controller_init or ("shipped" if no_controller_training else "scratch")
-        if init not in CONTROLLER_INITS:
-            raise UsageError(f"--controller-init must be {' or '.join(CONTROLLER_INITS)}, "
-                             f"got {init!r}")
-        if init == "scratch" and no_controller_training:
-            raise UsageError("--controller-init scratch needs controller training (drop "
-                             "--no-controller-training)")
         if len(names) != 1:
             raise UsageError(f"--incremental runs on one layout, got {len(names)}: {layout}")
-        from snap_behav.agent.world import OBSERVATIONS, EnvConfig
-
+        init = controller_init or ("shipped" if no_controller_training else "scratch")
         observation = observation or ("paper" if init == "scratch" else "portable")
-        if observation not in OBSERVATIONS:
-            raise UsageError(f"--observation: expected one of {OBSERVATIONS}, "
-                             f"got {observation!r}")
+        sizes = {"episodes": episodes, "max_steps": max_steps, "ppo_steps": ppo_steps}
+        with as_options(every="--checkpoint-every"):  # the dataclasses check the values
+            cfg = IncrementalConfig(seed=seed, controller_init=init,
+                                    train_controller=not no_controller_training,
+                                    **{k: v for k, v in sizes.items() if v is not None})
+            env = EnvConfig(observation=observation)
+            if checkpoint_every is not None:
+                CheckpointConfig(out, checkpoint_every)
         if init == "shipped" and observation != "portable":
             raise UsageError("--observation paper needs --controller-init scratch (the shipped "
                              "controller has the portable observation)")
-        cfg = IncrementalConfig(seed=seed, controller_init=init,
-                                train_controller=not no_controller_training)
-        sizes = {"episodes": episodes, "max_steps": max_steps, "ppo_steps": ppo_steps}
-        cfg = replace(cfg, **{k: v for k, v in sizes.items() if v is not None})
-        run_incremental(names[0], cfg, out, progress=not quiet,
-                        env=EnvConfig(observation=observation),
+        run_incremental(names[0], cfg, out, progress=not quiet, env=env,
                         checkpoint_every=checkpoint_every, resume=resume)
         typer.echo(f"wrote {out}")
         return
-    for opt, v in (("--timesteps", timesteps), ("--bc-samples", bc_samples),
-                   ("--bc-epochs", bc_epochs),
-                   ("--n-per-world", n_per_world), ("--dagger-rounds", dagger_rounds),
-                   ("--wall-variants", wall_variants)):
-        if v < (1 if opt == "--n-per-world" else 0):
-            raise UsageError(f"{opt}: expected a non-negative count, got {v}")
-    from snap_behav.agent.world import OBSERVATIONS
-    from snap_behav.layouts.suites import SUITE_NAMES
-
-    observation = observation or "portable"
-    if observation not in OBSERVATIONS:
-        raise UsageError(f"--observation: expected one of {OBSERVATIONS}, got {observation!r}")
-    if suite != "none" and suite not in SUITE_NAMES:
-        raise UsageError(f"--suite: expected one of {SUITE_NAMES} or none, got {suite!r}")
     if suite == "none" and not names:
         raise UsageError("nothing to train on: give --suite or --layout")
-    cfg = replace(TrainConfig(), suite=None if suite == "none" else suite, layouts=names,
-                  observation=observation, timesteps=timesteps, seed=seed,
-                  bc_samples=bc_samples, bc_epochs=bc_epochs, n_per_world=n_per_world,
-                  dagger_rounds=dagger_rounds,
-                  wall_variants=wall_variants)
+    with as_options():  # TrainConfig checks the counts, the observation and the suite
+        cfg = replace(TrainConfig(), suite=None if suite == "none" else suite, layouts=names,
+                      observation=observation or "portable", timesteps=timesteps, seed=seed,
+                      bc_samples=bc_samples, bc_epochs=bc_epochs, n_per_world=n_per_world,
+                      dagger_rounds=dagger_rounds,
+                      wall_variants=wall_variants)
     train_controller(cfg, out, resume=resume, progress=not quiet, command=command)
     typer.echo(f"wrote {out / 'controller.safetensors'}")
 
@@ -214,7 +190,7 @@ def simulate(
     """
     from dataclasses import replace
 
-    from snap_behav.agent.controller import load_controller
+    from snap_behav.agent.policy import load_controller
     from snap_behav.agent.simulate import SimConfig, starts_like
     from snap_behav.catalog import load_venue
     from snap_behav.errors import UsageError
@@ -314,7 +290,7 @@ def evaluate(
     Example:  snap-behav evaluate --layout deepmind,gen:office:7 --n 10 --out runs/eval-mine
     Example:  snap-behav evaluate --merge runs/part1,runs/part2 --out runs/eval-test
     """
-    from snap_behav.agent.controller import load_controller
+    from snap_behav.agent.policy import load_controller
     from snap_behav.catalog import load_venue
     from snap_behav.errors import UsageError
     from snap_behav.study.evaluate import BASE_AGENTS, EvalConfig, agent_names, write_evaluation

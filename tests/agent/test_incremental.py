@@ -16,9 +16,12 @@ from snap_behav.agent.vecenv import BatchedNavVecEnv
 from snap_behav.agent.world import NavWorld
 from snap_behav.catalog import load_layout
 from snap_behav.cognition.arr import ARR
+from snap_behav.cognition.cogmap import CognitiveMapConfig
 from snap_behav.errors import InputError
 
-SMALL = IncrementalConfig(episodes=3, max_steps=300, k=8, ppo_steps=256, n_train_agents=4,
+#: Algorithm 1's map with 8 subgoals (tau 16 m).
+K8 = CognitiveMapConfig(k=8, tau=16.0)
+SMALL = IncrementalConfig(episodes=3, max_steps=300, cogmap=K8, ppo_steps=256, n_train_agents=4,
                           seed=0)
 
 
@@ -66,7 +69,7 @@ def test_training_changes_the_controller_every_episode(trained, controller):
 
 
 def test_no_training_keeps_the_controller(controller):
-    cfg = IncrementalConfig(episodes=2, max_steps=150, k=8, train_controller=False, seed=0)
+    cfg = IncrementalConfig(episodes=2, max_steps=150, cogmap=K8, train_controller=False, seed=0)
     res, seen = _run(cfg, controller)
     for w in seen:
         assert np.array_equal(w, _weights(controller))
@@ -85,7 +88,7 @@ def test_same_seed_same_log_and_controller_bytes(trained, controller, tmp_path):
 
 
 def test_scratch_starts_from_a_fresh_policy(controller):
-    cfg = IncrementalConfig(episodes=1, max_steps=100, k=8, ppo_steps=128, n_train_agents=2,
+    cfg = IncrementalConfig(episodes=1, max_steps=100, cogmap=K8, ppo_steps=128, n_train_agents=2,
                             controller_init="scratch", seed=1)
     res = incremental_learning("fourroom", cfg, controller=controller)
     w = _weights(res.controller)
@@ -101,6 +104,24 @@ def test_bad_config_raises():
         IncrementalConfig(controller_init="scratch", train_controller=False)
     with pytest.raises(InputError, match="ppo_steps"):
         IncrementalConfig(ppo_steps=0)
+    # the map's settings are the map config's own (one owner), checked there
+    with pytest.raises(InputError, match="field 'gamma'"):
+        IncrementalConfig(cogmap=CognitiveMapConfig(gamma=1.5, tau=16.0))
+    # Algorithm 1 reads tau as a distance (it bounds the PPO local targets)
+    with pytest.raises(InputError, match="field 'cogmap'"):
+        IncrementalConfig(cogmap=CognitiveMapConfig(tau="auto"))
+    with pytest.raises(InputError, match="cogmap.seed"):
+        IncrementalConfig(seed=1, cogmap=CognitiveMapConfig(seed=2, tau=16.0))
+
+
+def test_updated_routes_map_fields_into_the_map_config():
+    cfg = IncrementalConfig(seed=3).updated(k=8, method="sr-options", episodes=2)
+    assert (cfg.cogmap.k, cfg.cogmap.method, cfg.episodes) == (8, "sr-options", 2)
+    assert cfg.cogmap.tau == 16.0  # the rest of the map config is kept
+    assert (cfg.seed, cfg.cogmap.seed) == (3, 0)  # the run's seed stays the run's
+    assert cfg.updated(seed=5).seed == 5
+    m = cfg.map_config(5)  # fewer states visited than subgoals asked for
+    assert (m.k, m.seed, m.method) == (5, 3, "sr-options")
 
 
 @pytest.fixture(scope="module")
@@ -166,7 +187,7 @@ def test_vecenv_potential_is_the_agents_arr(experience):
 
 
 def test_incremental_log_is_the_results_log(controller):
-    cfg = IncrementalConfig(episodes=1, max_steps=60, k=8, train_controller=False, seed=2)
+    cfg = IncrementalConfig(episodes=1, max_steps=60, cogmap=K8, train_controller=False, seed=2)
     a = incremental_log("fourroom", cfg, controller=controller)
     b = incremental_learning("fourroom", cfg, controller=controller).log
     assert a.equals(b)
