@@ -40,8 +40,10 @@ import time
 
 import numpy as np
 
+from snap_behav import rasters
 from snap_behav.agent import simulate as sim
-from snap_behav.agent.controller import Controller, default_controller
+from snap_behav.agent.policy import Controller, default_controller
+from snap_behav.agent.world import NavWorld
 from snap_behav.catalog import load_venue
 
 
@@ -208,7 +210,8 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     # process's CPU seconds grow with the load on the other hyperthread)
     plan = [r for k in range(repeat) for r in (order if k % 2 == 0 else order[::-1])]
     for route in plan:
-        readouts = [sim._WORLDS[k].readout for k in list(sim._WORLDS)]
+        readouts = [v[0].readout for v in list(rasters._CACHE.values())
+                    if isinstance(v[0], NavWorld)]  # the worlds kept with the rasters
         stacked = [r._stack for r in readouts]
         for r in readouts:  # the landed read-out: one module at a time
             r._stack = r._stack and route != "landed"

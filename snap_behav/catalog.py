@@ -15,10 +15,11 @@ the report lists under Caveats.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import TypeVar
 
 from snap_behav.errors import LayoutError, UsageError
 from snap_behav.layouts.ascii import load_ascii
@@ -26,7 +27,7 @@ from snap_behav.layouts.model import Layout
 from snap_behav.layouts.taskcheck import check_task_changes, reachability_errors, task_warnings
 from snap_behav.layouts.tasks import Task, load_tasks
 from snap_behav.resources import resource_dir
-from snap_behav.spatial.grid import GridMap, rasterize
+from snap_behav.spatial.grid import GridMap
 
 ASCII_EXT = {".txt", ".map", ".ascii"}
 GEOJSON_EXT = {".geojson", ".json"}
@@ -34,17 +35,44 @@ MESH_EXT = {".obj", ".glb", ".gltf", ".stl", ".ply"}
 IMDF_EXT = {".zip", ".imdf"}
 LAYOUT_EXT = ASCII_EXT | GEOJSON_EXT | MESH_EXT | IMDF_EXT
 
+T = TypeVar("T")
+
 
 @dataclass(frozen=True)
 class Venue:
-    """A layout with its tasks. ``layout`` is the training layout (paper section 5)."""
+    """A layout with its tasks. ``layout`` is the training layout (paper section 5).
+
+    The venue owns its rasters and the tables derived from them: :meth:`grid` and
+    :meth:`derived` ask the one in-process cache (:mod:`snap_behav.rasters`), so every part of
+    a run (agents, validator, synthetic cohort, plots) shares one raster per door state.
+
+    Attributes
+    ----------
+    layout
+        The training layout.
+    tasks
+        Its tasks.
+    warnings
+        ``(task id, one-line warning)`` of door changes that change nothing
+        (:func:`snap_behav.layouts.taskcheck.task_warnings`).
+    sources
+        The files the venue was loaded from (layout file, then tasks file; empty for a
+        generated plan or one built in memory). Not part of equality.
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> [p.name for p in venue.sources]
+    ['layout.txt', 'tasks.yaml']
+    >>> venue.grid() is venue.grid()  # one raster, cached
+    True
+    """
 
     layout: Layout
     tasks: tuple[Task, ...] = ()
-    #: ``(task id, one-line warning)`` of door changes that change nothing
-    #: (:func:`snap_behav.layouts.taskcheck.task_warnings`).
     warnings: tuple[tuple[str, str], ...] = ()
-    _grids: dict = field(default_factory=dict, init=False, compare=False, repr=False)
+    sources: tuple[Path, ...] = field(default=(), compare=False)
 
     @property
     def name(self) -> str:
@@ -71,17 +99,32 @@ class Venue:
         ids = task_ids.split(",") if isinstance(task_ids, str) else list(task_ids)
         return tuple(self.task(t.strip()) for t in ids if t.strip())
 
-    def grid(self, task: Task | None = None, cell_size: float = 1.0) -> GridMap:
+    def layout_of(self, task: Task | None = None) -> Layout:
+        """The training layout, or ``task``'s test-time layout
+        (:meth:`~snap_behav.layouts.tasks.Task.test_layout`)."""
+        return task.test_layout(self.layout) if task else self.layout
+
+    def grid(self, task: Task | None = None, cell_size: float = 1.0, *,
+             seal: bool = True) -> GridMap:
         """Occupancy grid of the training layout, or of ``task``'s test-time layout.
 
-        Grids are read-only and cached per venue, (task, cell size): repeated calls return the
-        same :class:`GridMap` (and so reuse its cached adjacency graph).
+        Grids are read-only and cached (:func:`snap_behav.rasters.raster`): repeated calls,
+        and tasks with the same door states, return the same :class:`GridMap` (and so reuse
+        its cached adjacency graph). ``seal`` as in
+        :func:`~snap_behav.spatial.grid.rasterize`.
         """
-        key = (task, float(cell_size))
-        if key not in self._grids:
-            lay = task.test_layout(self.layout) if task else self.layout
-            self._grids[key] = rasterize(lay, cell_size)
-        return self._grids[key]
+        from snap_behav.rasters import raster
+
+        return raster(self.layout_of(task), cell_size, seal=seal)
+
+    def derived(self, kind: Hashable, build: Callable[[], T], task: Task | None = None) -> T:
+        """A table derived from the training layout (or ``task``'s test-time layout), built by
+        ``build()`` once and kept in the same cache as the rasters
+        (:func:`snap_behav.rasters.derived`); ``kind`` names it with every setting it depends
+        on, e.g. ``("world", env_config)``."""
+        from snap_behav.rasters import derived
+
+        return derived(self.layout_of(task), kind, build)
 
 
 def shipped_names() -> list[str]:
@@ -176,10 +219,12 @@ def _load_folder(folder: Path, **options) -> Venue:
                 f"expected exactly one layout file ({sorted(LAYOUT_EXT)}) in the folder, found "
                 f"{[p.name for p in files]}", source=folder)
         layout = load_layout_file(files[0], **options)
+    read = (folder,) if is_imdf_archive(folder) else (files[0],)
     for cand in ("tasks.yaml", "tasks.yml", "tasks.json"):
         if (folder / cand).exists():
-            return checked_venue(layout, load_tasks(folder / cand, layout), str(folder / cand))
-    return Venue(layout, ())
+            venue = checked_venue(layout, load_tasks(folder / cand, layout), str(folder / cand))
+            return replace(venue, sources=(*read, folder / cand))
+    return Venue(layout, (), sources=read)
 
 
 @lru_cache(maxsize=128)
@@ -213,8 +258,9 @@ def load_venue(spec: str | Path, **options) -> Venue:
         layout = load_layout_file(path, **options)
         for cand in (path.with_suffix(".tasks.yaml"), path.parent / "tasks.yaml"):
             if cand.exists():
-                return checked_venue(layout, load_tasks(cand, layout), str(cand))
-        return Venue(layout, ())
+                venue = checked_venue(layout, load_tasks(cand, layout), str(cand))
+                return replace(venue, sources=(path, cand))
+        return Venue(layout, (), sources=(path,))
     raise UsageError(
         f"layout '{s}' is neither a shipped layout ({', '.join(shipped_names())}), a generated "
         "plan (gen:KIND:SEED) nor an existing file or folder"

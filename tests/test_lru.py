@@ -19,7 +19,9 @@ def test_least_recently_used_is_dropped():
 
 
 def test_simulate_caches_are_bounded():
+    from snap_behav import rasters
     from snap_behav.agent import simulate
 
     assert isinstance(simulate._MAPS, LRUDict) and simulate._MAPS.maxsize == simulate.MAX_MAPS
-    assert isinstance(simulate._WORLDS, LRUDict)
+    # worlds live with the rasters, in the one bounded cache of derived tables (issue 17)
+    assert isinstance(rasters._CACHE, LRUDict) and rasters._CACHE.maxsize == rasters.MAX_ITEMS

@@ -20,7 +20,7 @@ import shapely
 from shapely.geometry import box
 
 from snap_behav.layouts.model import Layout
-from snap_behav.spatial.grid import rasterize
+from snap_behav.rasters import raster
 
 __all__ = ["wall_variants"]
 
@@ -29,7 +29,7 @@ def _candidates(layout: Layout) -> tuple[list[tuple[float, float]], list[tuple[f
                                          float]:
     """Wall cells between two free cells (gaps) and free cells between two wall cells (passages),
     as cell-centre coordinates, away from every door."""
-    g = rasterize(layout, 1.0)
+    g = raster(layout, 1.0)
     free = g.free
     pad = np.pad(free, 1, constant_values=False)
     up, down = pad[2:, 1:-1], pad[:-2, 1:-1]

@@ -109,13 +109,12 @@ class SimConfig:
                               f"s * 1000 + j), got {self.cogmap.seed!r}", field="cogmap.seed")
 
 
-#: In-process caches, least recently used dropped first (issue 16: a worker running units of
-#: many plans keeps the maps of the last few plans only, ~13 plans at n_maps = 5): cognitive
-#: maps, and worlds (a plan's training world and one per changed-door task layout).
+#: In-process cache of cognitive maps, least recently used dropped first (issue 16: a worker
+#: running units of many plans keeps the maps of the last few plans only, ~13 plans at
+#: n_maps = 5). The worlds (a plan's training world and one per changed-door task layout) are
+#: kept with the plan's rasters (:mod:`snap_behav.rasters`).
 MAX_MAPS = 64
-MAX_WORLDS = 32
 _MAPS: LRUDict = LRUDict(MAX_MAPS)
-_WORLDS: LRUDict = LRUDict(MAX_WORLDS)
 
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
@@ -153,9 +152,11 @@ def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]
 
 
 def clear_caches() -> None:
-    """Forget the in-process cognitive maps and worlds (a sweep over many plans)."""
+    """Forget the in-process cognitive maps, worlds and rasters (a sweep over many plans)."""
+    from snap_behav import rasters
+
     _MAPS.clear()
-    _WORLDS.clear()
+    rasters.clear()
 
 
 def failing_tasks(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> pd.DataFrame:
@@ -199,11 +200,11 @@ def _geometry_key(layout) -> str:
 
 
 def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
-    key = (layout.name, _door_key(layout), _geometry_key(layout), env)
-    if key in _WORLDS:
-        return _WORLDS[key]
-    world = _WORLDS[key] = NavWorld(layout, env, base=base)
-    return world
+    """The world of ``layout`` (a venue's training or test-time layout), kept with the plan's
+    rasters (:func:`snap_behav.rasters.derived`: one per door state and environment)."""
+    from snap_behav.rasters import derived
+
+    return derived(layout, ("world", env), lambda: NavWorld(layout, env, base=base))
 
 
 def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig

@@ -46,7 +46,8 @@ import shapely
 from snap_behav.cognition.bvc import BoundaryVectorCells, BVCConfig, BVCField
 from snap_behav.cognition.gridcells import GridCellConfig, GridCells, GridVectorReadout
 from snap_behav.layouts.model import Layout
-from snap_behav.spatial.grid import GridMap, rasterize
+from snap_behav.rasters import raster
+from snap_behav.spatial.grid import GridMap
 
 __all__ = ["EnvConfig", "NavWorld", "LOCATION_SCALE", "OBSERVATIONS", "symmetry",
            "observe_batch", "step_reward"]
@@ -201,14 +202,14 @@ class NavWorld:
         self.gc = GridCells(gc_config)
         self.readout = GridVectorReadout(self.gc)
         self.bvc = BoundaryVectorCells(bvc_config)
-        self.grid: GridMap = rasterize(layout, 1.0)
+        self.grid: GridMap = raster(layout, 1.0)  # the plan's one cached raster
         shrunk = layout.free_area.buffer(-self.config.agent_radius, join_style="mitre")
         self.body_area = shrunk
         shapely.prepare(shrunk)
         self.collision: GridMap = _collision_raster(layout, shrunk, self.grid, self.config,
                                                     cache)
         ray_grid = (self.grid if self.config.bvc_resolution == 1.0
-                    else rasterize(layout, self.config.bvc_resolution))
+                    else raster(layout, self.config.bvc_resolution))
         self.bvc_field = BVCField(self.bvc, ray_grid,
                                   base=base.bvc_field if base is not None else None,
                                   cache=cache)

@@ -70,7 +70,7 @@ from snap_behav.humans.roadmap import Roadmap, build_roadmap, geometric_count
 from snap_behav.io.tables import KEY, check_table, write_trajectories
 from snap_behav.layouts.model import Layout
 from snap_behav.layouts.tasks import Task
-from snap_behav.spatial.grid import GridMap, rasterize
+from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import cast_rays, grid_adjacency, line_of_sight, smooth_path
 
 STUDY = "synthetic-cohort"
@@ -250,18 +250,13 @@ class _TrialLog:
     noticed_opened: bool | None
 
 
-_RASTERS: dict[tuple, GridMap] = {}
-
-
 def _raster(layout: Layout) -> GridMap:
-    """The 1 m grid of a layout with its door states, cached (rasterising seals thin walls,
-    which is the slow part, and every trial of a cohort reuses a handful of door states)."""
-    key = (layout.name, id(layout.walkable), tuple((d.name, d.is_open) for d in layout.doors))
-    if key not in _RASTERS:
-        if len(_RASTERS) > 64:
-            _RASTERS.clear()
-        _RASTERS[key] = rasterize(layout)
-    return _RASTERS[key]
+    """The 1 m grid of a layout with its door states, from the plan's one raster cache
+    (:func:`snap_behav.rasters.raster`: rasterising seals thin walls, which is the slow part,
+    and every trial of a cohort reuses a handful of door states)."""
+    from snap_behav.rasters import raster
+
+    return raster(layout)
 
 
 def _free_at(grid: GridMap, p: np.ndarray) -> bool:

@@ -121,27 +121,24 @@ class WallRaster:
 
 
 class RasterCache:
-    """Builds and keeps one :class:`WallRaster` per (layout, door states, tolerance).
+    """Finds one :class:`WallRaster` per (layout, door states, tolerance), and keeps the checks
+    made on sets of them.
 
-    Layouts are immutable, so one process-wide cache (:data:`RASTERS`) serves every import.
+    The wall rasters themselves are kept with the venue's other rasters
+    (:meth:`~snap_behav.catalog.Venue.derived`, one in-process cache); layouts are immutable,
+    so one process-wide instance (:data:`RASTERS`) serves every import.
     """
 
     def __init__(self, max_items: int = 32) -> None:
-        self._store: dict[tuple, WallRaster] = {}
         self._stacks: dict[tuple, tuple[np.ndarray, list[WallRaster]]] = {}
         self._within: dict[tuple, tuple[bool, list[WallRaster]]] = {}
         self.max_items = max_items
 
     def get(self, venue: Venue, task_id: str, cfg: ValidationConfig) -> WallRaster:
         """The raster of the task's test-time layout (shared by tasks with the same doors)."""
-        lay = venue.task(task_id).test_layout(venue.layout)
-        doors = tuple((d.name, d.is_open) for d in lay.doors)
-        key = (venue.name, id(venue.layout), doors, cfg.wall_tolerance, cfg.raster_cell)
-        if key not in self._store:
-            if len(self._store) >= self.max_items:
-                self._store.clear()
-            self._store[key] = (build_wall_raster(venue, task_id, cfg), venue.layout)
-        return self._store[key][0]  # the layout is kept so that its id stays unique
+        kind = ("wall-raster", cfg.wall_tolerance, cfg.raster_cell, cfg.max_cells)
+        return venue.derived(kind, lambda: build_wall_raster(venue, task_id, cfg),
+                             task=venue.task(task_id))
 
     def border_closed(self, rasters: list[WallRaster]) -> bool:
         """Whether no raster has a free cell on the grid's border."""

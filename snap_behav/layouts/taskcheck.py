@@ -23,7 +23,8 @@ import shapely
 from snap_behav.errors import LayoutError
 from snap_behav.layouts.model import Door, Layout
 from snap_behav.layouts.tasks import Task
-from snap_behav.spatial.grid import GridMap, rasterize
+from snap_behav.rasters import raster
+from snap_behav.spatial.grid import GridMap
 
 #: Door width (in cells) that no angle or offset closed in a sweep of 180 turned two-room plans
 #: (wall 0.3-1.0 m): 1.2 m doors closed in 25 of them, 1.8 m in 2, 2.0 m in none.
@@ -173,7 +174,7 @@ def reachability_errors(layout: Layout, tasks: Sequence[Task], source: str) -> l
     out: list[LayoutError] = []
     for t in tasks:
         lay = t.test_layout(layout)
-        grid = rasterize(lay)
+        grid = raster(lay)
         bad = next((fld for fld, xy in (("start", t.start), ("goal", t.goal))
                     if not grid.is_free_xy([xy])[0]), None)
         if bad is not None:
@@ -250,9 +251,9 @@ def task_warnings(layout: Layout, tasks: Sequence[Task]) -> list[tuple[str, str]
         for fld, name, why in _no_ops(layout, t):
             out.append((t.id, f"{head}: {fld} door '{name}' is {why}; that change does "
                               "nothing"))
-        base = base or rasterize(layout)
+        base = base or raster(layout)
         train = shortest_path(base, t.start, t.goal, smooth=False)
-        test = shortest_path(rasterize(t.test_layout(layout)), t.start, t.goal, smooth=False)
+        test = shortest_path(raster(t.test_layout(layout)), t.start, t.goal, smooth=False)
         if train is None or test is None:
             continue
         if abs(train[1] - test[1]) <= LENGTH_TOL:

@@ -10,7 +10,7 @@ from matplotlib.axes import Axes
 from snap_behav.catalog import Venue
 from snap_behav.layouts.tasks import Task
 from snap_behav.plots.base import CLOSED_DOOR, draw_geometry, draw_layout, mark_point, save_figure
-from snap_behav.spatial.grid import rasterize
+from snap_behav.rasters import raster
 from snap_behav.spatial.paths import shortest_path
 
 
@@ -32,7 +32,7 @@ def _mark_grid_closed(ax: Axes, layout) -> list[str]:
     """Hatch the open doors the 1 m grid closes (drawn open, yet impassable to the agents)."""
     from snap_behav.layouts.taskcheck import grid_closed_doors
 
-    shut = grid_closed_doors(layout, rasterize(layout))
+    shut = grid_closed_doors(layout, raster(layout))
     for i, d in enumerate(shut):
         draw_geometry(ax, d.geometry, facecolor="none", edgecolor=CLOSED_DOOR, hatch="xxxx",
                       lw=1.2, zorder=2, label="open, but closed by the 1 m grid" if i == 0
@@ -60,7 +60,7 @@ def plot_task(venue: Venue, task: Task | None = None, ax: Axes | None = None) ->
             ax.legend(loc="upper right", fontsize=7)
         ax.set_title(f"{layout.name}" + (" [stand-in plan]" if layout.approximation else ""))
         return ax
-    res = shortest_path(rasterize(layout), task.start, task.goal)
+    res = shortest_path(raster(layout), task.start, task.goal)
     if res is not None:
         pts, length = res
         ax.plot(pts[:, 0], pts[:, 1], "k--", lw=1.5, zorder=4, label=f"A* path ({length:.1f} m)")

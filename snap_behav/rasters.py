@@ -1,0 +1,129 @@
+"""The one in-process cache of a plan's rasters and of the tables derived from them (issue 17).
+
+A :class:`~snap_behav.catalog.Venue` owns its rasters and derived tables: ``venue.grid(task)``
+and ``venue.derived(kind, build, task=task)`` ask this cache, and code that holds only a layout
+(a :class:`~snap_behav.agent.world.NavWorld` built from a task's test-time layout, a synthetic
+cohort's believed layouts, the task checks run while a venue loads) asks it through
+:func:`raster` and :func:`derived`. Before, five caches (the venue's grids, the validator's wall
+rasters, the synthetic cohort's rasters, ``simulate``'s worlds, the plots') rasterised the same
+plan again at eight call sites.
+
+Entries are keyed by what a raster is made of, not by the layout object: the layout's name, its
+walkable geometry, each door's geometry and state and the drawing's extent (so a task's test-time
+layout, a new object at every :meth:`~snap_behav.layouts.tasks.Task.test_layout` call, finds the
+raster of an earlier one with the same doors), plus the cell size and the sealing rule. Shapely
+geometries are immutable; each entry keeps the geometries its key names alive, so an ``id`` in a
+key is never reused while the entry lives. At most :data:`MAX_ITEMS` entries are kept, the least
+recently used dropped first (a worker that runs many plans keeps the last few). The disk cache of
+cognitive maps and of collision rasters (:mod:`snap_behav.cache`) is separate and unchanged.
+
+Rasters are read-only (:class:`~snap_behav.spatial.grid.GridMap`): every caller gets the same
+object, and so shares its cached adjacency graph.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Hashable
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from snap_behav.lru import LRUDict
+
+if TYPE_CHECKING:
+    from snap_behav.layouts.model import Layout
+    from snap_behav.spatial.grid import GridMap
+
+__all__ = ["MAX_ITEMS", "clear", "derived", "layout_key", "raster"]
+
+T = TypeVar("T")
+
+#: Most entries (rasters and derived tables together) kept in the process.
+MAX_ITEMS = 96
+
+_CACHE: LRUDict = LRUDict(MAX_ITEMS)
+_LOCK = threading.Lock()
+
+
+def layout_key(layout: Layout) -> tuple[Hashable, ...]:
+    """What a raster of ``layout`` is made of, as a hashable key: its name, walkable geometry,
+    doors (name, open, geometry) and drawing extent (geometries by identity).
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.rasters import layout_key
+    >>> venue = load_venue("deepmind")
+    >>> task = venue.tasks[0]
+    >>> layout_key(task.test_layout(venue.layout)) == layout_key(task.test_layout(venue.layout))
+    True
+    """
+    extent = layout.metadata.get("extent")
+    return (layout.name, id(layout.walkable),
+            tuple((d.name, bool(d.is_open), id(d.geometry)) for d in layout.doors),
+            None if extent is None else tuple(float(v) for v in extent))
+
+
+def _pins(layout: Layout) -> tuple[Any, ...]:
+    """The objects whose ids :func:`layout_key` holds (kept alive with the entry)."""
+    return (layout.walkable, *(d.geometry for d in layout.doors))
+
+
+def derived(layout: Layout, kind: Hashable, build: Callable[[], T]) -> T:
+    """The table ``kind`` derived from ``layout``, built by ``build()`` on the first request.
+
+    Parameters
+    ----------
+    layout
+        The layout the table is made from (its content is the key, :func:`layout_key`).
+    kind
+        What the table is, with every setting it depends on, e.g. ``("world", env_config)``.
+    build
+        Makes the table (called outside the cache's lock; two threads asking at once may both
+        build it, and the first one stored is kept).
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_layout
+    >>> from snap_behav.rasters import derived
+    >>> lay = load_layout("fourroom")
+    >>> a = derived(lay, ("doors", "demo"), lambda: len(lay.doors))
+    >>> derived(lay, ("doors", "demo"), lambda: -1) == a  # the stored one
+    True
+    """
+    key = (layout_key(layout), kind)
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is not None:
+        return hit[0]
+    value = build()
+    with _LOCK:
+        hit = _CACHE.get(key)
+        if hit is None:
+            hit = _CACHE[key] = (value, _pins(layout))
+    return hit[0]
+
+
+def raster(layout: Layout, cell_size: float = 1.0, *, seal: bool = True,
+           max_cells: int | None = None) -> GridMap:
+    """:func:`~snap_behav.spatial.grid.rasterize` of ``layout``, built once per content, cell
+    size and sealing rule (the cell cap is checked at every call, before the cache is read).
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_layout
+    >>> from snap_behav.rasters import raster
+    >>> lay = load_layout("fourroom")
+    >>> raster(lay) is raster(lay.with_doors())  # same content, same grid
+    True
+    """
+    from snap_behav.spatial.grid import check_cells, rasterize
+
+    check_cells(layout, cell_size, max_cells)
+    return derived(layout, ("raster", float(cell_size), bool(seal)),
+                   lambda: rasterize(layout, cell_size, seal=seal, max_cells=max_cells))
+
+
+def clear() -> None:
+    """Forget every raster and derived table (a sweep over many plans, or a test)."""
+    with _LOCK:
+        _CACHE.clear()
