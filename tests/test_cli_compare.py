@@ -235,7 +235,8 @@ def test_simulated_agents_same_seed_same_bytes(fixture, tmp_path):
         assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
     man = json.loads((outs[0] / "manifest.json").read_text())
     assert man["seeds"]["agents:tworoom"] == 5
-    assert "tau" in man["parameters"]["agent"]          # the agent's SimConfig, recorded
+    # the agent's SimConfig, recorded with its cognitive map's settings (one owner, issue 17)
+    assert man["parameters"]["agent"]["cogmap"]["tau"] == 16.0
 
 
 @pytest.mark.parametrize("cmd", _commands(), ids=lambda c: " ".join(c))

@@ -74,6 +74,13 @@ def wall_variants(layout: Layout, n: int, seed: int, *, gaps: int = 6,
     list of Layout
         Named ``<name>~wall<i>``; doors, points and metadata kept, metadata gains
         ``variant_of``, ``opened`` and ``closed`` (cell centres).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.augment import wall_variants
+    >>> from snap_behav.catalog import load_layout
+    >>> [v.name for v in wall_variants(load_layout("fourroom"), 2, seed=0)]
+    ['fourroom~wall0', 'fourroom~wall1']
     """
     gap_xy, pass_xy, size = _candidates(layout)
     rng = np.random.default_rng([seed, n, gaps, closures])

@@ -39,6 +39,29 @@ class StraightController(_StandIn):
     name = "straight"
 
     def heading(self, obs: np.ndarray, rngs, deterministic: bool = False) -> np.ndarray:
+        """Headings ``(n,)`` (rad) straight along each agent's decoded goal vector.
+
+        Parameters
+        ----------
+        obs
+            ``(n, obs_dim)`` portable observations (entries 0-1: the unit goal direction).
+        rngs
+            Unused (the heading draws no noise; the argument is the controllers' interface).
+        deterministic
+            Unused (always deterministic).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``atan2(obs[:, 1], obs[:, 0])``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.agent.baselines import StraightController
+        >>> StraightController().heading(np.array([[0.0, 1.0, 0.5]]), None).round(4)
+        array([1.5708])
+        """
         obs = np.asarray(obs, float)
         return np.arctan2(obs[:, 1], obs[:, 0])
 
@@ -49,6 +72,22 @@ class RandomController(_StandIn):
     name = "random"
 
     def heading(self, obs: np.ndarray, rngs, deterministic: bool = False) -> np.ndarray:
+        """Headings ``(n,)`` uniform in ``[-pi, pi)``, agent ``i``'s from ``rngs[i]``.
+
+        Parameters
+        ----------
+        obs
+            ``(n, obs_dim)`` observations (only their number is used: one per generator).
+        rngs
+            One ``numpy.random.Generator`` per agent.
+        deterministic
+            Unused (the stand-in is random by definition).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` headings (rad).
+        """
         return np.array([g.uniform(-math.pi, math.pi) for g in rngs])
 
 

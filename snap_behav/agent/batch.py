@@ -66,9 +66,18 @@ MAX_TABLE = 1 << 24
 
 @functools.cache
 def mirror_source_sha256() -> str:
-    """SHA-256 of the source of :meth:`AdaptivePlanner.step`, ``_aim`` and ``_state``, read
-    once (the code this process runs, not a later edit on disk; '' when the source cannot be
-    read)."""
+    """SHA-256 of the source of :meth:`AdaptivePlanner.step`, ``_aim`` and ``_state``, read once.
+
+    The batched loop mirrors that code; the digest is compared with :data:`MIRROR_SHA256`
+    (the code the mirror was written against), so an edit of the planner that the mirror does
+    not follow is caught.
+
+    Returns
+    -------
+    str
+        The hex digest of the code this process runs (not a later edit on disk), or ``''`` when
+        the source cannot be read.
+    """
     h = hashlib.sha256()
     try:
         for name in _MIRRORED:

@@ -111,14 +111,38 @@ class SnapNavEnv(gym.Env):
 
     @property
     def position(self) -> np.ndarray:
+        """The agent's position ``(2,)`` (m), a copy."""
         return self._xy.copy()
 
     @property
     def target(self) -> np.ndarray:
+        """The episode's target ``(2,)`` (m), a copy."""
         return self._target.copy()
 
     # --- gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode (gymnasium API): a start and a local target from the target draw.
+
+        Parameters
+        ----------
+        seed
+            Reseeds the env's generator (pairs and grid-cell rate noise).
+        options
+            ``"start"`` and / or ``"target"`` (m) instead of the drawn ones.
+
+        Returns
+        -------
+        tuple
+            ``(observation, {"target": target})``.
+
+        Examples
+        --------
+        >>> from snap_behav.agent.env import SnapNavEnv
+        >>> env = SnapNavEnv("fourroom")
+        >>> obs, info = env.reset(seed=0)
+        >>> obs.shape == env.observation_space.shape
+        True
+        """
         super().reset(seed=seed)
         options = options or {}
         start, target, _ = self.targets.sample(self.np_random)
@@ -130,6 +154,31 @@ class SnapNavEnv(gym.Env):
         return self._obs(), {"target": self._target.copy()}
 
     def step(self, action):
+        """One step of ``step_length`` along the action's direction (gymnasium API).
+
+        Parameters
+        ----------
+        action
+            A direction vector ``(2,)``; its length is ignored.
+
+        Returns
+        -------
+        tuple
+            ``(observation, reward, terminated, truncated, info)``: the reward of
+            :func:`~.world.step_reward` (Eq. 8 shaping with the optimal ARR), terminated within
+            ``target_radius`` of the target, truncated after ``max_steps``; ``info`` holds
+            ``blocked``, ``near_obstacle`` and ``is_success``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.agent.env import SnapNavEnv
+        >>> env = SnapNavEnv("fourroom")
+        >>> _ = env.reset(seed=0)
+        >>> obs, reward, done, truncated, info = env.step(np.array([1.0, 0.0]))
+        >>> sorted(info)
+        ['blocked', 'is_success', 'near_obstacle']
+        """
         a = np.asarray(action, dtype=float).reshape(2)
         heading = math.atan2(a[1], a[0])
         new_xy, blocked = self.world.move(self._xy[None], np.array([heading]))
@@ -146,6 +195,9 @@ class SnapNavEnv(gym.Env):
         return self._obs(), float(reward), reached, truncated, info
 
     def render(self):
+        """An RGB image ``(h, w, 3)`` of the plan, the agent and the target (``render_mode =
+        "rgb_array"``), else None.
+        """
         if self.render_mode != "rgb_array":
             return None
         import matplotlib.pyplot as plt
@@ -166,7 +218,19 @@ ENV_IDS: list[str] = []
 
 
 def register_envs() -> list[str]:
-    """Register ``SnapBehav/Nav-v0`` and ``SnapBehav/Nav-<layout>-v0`` (idempotent)."""
+    """Register ``SnapBehav/Nav-v0`` and ``SnapBehav/Nav-<layout>-v0`` (idempotent).
+
+    Returns
+    -------
+    list of str
+        The registered ids (also in :data:`ENV_IDS`).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.env import register_envs
+    >>> "SnapBehav/Nav-fourroom-v0" in register_envs()
+    True
+    """
     from snap_behav.catalog import shipped_names
 
     names = shipped_names()

@@ -24,8 +24,48 @@ def local_target_success(world: NavWorld, controller: Controller | None, n: int 
                          deterministic: bool = False) -> pd.DataFrame:
     """Run ``n`` local (start, target) episodes at once; one row per episode.
 
-    Columns: ``distance`` (straight, m), ``los`` (line of sight), ``reached``, ``steps``.
-    Half the targets are drawn in line of sight, half hidden.
+    Half the targets are drawn in line of sight, half hidden
+    (:class:`~.targets.LocalTargets`); all episodes step together (one batched forward per
+    step), each agent with its own generator ``default_rng([seed, i])``.
+
+    Parameters
+    ----------
+    world
+        The layout's world (motion, observation).
+    controller
+        The actor (``policy="controller"``); ignored by the other policies.
+    n
+        Episodes.
+    seed
+        Seeds the pairs and every agent's noise.
+    policy
+        ``"controller"``, ``"straight"`` (the true target vector) or ``"random"``
+        (:data:`POLICIES`).
+    max_steps
+        Step limit per episode.
+    targets
+        The local-target draw (tau, line-of-sight share).
+    deterministic
+        The controller's mean action (no sampling).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``distance`` (straight, m), ``los`` (line of sight), ``reached``, ``steps``.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``policy``.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.evaluate import local_target_success
+    >>> from snap_behav.agent.world import NavWorld
+    >>> from snap_behav.catalog import load_layout
+    >>> df = local_target_success(NavWorld(load_layout("fourroom")), None, n=4, policy="straight")
+    >>> list(df.columns), len(df)
+    (['distance', 'los', 'reached', 'steps'], 4)
     """
     from threadpoolctl import threadpool_limits
 
@@ -69,7 +109,20 @@ def _local(world, controller, n, seed, policy, max_steps, targets, deterministic
 
 
 def success_table(df: pd.DataFrame, bands=(0, 3, 6, 9, 12, 20)) -> pd.DataFrame:
-    """Success rate by distance band x line of sight."""
+    """Success rate by distance band x line of sight.
+
+    Parameters
+    ----------
+    df
+        :func:`local_target_success`'s episodes.
+    bands
+        Band edges (m) of the straight start-target distance.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (band, los): ``mean`` (share reached) and ``size`` (episodes).
+    """
     band = pd.cut(df["distance"], list(bands))
     return df.groupby([band, "los"], observed=True)["reached"].agg(["mean", "size"]).reset_index()
 
@@ -78,8 +131,43 @@ def baseline_trajectories(venue, tasks, n: int = 100, seed: int = 0, policy: str
                           env=None) -> pd.DataFrame:
     """Trajectories of a baseline walker on whole tasks (same motion model as the agent).
 
-    ``straight`` heads at the goal every step (the true goal vector, no planner); ``random`` draws
-    a uniform heading every step. ``source`` is ``baseline-<policy>``.
+    ``straight`` heads at the goal every step (the true goal vector, no planner); ``random``
+    draws a uniform heading every step. Agent ``i`` of a task draws from
+    ``default_rng([seed, i, crc32(task id)])``; its samples end at its first arrival.
+
+    Parameters
+    ----------
+    venue
+        The layout and its tasks (:class:`~snap_behav.catalog.Venue`).
+    tasks
+        The tasks to walk.
+    n
+        Walkers per task.
+    seed
+        Seeds every walker.
+    policy
+        ``"straight"`` or ``"random"``.
+    env
+        Environment settings (default :class:`~.world.EnvConfig`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A trajectories table (``source = "baseline-<policy>"``, ``study = "baselines"``).
+
+    Raises
+    ------
+    ValueError
+        An unknown ``policy``.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.evaluate import baseline_trajectories
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> df = baseline_trajectories(venue, venue.tasks[:1], n=2)
+    >>> sorted(df["subject"].unique())
+    ['straight000', 'straight001']
     """
     import zlib
 

@@ -47,7 +47,26 @@ HER_MAX_STEPS = 400
 
 
 def bottom_left_start(world: NavWorld) -> np.ndarray:
-    """The centre of the plan's bottom-left usable cell (lowest row, then leftmost; 3.3, 4.2)."""
+    """The centre of the plan's bottom-left usable cell (lowest row, then leftmost; 3.3, 4.2).
+
+    Parameters
+    ----------
+    world
+        The plan's world (its grid and body area).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(2,)`` the start (m).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.goalenv import bottom_left_start
+    >>> from snap_behav.agent.world import NavWorld
+    >>> from snap_behav.catalog import load_layout
+    >>> bottom_left_start(NavWorld(load_layout("fourroom"))).tolist()
+    [1.5, 1.5]
+    """
     centres = world.grid.xy_of_state(np.arange(world.grid.n_free))
     usable = np.flatnonzero(world.inside(centres))
     return centres[usable[np.lexsort((centres[usable, 0], centres[usable, 1]))[0]]].copy()
@@ -58,6 +77,23 @@ def goal_observation(world: NavWorld, xy: np.ndarray) -> np.ndarray:
 
     The world's own ``"paper"`` observation with its Eq. 7 goal code (the first
     ``gc.n_cells`` numbers) left out.
+
+    Parameters
+    ----------
+    world
+        A world with ``EnvConfig(observation="paper")``.
+    xy
+        ``(n, 2)`` (or ``(2,)``) positions (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2 + n_bvc)`` observations.
+
+    Raises
+    ------
+    ValueError
+        The world does not have the paper's observation.
     """
     xy = np.atleast_2d(np.asarray(xy, float))
     if world.config.observation != "paper":
@@ -66,8 +102,29 @@ def goal_observation(world: NavWorld, xy: np.ndarray) -> np.ndarray:
 
 
 def heading_of_action(action: Any, n_headings: int | None) -> np.ndarray:
-    """Headings (rad) of a batch of actions: an index into ``n_headings`` evenly spaced
-    directions from east (discrete), or a direction vector ``atan2(a[1], a[0])`` (continuous)."""
+    """Headings (rad) of a batch of actions.
+
+    Parameters
+    ----------
+    action
+        Indices into ``n_headings`` evenly spaced directions from east (discrete), or
+        direction vectors ``(n, 2)`` (continuous, ``atan2(a[1], a[0])``).
+    n_headings
+        Number of discrete headings, or None for direction vectors.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` headings.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.goalenv import heading_of_action
+    >>> heading_of_action([0, 4], 16).round(4).tolist()
+    [0.0, 1.5708]
+    >>> heading_of_action([[0.0, -1.0]], None).round(4).tolist()
+    [-1.5708]
+    """
     if n_headings is None:
         a = np.asarray(action, dtype=float).reshape(-1, 2)
         return np.arctan2(a[:, 1], a[:, 0])
@@ -76,9 +133,29 @@ def heading_of_action(action: Any, n_headings: int | None) -> np.ndarray:
 
 
 def steps_from_value(value: np.ndarray, gamma: float) -> np.ndarray:
-    """Steps to the goal implied by a value under the sparse reward (-1 per step, 0 at the goal):
+    """Steps to the goal implied by a value under the sparse reward (-1 per step, 0 at the goal).
+
     ``V = -(1 - gamma^(d-1)) / (1 - gamma)``, so ``d = 1 + log(1 + (1 - gamma) V) / log(gamma)``.
-    Values at or below the floor ``-1 / (1 - gamma)`` map to ``inf``."""
+    Values at or below the floor ``-1 / (1 - gamma)`` map to ``inf``.
+
+    Parameters
+    ----------
+    value
+        Values ``V`` (any shape).
+    gamma
+        The discount of the learner that estimated them.
+
+    Returns
+    -------
+    numpy.ndarray
+        Steps ``d`` (same shape; >= 0, ``inf`` at the floor).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.goalenv import steps_from_value
+    >>> steps_from_value([0.0, -1.0, -100.0], 0.99).round(2).tolist()
+    [1.0, 2.0, inf]
+    """
     v = np.asarray(value, dtype=float)
     x = 1.0 + (1.0 - gamma) * np.minimum(v, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -187,10 +264,12 @@ class GoalNavEnv(gym.Env):
 
     @property
     def position(self) -> np.ndarray:
+        """The agent's position ``(2,)`` (m), a copy."""
         return self._xy.copy()
 
     @property
     def goal(self) -> np.ndarray:
+        """The episode's goal ``(2,)`` (m), a copy."""
         return self._goal.copy()
 
     # --- goal-env API ------------------------------------------------------------------------
@@ -203,6 +282,20 @@ class GoalNavEnv(gym.Env):
         return r if r.ndim else float(r)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode (gymnasium API).
+
+        Parameters
+        ----------
+        seed
+            Reseeds the env's generator (goal draws).
+        options
+            ``"start"`` and / or ``"goal"`` (m) instead of the bottom-left start and a random goal.
+
+        Returns
+        -------
+        tuple
+            ``(observation dict, {})``.
+        """
         super().reset(seed=seed)
         options = options or {}
         self._xy = np.asarray(options.get("start", self.start), dtype=float).copy()
@@ -213,6 +306,20 @@ class GoalNavEnv(gym.Env):
         return self._obs(), {}
 
     def step(self, action):
+        """One step of ``step_length`` along the action's heading (gymnasium API).
+
+        Parameters
+        ----------
+        action
+            A heading index (discrete) or a direction vector (continuous).
+
+        Returns
+        -------
+        tuple
+            ``(observation, reward, terminated, truncated, info)``: the sparse reward of
+            :meth:`compute_reward`, terminated on reaching the goal, truncated after
+            ``max_steps``; ``info`` holds ``blocked`` and ``is_success``.
+        """
         heading = heading_of_action(action, self.n_headings)
         new_xy, blocked = self.world.move(self._xy[None], heading[:1])
         self._xy = new_xy[0]

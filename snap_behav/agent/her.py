@@ -108,7 +108,26 @@ class HERConfig:
 @contextlib.contextmanager
 def seeded(seed: int, threads: int = 1) -> Iterator[None]:
     """Seed Python's, numpy's and torch's global generators (what stable-baselines3 draws from)
-    and torch's thread count inside the scope; restore all of them on exit."""
+    and torch's thread count inside the scope; restore all of them on exit.
+
+    Parameters
+    ----------
+    seed
+        The seed of all three generators.
+    threads
+        torch's thread count inside the scope.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.her import seeded
+    >>> with seeded(0):
+    ...     a = np.random.random()  # noqa: NPY002
+    >>> with seeded(0):
+    ...     b = np.random.random()  # noqa: NPY002
+    >>> a == b
+    True
+    """
     import torch
     from stable_baselines3.common.utils import set_random_seed
 
@@ -129,7 +148,22 @@ def seeded(seed: int, threads: int = 1) -> Iterator[None]:
 def make_learner(env: GoalNavEnv, config: HERConfig, seed: int, cls: type | None = None) -> Any:
     """A DQN or SAC with a ``HerReplayBuffer`` on ``env`` (call inside :func:`seeded`).
 
-    ``cls`` replaces the stable-baselines3 class (MAP-UGR's planning subclass)."""
+    Parameters
+    ----------
+    env
+        The goal environment (:class:`~.goalenv.GoalNavEnv`).
+    config
+        :class:`HERConfig` (learner, relabelling, network, exploration).
+    seed
+        The learner's seed.
+    cls
+        Replaces the stable-baselines3 class (MAP-UGR's planning subclass).
+
+    Returns
+    -------
+    stable_baselines3.DQN or stable_baselines3.SAC
+        The learner (CPU, not yet trained).
+    """
     from stable_baselines3 import DQN, SAC, HerReplayBuffer
 
     c = config
@@ -156,7 +190,20 @@ def _tensor(model: Any, obs: dict[str, np.ndarray]):
 
 def value_of(model: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
     """``(n,)`` goal-conditioned values ``V(s, g)``: ``max_a Q`` (DQN) or ``min_i Q_i(s, pi(s))``
-    with the deterministic actor (SAC)."""
+    with the deterministic actor (SAC).
+
+    Parameters
+    ----------
+    model
+        A learner made by :func:`make_learner`.
+    obs
+        A batch of dict observations (``observation``, ``achieved_goal``, ``desired_goal``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` values.
+    """
     import torch
 
     with torch.no_grad():
@@ -169,7 +216,20 @@ def value_of(model: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def greedy_action(model: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
-    """Deterministic actions for a batch of observations (no exploration, no global RNG)."""
+    """Deterministic actions for a batch of observations (no exploration, no global RNG).
+
+    Parameters
+    ----------
+    model
+        A learner made by :func:`make_learner`.
+    obs
+        A batch of dict observations.
+
+    Returns
+    -------
+    numpy.ndarray
+        Heading indices (DQN) or direction vectors (SAC).
+    """
     import torch
 
     with torch.no_grad():
@@ -180,7 +240,29 @@ def greedy_action(model: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def test_goals(env: GoalNavEnv, n: int, seed: int) -> np.ndarray:
-    """``(n, 2)`` fixed test goals (m): random points of uniformly drawn usable cells."""
+    """``(n, 2)`` fixed test goals (m): random points of uniformly drawn usable cells.
+
+    Parameters
+    ----------
+    env
+        The goal environment.
+    n
+        Goals.
+    seed
+        Seeds the draw (the same goals for every method of a comparison).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` goals.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.goalenv import GoalNavEnv
+    >>> from snap_behav.agent.her import test_goals
+    >>> test_goals(GoalNavEnv("fourroom"), 3, seed=10).shape
+    (3, 2)
+    """
     rng = np.random.default_rng(seed)
     return np.stack([env.sample_goal(rng) for _ in range(n)])
 
@@ -191,9 +273,38 @@ def run_episodes(env: GoalNavEnv, goals: np.ndarray,
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Run one test episode per goal, all at once, from ``start`` (default: the bottom-left).
 
-    ``act(obs, goals_xy)`` maps the batch's dict observation (and the goals in metres) to
-    actions. Returns ``(success (n,) bool, steps (n,) int)``; an agent stops when within
-    ``target_radius`` of its goal or after ``max_steps`` (default: the env's).
+    An agent stops when within ``target_radius`` of its goal or after ``max_steps``.
+
+    Parameters
+    ----------
+    env
+        The goal environment (its world moves the agents).
+    goals
+        ``(n, 2)`` goals (m).
+    act
+        ``act(obs, goals_xy)`` maps the batch's dict observation (and the goals in metres) to
+        actions.
+    start
+        ``(2,)`` start of every episode (default the env's bottom-left start).
+    max_steps
+        Step limit (default the env's).
+
+    Returns
+    -------
+    success, steps
+        ``(n,)`` bool and ``(n,)`` int.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.goalenv import GoalNavEnv
+    >>> from snap_behav.agent.her import run_episodes, test_goals
+    >>> env = GoalNavEnv("fourroom", n_headings=None)
+    >>> goals = test_goals(env, 2, seed=0)
+    >>> toward = lambda obs, g: g - env.decode_goal(obs["achieved_goal"])  # straight at the goal
+    >>> ok, steps = run_episodes(env, goals, toward, max_steps=50)
+    >>> ok.dtype, steps.shape
+    (dtype('bool'), (2,))
     """
     world = env.world
     goals = np.atleast_2d(np.asarray(goals, float))
@@ -236,6 +347,7 @@ class CurveCallback:
     eval_s: float = 0.0
 
     def sb3(self):
+        """The stable-baselines3 callback that calls :attr:`evaluate` every :attr:`every` steps."""
         from stable_baselines3.common.callbacks import BaseCallback
 
         outer = self
@@ -263,12 +375,40 @@ def train_her(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: i
     ``stop_at`` ends this sitting after that many steps (a checkpoint is written there), the
     curve then covering the steps so far (see :func:`learn_resumable`).
 
+    Parameters
+    ----------
+    layout
+        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
+    total_steps
+        Environment steps.
+    seed
+        Seeds the learner, the env and (with ``+ 10000``) the test goals.
+    config
+        :class:`HERConfig`.
+    eval_every
+        Steps between evaluations on the test goals.
+    n_test
+        Test goals.
+    env
+        A prebuilt :class:`~.goalenv.GoalNavEnv` (default one on ``layout``).
+    checkpoint
+        Save / resume settings (:class:`~.incremental_checkpoint.CheckpointConfig`).
+    stop_at
+        End this sitting after that many steps.
+
     Returns
     -------
     curve, model
         ``curve``: one row per checkpoint, ``method="her"``, ``layout``, ``seed``, ``steps``,
         ``success`` (share of the ``n_test`` test goals reached within ``max_steps``) and
         ``wall_s`` (seconds since the start, evaluation included); ``model`` the learner.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.her import train_her
+    >>> curve, model = train_her("fourroom", total_steps=4000, eval_every=2000)  # doctest: +SKIP
+    >>> curve[["steps", "success"]].shape  # doctest: +SKIP
+    (2, 2)
     """
     config = config or HERConfig()
     env = env or GoalNavEnv(layout, n_headings=config.headings, max_steps=config.max_steps)
@@ -297,8 +437,24 @@ def train_her(layout: str | Any = "fourroom", total_steps: int = 20_000, seed: i
 
 def value_distance(model: Any, env: GoalNavEnv, gamma: float) -> Callable[[np.ndarray, np.ndarray],
                                                                              np.ndarray]:
-    """The value's distance estimate (m) between point sets: ``f(a (n, 2), b (m, 2)) -> (n, m)``
-    = steps implied by ``V(s=a_i, g=b_j)`` (:func:`~.goalenv.steps_from_value`) x step length.
+    """The value's distance estimate (m) between point sets.
+
+    ``f(a (n, 2), b (m, 2)) -> (n, m)`` = steps implied by ``V(s=a_i, g=b_j)``
+    (:func:`~.goalenv.steps_from_value`) x step length.
+
+    Parameters
+    ----------
+    model
+        A trained learner.
+    env
+        Its goal environment (observation and goal encoding).
+    gamma
+        The learner's discount.
+
+    Returns
+    -------
+    callable
+        ``f(a, b)``.
     """
     step = env.world.config.step_length
     cache: dict[bytes, np.ndarray] = {}  # observations of repeated point sets (the landmarks)
@@ -358,7 +514,21 @@ def _monitor(model: Any):
 def learner_state(model: Any, env: GoalNavEnv) -> tuple[dict[str, Any], dict[str, Any],
                                                         dict[str, np.ndarray]]:
     """An SB3 off-policy learner's whole training state as ``(json, tensors, arrays)``: what
-    :func:`restore_learner` needs to continue it exactly (module docstring)."""
+    :func:`restore_learner` needs to continue it exactly (module docstring).
+
+    Parameters
+    ----------
+    model
+        The learner.
+    env
+        Its goal environment (generator and episode state).
+
+    Returns
+    -------
+    json, tensors, arrays
+        JSON-able counters and generator states, the networks' and optimisers' tensors, the
+        replay buffer's arrays.
+    """
     import torch
 
     from snap_behav.agent.incremental_checkpoint import (
@@ -416,8 +586,22 @@ def learner_state(model: Any, env: GoalNavEnv) -> tuple[dict[str, Any], dict[str
 
 def restore_learner(model: Any, env: GoalNavEnv, ck) -> None:
     """Load :func:`learner_state` from a read checkpoint into a learner just made by
-    :func:`make_learner` with the same settings (shapes are checked: a mismatch names the
-    file and field)."""
+    :func:`make_learner` with the same settings.
+
+    Parameters
+    ----------
+    model
+        The fresh learner.
+    env
+        Its goal environment.
+    ck
+        The read checkpoint (:class:`~.incremental_checkpoint.Checkpoint`).
+
+    Raises
+    ------
+    CheckpointError
+        A shape or field that does not fit, naming the file and field.
+    """
     from collections import deque
 
     import torch
@@ -518,16 +702,27 @@ def learn_resumable(model: Any, env: GoalNavEnv, total_steps: int, curve: CurveC
     ``total_steps``), each followed by a save; the exploration schedule is kept on the run's
     total (a callback resets SB3's per-call total), so the chunks give the one-call run exactly.
     With ``checkpoint.resume`` the learner, env, curve and RNGs are first restored from the
-    folder. ``extra_state() -> (json, arrays)`` and ``restore_extra(checkpoint)`` save and load a
-    caller's own state (MAP-UGR's map). Call inside :func:`seeded` after :func:`make_learner`.
+    folder. Call inside :func:`seeded` after :func:`make_learner`.
 
-    Raises
-    ------
-    InputError
-        ``checkpoint.every`` or ``stop_at`` not a multiple of the learner's ``train_freq``
-        (a chunk must end where SB3 trains).
-    CheckpointError
-        A missing, corrupted or foreign checkpoint (file and field named).
+    Parameters
+    ----------
+    model, env
+        The learner and its goal environment.
+    total_steps
+        The run's environment steps (all sittings).
+    curve
+        The evaluation callback (:class:`CurveCallback`); its rows travel with the checkpoints.
+    checkpoint
+        Save / resume settings, or None.
+    kind, run
+        The checkpoint's kind and the run's fingerprint (a resume must match it).
+    stop_at
+        End this sitting after that many steps (a checkpoint is written there).
+    callbacks
+        More SB3 callbacks.
+    extra_state, restore_extra
+        ``extra_state() -> (json, arrays)`` and ``restore_extra(checkpoint)`` save and load a
+        caller's own state (MAP-UGR's map).
     """
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 

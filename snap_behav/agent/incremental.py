@@ -449,6 +449,15 @@ def incremental_learning(layout, config: IncrementalConfig, controller: Controll
         that update that reached their local target; NaN when none ended or when the controller
         is not trained). ``controller``: the controller after the last update. ``knowledge``:
         :class:`Knowledge` (ARR, transitions, visited states) after the last episode.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.incremental import IncrementalConfig, incremental_learning
+    >>> cfg = IncrementalConfig(episodes=2, max_steps=80, ppo_steps=64, n_train_agents=2,
+    ...                         ppo_n_steps=32).updated(k=6)
+    >>> res = incremental_learning("fourroom", cfg)
+    >>> list(res.log["episode"]), res.knowledge.episodes
+    ([0, 1], 2)
     """
     from threadpoolctl import threadpool_limits
 
@@ -666,7 +675,31 @@ def _save_checkpoint(folder, episodes: int, run_key: dict[str, Any], rows: list[
 
 def incremental_log(layout, config: IncrementalConfig, controller: Controller | None = None,
                     env: EnvConfig | None = None) -> pd.DataFrame:
-    """Run Algorithm 1 on one layout; one row per episode (see :func:`incremental_learning`)."""
+    """Run Algorithm 1 on one layout; one row per episode (see :func:`incremental_learning`).
+
+    Parameters
+    ----------
+    layout
+        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
+    config
+        :class:`IncrementalConfig`.
+    controller
+        The controller to start from or to navigate with (default the shipped one).
+    env
+        Environment settings.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :attr:`IncrementalResult.log` (:data:`LOG_COLUMNS`).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.incremental import IncrementalConfig, incremental_log
+    >>> cfg = IncrementalConfig(episodes=1, max_steps=40, train_controller=False).updated(k=4)
+    >>> incremental_log("fourroom", cfg)[["episode", "length"]].shape
+    (1, 2)
+    """
     return incremental_learning(layout, config, controller, env).log
 
 

@@ -85,7 +85,25 @@ class CheckpointConfig:
 
 
 def jsonable(value: Any) -> Any:
-    """``value`` as JSON types (tuples to lists, numpy scalars and arrays to Python)."""
+    """``value`` as JSON types (tuples to lists, numpy scalars and arrays to Python).
+
+    Parameters
+    ----------
+    value
+        Any nesting of dicts, lists, tuples, numpy scalars and arrays.
+
+    Returns
+    -------
+    object
+        The same data in JSON types.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.incremental_checkpoint import jsonable
+    >>> jsonable({"a": (1, np.int64(2)), "b": np.array([0.5])})
+    {'a': [1, 2], 'b': [0.5]}
+    """
     return json.loads(json.dumps(value, default=_default))
 
 
@@ -101,13 +119,50 @@ def _default(o: Any) -> Any:
 
 # --------------------------------------------------------------------------- RNG states
 def generator_state(gen: np.random.Generator) -> dict[str, Any]:
-    """A numpy ``Generator``'s bit-generator state (JSON: its integers are Python ints)."""
+    """A numpy ``Generator``'s bit-generator state (JSON: its integers are Python ints).
+
+    Parameters
+    ----------
+    gen
+        The generator.
+
+    Returns
+    -------
+    dict
+        Its ``bit_generator.state``, JSON-able.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.incremental_checkpoint import generator_state, set_generator_state
+    >>> a = np.random.default_rng(3)
+    >>> saved = generator_state(a)
+    >>> x = a.random()
+    >>> set_generator_state(a, saved, "memory", "rng")
+    >>> a.random() == x
+    True
+    """
     return jsonable(gen.bit_generator.state)
 
 
 def set_generator_state(gen: np.random.Generator, state: Any, source: object,
                         field: str) -> None:
-    """Restore a state from :func:`generator_state`; a wrong one names ``source`` and ``field``."""
+    """Restore a state from :func:`generator_state`.
+
+    Parameters
+    ----------
+    gen
+        The generator to set (same bit generator as the saved one).
+    state
+        The saved state.
+    source, field
+        Named by the error if the state does not fit.
+
+    Raises
+    ------
+    CheckpointError
+        A state of another bit generator or a malformed one.
+    """
     try:
         if not isinstance(state, dict) or state.get("bit_generator") != type(
                 gen.bit_generator).__name__:
@@ -132,7 +187,16 @@ def global_rng_state() -> tuple[dict[str, Any], dict[str, Any], dict[str, np.nda
 
 def set_global_rng_state(js: Any, tensors: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
                          ck: Checkpoint) -> None:
-    """Restore the states of :func:`global_rng_state` from a read checkpoint."""
+    """Restore the states of :func:`global_rng_state` from a read checkpoint.
+
+    Parameters
+    ----------
+    js, tensors, arrays
+        The checkpoint's JSON entry and its tensors and arrays (as saved by
+        :func:`global_rng_state`).
+    ck
+        The checkpoint (named in errors).
+    """
     import torch
 
     try:
@@ -159,14 +223,42 @@ def set_global_rng_state(js: Any, tensors: Mapping[str, Any], arrays: Mapping[st
 
 # --------------------------------------------------------------------------- torch state
 def module_tensors(prefix: str, module: Any) -> dict[str, Any]:
-    """A torch module's ``state_dict`` as ``{prefix.name: tensor}`` (detached copies)."""
+    """A torch module's ``state_dict`` as ``{prefix.name: tensor}`` (detached copies).
+
+    Parameters
+    ----------
+    prefix
+        The name prefix (``"policy"``, ...).
+    module
+        A ``torch.nn.Module``.
+
+    Returns
+    -------
+    dict
+        The tensors by prefixed name.
+    """
     return {f"{prefix}.{k}": v.detach().clone().contiguous()
             for k, v in module.state_dict().items()}
 
 
 def load_module(module: Any, prefix: str, ck: Checkpoint) -> None:
     """Load ``prefix.*`` tensors of a checkpoint into ``module`` (strict: every parameter, same
-    shapes)."""
+    shapes).
+
+    Parameters
+    ----------
+    module
+        The ``torch.nn.Module`` to fill.
+    prefix
+        The prefix its tensors were saved under (:func:`module_tensors`).
+    ck
+        The read checkpoint.
+
+    Raises
+    ------
+    CheckpointError
+        A missing, extra or differently shaped tensor, naming it.
+    """
     sd = {k[len(prefix) + 1:]: v for k, v in ck.tensors.items() if k.startswith(prefix + ".")}
     if not sd:
         raise CheckpointError(f"no tensors {prefix}.* (expected the network's parameters)",
@@ -180,7 +272,20 @@ def load_module(module: Any, prefix: str, ck: Checkpoint) -> None:
 
 def optimizer_state(prefix: str, optimizer: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """An optimiser's ``state_dict`` split into JSON (param groups, scalar state) and tensors
-    (``prefix.state.<param>.<key>``)."""
+    (``prefix.state.<param>.<key>``).
+
+    Parameters
+    ----------
+    prefix
+        The name prefix of its tensors.
+    optimizer
+        A ``torch.optim.Optimizer``.
+
+    Returns
+    -------
+    json, tensors
+        The JSON-able part and the tensors.
+    """
     import torch
 
     sd = optimizer.state_dict()
@@ -199,7 +304,19 @@ def optimizer_state(prefix: str, optimizer: Any) -> tuple[dict[str, Any], dict[s
 
 
 def load_optimizer(optimizer: Any, prefix: str, js: Any, ck: Checkpoint) -> None:
-    """Restore an optimiser saved by :func:`optimizer_state`."""
+    """Restore an optimiser saved by :func:`optimizer_state`.
+
+    Parameters
+    ----------
+    optimizer
+        The optimiser to fill (same parameters as the saved one).
+    prefix
+        The prefix of its tensors.
+    js
+        The JSON part.
+    ck
+        The read checkpoint (its tensors).
+    """
     try:
         groups = []
         for g in js["param_groups"]:
@@ -337,7 +454,24 @@ def _current_name(folder: Path) -> str | None:
 
 
 def has_checkpoint(folder: str | Path) -> bool:
-    """Whether ``folder`` has a checkpoint pointer."""
+    """Whether ``folder`` has a checkpoint pointer.
+
+    Parameters
+    ----------
+    folder
+        A checkpoint folder.
+
+    Returns
+    -------
+    bool
+        True when its pointer file exists.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.incremental_checkpoint import has_checkpoint
+    >>> has_checkpoint("no/such/folder")
+    False
+    """
     return (Path(folder) / POINTER).is_file()
 
 
@@ -352,14 +486,17 @@ class Checkpoint:
 
     @property
     def state_path(self) -> Path:
+        """The checkpoint's JSON state file."""
         return self.path / STATE
 
     @property
     def tensors_path(self) -> Path:
+        """The checkpoint's safetensors file."""
         return self.path / TENSORS
 
     @property
     def arrays_path(self) -> Path:
+        """The checkpoint's ``.npz`` arrays file."""
         return self.path / ARRAYS
 
     def get(self, key: str | tuple[str, ...], kind: type | tuple[type, ...] | None = None

@@ -92,7 +92,31 @@ class MapUGRConfig:
 
 def farthest_point_sampling(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
     """Indices of ``k`` points chosen greedily, each the farthest (Euclidean) from those chosen
-    so far; the first is random. Fewer points than ``k``: all of them."""
+    so far; the first is random. Fewer points than ``k``: all of them.
+
+    Parameters
+    ----------
+    points
+        ``(n, d)`` points.
+    k
+        Points to choose.
+    rng
+        Draws the first point.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(min(k, n),)`` indices, in the order chosen.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.mapugr import farthest_point_sampling
+    >>> pts = np.array([[0.0, 0.0], [0.1, 0.0], [10.0, 0.0], [10.1, 0.0]])  # two clusters
+    >>> idx = farthest_point_sampling(pts, 2, np.random.default_rng(1))
+    >>> sorted((pts[idx, 0] > 5).tolist())  # one point of each
+    [False, True]
+    """
     points = np.asarray(points, float)
     n = len(points)
     if n == 0:
@@ -205,7 +229,18 @@ def _paired(distance: DistanceFn, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def buffer_goals(model: Any) -> np.ndarray:
-    """``(n, 2)`` achieved goals (goal-space units) stored in the learner's replay buffer."""
+    """``(n, 2)`` achieved goals (goal-space units) stored in the learner's replay buffer.
+
+    Parameters
+    ----------
+    model
+        A HER learner (:func:`~.her.make_learner`).
+
+    Returns
+    -------
+    numpy.ndarray
+        The achieved goals of the stored transitions (empty ``(0, 2)`` before any).
+    """
     rb = model.replay_buffer
     n = rb.buffer_size if rb.full else rb.pos
     return rb.next_observations["achieved_goal"][:n].reshape(-1, 2)
@@ -262,7 +297,18 @@ class LandmarkPlanner:
 
 def planning_class(base: type) -> type:
     """A subclass of a stable-baselines3 learner whose ``predict`` (training rollouts and
-    evaluation) conditions on the planner's next landmark (step 5)."""
+    evaluation) conditions on the planner's next landmark (step 5).
+
+    Parameters
+    ----------
+    base
+        The stable-baselines3 class (``DQN`` or ``SAC``).
+
+    Returns
+    -------
+    type
+        The subclass (its ``planner`` attribute is set by :func:`train_mapugr`).
+    """
 
     class Planning(base):  # type: ignore[misc, valid-type]
         planner: LandmarkPlanner | None = None
@@ -287,6 +333,31 @@ def train_mapugr(layout: str | Any = "fourroom", total_steps: int = 20_000, seed
     The map is rebuilt every ``rebuild_every`` steps and before every evaluation.
     ``checkpoint`` / ``stop_at`` as in :func:`~.her.train_her`; a checkpoint also holds the
     map (landmarks and edge estimates as built) and the landmark draw's generator.
+
+    Parameters
+    ----------
+    layout
+        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
+    total_steps
+        Environment steps.
+    seed
+        Seeds the learner, the env, the landmarks and (with ``+ 10000``) the test goals.
+    config
+        The learner's :class:`~.her.HERConfig`.
+    map_config
+        :class:`MapUGRConfig` (landmarks, rebuilds, edge rule).
+    eval_every, n_test, env, checkpoint, stop_at
+        As in :func:`~.her.train_her`.
+
+    Returns
+    -------
+    curve, model
+        As :func:`~.her.train_her`'s, ``method="mapugr"``.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.mapugr import train_mapugr
+    >>> curve, model = train_mapugr("fourroom", total_steps=4000)  # doctest: +SKIP
     """
     from stable_baselines3 import DQN, SAC
     from stable_baselines3.common.callbacks import BaseCallback

@@ -54,7 +54,15 @@ class PlanMismatchError(InputError):
 def plan_agent_config(**overrides: Any) -> IncrementalConfig:
     """Algorithm 1 settings of a per-plan agent: a fresh PPO policy (``controller_init=
     "scratch"``), the controller trained in the loop; ``overrides`` set the budget (episodes,
-    max_steps, ppo_steps), k, seed, ..."""
+    max_steps, ppo_steps), k, seed, ...
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import plan_agent_config
+    >>> cfg = plan_agent_config(episodes=3, k=8, seed=2)
+    >>> cfg.controller_init, cfg.episodes, cfg.cogmap.k, cfg.seed
+    ('scratch', 3, 8, 2)
+    """
     cfg = IncrementalConfig(controller_init="scratch", train_controller=True)
     return cfg.updated(**overrides)
 
@@ -92,7 +100,29 @@ def _mismatch(where: str, name: str, key: str, layout) -> PlanMismatchError:
 def check_controller_plan(controller: Controller, layout, where: str = "controller") -> None:
     """Raise :class:`PlanMismatchError` if ``controller`` was learnt on one plan
     (``plan_geometry_key`` in its metadata) with the paper's location-bearing observation and
-    ``layout`` is another plan. Controllers without the key (the shipped ones) pass."""
+    ``layout`` is another plan. Controllers without the key (the shipped ones) pass.
+
+    Parameters
+    ----------
+    controller
+        The controller to run.
+    layout
+        The plan it is asked to run on.
+    where
+        Named in the error (the controller's file).
+
+    Raises
+    ------
+    PlanMismatchError
+        A per-plan controller on another plan.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import check_controller_plan
+    >>> from snap_behav.agent.policy import default_controller
+    >>> from snap_behav.catalog import load_layout
+    >>> check_controller_plan(default_controller(), load_layout("fep"))  # portable: passes
+    """
     from snap_behav.agent.simulate import _geometry_key
 
     key = controller.meta.get("plan_geometry_key")
@@ -103,7 +133,24 @@ def check_controller_plan(controller: Controller, layout, where: str = "controll
 
 
 def is_plan_agent(folder: str | Path) -> bool:
-    """Whether ``folder`` holds a saved :class:`PlanAgent`."""
+    """Whether ``folder`` holds a saved :class:`PlanAgent`.
+
+    Parameters
+    ----------
+    folder
+        A folder (e.g. ``train --incremental``'s ``OUT/<run>``).
+
+    Returns
+    -------
+    bool
+        True when ``agent.json``, ``knowledge.npz`` and ``controller.safetensors`` are there.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import is_plan_agent
+    >>> is_plan_agent("no/such/folder")
+    False
+    """
     return all((Path(folder) / f).is_file() for f in _FILES)
 
 
@@ -330,6 +377,13 @@ def train_plan_agent(layout, config: IncrementalConfig | None = None, *,
     -------
     agent, log
         The :class:`PlanAgent` and Algorithm 1's per-episode log.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import plan_agent_config, train_plan_agent
+    >>> cfg = plan_agent_config(episodes=3, max_steps=200, ppo_steps=256, n_train_agents=4, k=8)
+    >>> agent, log = train_plan_agent("fourroom", cfg)  # doctest: +SKIP
+    >>> agent.save("runs/fourroom-agent")  # doctest: +SKIP
     """
     config = config or plan_agent_config()
     if config.controller_init != "scratch" or not config.train_controller:
@@ -350,6 +404,42 @@ def simulate_plan_agent(agent: PlanAgent, venue, tasks=None, n: int = 1, seed: i
     The trajectories and trials tables have :func:`~snap_behav.agent.simulate.simulate_agents`'
     columns (``source = "agent"``, ``study`` as given); every agent uses the one learnt map (its
     knowledge is single) and differs by its action noise, seeded by ``(seed, agent, task)``.
+
+    Parameters
+    ----------
+    agent
+        The :class:`PlanAgent` (:meth:`PlanAgent.load`).
+    venue
+        Its plan and tasks (:class:`~snap_behav.catalog.Venue`).
+    tasks
+        Tasks to run (default all of the venue's).
+    n
+        Agents per task.
+    seed
+        Seeds every agent's noise.
+    study
+        The ``study`` column.
+    progress
+        A progress bar over the tasks.
+
+    Returns
+    -------
+    samples, trials
+        The trajectories table and its trials table.
+
+    Raises
+    ------
+    PlanMismatchError
+        ``venue`` is not the agent's plan.
+    InputError
+        ``n`` below 1.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import PlanAgent, simulate_plan_agent
+    >>> from snap_behav.catalog import load_venue
+    >>> agent = PlanAgent.load("runs/alg1/sr-entropy")  # doctest: +SKIP
+    >>> samples, trials = simulate_plan_agent(agent, load_venue("fourroom"), n=5)  # doctest: +SKIP
     """
     from snap_behav.agent.navigator import max_steps_for, run_agents
     from snap_behav.agent.planner import AdaptivePlanner

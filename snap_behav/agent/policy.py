@@ -56,6 +56,13 @@ def goal_quadrant(u: np.ndarray) -> np.ndarray:
     ----------
     u
         ``(n, 2)`` vectors (the portable observation's goal direction).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.policy import goal_quadrant
+    >>> goal_quadrant(np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])).tolist()
+    [0, 1, 2, 3]
     """
     x, y = np.asarray(u, float)[:, 0], np.asarray(u, float)[:, 1]
     q = np.zeros(len(x), dtype=int)
@@ -110,6 +117,7 @@ class Controller:
 
     @property
     def obs_dim(self) -> int:
+        """The observation size the actor takes (its first layer's input width)."""
         return int(self.layers[0][0].shape[1])
 
     @property
@@ -194,11 +202,39 @@ class Controller:
 
     def heading(self, obs: np.ndarray, rngs: list[np.random.Generator] | None,
                 deterministic: bool = False) -> np.ndarray:
+        """Headings ``(n,)`` (rad) of :meth:`sample`'s actions, ``atan2(a[1], a[0])``.
+
+        Parameters
+        ----------
+        obs
+            ``(n, obs_dim)`` observations.
+        rngs
+            One generator per agent (its action noise), or None for the mean action.
+        deterministic
+            The mean action (no noise).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` headings.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.agent.policy import default_controller
+        >>> ctrl = default_controller()
+        >>> obs = np.zeros((3, ctrl.obs_dim))
+        >>> ctrl.heading(obs, [np.random.default_rng(i) for i in range(3)]).shape
+        (3,)
+        """
         a = self.sample(obs, rngs, deterministic)
         return np.arctan2(a[:, 1], a[:, 0])
 
     # --- io ----------------------------------------------------------------------------------
     def tensors(self) -> dict[str, np.ndarray]:
+        """The weights as float32 arrays by safetensors name (``layer<i>.weight``,
+        ``layer<i>.bias``, ``log_std``), as :meth:`save` writes them.
+        """
         out = {}
         for i, (w, b) in enumerate(self.layers):
             out[f"layer{i}.weight"] = w.astype(np.float32)
@@ -252,7 +288,15 @@ class Controller:
 
 
 def default_controller() -> Controller:
-    """The shipped controller (``snap_behav/agent/models/``)."""
+    """The shipped controller (``snap_behav/agent/models/``).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.policy import default_controller
+    >>> ctrl = default_controller()
+    >>> ctrl.observation, ctrl.frame, ctrl.obs_dim
+    ('portable', 'quarter-turn-mean', 87)
+    """
     if not DEFAULT_CONTROLLER.exists():
         raise InputError("the shipped controller is missing; train one with `snap-behav train`",
                          source=DEFAULT_CONTROLLER)
@@ -262,7 +306,30 @@ def default_controller() -> Controller:
 def load_controller(path: str | Path) -> Controller:
     """A controller file (:meth:`Controller.load`) in the frame its header names, else, for a
     portable controller, in :data:`DEFAULT_FRAME` (a paper-observation controller stays
-    allocentric: its location input does not turn)."""
+    allocentric: its location input does not turn).
+
+    Parameters
+    ----------
+    path
+        A ``controller.safetensors`` (``snap-behav train``'s output, or a shipped one).
+
+    Returns
+    -------
+    Controller
+        The controller, ready to act.
+
+    Raises
+    ------
+    InputError
+        A missing file or one that is not a controller.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.policy import PAPER_CONTROLLER, load_controller
+    >>> ctrl = load_controller(PAPER_CONTROLLER)
+    >>> ctrl.observation, ctrl.frame
+    ('paper', 'allocentric')
+    """
     ctrl = Controller.load(path)
     if ctrl.meta.get("frame") or ctrl.observation != "portable":
         return ctrl
@@ -270,7 +337,24 @@ def load_controller(path: str | Path) -> Controller:
 
 
 def jsonable(d: Any) -> Any:
-    """A dataclass dict for a JSON header: tuples as lists, non-finite floats as strings."""
+    """A dataclass dict for a JSON header: tuples as lists, non-finite floats as strings.
+
+    Parameters
+    ----------
+    d
+        A nesting of dicts, lists, tuples and scalars (e.g. ``dataclasses.asdict(config)``).
+
+    Returns
+    -------
+    object
+        The same data with tuples as lists and ``inf`` / ``nan`` as strings.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.policy import jsonable
+    >>> jsonable({"net_arch": (256, 256), "max_detour": float("inf")})
+    {'net_arch': [256, 256], 'max_detour': 'inf'}
+    """
     if isinstance(d, dict):
         return {k: jsonable(v) for k, v in d.items()}
     if isinstance(d, tuple | list):

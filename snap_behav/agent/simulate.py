@@ -124,6 +124,20 @@ def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]
     Map ``j`` is built with ``config.cogmap`` (``k = "auto"`` resolved for the plan) and
     K-means++ seed ``seed * 1000 + j``.
 
+    Parameters
+    ----------
+    venue
+        The plan (its training layout's grid).
+    config
+        :class:`SimConfig` (``n_maps``, ``cogmap``).
+    seed
+        The run's seed.
+
+    Returns
+    -------
+    list of CognitiveMap
+        ``n_maps`` maps; agent ``i`` knows map ``i % n_maps``.
+
     Examples
     --------
     >>> from snap_behav.agent.simulate import SimConfig, agent_maps
@@ -152,7 +166,13 @@ def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]
 
 
 def clear_caches() -> None:
-    """Forget the in-process cognitive maps, worlds and rasters (a sweep over many plans)."""
+    """Forget the in-process cognitive maps, worlds and rasters (a sweep over many plans).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import clear_caches
+    >>> clear_caches()
+    """
     from snap_behav import rasters
 
     _MAPS.clear()
@@ -162,8 +182,27 @@ def clear_caches() -> None:
 def failing_tasks(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> pd.DataFrame:
     """Tasks on which fewer than ``threshold`` of the agents reached the goal.
 
-    Returns one row per (layout, source, task): ``reached`` (share), ``n`` (agents), sorted by
-    layout, source and task; empty when every task is above the threshold.
+    Parameters
+    ----------
+    trials
+        A trials table (:func:`simulate_agents`' second table).
+    threshold
+        The share below which a task fails.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (layout, source, task): ``reached`` (share), ``n`` (agents), sorted by
+        layout, source and task; empty when every task is above the threshold.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from snap_behav.agent.simulate import failing_tasks
+    >>> trials = pd.DataFrame({"layout": "deepmind", "source": "agent", "task": ["T1", "T1", "T2"],
+    ...                        "reached_goal": [True, False, True]})
+    >>> failing_tasks(trials)[["task", "reached", "n"]].to_dict("records")
+    [{'task': 'T1', 'reached': 0.5, 'n': 2}]
     """
     if trials.empty:
         return pd.DataFrame(columns=["layout", "source", "task", "reached", "n"])
@@ -173,8 +212,20 @@ def failing_tasks(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> p
 
 
 def failure_warning(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> str | None:
-    """One line naming every task where fewer than ``threshold`` of the agents reached the
-    goal (None when there is none)."""
+    """One line naming every task where fewer than ``threshold`` of the agents reached the goal.
+
+    Parameters
+    ----------
+    trials
+        A trials table.
+    threshold
+        As in :func:`failing_tasks`.
+
+    Returns
+    -------
+    str or None
+        The warning, or None when no task fails.
+    """
     bad = failing_tasks(trials, threshold)
     if bad.empty:
         return None
@@ -209,7 +260,34 @@ def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
 
 def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig
                   ) -> list[AdaptivePlanner]:
-    """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout)."""
+    """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout).
+
+    Parameters
+    ----------
+    maps
+        The cognitive maps (:func:`agent_maps`).
+    task
+        The task (its goal).
+    n
+        Agents.
+    config
+        :class:`SimConfig` (planner settings, step length).
+
+    Returns
+    -------
+    list of AdaptivePlanner
+        ``n`` planners.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, agent_maps, make_planners
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> cfg = SimConfig(n_maps=2)
+    >>> planners = make_planners(agent_maps(venue, cfg, 0), venue.tasks[0], 3, cfg)
+    >>> len(planners), planners[0].cmap is planners[2].cmap
+    (3, True)
+    """
     return [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
                             config.env.step_length) for i in range(n)]
 
@@ -256,6 +334,16 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
         table (reached_goal, timed_out, seed, steps, duration, policy_step_share, mode_switches,
         edges_removed, replans, time_to_first_replan, time_to_first_edge_removal, vector_share,
         subgoal_seed, path_length).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, simulate_agents
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> samples, trials = simulate_agents(venue, venue.select("T1"), n=2, seed=0,
+    ...                                   config=SimConfig(n_maps=2))
+    >>> sorted(trials["subject"]), bool(trials["reached_goal"].all())
+    (['agent000', 'agent001'], True)
     """
     from threadpoolctl import threadpool_limits
 
@@ -474,6 +562,18 @@ def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>", *,
     InputError
         No rows for the layout, a task the layout lacks, or (without ``skip_off_grid``) a start
         farther than ``snap_m`` from the free grid, naming the trial and the distance.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from snap_behav.agent.simulate import starts_like
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> x, y = venue.task("T1").start
+    >>> table = pd.DataFrame({"layout": "deepmind", "task": "T1", "subject": "p1", "trial": 0,
+    ...                       "t": [0.0, 0.5], "x": [x, x], "y": [y, y]})
+    >>> starts_like(table, venue)["T1"] == [(x, y, "p1", 0)]
+    True
     """
     from snap_behav.io.checks import number
 

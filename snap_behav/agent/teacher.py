@@ -42,6 +42,24 @@ def teacher_headings(world: NavWorld, xy: np.ndarray, target: np.ndarray, arr: O
     max_tries
         Re-choices when the best point's segment is blocked by the true geometry (the rays are
         cast on the 1 m grid); a point still unresolved keeps the straight heading.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` headings: straight at a target in line of sight, else toward the best
+        reachable point of the BVC rays on the way to it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.teacher import teacher_headings
+    >>> from snap_behav.agent.world import NavWorld
+    >>> from snap_behav.catalog import load_layout
+    >>> from snap_behav.cognition.arr import OptimalARR
+    >>> world = NavWorld(load_layout("fourroom"))
+    >>> xy = np.array([[1.5, 1.5]])
+    >>> teacher_headings(world, xy, xy + [3.0, 0.0], OptimalARR(world.grid)).round(4).tolist()
+    [0.0]
     """
     xy = np.atleast_2d(np.asarray(xy, float))
     target = np.atleast_2d(np.asarray(target, float))

@@ -335,9 +335,33 @@ def _checkpoint(model, folder: Path) -> Path:
 
 
 def training_layouts(cfg: TrainConfig) -> list:
-    """The layouts the controller trains on: the plans of ``cfg.suite`` (generated, training
-    layouts as generated), each of ``cfg.layouts``, and each one's ``cfg.wall_variants`` wall
-    variants (:func:`~.augment.wall_variants`; a variant that changes nothing is dropped)."""
+    """The layouts the controller trains on.
+
+    The plans of ``cfg.suite`` (generated, training layouts as generated), each of
+    ``cfg.layouts``, and each one's ``cfg.wall_variants`` wall variants
+    (:func:`~.augment.wall_variants`; a variant that changes nothing is dropped).
+
+    Parameters
+    ----------
+    cfg
+        :class:`TrainConfig`.
+
+    Returns
+    -------
+    list of Layout
+        The plans, each followed by its variants.
+
+    Raises
+    ------
+    InputError
+        Neither a suite nor layouts.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.training import TrainConfig, training_layouts
+    >>> [lay.name for lay in training_layouts(TrainConfig(suite=None, layouts=("fourroom",)))]
+    ['fourroom']
+    """
     from snap_behav.agent.augment import wall_variants
     from snap_behav.catalog import load_layout
 
@@ -370,6 +394,14 @@ def make_ppo(venv, cfg: TrainConfig):
         :class:`~.vecenv.BatchedNavVecEnv`.
     cfg
         :class:`TrainConfig` (PPO settings, ``net_arch``, ``log_std_init``, ``seed``).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.env import SnapNavEnv
+    >>> from snap_behav.agent.training import TrainConfig, make_ppo
+    >>> model = make_ppo(SnapNavEnv("fourroom"), TrainConfig(n_steps=64, batch_size=64))
+    >>> type(model).__name__
+    'PPO'
     """
     import torch
     from stable_baselines3 import PPO
@@ -383,8 +415,15 @@ def make_ppo(venv, cfg: TrainConfig):
 
 
 def load_actor(policy, controller: Controller) -> None:
-    """Copy a :class:`Controller`'s actor weights into an SB3 policy (the inverse of
-    :meth:`Controller.from_policy`), e.g. to fine-tune the shipped controller with PPO.
+    """Copy a :class:`~.policy.Controller`'s actor weights into an SB3 policy (the inverse of
+    :meth:`~.policy.Controller.from_policy`), e.g. to fine-tune the shipped controller with PPO.
+
+    Parameters
+    ----------
+    policy
+        An SB3 ``ActorCriticPolicy`` made by :func:`make_ppo`.
+    controller
+        The weights to copy.
 
     Raises
     ------
@@ -421,6 +460,15 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
         ``checkpoint_every`` steps; ``resume=True`` continues from it), ``train_log.json``.
     command
         The command line recorded in the weights' metadata.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.training import TrainConfig, train_controller
+    >>> cfg = TrainConfig(suite=None, layouts=("fourroom",), timesteps=512, bc_samples=200,
+    ...                   dagger_rounds=1)
+    >>> ctrl = train_controller(cfg, "runs/ctrl", progress=False)  # doctest: +SKIP
+    >>> ctrl.meta["training_layouts"]  # doctest: +SKIP
+    ['fourroom']
     """
     import torch
     from stable_baselines3.common.callbacks import BaseCallback

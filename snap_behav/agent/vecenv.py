@@ -35,13 +35,17 @@ __all__ = ["BatchedNavVecEnv", "PairSampler", "PotentialTable"]
 class PairSampler(Protocol):
     """Draws one ``(start_xy, target_xy, in_line_of_sight)`` pair (e.g. :class:`LocalTargets`)."""
 
-    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]: ...
+    def sample(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, bool]:
+        """One ``(start_xy, target_xy, in_line_of_sight)`` pair drawn with ``rng``."""
+        ...
 
 
 class PotentialTable(Protocol):
     """ARR-like values ``D[a, b]`` as an ``(len(a), len(b))`` array (e.g. :class:`ARR`)."""
 
-    def value(self, a, b) -> np.ndarray: ...
+    def value(self, a, b) -> np.ndarray:
+        """``D[a, b]`` for state ids ``a`` and ``b``, an ``(len(a), len(b))`` array."""
+        ...
 
 
 class BatchedNavVecEnv(VecEnv):
@@ -143,14 +147,27 @@ class BatchedNavVecEnv(VecEnv):
 
     # --- VecEnv API --------------------------------------------------------------------------
     def reset(self):
+        """A fresh pair for every agent; the ``(num_envs, obs_dim)`` observations (SB3
+        ``VecEnv``)."""
         for i in range(self.num_envs):
             self._reset_agent(i)
         return self._observe()
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Store the actions ``(num_envs, 2)`` that :meth:`step_wait` takes (SB3 ``VecEnv``)."""
         self._actions = np.asarray(actions, dtype=float)
 
     def step_wait(self):
+        """Move every agent one step; finished agents are reset (SB3 ``VecEnv``).
+
+        Returns
+        -------
+        obs, reward, done, infos
+            ``(num_envs, obs_dim)`` observations (of the new episode where one ended), float32
+            rewards of :func:`~.world.step_reward`, ``done`` (reached or truncated) and per-agent
+            infos (``is_success``; at an episode's end ``terminal_observation``,
+            ``TimeLimit.truncated`` and ``episode``).
+        """
         a = self._actions
         heading = np.arctan2(a[:, 1], a[:, 0])
         near = np.zeros(self.num_envs, dtype=bool)
@@ -180,20 +197,26 @@ class BatchedNavVecEnv(VecEnv):
         return obs, reward.astype(np.float32), done, infos
 
     def close(self) -> None:
+        """Nothing to release (SB3 ``VecEnv``)."""
         return None
 
     def get_attr(self, attr_name, indices=None):
+        """The attribute ``attr_name`` of the one batched env, once per index (SB3 ``VecEnv``)."""
         return [getattr(self, attr_name, None) for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name, value, indices=None) -> None:
+        """Set ``attr_name`` on the batched env (all agents share it; SB3 ``VecEnv``)."""
         setattr(self, attr_name, value)
 
     def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        """No per-agent env methods: None per index (SB3 ``VecEnv``)."""
         return [None for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None):
+        """No agent is wrapped: False per index (SB3 ``VecEnv``)."""
         return [False for _ in self._get_indices(indices)]
 
     def seed(self, seed: int | None = None):
+        """Reseed the pairs' and noise's generator (SB3 ``VecEnv``); ``[seed] * num_envs``."""
         self.rng = np.random.default_rng(seed)
         return [seed] * self.num_envs

@@ -264,6 +264,7 @@ class NavWorld:
 
     # --- senses ------------------------------------------------------------------------------
     def location_input(self, xy: np.ndarray) -> np.ndarray:
+        """The paper observation's location input, ``xy / LOCATION_SCALE - 1`` (``(n, 2)``)."""
         return np.asarray(xy, float) / LOCATION_SCALE - 1.0
 
     def goal_vector(self, xy: np.ndarray, target_xy: np.ndarray,
@@ -326,6 +327,8 @@ class NavWorld:
         return np.hstack([u, length[:, None], bvc]).astype(np.float32)
 
     def bvc_rates(self, xy: np.ndarray) -> np.ndarray:
+        """``(n, n_bvc)`` BVC rates at positions ``xy`` (a table look-up of
+        :class:`~snap_behav.cognition.bvc.BVCField`)."""
         return self.bvc_field.rates(np.atleast_2d(xy))
 
     def near_obstacle(self, xy: np.ndarray) -> np.ndarray:
@@ -333,6 +336,9 @@ class NavWorld:
         return self.bvc_field.nearest_boundary(np.atleast_2d(xy)) < self.config.obstacle_distance
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` float32 bounds of the observation (the gymnasium ``Box`` of
+        :attr:`EnvConfig.observation`'s kind).
+        """
         if self.config.observation == "paper":
             g_lo = np.concatenate([-np.ones(self.gc.n_cells), -2 * np.ones(2)])
             g_hi = np.concatenate([np.ones(self.gc.n_cells), 2 * np.ones(2)])
@@ -369,6 +375,27 @@ def within_range(xy: np.ndarray, target_xy: np.ndarray, reach: float) -> np.ndar
     targets within ``goal_scale`` (= tau, 16 m) in training, where the length input saturates.
     The grid cells are therefore given the point ``reach`` m along the line to a farther
     target: same direction, same saturated length, no aliasing.
+
+    Parameters
+    ----------
+    xy
+        ``(n, 2)`` positions (m).
+    target_xy
+        ``(n, 2)`` targets (m).
+    reach
+        The largest distance kept (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` targets (``target_xy`` itself when none is farther).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.world import within_range
+    >>> within_range(np.zeros((1, 2)), np.array([[30.0, 40.0]]), 10.0).tolist()
+    [[6.0, 8.0]]
     """
     v = target_xy - xy
     d = np.hypot(v[..., 0], v[..., 1])
@@ -396,6 +423,16 @@ def symmetry(obs: np.ndarray, action: np.ndarray | None, quarter_turns: int, mir
         ``(n, 3 + n_bvc)`` portable observations.
     action
         ``(n, 2)`` direction actions (or None).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.world import symmetry
+    >>> obs = np.zeros((1, 87))
+    >>> obs[0, :3] = [1.0, 0.0, 0.5]  # goal straight east
+    >>> turned, action = symmetry(obs, np.array([[1.0, 0.0]]), 1, False)
+    >>> turned[0, :3].round(6).tolist(), action.round(6).tolist()
+    ([0.0, 1.0, 0.5], [[0.0, 1.0]])
     """
     if n_directions % 4:
         raise ValueError("symmetry needs a multiple of 4 BVC directions")
@@ -423,10 +460,33 @@ def symmetry(obs: np.ndarray, action: np.ndarray | None, quarter_turns: int, mir
 
 def observe_batch(worlds: list[NavWorld], which: np.ndarray, xy: np.ndarray,
                   target_xy: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-    """:meth:`NavWorld.observe` of agents spread over several worlds (agent ``i`` in
-    ``worlds[which[i]]``) in one call: the BVC look-up per world, the rest (the grid-cell
-    read-out, which does not depend on the plan) once for all. Training only (one generator
-    for the whole batch's rate noise)."""
+    """:meth:`NavWorld.observe` of agents spread over several worlds in one call.
+
+    Agent ``i`` is in ``worlds[which[i]]``: the BVC look-up runs per world, the rest (the
+    grid-cell read-out, which does not depend on the plan) once for all. Training only (one
+    generator for the whole batch's rate noise).
+
+    Parameters
+    ----------
+    worlds
+        Worlds of one configuration.
+    which
+        ``(n,)`` each agent's world index.
+    xy, target_xy
+        ``(n, 2)`` positions and targets (m).
+    rng
+        The batch's generator for the rate noise (None: noise-free).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, obs_dim)`` observations.
+
+    Raises
+    ------
+    ValueError
+        Worlds of different configurations.
+    """
     which = np.asarray(which)
     w0 = worlds[0]
     if any(w.config != w0.config or w.gc.config != w0.gc.config for w in worlds):
