@@ -158,7 +158,7 @@ def baseline_trajectories(venue, tasks, n: int = 100, seed: int = 0, policy: str
     Raises
     ------
     ValueError
-        An unknown ``policy``.
+        A ``policy`` other than ``straight`` and ``random``.
 
     Examples
     --------

@@ -115,7 +115,7 @@ def heading_of_action(action: Any, n_headings: int | None) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``(n,)`` headings.
+        ``(n,)`` headings (rad), one per action.
 
     Examples
     --------

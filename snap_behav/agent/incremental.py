@@ -679,14 +679,8 @@ def incremental_log(layout, config: IncrementalConfig, controller: Controller | 
 
     Parameters
     ----------
-    layout
-        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
-    config
-        :class:`IncrementalConfig`.
-    controller
-        The controller to start from or to navigate with (default the shipped one).
-    env
-        Environment settings.
+    layout, config, controller, env
+        As in :func:`incremental_learning`.
 
     Returns
     -------

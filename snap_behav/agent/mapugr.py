@@ -336,10 +336,8 @@ def train_mapugr(layout: str | Any = "fourroom", total_steps: int = 20_000, seed
 
     Parameters
     ----------
-    layout
-        A shipped layout name or a :class:`~snap_behav.layouts.model.Layout`.
-    total_steps
-        Environment steps.
+    layout, total_steps
+        The plan and the run's environment steps, as in :func:`~.her.train_her`.
     seed
         Seeds the learner, the env, the landmarks and (with ``+ 10000``) the test goals.
     config
