@@ -66,6 +66,24 @@ def test_save_load_roundtrip_without_pickle(tiny, tmp_path):
         assert (folder / name).read_bytes() == (again / name).read_bytes()
 
 
+def test_an_agent_json_of_the_flat_format_still_loads(tiny, tmp_path):
+    """Files written before the map's settings moved into ``cogmap`` (issue 17) held k,
+    method, gamma and tau at the top of ``incremental_config``."""
+    agent, _ = tiny
+    folder = agent.save(tmp_path / "old")
+    info = json.loads((folder / "agent.json").read_text())
+    ic = info["incremental_config"]
+    cm = ic.pop("cogmap")
+    ic.update({k: cm[k] for k in ("k", "method", "gamma", "tau")})
+    (folder / "agent.json").write_text(json.dumps(info))
+    back = PlanAgent.load(folder)
+    assert back.config == agent.config and back.config.cogmap.k == 8
+    ic["tau"] = "auto"  # Algorithm 1 needs a distance: refused, naming the file
+    (folder / "agent.json").write_text(json.dumps(info))
+    with pytest.raises(InputError, match="agent.json"):
+        PlanAgent.load(folder)
+
+
 def test_refuses_another_plan(tiny, tmp_path):
     agent, _ = tiny
     back = PlanAgent.load(agent.save(tmp_path / "a"))
