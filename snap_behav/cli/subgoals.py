@@ -44,19 +44,19 @@ def subgoals(
     Example: snap-behav subgoals --layout fourroom --k 10 --out fourroom_subgoals.csv
     """
     from snap_behav.catalog import load_venue
-    from snap_behav.cognition.subgoals import METHODS, discover_subgoals
+    from snap_behav.cli.options import as_options
+    from snap_behav.cognition.cogmap import CognitiveMapConfig
+    from snap_behav.cognition.subgoals import discover_subgoals
     from snap_behav.io.safe import write_text_atomic
 
-    if method not in METHODS:
-        raise UsageError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
-    if not 0.0 <= gamma < 1.0:
-        raise UsageError(f"--gamma: expected a discount in [0, 1), got {gamma}")
+    with as_options():  # the map config checks k, method, gamma and seed
+        cfg = CognitiveMapConfig(k=k, method=method, gamma=gamma, seed=seed)
     venue = load_venue(layout)
     grid = venue.grid()
-    if not 1 <= k <= grid.n_free:
+    if k > grid.n_free:  # the plan's own bound
         raise UsageError(f"--k: expected 1 <= k <= {grid.n_free} (free cells of "
                          f"{venue.name}), got {k}")
-    sub = discover_subgoals(grid, k, method=method, gamma=gamma, seed=seed)
+    sub = discover_subgoals(grid, cfg.k, method=cfg.method, gamma=cfg.gamma, seed=cfg.seed)
     write_text_atomic(out, subgoal_table(grid, sub))
     if not quiet:
         typer.echo(str(out))
