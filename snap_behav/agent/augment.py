@@ -20,7 +20,7 @@ import shapely
 from shapely.geometry import box
 
 from snap_behav.layouts.model import Layout
-from snap_behav.spatial.grid import rasterize
+from snap_behav.rasters import raster
 
 __all__ = ["wall_variants"]
 
@@ -29,7 +29,7 @@ def _candidates(layout: Layout) -> tuple[list[tuple[float, float]], list[tuple[f
                                          float]:
     """Wall cells between two free cells (gaps) and free cells between two wall cells (passages),
     as cell-centre coordinates, away from every door."""
-    g = rasterize(layout, 1.0)
+    g = raster(layout, 1.0)
     free = g.free
     pad = np.pad(free, 1, constant_values=False)
     up, down = pad[2:, 1:-1], pad[:-2, 1:-1]
@@ -74,6 +74,13 @@ def wall_variants(layout: Layout, n: int, seed: int, *, gaps: int = 6,
     list of Layout
         Named ``<name>~wall<i>``; doors, points and metadata kept, metadata gains
         ``variant_of``, ``opened`` and ``closed`` (cell centres).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.augment import wall_variants
+    >>> from snap_behav.catalog import load_layout
+    >>> [v.name for v in wall_variants(load_layout("fourroom"), 2, seed=0)]
+    ['fourroom~wall0', 'fourroom~wall1']
     """
     gap_xy, pass_xy, size = _candidates(layout)
     rng = np.random.default_rng([seed, n, gaps, closures])

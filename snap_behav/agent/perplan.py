@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from snap_behav.agent.controller import Controller
 from snap_behav.agent.incremental import IncrementalConfig, Knowledge, incremental_learning
 from snap_behav.agent.planner import PlannerConfig
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.errors import InputError
 
@@ -54,9 +54,36 @@ class PlanMismatchError(InputError):
 def plan_agent_config(**overrides: Any) -> IncrementalConfig:
     """Algorithm 1 settings of a per-plan agent: a fresh PPO policy (``controller_init=
     "scratch"``), the controller trained in the loop; ``overrides`` set the budget (episodes,
-    max_steps, ppo_steps), k, seed, ..."""
+    max_steps, ppo_steps), k, seed, ...
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import plan_agent_config
+    >>> cfg = plan_agent_config(episodes=3, k=8, seed=2)
+    >>> cfg.controller_init, cfg.episodes, cfg.cogmap.k, cfg.seed
+    ('scratch', 3, 8, 2)
+    """
     cfg = IncrementalConfig(controller_init="scratch", train_controller=True)
-    return replace(cfg, **overrides)
+    return cfg.updated(**overrides)
+
+
+def _incremental_config(ic: dict[str, Any]) -> IncrementalConfig:
+    """An :class:`IncrementalConfig` from its ``asdict`` record in ``agent.json``; a file
+    written before the map's settings moved into ``cogmap`` holds them at the top level (``k``,
+    ``method``, ``gamma``, ``tau``), where :meth:`IncrementalConfig.updated` still takes them."""
+    from snap_behav.cognition.cogmap import CognitiveMapConfig
+    from snap_behav.cognition.subgoals import LargePlan
+
+    pc = ic.pop("planner_config", None)
+    cm = ic.pop("cogmap", None)
+    if cm is not None:
+        cm = dict(cm)
+        large = cm.pop("large", None)
+        ic["cogmap"] = CognitiveMapConfig(**cm, **({"large": LargePlan(**large)} if large
+                                                   else {}))
+    if pc:
+        ic["planner_config"] = PlannerConfig(**pc)
+    return IncrementalConfig().updated(**ic)
 
 
 def _mismatch(where: str, name: str, key: str, layout) -> PlanMismatchError:
@@ -73,7 +100,29 @@ def _mismatch(where: str, name: str, key: str, layout) -> PlanMismatchError:
 def check_controller_plan(controller: Controller, layout, where: str = "controller") -> None:
     """Raise :class:`PlanMismatchError` if ``controller`` was learnt on one plan
     (``plan_geometry_key`` in its metadata) with the paper's location-bearing observation and
-    ``layout`` is another plan. Controllers without the key (the shipped ones) pass."""
+    ``layout`` is another plan. Controllers without the key (the shipped ones) pass.
+
+    Parameters
+    ----------
+    controller
+        The controller to run.
+    layout
+        The plan it is asked to run on.
+    where
+        Named in the error (the controller's file).
+
+    Raises
+    ------
+    PlanMismatchError
+        A per-plan controller on another plan.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import check_controller_plan
+    >>> from snap_behav.agent.policy import default_controller
+    >>> from snap_behav.catalog import load_layout
+    >>> check_controller_plan(default_controller(), load_layout("fep"))  # portable: passes
+    """
     from snap_behav.agent.simulate import _geometry_key
 
     key = controller.meta.get("plan_geometry_key")
@@ -84,7 +133,24 @@ def check_controller_plan(controller: Controller, layout, where: str = "controll
 
 
 def is_plan_agent(folder: str | Path) -> bool:
-    """Whether ``folder`` holds a saved :class:`PlanAgent`."""
+    """Whether ``folder`` holds a saved :class:`PlanAgent`.
+
+    Parameters
+    ----------
+    folder
+        A folder (e.g. ``train --incremental``'s ``OUT/<run>``).
+
+    Returns
+    -------
+    bool
+        True when ``agent.json``, ``knowledge.npz`` and ``controller.safetensors`` are there.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import is_plan_agent
+    >>> is_plan_agent("no/such/folder")
+    False
+    """
     return all((Path(folder) / f).is_file() for f in _FILES)
 
 
@@ -130,7 +196,7 @@ class PlanAgent:
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
         """Write the agent into ``folder`` (see the module docstring); returns the folder."""
-        from snap_behav.agent.controller import jsonable
+        from snap_behav.agent.policy import jsonable
         from snap_behav.io.safe import atomic_path
 
         folder = Path(folder)
@@ -176,10 +242,7 @@ class PlanAgent:
             if key not in info:
                 raise InputError(f"{src}: field {key!r} is missing", field=key)
         try:
-            ic = dict(info["incremental_config"])
-            pc = ic.pop("planner_config", None)
-            config = IncrementalConfig(**ic, **({"planner_config": PlannerConfig(**pc)}
-                                                if pc else {}))
+            config = _incremental_config(dict(info["incremental_config"]))
             env = EnvConfig(**info["env_config"])
         except (TypeError, ValueError) as exc:
             raise InputError(f"{src}: incremental_config / env_config do not match this "
@@ -231,7 +294,7 @@ class PlanAgent:
         """The agent's own cognitive map of ``grid``: SR from its transitions (Eq. 5), its
         incremental ARR, k subgoals by its method and seed, the graph (3.4-3.5)."""
         from snap_behav.cognition.arr import ARR
-        from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
+        from snap_behav.cognition.cogmap import build_cognitive_map
 
         k = self.knowledge
         if grid.n_free != k.D.shape[0]:
@@ -239,17 +302,15 @@ class PlanAgent:
                              f"{grid.n_free}", field="D")
         arr = ARR(grid.n_free, self.env.arr_lambda, dense=True)
         arr._D = np.array(k.D, dtype=float)  # the learnt matrix (ARR has no setter)
-        c = self.config
-        n_k = min(c.k, len(k.visited))
-        if n_k < 2 or len(k.transitions) == 0:
+        cfg = self.config.map_config(len(k.visited))
+        if cfg.k < 2 or len(k.transitions) == 0:
             raise InputError(f"{self.source}: too little experience for a map "
                              f"({len(k.visited)} states visited)", field="visited")
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(1):
-            return build_cognitive_map(grid, CognitiveMapConfig(
-                k=n_k, gamma=c.gamma, tau=c.tau, method=c.method, seed=c.seed),
-                transitions=k.transitions, visited=k.visited, arr=arr)
+            return build_cognitive_map(grid, cfg, transitions=k.transitions, visited=k.visited,
+                                       arr=arr)
 
     def world(self, layout) -> NavWorld:
         """The agent's world on ``layout`` (checked to be its plan)."""
@@ -316,6 +377,13 @@ def train_plan_agent(layout, config: IncrementalConfig | None = None, *,
     -------
     agent, log
         The :class:`PlanAgent` and Algorithm 1's per-episode log.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import plan_agent_config, train_plan_agent
+    >>> cfg = plan_agent_config(episodes=3, max_steps=200, ppo_steps=256, n_train_agents=4, k=8)
+    >>> agent, log = train_plan_agent("fourroom", cfg)  # doctest: +SKIP
+    >>> agent.save("runs/fourroom-agent")  # doctest: +SKIP
     """
     config = config or plan_agent_config()
     if config.controller_init != "scratch" or not config.train_controller:
@@ -336,6 +404,42 @@ def simulate_plan_agent(agent: PlanAgent, venue, tasks=None, n: int = 1, seed: i
     The trajectories and trials tables have :func:`~snap_behav.agent.simulate.simulate_agents`'
     columns (``source = "agent"``, ``study`` as given); every agent uses the one learnt map (its
     knowledge is single) and differs by its action noise, seeded by ``(seed, agent, task)``.
+
+    Parameters
+    ----------
+    agent
+        The :class:`PlanAgent` (:meth:`PlanAgent.load`).
+    venue
+        Its plan and tasks (:class:`~snap_behav.catalog.Venue`).
+    tasks
+        Tasks to run (default all of the venue's).
+    n
+        Agents per task.
+    seed
+        Seeds every agent's noise.
+    study
+        The ``study`` column.
+    progress
+        A progress bar over the tasks.
+
+    Returns
+    -------
+    samples, trials
+        The trajectories table and its trials table.
+
+    Raises
+    ------
+    PlanMismatchError
+        ``venue`` is not the agent's plan.
+    InputError
+        ``n`` below 1.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.perplan import PlanAgent, simulate_plan_agent
+    >>> from snap_behav.catalog import load_venue
+    >>> agent = PlanAgent.load("runs/alg1/sr-entropy")  # doctest: +SKIP
+    >>> samples, trials = simulate_plan_agent(agent, load_venue("fourroom"), n=5)  # doctest: +SKIP
     """
     from snap_behav.agent.navigator import max_steps_for, run_agents
     from snap_behav.agent.planner import AdaptivePlanner

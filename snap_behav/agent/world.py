@@ -46,10 +46,11 @@ import shapely
 from snap_behav.cognition.bvc import BoundaryVectorCells, BVCConfig, BVCField
 from snap_behav.cognition.gridcells import GridCellConfig, GridCells, GridVectorReadout
 from snap_behav.layouts.model import Layout
-from snap_behav.spatial.grid import GridMap, rasterize
+from snap_behav.rasters import raster
+from snap_behav.spatial.grid import GridMap
 
 __all__ = ["EnvConfig", "NavWorld", "LOCATION_SCALE", "OBSERVATIONS", "symmetry",
-           "observe_batch"]
+           "observe_batch", "step_reward"]
 
 #: Observation kinds (:attr:`EnvConfig.observation`).
 OBSERVATIONS = ("portable", "paper")
@@ -116,21 +117,62 @@ class EnvConfig:
     bvc_resolution: float = 1.0
 
     def __post_init__(self) -> None:
+        from snap_behav.errors import ConfigError
+
         if self.observation not in OBSERVATIONS:
-            raise ValueError(f"EnvConfig.observation: expected one of {OBSERVATIONS}, "
-                             f"got {self.observation!r}")
+            raise ConfigError(f"EnvConfig.observation: expected one of {OBSERVATIONS}, "
+                              f"got {self.observation!r}", field="observation")
         for name in ("step_length", "dt", "goal_scale", "target_radius", "bvc_resolution"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"EnvConfig.{name}: expected a finite number > 0, got {v!r}")
+                raise ConfigError(f"EnvConfig.{name}: expected a finite number > 0, got {v!r}",
+                                  field=name)
         if not (math.isfinite(self.rate_noise) and self.rate_noise >= 0):
-            raise ValueError(f"EnvConfig.rate_noise: expected a finite number >= 0, "
-                             f"got {self.rate_noise!r}")
+            raise ConfigError(f"EnvConfig.rate_noise: expected a finite number >= 0, "
+                              f"got {self.rate_noise!r}", field="rate_noise")
 
     @property
     def speed(self) -> float:
         """Metres per second."""
         return self.step_length / self.dt
+
+
+def step_reward(phi_before, phi_after, near_obstacle, reached, config: EnvConfig):
+    """The controller's reward for one step (paper 3.1, 3.3): ``-1 / max_steps``, plus the ARR
+    shaping term of Eq. 8, ``phi(s') - phi(s)``, less ``obstacle_penalty`` when the nearest wall
+    seen by the BVC rays is closer than ``obstacle_distance``, plus 1 on reaching the target.
+
+    The one definition of the reward: :class:`~.env.SnapNavEnv`, the batched
+    :class:`~.vecenv.BatchedNavVecEnv` and Algorithm 1's episodes
+    (:func:`~.incremental.incremental_learning`) all call it; each supplies its own potential
+    ``phi(s) = D[s, target]`` (the optimal ARR, or the agent's incremental one).
+
+    Parameters
+    ----------
+    phi_before, phi_after
+        The potential before and after the step (scalars or ``(n,)`` arrays).
+    near_obstacle, reached
+        Whether the agent ends the step near a wall / within ``target_radius`` of the target
+        (bools or ``(n,)`` bool arrays).
+    config
+        :class:`EnvConfig` (``max_steps``, ``obstacle_penalty``).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        The reward, shaped like the inputs.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.world import EnvConfig, step_reward
+    >>> cfg = EnvConfig()
+    >>> round(float(step_reward(0.5, 0.6, False, False, cfg)), 6)  # -1/3000 + 0.1
+    0.099667
+    >>> round(float(step_reward(0.5, 0.6, True, True, cfg)), 6)  # - 0.01 + 1
+    1.089667
+    """
+    r = -1.0 / config.max_steps + (phi_after - phi_before)
+    return r - config.obstacle_penalty * near_obstacle + reached
 
 
 class NavWorld:
@@ -160,14 +202,14 @@ class NavWorld:
         self.gc = GridCells(gc_config)
         self.readout = GridVectorReadout(self.gc)
         self.bvc = BoundaryVectorCells(bvc_config)
-        self.grid: GridMap = rasterize(layout, 1.0)
+        self.grid: GridMap = raster(layout, 1.0)  # the plan's one cached raster
         shrunk = layout.free_area.buffer(-self.config.agent_radius, join_style="mitre")
         self.body_area = shrunk
         shapely.prepare(shrunk)
         self.collision: GridMap = _collision_raster(layout, shrunk, self.grid, self.config,
                                                     cache)
         ray_grid = (self.grid if self.config.bvc_resolution == 1.0
-                    else rasterize(layout, self.config.bvc_resolution))
+                    else raster(layout, self.config.bvc_resolution))
         self.bvc_field = BVCField(self.bvc, ray_grid,
                                   base=base.bvc_field if base is not None else None,
                                   cache=cache)
@@ -222,6 +264,7 @@ class NavWorld:
 
     # --- senses ------------------------------------------------------------------------------
     def location_input(self, xy: np.ndarray) -> np.ndarray:
+        """The paper observation's location input, ``xy / LOCATION_SCALE - 1`` (``(n, 2)``)."""
         return np.asarray(xy, float) / LOCATION_SCALE - 1.0
 
     def goal_vector(self, xy: np.ndarray, target_xy: np.ndarray,
@@ -284,6 +327,8 @@ class NavWorld:
         return np.hstack([u, length[:, None], bvc]).astype(np.float32)
 
     def bvc_rates(self, xy: np.ndarray) -> np.ndarray:
+        """``(n, n_bvc)`` BVC rates at positions ``xy`` (a table look-up of
+        :class:`~snap_behav.cognition.bvc.BVCField`)."""
         return self.bvc_field.rates(np.atleast_2d(xy))
 
     def near_obstacle(self, xy: np.ndarray) -> np.ndarray:
@@ -291,6 +336,9 @@ class NavWorld:
         return self.bvc_field.nearest_boundary(np.atleast_2d(xy)) < self.config.obstacle_distance
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` float32 bounds of the observation (the gymnasium ``Box`` of
+        :attr:`EnvConfig.observation`'s kind).
+        """
         if self.config.observation == "paper":
             g_lo = np.concatenate([-np.ones(self.gc.n_cells), -2 * np.ones(2)])
             g_hi = np.concatenate([np.ones(self.gc.n_cells), 2 * np.ones(2)])
@@ -327,6 +375,27 @@ def within_range(xy: np.ndarray, target_xy: np.ndarray, reach: float) -> np.ndar
     targets within ``goal_scale`` (= tau, 16 m) in training, where the length input saturates.
     The grid cells are therefore given the point ``reach`` m along the line to a farther
     target: same direction, same saturated length, no aliasing.
+
+    Parameters
+    ----------
+    xy
+        ``(n, 2)`` positions (m).
+    target_xy
+        ``(n, 2)`` targets (m).
+    reach
+        The largest distance kept (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 2)`` targets (``target_xy`` itself when none is farther).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.world import within_range
+    >>> within_range(np.zeros((1, 2)), np.array([[30.0, 40.0]]), 10.0).tolist()
+    [[6.0, 8.0]]
     """
     v = target_xy - xy
     d = np.hypot(v[..., 0], v[..., 1])
@@ -354,6 +423,16 @@ def symmetry(obs: np.ndarray, action: np.ndarray | None, quarter_turns: int, mir
         ``(n, 3 + n_bvc)`` portable observations.
     action
         ``(n, 2)`` direction actions (or None).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from snap_behav.agent.world import symmetry
+    >>> obs = np.zeros((1, 87))
+    >>> obs[0, :3] = [1.0, 0.0, 0.5]  # goal straight east
+    >>> turned, action = symmetry(obs, np.array([[1.0, 0.0]]), 1, False)
+    >>> turned[0, :3].round(6).tolist(), action.round(6).tolist()
+    ([0.0, 1.0, 0.5], [[0.0, 1.0]])
     """
     if n_directions % 4:
         raise ValueError("symmetry needs a multiple of 4 BVC directions")
@@ -381,10 +460,33 @@ def symmetry(obs: np.ndarray, action: np.ndarray | None, quarter_turns: int, mir
 
 def observe_batch(worlds: list[NavWorld], which: np.ndarray, xy: np.ndarray,
                   target_xy: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-    """:meth:`NavWorld.observe` of agents spread over several worlds (agent ``i`` in
-    ``worlds[which[i]]``) in one call: the BVC look-up per world, the rest (the grid-cell
-    read-out, which does not depend on the plan) once for all. Training only (one generator
-    for the whole batch's rate noise)."""
+    """:meth:`NavWorld.observe` of agents spread over several worlds in one call.
+
+    Agent ``i`` is in ``worlds[which[i]]``: the BVC look-up runs per world, the rest (the
+    grid-cell read-out, which does not depend on the plan) once for all. Training only (one
+    generator for the whole batch's rate noise).
+
+    Parameters
+    ----------
+    worlds
+        Worlds of one configuration.
+    which
+        ``(n,)`` each agent's world index.
+    xy, target_xy
+        ``(n, 2)`` positions and targets (m).
+    rng
+        The batch's generator for the rate noise (None: noise-free).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, obs_dim)`` observations.
+
+    Raises
+    ------
+    ValueError
+        Worlds of different configurations.
+    """
     which = np.asarray(which)
     w0 = worlds[0]
     if any(w.config != w0.config or w.gc.config != w0.gc.config for w in worlds):
