@@ -3,7 +3,8 @@
 - :mod:`.world`: batched motion / collision / observation (shared by everything below);
 - :mod:`.env`: the gymnasium environment (registered ids ``SnapBehav/Nav-*-v0``);
 - :mod:`.vecenv`: the batched SB3 vector environment used for training;
-- :mod:`.controller`: PPO training, pickle-free weights, batched numpy actor;
+- :mod:`.policy`: the controller at run time (pickle-free weights, batched numpy actor, frames);
+- :mod:`.training`: the controller's training (BC, DAgger, PPO);
 - :mod:`.teacher`: the imitation teacher's labels on wall variants (sensed changes only);
 - :mod:`.planner`: adaptive navigation (vector / topological, RPE, edge removal, fallback);
 - :mod:`.route`: the controller's aim on a topological leg (the remembered route, in sight);

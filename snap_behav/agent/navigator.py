@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snap_behav.agent.controller import Controller
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.world import NavWorld
 

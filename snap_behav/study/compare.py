@@ -506,7 +506,7 @@ def run_comparison(
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
             if any(a.simulated for a in agent_sides):  # the agents ran the shipped controller
-                from snap_behav.agent.controller import DEFAULT_CONTROLLER, DEFAULT_FRAME
+                from snap_behav.agent.policy import DEFAULT_CONTROLLER, DEFAULT_FRAME
 
                 inputs = (*inputs, InputRecord.from_file(
                     "controller", DEFAULT_CONTROLLER,

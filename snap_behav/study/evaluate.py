@@ -7,7 +7,7 @@ suite, anything adjusted by looking at outcomes is adjusted on ``dev``, results 
 Agents, each on every task of every plan, ``n`` instances, the same seeds:
 
 - ``snap``: the full agent (shipped portable controller in its default frame,
-  :data:`~snap_behav.agent.controller.DEFAULT_FRAME`; default :class:`PlannerConfig`);
+  :data:`~snap_behav.agent.policy.DEFAULT_FRAME`; default :class:`PlannerConfig`);
 - ``paper-planner``: the same controller under :meth:`PlannerConfig.paper` (section 3.5 only);
 - ``straight``: the planner's targets, the controller replaced by a straight heading at the
   target (:class:`~snap_behav.agent.baselines.StraightController`);
@@ -22,7 +22,7 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``snap-with-<extension>[+<extension>...]``: the default agent with candidate extensions
   switched on as well (how a new extension is tried on the dev suite before it is kept);
 - ``snap-frame-<frame>``: the default agent with its controller applied in another frame
-  (:data:`~snap_behav.agent.controller.FRAMES`);
+  (:data:`~snap_behav.agent.policy.FRAMES`);
 - ``snap-bvc-<metres>``: the default agent with its BVC rays cast on a raster of that cell
   size (:attr:`~snap_behav.agent.world.EnvConfig.bvc_resolution`; the default is 0.25,
   ``snap-bvc-1`` the plan's 1 m grid).
@@ -45,7 +45,7 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.baselines import RandomController, StraightController
-from snap_behav.agent.controller import FRAMES
+from snap_behav.agent.policy import FRAMES
 from snap_behav.agent.planner import EXTENSIONS, PlannerConfig
 from snap_behav.agent.simulate import SimConfig, clear_caches, simulate_agents
 from snap_behav.catalog import Venue
@@ -183,7 +183,7 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
     paper_controller
         A controller with the paper's observation (for ``paper-observation``).
     """
-    from snap_behav.agent.controller import default_controller
+    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.evaluate import local_target_success
     from snap_behav.agent.targets import TargetConfig
     from snap_behav.agent.world import NavWorld

@@ -107,7 +107,7 @@ def evaluate_units(venues, config, controller=None, paper_controller=None, *, ou
     from dataclasses import replace
 
     from snap_behav.agent.baselines import StraightController
-    from snap_behav.agent.controller import default_controller
+    from snap_behav.agent.policy import default_controller
     from snap_behav.io.tables import KEY
     from snap_behav.study.engine import unit_key
     from snap_behav.study.evaluate import EvalResult, _agent_setup, plan_kind
