@@ -42,12 +42,13 @@ import pandas as pd
 from snap_behav.agent.incremental_checkpoint import CheckpointConfig
 from snap_behav.agent.navigator import percepts
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
-from snap_behav.agent.policy import Controller, default_controller, jsonable
+from snap_behav.agent.policy import Controller, default_controller
 from snap_behav.agent.targets import LocalTargets, TargetConfig
 from snap_behav.agent.world import EnvConfig, NavWorld, step_reward
 from snap_behav.cognition.arr import ARR, arr_mse, optimal_arr
 from snap_behav.cognition.cogmap import CognitiveMapConfig, build_cognitive_map
 from snap_behav.errors import ConfigError, InputError
+from snap_behav.io.jsonable import jsonable
 
 __all__ = ["IncrementalConfig", "IncrementalResult", "Knowledge", "ExperienceTargets",
            "CHECKPOINT_KIND", "LOG_COLUMNS",
@@ -393,7 +394,7 @@ class _InLoopPPO:
 
     def controller(self, episode: int) -> Controller:
         meta = {**self.meta, "episode": int(episode), "timesteps": self.steps,
-                "ppo_config": jsonable(asdict(self.train_config))}
+                "ppo_config": jsonable(asdict(self.train_config), finite=True)}
         return Controller.from_policy(self.model.policy, meta)
 
 

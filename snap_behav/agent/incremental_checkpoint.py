@@ -39,12 +39,13 @@ from typing import Any
 import numpy as np
 
 from snap_behav.errors import ConfigError, InputError
+from snap_behav.io.jsonable import jsonable
 from snap_behav.io.safe import sha256_of
 
 __all__ = ["CheckpointConfig", "CheckpointError", "Checkpoint", "write_checkpoint",
            "read_checkpoint", "has_checkpoint", "generator_state", "set_generator_state",
            "global_rng_state", "set_global_rng_state", "module_tensors", "load_module",
-           "optimizer_state", "load_optimizer", "jsonable", "POINTER", "STATE", "TENSORS",
+           "optimizer_state", "load_optimizer", "POINTER", "STATE", "TENSORS",
            "ARRAYS", "FORMAT"]
 
 #: Format version of the checkpoint files.
@@ -84,39 +85,6 @@ class CheckpointConfig:
                               field="every")
 
 
-def jsonable(value: Any) -> Any:
-    """``value`` as JSON types (tuples to lists, numpy scalars and arrays to Python).
-
-    Parameters
-    ----------
-    value
-        Any nesting of dicts, lists, tuples, numpy scalars and arrays.
-
-    Returns
-    -------
-    object
-        The same data in JSON types.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from snap_behav.agent.incremental_checkpoint import jsonable
-    >>> jsonable({"a": (1, np.int64(2)), "b": np.array([0.5])})
-    {'a': [1, 2], 'b': [0.5]}
-    """
-    return json.loads(json.dumps(value, default=_default))
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")
-
-
 # --------------------------------------------------------------------------- RNG states
 def generator_state(gen: np.random.Generator) -> dict[str, Any]:
     """A numpy ``Generator``'s bit-generator state (JSON: its integers are Python ints).
@@ -142,7 +110,7 @@ def generator_state(gen: np.random.Generator) -> dict[str, Any]:
     >>> a.random() == x
     True
     """
-    return jsonable(gen.bit_generator.state)
+    return jsonable(gen.bit_generator.state, strict=True)
 
 
 def set_generator_state(gen: np.random.Generator, state: Any, source: object,
@@ -299,7 +267,8 @@ def optimizer_state(prefix: str, optimizer: Any) -> tuple[dict[str, Any], dict[s
                 tensors[f"{prefix}.state.{pid}.{k}"] = v.detach().clone().contiguous()
             else:
                 scalars.setdefault(str(pid), {})[k] = v
-    js = {"param_groups": jsonable(sd["param_groups"]), "keys": keys, "scalars": jsonable(scalars)}
+    js = {"param_groups": jsonable(sd["param_groups"], strict=True), "keys": keys,
+          "scalars": jsonable(scalars, strict=True)}
     return js, tensors
 
 
@@ -420,9 +389,10 @@ def write_checkpoint(folder: str | Path, name: str, kind: str, run: Mapping[str,
     try:
         save_file(dict(tensors), str(tmp / TENSORS))
         _write_npz(tmp / ARRAYS, arrays)
-        doc = {"kind": kind, "format": FORMAT, "name": name, "run": jsonable(dict(run)),
+        doc = {"kind": kind, "format": FORMAT, "name": name,
+               "run": jsonable(dict(run), strict=True),
                "files": {TENSORS: sha256_of(tmp / TENSORS), ARRAYS: sha256_of(tmp / ARRAYS)},
-               **jsonable(dict(state))}
+               **jsonable(dict(state), strict=True)}
         (tmp / STATE).write_text(json.dumps(doc, indent=1, sort_keys=True))
         mask = _umask()  # mkdtemp makes 0700 (and safetensors may write 0600): normal modes
         for f in (TENSORS, ARRAYS, STATE):
@@ -593,7 +563,7 @@ def read_checkpoint(folder: str | Path, kind: str, run: Mapping[str, Any]) -> Ch
     if not isinstance(theirs, dict):
         raise CheckpointError("expected the run's fingerprint (an object)", source=sp,
                               field="run")
-    for key, want in jsonable(dict(run)).items():
+    for key, want in jsonable(dict(run), strict=True).items():
         if theirs.get(key) != want:
             raise CheckpointError(
                 f"this checkpoint is of another run: {theirs.get(key)!r}, this run has "

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snap_behav.agent.policy import Controller
 from snap_behav.agent.planner import AdaptivePlanner
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 
 __all__ = ["Rollout", "Steps", "percepts", "run_agents"]

@@ -196,7 +196,7 @@ class PlanAgent:
     # ------------------------------------------------------------------ files
     def save(self, folder: str | Path) -> Path:
         """Write the agent into ``folder`` (see the module docstring); returns the folder."""
-        from snap_behav.agent.policy import jsonable
+        from snap_behav.io.jsonable import jsonable
         from snap_behav.io.safe import atomic_path
 
         folder = Path(folder)
@@ -215,7 +215,7 @@ class PlanAgent:
                 "observation": self.env.observation, "episodes": int(k.episodes),
                 "explore_steps": int(k.explore_steps),
                 "ppo_steps": int(self.controller.meta.get("timesteps", 0)),
-                "incremental_config": jsonable(asdict(self.config)),
+                "incremental_config": jsonable(asdict(self.config), finite=True),
                 "env_config": asdict(self.env)}
         with atomic_path(folder / "agent.json") as tmp:
             tmp.write_text(json.dumps(info, indent=1, sort_keys=True))

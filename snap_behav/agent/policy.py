@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +22,7 @@ from snap_behav.agent.world import EnvConfig, symmetry
 from snap_behav.errors import InputError
 
 __all__ = ["Controller", "FRAMES", "DEFAULT_FRAME", "goal_quadrant", "load_controller",
-           "DEFAULT_CONTROLLER", "PAPER_CONTROLLER", "default_controller", "jsonable"]
+           "DEFAULT_CONTROLLER", "PAPER_CONTROLLER", "default_controller"]
 
 log = logging.getLogger(__name__)
 
@@ -334,31 +333,3 @@ def load_controller(path: str | Path) -> Controller:
     if ctrl.meta.get("frame") or ctrl.observation != "portable":
         return ctrl
     return ctrl.with_frame(DEFAULT_FRAME)
-
-
-def jsonable(d: Any) -> Any:
-    """A dataclass dict for a JSON header: tuples as lists, non-finite floats as strings.
-
-    Parameters
-    ----------
-    d
-        A nesting of dicts, lists, tuples and scalars (e.g. ``dataclasses.asdict(config)``).
-
-    Returns
-    -------
-    object
-        The same data with tuples as lists and ``inf`` / ``nan`` as strings.
-
-    Examples
-    --------
-    >>> from snap_behav.agent.policy import jsonable
-    >>> jsonable({"net_arch": (256, 256), "max_detour": float("inf")})
-    {'net_arch': [256, 256], 'max_detour': 'inf'}
-    """
-    if isinstance(d, dict):
-        return {k: jsonable(v) for k, v in d.items()}
-    if isinstance(d, tuple | list):
-        return [jsonable(v) for v in d]
-    if isinstance(d, float) and not math.isfinite(d):
-        return str(d)
-    return d

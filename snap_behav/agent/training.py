@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from snap_behav.agent.policy import Controller, jsonable
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.targets import TargetConfig
 from snap_behav.agent.world import LOCATION_SCALE, EnvConfig, NavWorld, symmetry
 from snap_behav.errors import ConfigError, InputError
+from snap_behav.io.jsonable import jsonable
 
 __all__ = ["TrainConfig", "train_controller", "make_ppo", "load_actor", "training_layouts"]
 
@@ -522,7 +523,7 @@ def train_controller(cfg: TrainConfig, out: str | Path, *, resume: bool = False,
         model.learn(remaining, callback=_Log(), progress_bar=progress,
                     reset_num_timesteps=not resume)
     _checkpoint(model, out)
-    meta = {"train_config": jsonable(asdict(cfg)), "env_config": asdict(env_cfg),
+    meta = {"train_config": jsonable(asdict(cfg), finite=True), "env_config": asdict(env_cfg),
             "obs_dim": worlds[0].obs_dim, "timesteps": int(model.num_timesteps),
             "command": command, "activation": "tanh", "action": "direction vector (2,)",
             "training_layouts": [w.layout.name for w in worlds]}

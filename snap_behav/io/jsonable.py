@@ -8,6 +8,7 @@ stores or compares the converted value rather than writing it at once.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +20,10 @@ __all__ = ["json_default", "jsonable"]
 def json_default(value: Any, *, strict: bool = False) -> Any:
     """One value JSON cannot write, as something it can.
 
-    numpy arrays become lists, numpy scalars (anything with ``.item()``) Python numbers,
-    tuples and sets lists, paths strings; anything else its ``str`` (or, with ``strict``, a
-    ``TypeError`` naming its type).
+    numpy arrays become lists, mappings that are not dicts (e.g. a layout's read-only
+    metadata) dicts, numpy scalars (anything with ``.item()``) Python numbers, tuples and sets
+    lists, paths strings; anything else its ``str`` (or, with ``strict``, a ``TypeError``
+    naming its type).
 
     Examples
     --------
@@ -32,6 +34,8 @@ def json_default(value: Any, *, strict: bool = False) -> Any:
     """
     if isinstance(value, np.ndarray):
         return value.tolist()
+    if isinstance(value, Mapping):
+        return dict(value)
     if hasattr(value, "item"):  # numpy scalars
         return value.item()
     if isinstance(value, tuple | set | frozenset):
@@ -59,7 +63,7 @@ def jsonable(value: Any, *, strict: bool = False, finite: bool = False) -> Any:
     """
     if isinstance(value, np.generic):  # numpy scalars (np.float64 is also a float)
         value = value.item()
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return {str(k): jsonable(v, strict=strict, finite=finite) for k, v in value.items()}
     if isinstance(value, list | tuple | set | frozenset):
         return [jsonable(v, strict=strict, finite=finite) for v in value]

@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +68,7 @@ from shapely.geometry import Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from snap_behav.errors import LayoutError, UsageError
+from snap_behav.io.jsonable import json_default, jsonable
 from snap_behav.layouts.model import Door, Layout
 from snap_behav.layouts.tasks import Task
 from snap_behav.spatial.grid import GridMap, rasterize
@@ -933,12 +934,12 @@ def write_venue(layout: Layout, tasks: Sequence[Task], path: str | Path) -> tupl
 
     # the features as the GeoJSON module writes them; the metadata whole (numpy values made
     # plain), so the generator's record survives the round trip
-    meta = json.loads(json.dumps(dict(layout.metadata), default=_jsonable))
+    meta = jsonable(layout.metadata, strict=True)
     meta["name"] = layout.name
     feats = layout_to_geojson(layout)["features"]
     doc = {"type": "FeatureCollection", "properties": meta, "features": feats}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, default=_jsonable))
+    path.write_text(json.dumps(doc, default=partial(json_default, strict=True)))
     tpath = path.with_suffix(".tasks.yaml")
     rows = []
     for t in tasks:
@@ -956,16 +957,6 @@ def write_venue(layout: Layout, tasks: Sequence[Task], path: str | Path) -> tupl
     tpath.write_text(head + yaml.safe_dump({"tasks": rows}, sort_keys=False,
                                            default_flow_style=None, width=100))
     return path, tpath
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, tuple):
-        return list(value)
-    if hasattr(value, "items"):
-        return dict(value.items())
-    raise TypeError(f"cannot write {type(value).__name__} to GeoJSON metadata")
 
 
 def spec_of(kind: str, seed: int, rotation: float | str | None = None) -> str:

@@ -38,6 +38,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -735,13 +736,9 @@ def _jsonable(v: Any) -> bool:
 
 def write_geojson(layout: Layout, path: str | Path) -> Path:
     """Write :func:`layout_to_geojson` to ``path`` atomically."""
+    from snap_behav.io.jsonable import json_default
     from snap_behav.io.safe import write_text_atomic
 
     doc = layout_to_geojson(layout)
-    return write_text_atomic(path, json.dumps(doc, indent=1, default=_tolist) + "\n")
-
-
-def _tolist(o: Any) -> Any:
-    if isinstance(o, tuple | np.ndarray):
-        return list(o)
-    raise TypeError(type(o).__name__)
+    text = json.dumps(doc, indent=1, default=partial(json_default, strict=True))
+    return write_text_atomic(path, text + "\n")

@@ -45,8 +45,8 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.baselines import RandomController, StraightController
-from snap_behav.agent.policy import FRAMES
 from snap_behav.agent.planner import EXTENSIONS, PlannerConfig
+from snap_behav.agent.policy import FRAMES
 from snap_behav.agent.simulate import SimConfig, clear_caches, simulate_agents
 from snap_behav.catalog import Venue
 from snap_behav.errors import UsageError
@@ -183,8 +183,8 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
     paper_controller
         A controller with the paper's observation (for ``paper-observation``).
     """
-    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.evaluate import local_target_success
+    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.targets import TargetConfig
     from snap_behav.agent.world import NavWorld
     from snap_behav.analysis.metrics import trial_metrics

@@ -34,3 +34,25 @@ def test_jsonable_converts_all_the_way_down():
     kept = jsonable({"n": float("nan")})["n"]
     assert kept != kept  # without finite, NaN stays a float
     assert jsonable((True, 1, "s")) == [True, 1, "s"]
+
+
+def test_read_only_mappings_become_dicts():
+    from types import MappingProxyType
+
+    meta = MappingProxyType({"gen": MappingProxyType({"seed": np.int64(4), "size": (2, 3)})})
+    assert jsonable(meta, strict=True) == {"gen": {"seed": 4, "size": [2, 3]}}
+    text = json.dumps({"m": meta}, default=lambda v: json_default(v, strict=True))
+    assert json.loads(text) == {"m": {"gen": {"seed": 4, "size": [2, 3]}}}
+
+
+def test_a_config_header_is_plain_json():
+    """What the controller / agent headers record: tuples as lists, inf as a string."""
+    from dataclasses import asdict
+
+    from snap_behav.agent.training import TrainConfig
+
+    cfg = TrainConfig(layouts=("a", "b"), net_arch=(64, 32))
+    out = jsonable(asdict(cfg), finite=True)
+    assert out["layouts"] == ["a", "b"] and out["net_arch"] == [64, 32]
+    assert json.loads(json.dumps(out, allow_nan=False)) == out
+    assert jsonable({"max_detour": float("inf")}, finite=True) == {"max_detour": "inf"}
