@@ -21,7 +21,7 @@ import logging
 import zlib
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -624,7 +624,3 @@ def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>", *,
     if line:
         log.warning("%s: %s", source, line)
     return result
-
-
-def with_study(config: SimConfig, study: str | None) -> SimConfig:
-    return replace(config, study=study) if study else config
