@@ -21,7 +21,8 @@ import logging
 import zlib
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -107,6 +108,46 @@ class SimConfig:
         if self.cogmap.seed != 0:
             raise ConfigError(f"must be 0 (map j of a run with seed s uses K-means++ seed "
                               f"s * 1000 + j), got {self.cogmap.seed!r}", field="cogmap.seed")
+
+    def settings(self) -> dict[str, Any]:
+        """The settings a run records (``manifest.json``, the report's Methods table).
+
+        The map's ``k`` (``None`` for ``"auto"``), ``tau`` and ``gamma`` are recorded flat, where
+        they stood before the map's settings moved into ``cogmap``, so the record of an agent is
+        the same as before that move; the map's other fields (``lam``, ``method``, ...) are
+        recorded under ``cogmap`` only where they differ from the default agent's.
+
+        Returns
+        -------
+        dict
+            The fields in declaration order, ``cogmap`` replaced as above; nested configs as
+            dicts (:func:`dataclasses.asdict`).
+
+        Examples
+        --------
+        >>> from dataclasses import replace
+        >>> from snap_behav.agent.simulate import SimConfig
+        >>> s = SimConfig().settings()
+        >>> s["k"], s["tau"], s["gamma"], "cogmap" in s
+        (None, 16.0, 0.95, False)
+        >>> cfg = SimConfig()
+        >>> replace(cfg, cogmap=replace(cfg.cogmap, method="sr-options")).settings()["cogmap"]
+        {'method': 'sr-options'}
+        """
+        cm = self.cogmap
+        default = asdict(SimConfig.__dataclass_fields__["cogmap"].default)
+        other = {k: v for k, v in asdict(cm).items()
+                 if k not in ("k", "tau", "gamma") and v != default[k]}
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == "cogmap":
+                out.update(k=None if cm.k == "auto" else cm.k, tau=cm.tau, gamma=cm.gamma)
+                if other:
+                    out["cogmap"] = other
+            else:
+                v = getattr(self, f.name)
+                out[f.name] = asdict(v) if is_dataclass(v) else v
+        return out
 
 
 #: In-process cache of cognitive maps, least recently used dropped first (issue 16: a worker

@@ -361,8 +361,16 @@ def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
 
 
 def config_dict(config: Any) -> dict[str, Any]:
+    """A config as the plain dict a run records (manifest ``parameters``, the Methods table).
+
+    A config with a ``settings()`` method (:meth:`~snap_behav.agent.simulate.SimConfig.settings`)
+    says itself what it records; another dataclass is recorded field by field, a dict key by
+    key; anything else by its ``repr``.
+    """
     if config is None:
         return {}
+    if callable(getattr(config, "settings", None)):  # a config that says what it records
+        return {k: jsonable(v) for k, v in config.settings().items()}
     if dataclasses.is_dataclass(config):
         return {k: jsonable(v) for k, v in dataclasses.asdict(config).items()}
     if isinstance(config, dict):

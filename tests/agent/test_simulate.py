@@ -132,3 +132,21 @@ def test_agent_trajectories_stay_in_the_free_area(dm_runs, deepmind):
             segs = [LineString([a, b]) for a, b, m in zip(xy[:-1], xy[1:], moved, strict=True)
                     if m]
             assert all(area.covers(sg) for sg in segs)
+
+
+def test_recorded_settings_keep_the_maps_k_tau_gamma_flat():
+    """The manifest / report record of an agent: k / tau / gamma where they stood before
+    SimConfig embedded CognitiveMapConfig, other map fields only where they differ."""
+    from dataclasses import replace
+
+    from snap_behav.study.compare import config_dict
+
+    cfg = SimConfig()
+    rec = config_dict(cfg)
+    assert [k for k in rec][:6] == ["study", "source", "n_maps", "k", "tau", "gamma"]
+    assert (rec["k"], rec["tau"], rec["gamma"]) == (None, 16.0, 0.95) and "cogmap" not in rec
+    assert rec["planner"]["vector_navigation"] is True  # nested configs as dicts
+    other = replace(cfg, cogmap=replace(cfg.cogmap, k=12, tau=8.0, method="sr-options", lam=0.2))
+    rec = config_dict(other)
+    assert (rec["k"], rec["tau"]) == (12, 8.0)
+    assert rec["cogmap"] == {"method": "sr-options", "lam": 0.2}
