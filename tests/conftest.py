@@ -11,3 +11,16 @@ def _private_cache(tmp_path_factory):
     mp.setenv("SNAP_BEHAV_CACHE", str(tmp_path_factory.mktemp("snap-behav-cache")))
     yield
     mp.undo()
+
+
+@pytest.fixture(autouse=True)
+def _package_log_level():
+    """A command run in-process sets the ``snap_behav`` logger's level (``--quiet``: ERROR);
+    put it back after each test, so a later test's ``caplog`` sees the package's warnings
+    whatever ran before it."""
+    import logging
+
+    logger = logging.getLogger("snap_behav")
+    level = logger.level
+    yield
+    logger.setLevel(level)

@@ -47,7 +47,7 @@ def test_off_grid_starts_are_snapped_within_snap_m_and_skipped_beyond(fourroom, 
     assert grid.state_of_xy(np.array([on, near, far])).tolist()[1:] == [-1, -1]
     table = _table(fourroom, [on, near, far])
     tid = fourroom.tasks[0].id
-    with caplog.at_level("WARNING"):
+    with caplog.at_level("WARNING", logger="snap_behav"):
         got = starts_like(table, fourroom, snap_m=1.0, skip_off_grid=True)
     assert isinstance(got, LikeStarts)
     assert got[tid] == [(cx, cy, "p0", 0), (cx, cy, "p1", 0)]
@@ -76,7 +76,7 @@ def test_off_grid_starts_are_refused_unless_skipped(fourroom):
 def test_on_grid_starts_are_unchanged_and_nothing_is_logged(fourroom, caplog):
     task = fourroom.tasks[0]
     table = _table(fourroom, [task.start, task.start])
-    with caplog.at_level("WARNING"):
+    with caplog.at_level("WARNING", logger="snap_behav"):
         got = starts_like(table, fourroom, snap_m=1.0, skip_off_grid=True)
     assert got[task.id] == [(*map(float, task.start), "p0", 0), (*map(float, task.start), "p1", 0)]
     assert got.snapped == () and got.skipped == () and got.summary() == ""
