@@ -97,7 +97,7 @@ def fit_humans_command(
     from snap_behav.cli.compare import _command_line
     from snap_behav.io.checks import option
     from snap_behav.io.safe import check_file_target
-    from snap_behav.study.humanfit import FitConfig, fit, held_out_check, write_params
+    from snap_behav.study.humanfit import FitConfig, fit_magellan
 
     t0 = time.perf_counter()
     if study != "magellan":
@@ -112,51 +112,24 @@ def fit_humans_command(
         raise UsageError(f"--wrong-turns must be one of {', '.join(WRONG_TURN_UNITS)}, got "
                          f"{wrong_turns!r}")
     check_file_target(out)
-    fit_ids, test_ids = _ids(fit_on, DEFAULT_FIT), _ids(test_on, DEFAULT_TEST)
-    both = sorted(set(fit_ids) & set(test_ids))
-    if both:
-        raise UsageError(f"--fit and --test share participants {both}; hold out others")
-
-    from snap_behav.humans.magellan import load_magellan, shipped_participants
     from snap_behav.study.magellan import MAGELLAN_BLOCK_M
 
-    files = {p.stem: p for p in shipped_participants()}
-    unknown = sorted(set(fit_ids + test_ids) - set(files))
-    if unknown:
-        raise UsageError(f"unknown participants {unknown}; shipped: {sorted(files)}")
-    venues, samples = load_magellan([files[i] for i in sorted(set(fit_ids + test_ids))],
-                                    block_m=MAGELLAN_BLOCK_M)
-    if towns:
-        names = {f"magellan-{t.strip().upper()}" for t in towns.split(",") if t.strip()}
-        bad = sorted(names - set(venues))
-        if bad:
-            raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
-        samples = samples[samples["layout"].isin(names)]
+    fit_ids, test_ids = _ids(fit_on, DEFAULT_FIT), _ids(test_on, DEFAULT_TEST)
     cfg = FitConfig(grid=parse_grid(grid), replicas=replicas, seed=seed,
                     max_cycles=max_cycles, turns=turns, turn_window_m=0.3 * MAGELLAN_BLOCK_M,
                     wrong_turn_unit=wrong_turns)
-    fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
-    test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
-    if not len(fit_s) or not len(test_s):
-        raise UsageError("no seek trip of the --fit or the --test participants in those towns")
-    res = fit(venues, fit_s, cfg, progress=not quiet)
-    held = held_out_check(venues, test_s, res.best, cfg)
-    fit_trips = int(fit_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
-    test_trips = int(test_s.groupby(["layout", "task", "subject", "trial"]).ngroups)
     cmd = _command_line("fit-humans", study=study, fit=",".join(fit_ids),
                         test=",".join(test_ids), towns=towns, grid=grid, replicas=replicas,
                         max_cycles=max_cycles, no_turns=not turns, seed=seed,
                         wrong_turns=wrong_turns)
-    write_params(out, res, held=held, config=cfg, fit_on=fit_ids, test_on=test_ids,
-                 command=cmd, extra={"study": "MAGELLAN (Manning et al. 2014), real",
-                                     "block_m": MAGELLAN_BLOCK_M, "fit_trips": fit_trips,
-                                     "test_trips": test_trips,
-                                     "towns": sorted(set(samples["layout"]))})
+    run = fit_magellan(out, fit_ids, test_ids, cfg, towns=towns.split(",") if towns else None,
+                       command=cmd, progress=not quiet)
+    res, held = run.result, run.held
     b = ", ".join(f"{k} {v:g}" for k, v in res.best.items())
-    typer.echo(f"fitted on {fit_trips} trips of {','.join(fit_ids)} ({wrong_turns} wrong "
+    typer.echo(f"fitted on {run.fit_trips} trips of {','.join(fit_ids)} ({wrong_turns} wrong "
                f"turns): {b} (distance {res.table['distance'].iloc[0]:.3f}, "
                f"{len(res.table)} grid points)")
-    typer.echo(f"held out {test_trips} trips of {','.join(test_ids)}: KS {held['ks']:.3f} "
+    typer.echo(f"held out {run.test_trips} trips of {','.join(test_ids)}: KS {held['ks']:.3f} "
                f"(p = {held['ks_p']:.3g}), median excess ratio model {held['median_model']:.3f}"
                f" vs people {held['median_observed']:.3f} (diff {held['median_diff']:+.3f})")
     typer.echo(f"wrote {out}; wall time {time.perf_counter() - t0:.1f} s")

@@ -141,18 +141,9 @@ def generate_layout(
         raise UsageError("layouts generate: give either --kind K (with --seed) or --suite "
                          "train|dev|test")
     if suite is not None:
-        from snap_behav.catalog import load_venue
-        from snap_behav.layouts.suites import suite as suite_entries
+        from snap_behav.layouts.suites import write_suite
 
-        entries = suite_entries(suite)
-        if out.suffix.lower() == ".geojson":
-            raise UsageError(f"--out {out}: with --suite, expected a folder, not a .geojson file")
-        for e in entries:
-            venue = load_venue(e.spec)  # generated and its tasks checked (cached)
-            layout, tasks = venue.layout, venue.tasks
-            rot = layout.metadata["generator"]["rotation_deg"]
-            stem = f"{e.kind}-{e.seed}" + (f"-r{rot:g}" if rot else "")
-            path, _ = write_venue(layout, tasks, out / f"{stem}.geojson")
+        for path in write_suite(suite, out):
             typer.echo(str(path))
         return
     if kind not in KINDS:

@@ -97,4 +97,51 @@ def suite_venues(name: str, path: str | Path | None = None) -> list[Venue]:
     return [load_venue(e.spec) for e in suite(name, path)]
 
 
-__all__ = ["SUITES_FILE", "SUITE_NAMES", "SuiteEntry", "suite", "suite_venues"]
+def write_suite(name: str, folder: str | Path, path: str | Path | None = None) -> list[Path]:
+    """Write every plan of suite ``name`` into ``folder`` as GeoJSON + tasks.yaml.
+
+    One file pair per plan (:func:`~snap_behav.layouts.generate.write_venue`), named
+    ``KIND-SEED[-rROT].geojson``; the tasks are the checked ones :func:`load_venue` gives.
+
+    Parameters
+    ----------
+    name
+        The suite (``train``, ``dev``, ``dev2`` or ``test``).
+    folder
+        The output folder (not a ``.geojson`` file).
+    path
+        Another suites file (default :data:`SUITES_FILE`).
+
+    Returns
+    -------
+    list of Path
+        The written ``.geojson`` files, in suite order.
+
+    Raises
+    ------
+    UsageError
+        An unknown suite, or ``folder`` naming a ``.geojson`` file.
+
+    Examples
+    --------
+    >>> from snap_behav.layouts.suites import write_suite
+    >>> write_suite("dev", "plans/dev")[0].name  # doctest: +SKIP
+    'office-100.geojson'
+    """
+    from snap_behav.catalog import load_venue
+    from snap_behav.layouts.generate import write_venue
+
+    folder = Path(folder)
+    entries = suite(name, path)
+    if folder.suffix.lower() == ".geojson":
+        raise UsageError(f"--out {folder}: with --suite, expected a folder, not a .geojson file")
+    written = []
+    for e in entries:
+        venue = load_venue(e.spec)  # generated and its tasks checked (cached)
+        rot = venue.layout.metadata["generator"]["rotation_deg"]
+        stem = f"{e.kind}-{e.seed}" + (f"-r{rot:g}" if rot else "")
+        written.append(write_venue(venue.layout, venue.tasks, folder / f"{stem}.geojson")[0])
+    return written
+
+
+__all__ = ["SUITES_FILE", "SUITE_NAMES", "SuiteEntry", "suite", "suite_venues", "write_suite"]

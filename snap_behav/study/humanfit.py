@@ -323,6 +323,115 @@ def write_params(path: str | Path, result: FitResult, *, held: Mapping[str, Any]
     return Path(path)
 
 
+@dataclass(frozen=True)
+class MagellanFit:
+    """What :func:`fit_magellan` fitted, checked and wrote.
+
+    Attributes
+    ----------
+    result
+        The fit (:class:`FitResult`).
+    held
+        The held-out check (:func:`held_out_check`).
+    fit_on, test_on
+        The participants fitted on and held out.
+    fit_trips, test_trips
+        Their seek trips in the towns used.
+    towns
+        The towns used (layout names).
+    path
+        The written parameter file.
+    """
+
+    result: FitResult
+    held: dict[str, float]
+    fit_on: tuple[str, ...]
+    test_on: tuple[str, ...]
+    fit_trips: int
+    test_trips: int
+    towns: tuple[str, ...]
+    path: Path
+
+
+def fit_magellan(out: str | Path, fit_on: Sequence[str], test_on: Sequence[str],
+                 config: FitConfig, *, towns: Sequence[str] | None = None, command: str = "",
+                 progress: bool = False) -> MagellanFit:
+    """Fit the model on shipped MAGELLAN participants, check it on others, write the JSON.
+
+    Loads the participants' seek trips (at the stated scale,
+    :data:`~snap_behav.study.magellan.MAGELLAN_BLOCK_M`), keeps the named towns, fits on
+    ``fit_on`` (:func:`fit`), checks on ``test_on`` (:func:`held_out_check`) and writes the
+    parameter file that ``synth-humans --params`` reads (:func:`write_params`).
+
+    Parameters
+    ----------
+    out
+        The parameter file (.json).
+    fit_on, test_on
+        Participant ids (disjoint; among the shipped four).
+    config
+        :class:`FitConfig` (its ``turn_window_m`` in metres of the towns: 0.3 of a block).
+    towns
+        Town letters (``A`` .. ``H``; default all).
+    command
+        The command line recorded in the file.
+    progress
+        Progress lines of the fit.
+
+    Returns
+    -------
+    MagellanFit
+
+    Raises
+    ------
+    UsageError
+        Shared or unknown participants, unknown towns, or no trip left on either side.
+
+    Examples
+    --------
+    >>> from snap_behav.study.humanfit import FitConfig, fit_magellan
+    >>> run = fit_magellan("fit.json", ["MAG003"], ["MAG093"], FitConfig(),
+    ...                    towns=["A"])  # doctest: +SKIP
+    >>> run.held["ks"] < 0.5  # doctest: +SKIP
+    True
+    """
+    from snap_behav.humans.magellan import load_magellan, shipped_participants
+    from snap_behav.study.magellan import MAGELLAN_BLOCK_M
+
+    fit_ids, test_ids = list(fit_on), list(test_on)
+    both = sorted(set(fit_ids) & set(test_ids))
+    if both:
+        raise UsageError(f"--fit and --test share participants {both}; hold out others")
+    files = {p.stem: p for p in shipped_participants()}
+    unknown = sorted(set(fit_ids + test_ids) - set(files))
+    if unknown:
+        raise UsageError(f"unknown participants {unknown}; shipped: {sorted(files)}")
+    venues, samples = load_magellan([files[i] for i in sorted(set(fit_ids + test_ids))],
+                                    block_m=MAGELLAN_BLOCK_M)
+    if towns:
+        names = {f"magellan-{t.strip().upper()}" for t in towns if t.strip()}
+        bad = sorted(names - set(venues))
+        if bad:
+            raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
+        samples = samples[samples["layout"].isin(names)]
+    fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
+    test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
+    if not len(fit_s) or not len(test_s):
+        raise UsageError("no seek trip of the --fit or the --test participants in those towns")
+    res = fit(venues, fit_s, config, progress=progress)
+    held = held_out_check(venues, test_s, res.best, config)
+    keys = ["layout", "task", "subject", "trial"]
+    fit_trips, test_trips = int(fit_s.groupby(keys).ngroups), int(test_s.groupby(keys).ngroups)
+    used = tuple(sorted(set(samples["layout"])))
+    path = write_params(out, res, held=held, config=config, fit_on=fit_ids, test_on=test_ids,
+                        command=command,
+                        extra={"study": "MAGELLAN (Manning et al. 2014), real",
+                               "block_m": MAGELLAN_BLOCK_M, "fit_trips": fit_trips,
+                               "test_trips": test_trips, "towns": list(used)})
+    return MagellanFit(res, held, tuple(fit_ids), tuple(test_ids), fit_trips, test_trips, used,
+                       path)
+
+
 def shipped_params_path() -> Path:
     """``data/magellan/fitted-humans.json`` (the shipped MAGELLAN fit)."""
     from snap_behav.resources import resource_dir
