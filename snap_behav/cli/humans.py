@@ -60,15 +60,9 @@ def import_command(
     snap-behav import 'logs/*.csv' --layout deepmind --mapping unity --out h/   (a dataset folder)
     """
     from snap_behav.humans.clean import CleaningConfig
-    from snap_behav.humans.importer import (
-        require_kept_rows,
-        require_quarantine_share,
-        side_paths,
-        summary_text,
-        write_import,
-    )
-    from snap_behav.humans.validate import ValidationConfig
+    from snap_behav.humans.importer import side_paths, summary_text
     from snap_behav.io.safe import check_file_target
+    from snap_behav.study.humans import import_humans
 
     if old_format is not None:
         if source != "logs" and source != old_format:
@@ -101,32 +95,10 @@ def import_command(
             check_file_target(path)
     cleaning = CleaningConfig(resample_hz=resample_hz, smooth_window_s=smooth_s,
                               trim_at_goal=trim_at_goal)
-    if source == "magellan":
-        from snap_behav.humans.magellan import import_magellan
-
-        result = import_magellan(files, towns=layout, block_m=block_m, on_error=on_error,
-                                 cleaning=cleaning, max_speed=max_speed,
-                                 wall_tolerance=wall_tolerance)
-    elif source == "logs":
-        from snap_behav.catalog import load_venue
-        from snap_behav.humans.importer import import_logs
-        from snap_behav.humans.mapping import load_mapping
-
-        if not files:
-            raise UsageError("give the log files (or quoted glob patterns) to import; only "
-                             "--source magellan has shipped defaults")
-        if layout is None:
-            raise UsageError("--layout is required (a shipped name, a layout file or a folder)")
-        venue = load_venue(layout)
-        m = load_mapping(mapping)
-        cfg = ValidationConfig.from_mapping(m, max_speed=max_speed, wall_tolerance=wall_tolerance)
-        result = import_logs(files, venue, m, on_error=on_error, config=cfg, cleaning=cleaning)
-    else:
-        raise UsageError(f"--source must be 'logs' or 'magellan', got {source!r}")
-    require_kept_rows(result)
-    require_quarantine_share(result, max_quarantined)  # before anything is written
-    paths = write_import(result, out, extra_metadata={"magellan_block_m": block_m}
-                         if source == "magellan" else None)
+    result, paths = import_humans(files, out, source=source, layout=layout, mapping=mapping,
+                                  on_error=on_error, cleaning=cleaning, max_speed=max_speed,
+                                  wall_tolerance=wall_tolerance, block_m=block_m,
+                                  max_quarantined=max_quarantined)
     for hint in result.report.get("hints", []):
         typer.echo(f"warning: {hint}", err=True)
     if quiet:
@@ -154,9 +126,8 @@ def synth_humans_command(
 
     Example: snap-behav synth-humans --layout deepmind --n 27 --seed 1 --out synth.parquet
     """
-    from snap_behav.catalog import load_venue
-    from snap_behav.humans.synthetic import SynthConfig, write_cohort
     from snap_behav.io.safe import check_file_target
+    from snap_behav.study.humans import synth_humans
 
     if n < 1:
         raise UsageError(f"--n must be at least 1, got {n}")
@@ -164,13 +135,8 @@ def synth_humans_command(
         raise UsageError(f"--out must name a .parquet file, got '{out}'")
     rate_hz = option(rate_hz, "--rate-hz", positive=True, maximum=1000.0)
     check_file_target(out)
-    from snap_behav.study.humanfit import config_with, load_params
-
-    name, fitted = load_params(params)
-    venue = load_venue(layout)
-    cfg = config_with(fitted, SynthConfig(rate_hz=rate_hz))
-    path = write_cohort(venue, out, n=n, seed=seed, tasks=tasks, config=cfg, layout_spec=layout,
-                        parameter_set=name)
+    path, name = synth_humans(layout, out, n=n, seed=seed, tasks=tasks, rate_hz=rate_hz,
+                              params=params)
     if not quiet:
         typer.echo(f"wrote {path} (synthetic cohort: {n} participants, seed {seed}, "
                    f"parameter set {name})")
