@@ -235,8 +235,10 @@ def test_simulated_agents_same_seed_same_bytes(fixture, tmp_path):
         assert (outs[0] / rel).read_bytes() == (outs[1] / rel).read_bytes(), rel
     man = json.loads((outs[0] / "manifest.json").read_text())
     assert man["seeds"]["agents:tworoom"] == 5
-    # the agent's SimConfig, recorded with its cognitive map's settings (one owner, issue 17)
-    assert man["parameters"]["agent"]["cogmap"]["tau"] == 16.0
+    # the agent's SimConfig, its map's k / tau / gamma recorded flat as before issue 17
+    agent = man["parameters"]["agent"]
+    assert (agent["k"], agent["tau"], agent["gamma"]) == (None, 16.0, 0.95)
+    assert "cogmap" not in agent  # the default map: nothing beyond k / tau / gamma
 
 
 @pytest.mark.parametrize("cmd", _commands(), ids=lambda c: " ".join(c))

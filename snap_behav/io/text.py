@@ -91,6 +91,17 @@ def _one_line(exc: Exception) -> str:
     return " ".join(str(exc).split())
 
 
+def _too_deep(error: type[InputError], source: object) -> InputError:
+    return error(f"not accepted: nested deeper than {MAX_DEPTH} levels", source=source)
+
+
+def _bounded(data: Any, error: type[InputError], source: object) -> Any:
+    """``data``, or the error of a document nested deeper than :data:`MAX_DEPTH`."""
+    if _depth(data) > MAX_DEPTH:
+        raise _too_deep(error, source)
+    return data
+
+
 def parse_yaml(text: str, source: object, error: type[InputError] = InputError) -> Any:
     """Parse YAML safely (plain data, no aliases, bounded nesting); one-line errors."""
     try:
@@ -102,11 +113,8 @@ def parse_yaml(text: str, source: object, error: type[InputError] = InputError) 
         raise error(f"not valid YAML: {' '.join(str(why).split())}{where}",
                     source=source) from None
     except RecursionError:
-        raise error(f"not accepted: nested deeper than {MAX_DEPTH} levels",
-                    source=source) from None
-    if _depth(data) > MAX_DEPTH:
-        raise error(f"not accepted: nested deeper than {MAX_DEPTH} levels", source=source)
-    return data
+        raise _too_deep(error, source) from None
+    return _bounded(data, error, source)
 
 
 def _no_constant(name: str) -> Any:
@@ -123,11 +131,8 @@ def parse_json(text: str, source: object, error: type[InputError] = InputError) 
     except ValueError as exc:
         raise error(f"not valid JSON: {exc}", source=source) from None
     except RecursionError:
-        raise error(f"not accepted: nested deeper than {MAX_DEPTH} levels",
-                    source=source) from None
-    if _depth(data) > MAX_DEPTH:
-        raise error(f"not accepted: nested deeper than {MAX_DEPTH} levels", source=source)
-    return data
+        raise _too_deep(error, source) from None
+    return _bounded(data, error, source)
 
 
 def load_document(path: str | Path, what: str = "a YAML or JSON file",

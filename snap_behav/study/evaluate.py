@@ -139,6 +139,25 @@ def plan_kind(venue: Venue) -> str:
     return "user"
 
 
+def _agent_rows(metrics: pd.DataFrame, trials: pd.DataFrame, agent: str, plan: str,
+                kind: str) -> pd.DataFrame:
+    """An agent's per-trial metrics on one plan, labelled, with each trial's vector share."""
+    metrics["agent"] = agent
+    metrics["plan"] = plan
+    metrics["plan_kind"] = kind
+    metrics["vector_share"] = trials.set_index(["task", "subject"]).loc[
+        list(zip(metrics["task"], metrics["subject"], strict=True)), "vector_share"].to_numpy()
+    return metrics
+
+
+def _local_controllers(controller, paper_controller) -> dict:
+    """The controllers run alone on local targets, by name."""
+    ctrls = {"controller": controller, "straight": StraightController()}
+    if paper_controller is not None:
+        ctrls["paper-observation"] = paper_controller
+    return ctrls
+
+
 def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     """(controller, SimConfig) of an agent name."""
     sim = config.sim
@@ -207,17 +226,9 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
                                               config=replace(sim, source=name),
                                               controller=ctrl)
             m = trial_metrics(samples, {venue.name: venue}, source=f"{venue.name} {name}")
-            m["agent"] = name
-            m["plan"] = venue.name
-            m["plan_kind"] = kind
-            m["vector_share"] = trials.set_index(["task", "subject"]).loc[
-                list(zip(m["task"], m["subject"], strict=True)), "vector_share"].to_numpy()
-            frames.append(m)
+            frames.append(_agent_rows(m, trials, name, venue.name, kind))
         if config.local_n:
-            ctrls = {"controller": controller, "straight": StraightController()}
-            if paper_controller is not None:
-                ctrls["paper-observation"] = paper_controller
-            for cname, ctrl in ctrls.items():
+            for cname, ctrl in _local_controllers(controller, paper_controller).items():
                 world = NavWorld(venue.layout, ctrl.env_config(config.sim.env))
                 df = local_target_success(world, ctrl, n=config.local_n, seed=config.seed,
                                           targets=TargetConfig(tau=16.0, p_los=0.5))

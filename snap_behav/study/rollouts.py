@@ -106,11 +106,16 @@ def evaluate_units(venues, config, controller=None, paper_controller=None, *, ou
     import time
     from dataclasses import replace
 
-    from snap_behav.agent.baselines import StraightController
     from snap_behav.agent.policy import default_controller
     from snap_behav.io.tables import KEY
     from snap_behav.study.engine import unit_key
-    from snap_behav.study.evaluate import EvalResult, _agent_setup, plan_kind
+    from snap_behav.study.evaluate import (
+        EvalResult,
+        _agent_rows,
+        _agent_setup,
+        _local_controllers,
+        plan_kind,
+    )
 
     controller = controller or default_controller()
     ctrls: dict[str, Any] = {}
@@ -126,9 +131,7 @@ def evaluate_units(venues, config, controller=None, paper_controller=None, *, ou
             units += us
     local_units: list[Unit] = []
     if config.local_n:
-        lc = {"controller": controller, "straight": StraightController()}
-        if paper_controller is not None:
-            lc["paper-observation"] = paper_controller
+        lc = _local_controllers(controller, paper_controller)
         for cname, c in lc.items():
             ctrls[f"local:{cname}"] = c
         for v in venues:
@@ -158,12 +161,7 @@ def evaluate_units(venues, config, controller=None, paper_controller=None, *, ou
             m = pd.concat([r["metrics"] for r in parts], ignore_index=True)
             m = m.sort_values(list(KEY), kind="mergesort").reset_index(drop=True)
             tr = pd.concat([r["trials"] for r in parts], ignore_index=True)
-            m["agent"] = name
-            m["plan"] = v.name
-            m["plan_kind"] = kind
-            m["vector_share"] = tr.set_index(["task", "subject"]).loc[
-                list(zip(m["task"], m["subject"], strict=True)), "vector_share"].to_numpy()
-            frames.append(m)
+            frames.append(_agent_rows(m, tr, name, v.name, kind))
         for u in local_units:
             if u.payload[0] == v.name:
                 df = store.load(u.key)["local"]
