@@ -361,8 +361,16 @@ def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
 
 
 def config_dict(config: Any) -> dict[str, Any]:
+    """A config as the plain dict a run records (manifest ``parameters``, the Methods table).
+
+    A config with a ``settings()`` method (:meth:`~snap_behav.agent.simulate.SimConfig.settings`)
+    says itself what it records; another dataclass is recorded field by field, a dict key by
+    key; anything else by its ``repr``.
+    """
     if config is None:
         return {}
+    if callable(getattr(config, "settings", None)):  # a config that says what it records
+        return {k: jsonable(v) for k, v in config.settings().items()}
     if dataclasses.is_dataclass(config):
         return {k: jsonable(v) for k, v in dataclasses.asdict(config).items()}
     if isinstance(config, dict):
@@ -506,7 +514,7 @@ def run_comparison(
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
             if any(a.simulated for a in agent_sides):  # the agents ran the shipped controller
-                from snap_behav.agent.controller import DEFAULT_CONTROLLER, DEFAULT_FRAME
+                from snap_behav.agent.policy import DEFAULT_CONTROLLER, DEFAULT_FRAME
 
                 inputs = (*inputs, InputRecord.from_file(
                     "controller", DEFAULT_CONTROLLER,

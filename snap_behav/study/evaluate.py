@@ -7,7 +7,7 @@ suite, anything adjusted by looking at outcomes is adjusted on ``dev``, results 
 Agents, each on every task of every plan, ``n`` instances, the same seeds:
 
 - ``snap``: the full agent (shipped portable controller in its default frame,
-  :data:`~snap_behav.agent.controller.DEFAULT_FRAME`; default :class:`PlannerConfig`);
+  :data:`~snap_behav.agent.policy.DEFAULT_FRAME`; default :class:`PlannerConfig`);
 - ``paper-planner``: the same controller under :meth:`PlannerConfig.paper` (section 3.5 only);
 - ``straight``: the planner's targets, the controller replaced by a straight heading at the
   target (:class:`~snap_behav.agent.baselines.StraightController`);
@@ -22,7 +22,7 @@ Agents, each on every task of every plan, ``n`` instances, the same seeds:
 - ``snap-with-<extension>[+<extension>...]``: the default agent with candidate extensions
   switched on as well (how a new extension is tried on the dev suite before it is kept);
 - ``snap-frame-<frame>``: the default agent with its controller applied in another frame
-  (:data:`~snap_behav.agent.controller.FRAMES`);
+  (:data:`~snap_behav.agent.policy.FRAMES`);
 - ``snap-bvc-<metres>``: the default agent with its BVC rays cast on a raster of that cell
   size (:attr:`~snap_behav.agent.world.EnvConfig.bvc_resolution`; the default is 0.25,
   ``snap-bvc-1`` the plan's 1 m grid).
@@ -45,8 +45,8 @@ import numpy as np
 import pandas as pd
 
 from snap_behav.agent.baselines import RandomController, StraightController
-from snap_behav.agent.controller import FRAMES
 from snap_behav.agent.planner import EXTENSIONS, PlannerConfig
+from snap_behav.agent.policy import FRAMES
 from snap_behav.agent.simulate import SimConfig, clear_caches, simulate_agents
 from snap_behav.catalog import Venue
 from snap_behav.errors import UsageError
@@ -139,6 +139,25 @@ def plan_kind(venue: Venue) -> str:
     return "user"
 
 
+def _agent_rows(metrics: pd.DataFrame, trials: pd.DataFrame, agent: str, plan: str,
+                kind: str) -> pd.DataFrame:
+    """An agent's per-trial metrics on one plan, labelled, with each trial's vector share."""
+    metrics["agent"] = agent
+    metrics["plan"] = plan
+    metrics["plan_kind"] = kind
+    metrics["vector_share"] = trials.set_index(["task", "subject"]).loc[
+        list(zip(metrics["task"], metrics["subject"], strict=True)), "vector_share"].to_numpy()
+    return metrics
+
+
+def _local_controllers(controller, paper_controller) -> dict:
+    """The controllers run alone on local targets, by name."""
+    ctrls = {"controller": controller, "straight": StraightController()}
+    if paper_controller is not None:
+        ctrls["paper-observation"] = paper_controller
+    return ctrls
+
+
 def _agent_setup(name: str, config: EvalConfig, controller, paper_controller):
     """(controller, SimConfig) of an agent name."""
     sim = config.sim
@@ -183,8 +202,8 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
     paper_controller
         A controller with the paper's observation (for ``paper-observation``).
     """
-    from snap_behav.agent.controller import default_controller
     from snap_behav.agent.evaluate import local_target_success
+    from snap_behav.agent.policy import default_controller
     from snap_behav.agent.targets import TargetConfig
     from snap_behav.agent.world import NavWorld
     from snap_behav.analysis.metrics import trial_metrics
@@ -207,17 +226,9 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
                                               config=replace(sim, source=name),
                                               controller=ctrl)
             m = trial_metrics(samples, {venue.name: venue}, source=f"{venue.name} {name}")
-            m["agent"] = name
-            m["plan"] = venue.name
-            m["plan_kind"] = kind
-            m["vector_share"] = trials.set_index(["task", "subject"]).loc[
-                list(zip(m["task"], m["subject"], strict=True)), "vector_share"].to_numpy()
-            frames.append(m)
+            frames.append(_agent_rows(m, trials, name, venue.name, kind))
         if config.local_n:
-            ctrls = {"controller": controller, "straight": StraightController()}
-            if paper_controller is not None:
-                ctrls["paper-observation"] = paper_controller
-            for cname, ctrl in ctrls.items():
+            for cname, ctrl in _local_controllers(controller, paper_controller).items():
                 world = NavWorld(venue.layout, ctrl.env_config(config.sim.env))
                 df = local_target_success(world, ctrl, n=config.local_n, seed=config.seed,
                                           targets=TargetConfig(tau=16.0, p_los=0.5))
