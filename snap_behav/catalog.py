@@ -76,9 +76,40 @@ class Venue:
 
     @property
     def name(self) -> str:
+        """The layout's name (the venue's id).
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> load_venue("deepmind").name
+        'deepmind'
+        """
         return self.layout.name
 
     def task(self, task_id: str) -> Task:
+        """The task with id ``task_id``.
+
+        Parameters
+        ----------
+        task_id
+            A task id of this venue.
+
+        Returns
+        -------
+        Task
+            The task.
+
+        Raises
+        ------
+        UsageError
+            No task of that id; the message lists the venue's task ids.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> load_venue("deepmind").task("T1").id
+        'T1'
+        """
         for t in self.tasks:
             if t.id == task_id:
                 return t

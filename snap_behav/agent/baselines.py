@@ -28,6 +28,7 @@ class _StandIn:
     meta: dict = {}
 
     def env_config(self, base: EnvConfig | None = None) -> EnvConfig:
+        """``base`` (default: a fresh ``EnvConfig``) with this stand-in's observation kind."""
         from dataclasses import replace
 
         return replace(base or EnvConfig(), observation=self.observation)

@@ -346,6 +346,7 @@ class _InLoopPPO:
 
     @property
     def steps(self) -> int:
+        """Environment steps PPO has trained for so far."""
         return int(self.model.num_timesteps)
 
     def state(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -393,6 +394,14 @@ class _InLoopPPO:
             setattr(m, name, None if v is None else deque(v, maxlen=m._stats_window_size))
 
     def controller(self, episode: int) -> Controller:
+        """The current policy as a :class:`Controller`, its metadata stamped with ``episode``.
+
+        Parameters
+        ----------
+        episode
+            The experience episode this snapshot follows (recorded with the timesteps and the PPO
+            config in the controller's metadata).
+        """
         meta = {**self.meta, "episode": int(episode), "timesteps": self.steps,
                 "ppo_config": jsonable(asdict(self.train_config), finite=True)}
         return Controller.from_policy(self.model.policy, meta)

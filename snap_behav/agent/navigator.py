@@ -88,6 +88,19 @@ class Steps:
         self.traj[t + 1] = self.xy
 
     def rollout(self, planners) -> Rollout:
+        """The filled arrays, cut to the steps taken, as a :class:`Rollout`.
+
+        Parameters
+        ----------
+        planners
+            The agents' planners (kept in the rollout, one per agent).
+
+        Returns
+        -------
+        Rollout
+            Trajectories up to the last step any agent took, its headings and modes, steps per
+            agent, which agents ended within the goal radius, and their policy steps.
+        """
         last = self.last
         reached = np.hypot(*(self.xy - self.goal).T) <= self.goal_radius
         return Rollout(self.traj[: last + 1], self.heading[:last], self.mode[:last],

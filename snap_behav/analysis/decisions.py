@@ -241,6 +241,20 @@ class SubgoalDistance:
 
     @classmethod
     def build(cls, grid: GridMap, subgoals_xy: np.ndarray) -> SubgoalDistance:
+        """Geodesic distance field on ``grid`` from the nearest of ``subgoals_xy``.
+
+        Parameters
+        ----------
+        grid
+            Occupancy grid the distances are taken on.
+        subgoals_xy
+            ``(k, 2)`` subgoal positions in world coordinates (m).
+
+        Returns
+        -------
+        SubgoalDistance
+            The field, with the nearest free cell of every cell (wall cells take its distance).
+        """
         from scipy import ndimage
 
         from snap_behav.spatial.paths import distance_field

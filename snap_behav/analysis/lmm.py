@@ -152,14 +152,17 @@ class GroupedStats:
 
     @property
     def n_obs(self) -> int:
+        """Number of rows (observations) over all groups."""
         return int(self.n.sum())
 
     @property
     def n_groups(self) -> int:
+        """Number of groups (random-intercept levels)."""
         return len(self.n)
 
     @property
     def p(self) -> int:
+        """Number of fixed effects (columns of the design)."""
         return self.xtx.shape[0]
 
 
@@ -207,6 +210,7 @@ class RemlFit:
 
     @property
     def se(self) -> np.ndarray:
+        """Standard errors of the fixed effects, ``sqrt(diag(cov_fe))``."""
         return np.sqrt(np.diag(self.cov_fe))
 
 
@@ -332,6 +336,12 @@ class _Profile:
         self.evaluations = 0
 
     def parts(self, gamma: float):
+        """The profiled pieces at variance ratio ``gamma``: ``(u, M, cf, beta, R)``.
+
+        ``u = 1 + n gamma`` per group, ``M = X'V^-1X`` (scaled), ``cf`` its Cholesky factor,
+        ``beta`` the GLS fixed effects and ``R`` the weighted residual sum of squares. Raises
+        :class:`LmmError` when ``M`` is not positive definite or no residual variance is left.
+        """
         st = self.st
         u = 1.0 + st.n * gamma
         w = 1.0 / (st.n * u)
@@ -353,12 +363,14 @@ class _Profile:
         return u, M, cf, beta, R
 
     def loglike(self, gamma: float) -> float:
+        """Profiled REML log-likelihood at variance ratio ``gamma``."""
         u, _, cf, _, R = self.parts(gamma)
         logdet = 2.0 * float(np.log(np.diag(cf[0])).sum())
         return -0.5 * (self.df * np.log(2 * np.pi * R / self.df) + self.df
                        + float(np.log(u).sum()) + logdet)
 
     def score(self, gamma: float) -> float:
+        """Derivative of :meth:`loglike` with respect to the variance ratio ``gamma``."""
         st = self.st
         u, _, cf, beta, R = self.parts(gamma)
         e = st.t - st.s @ beta

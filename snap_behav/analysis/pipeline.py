@@ -88,6 +88,7 @@ class AnalysisResult:
 
     @property
     def synthetic(self) -> bool:
+        """True when any trial analysed is synthetic."""
         return bool(self.trials["synthetic"].any())
 
 

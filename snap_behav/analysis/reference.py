@@ -68,6 +68,7 @@ class ReferenceCache:
     _areas: dict = field(default_factory=dict, repr=False)
 
     def venue(self, layout: str) -> Venue:
+        """The venue of layout id ``layout``; :class:`UsageError` (listing the ids) if missing."""
         if layout not in self.venues:
             raise UsageError(
                 f"the trajectories name layout '{layout}', but no venue of that id was given; "
@@ -75,6 +76,7 @@ class ReferenceCache:
         return self.venues[layout]
 
     def task(self, layout: str, task_id: str) -> Task:
+        """Task ``task_id`` of the venue of layout id ``layout`` (see :meth:`venue`)."""
         return self.venue(layout).task(task_id)
 
     def grid(self, layout: str, task_id: str) -> GridMap:

@@ -30,6 +30,7 @@ class ResultTable:
 
     @property
     def synthetic(self) -> bool:
+        """True when the table has a ``synthetic`` column and any of its rows is synthetic."""
         return bool("synthetic" in self.data and self.data["synthetic"].astype(bool).any())
 
 

@@ -32,6 +32,11 @@ def section4(
     out: Path = typer.Option(..., help="output folder"),
     quiet: bool = typer.Option(False, "--quiet", help="do not print the curve"),
 ) -> None:
+    """Check the options, train one HER or MAP-UGR baseline and write its curve (see ``HELP``).
+
+    Raises :class:`UsageError` for a method other than ``her``/``mapugr`` or a learner other than
+    ``dqn``/``sac``; prints the curve unless ``quiet``.
+    """
     if method not in ("her", "mapugr"):
         raise UsageError(f"--method: expected her or mapugr, got {method!r}")
     if learner not in ("dqn", "sac"):

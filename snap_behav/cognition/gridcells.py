@@ -97,10 +97,12 @@ class GridCells:
 
     @property
     def n_cells(self) -> int:
+        """Total number of grid cells (over all modules)."""
         return int(len(self.offsets))
 
     @property
     def n_modules(self) -> int:
+        """Number of grid modules (one per scale)."""
         return len(self.config.scales)
 
     def lattice_basis(self, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -58,10 +58,28 @@ class CleaningConfig:
 
     @property
     def active(self) -> bool:
+        """True when any step (resampling, smoothing or trimming at the goal) is switched on.
+
+        Examples
+        --------
+        >>> from snap_behav.humans.clean import CleaningConfig
+        >>> CleaningConfig().active
+        False
+        >>> CleaningConfig(resample_hz=50.0).active
+        True
+        """
         return (self.resample_hz is not None or self.smooth_window_s is not None
                 or self.trim_at_goal)
 
     def record(self) -> dict:
+        """The settings as a plain dict (for a run's metadata).
+
+        Examples
+        --------
+        >>> from snap_behav.humans.clean import CleaningConfig
+        >>> CleaningConfig(trim_at_goal=True).record()["trim_at_goal"]
+        True
+        """
         return asdict(self)
 
 

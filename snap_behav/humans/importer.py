@@ -383,6 +383,7 @@ class _Part:
 
     @property
     def n(self) -> int:
+        """Number of kept rows."""
         return len(self.numbers["t"])
 
     @property

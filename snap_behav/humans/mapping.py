@@ -103,6 +103,7 @@ class ColumnMapping:
         return (self.position[self.ground[0]], self.position[self.ground[1]])
 
     def up_column(self) -> str | None:
+        """The file column of the vertical axis (``position[up]``), or None without ``up``."""
         return self.position[self.up] if self.up else None
 
     def filename_regex(self) -> re.Pattern[str] | None:

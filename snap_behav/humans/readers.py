@@ -98,9 +98,11 @@ class _Inflating(io.RawIOBase):
         self.total = 0
 
     def readable(self) -> bool:
+        """Always True: the wrapper is readable."""
         return True
 
     def readinto(self, buffer) -> int:
+        """Fill ``buffer`` with inflated bytes; :class:`InputError` on a bad or oversized stream."""
         try:
             data = self.stream.read(len(buffer))
         except (OSError, ValueError) as exc:  # pyarrow.ArrowInvalid / ArrowIOError among them
@@ -117,6 +119,7 @@ class _Inflating(io.RawIOBase):
         return n
 
     def close(self) -> None:
+        """Close the decompressing stream and this wrapper."""
         if not self.closed:
             self.stream.close()
         super().close()
@@ -129,6 +132,7 @@ class _SkipComments(io.TextIOBase):
         self.stream, self.prefix, self.rest = stream, prefix, ""
 
     def readable(self) -> bool:
+        """Always True: the wrapper is readable."""
         return True
 
     def _line(self) -> str:
@@ -138,6 +142,7 @@ class _SkipComments(io.TextIOBase):
                 return line
 
     def read(self, size: int | None = -1) -> str:
+        """Up to ``size`` characters (all if negative or None) of the text, comments left out."""
         parts, have = [self.rest], len(self.rest)
         while size is None or size < 0 or have < size:
             line = self._line()
@@ -153,6 +158,7 @@ class _SkipComments(io.TextIOBase):
         return text[:size]
 
     def readline(self, size: int | None = -1) -> str:
+        """The next line of the text without comment lines (``size`` is ignored)."""
         if self.rest:
             head, nl, tail = self.rest.partition("\n")
             if nl:
@@ -163,6 +169,7 @@ class _SkipComments(io.TextIOBase):
         return self._line()
 
     def close(self) -> None:
+        """Close the wrapped stream and this wrapper."""
         self.stream.close()
         super().close()
 

@@ -101,6 +101,15 @@ class ValidationConfig:
 
     @classmethod
     def from_mapping(cls, m: ColumnMapping, **overrides: float | None) -> ValidationConfig:
+        """The limits of a column mapping (``max_speed``, ``wall_tolerance``), then ``overrides``.
+
+        Parameters
+        ----------
+        m
+            The mapping; fields it leaves as None keep the defaults.
+        **overrides
+            Limits to set instead (None values are ignored).
+        """
         vals: dict[str, float] = {}
         if m.max_speed is not None:
             vals["max_speed"] = float(m.max_speed)
@@ -246,13 +255,16 @@ class FileCheck:
 
     @property
     def kept(self) -> np.ndarray:
+        """Boolean mask of the rows kept (reason code 0)."""
         return self.code == 0
 
     def counts(self) -> dict[str, int]:
+        """Rows dropped per reason, ``{reason: count}``, for the reasons that dropped any row."""
         c = np.bincount(self.code[np.flatnonzero(self.code)], minlength=len(REASONS))
         return {REASONS[i]: int(c[i]) for i in range(1, len(REASONS)) if c[i]}
 
     def set_extra(self, rows, values) -> None:
+        """Set :attr:`extra` (the number quoted in messages) at ``rows``, making it on first use."""
         if self.extra is None:
             self.extra = np.full(len(self.code), np.nan)
         self.extra[rows] = values

@@ -63,6 +63,7 @@ class _Loader(yaml.SafeLoader):
     """PyYAML's safe loader (plain data only) that refuses aliases: no alias expansion at all."""
 
     def compose_node(self, parent, index):  # type: ignore[no-untyped-def]
+        """Compose the next node as the safe loader does; an alias raises a ComposerError."""
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             raise yaml.composer.ComposerError(

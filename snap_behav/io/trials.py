@@ -37,10 +37,30 @@ class TrialIndex:
 
     @property
     def n_trials(self) -> int:
+        """Number of trials.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from snap_behav.io.trials import TrialIndex
+        >>> TrialIndex(None, np.array([0, 3, 5]), pd.DataFrame()).n_trials
+        2
+        """
         return len(self.starts) - 1
 
     @property
     def sizes(self) -> np.ndarray:
+        """Samples per trial, ``(n_trials,)``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from snap_behav.io.trials import TrialIndex
+        >>> TrialIndex(None, np.array([0, 3, 5]), pd.DataFrame()).sizes.tolist()
+        [3, 2]
+        """
         return np.diff(self.starts)
 
     def trial_of_sample(self) -> np.ndarray:

@@ -120,11 +120,13 @@ class _Draft:
     title: str = ""
 
     def door(self, role: str, geom: Polygon, sides, is_open: bool | None = None) -> None:
+        """Add a door of ``role`` (open unless a shortcut, or ``is_open``), a point each side."""
         is_open = (role != "shortcut") if is_open is None else is_open
         self.doors.append(_DoorDraft(f"door{len(self.doors) + 1}", geom, is_open, role,
                                      (tuple(map(float, sides[0])), tuple(map(float, sides[1])))))
 
     def walkable(self) -> BaseGeometry:
+        """The walkable area: the free parts and the doors, less the obstacles."""
         walk = shapely.union_all(self.free + [d.geometry for d in self.doors])
         if self.obstacles:
             walk = walk.difference(shapely.union_all(self.obstacles))
@@ -566,6 +568,7 @@ class _Picker:
         self._inner: dict[int, np.ndarray] = {}
 
     def grid(self, closed: tuple = (), opened: tuple = ()) -> GridMap:
+        """The raster of the layout with doors ``closed`` closed and ``opened`` open (cached)."""
         key = (tuple(closed), tuple(opened))
         if key not in self.grids:
             states = {n: False for n in closed} | {n: True for n in opened}
@@ -587,9 +590,11 @@ class _Picker:
         return self._inner[key]
 
     def xy(self, grid: GridMap, rc: np.ndarray) -> np.ndarray:
+        """World coordinates of the centres of cells ``rc`` of ``grid``."""
         return grid.cell_to_world(rc)
 
     def field(self, grid: GridMap, xy) -> np.ndarray:
+        """Geodesic distance field on ``grid`` from the point ``xy``."""
         return distance_field(grid, np.asarray([xy], float))
 
     def hidden(self, grid: GridMap, goal, cands: np.ndarray) -> np.ndarray:
@@ -609,6 +614,7 @@ class _Picker:
         return np.hypot(*(xy[:, None, :] - u[None]).transpose(2, 0, 1)).min(1) >= 3.0
 
     def choose(self, mask: np.ndarray, k: int = 1) -> np.ndarray:
+        """Up to ``k`` distinct indices of True entries of ``mask``, drawn at random."""
         idx = np.flatnonzero(mask)
         if len(idx) == 0:
             return idx
@@ -616,6 +622,11 @@ class _Picker:
 
     # --- kinds ----------------------------------------------------------------------------
     def shortest(self) -> tuple | None:
+        """A shortest-path task: ``(start, goal, (), ())``, or None when none was found.
+
+        The goal is a fresh interior cell; the start lies at least 12 m (and within the 90th
+        percentile) of geodesic distance from it and is hidden from it.
+        """
         g = self.g0
         inner = self.interior(g)
         rc = np.argwhere(inner)
@@ -635,6 +646,11 @@ class _Picker:
         return None
 
     def detour(self, door: str) -> tuple | None:
+        """A detour task closing ``door``: ``(start, goal, (door,), ())``, or None if none found.
+
+        The goal lies 2-18 m from the door; with it closed, the start's path is at least
+        ``_PICK_DETOUR_RATIO`` times (and at most 4 times plus 20 m) the open one, and hidden.
+        """
         g0, gd = self.g0, self.grid((door,), ())
         inner = self.interior(gd, self.layout.with_doors(**{door: False})) & self.interior(g0)
         rc = np.argwhere(inner)
@@ -656,6 +672,12 @@ class _Picker:
         return None
 
     def shortcut(self, door: str) -> tuple | None:
+        """A shortcut task opening ``door``: ``(start, goal, (), (door,))``, or None.
+
+        Opening the door must shorten the path to at most ``_PICK_SHORTCUT_RATIO`` of the closed
+        one, with the door near the start-goal line or the training route; a start hidden from
+        the goal is preferred.
+        """
         g0, gc = self.g0, self.grid((), (door,))
         inner = self.interior(gc, self.layout.with_doors(**{door: True})) & self.interior(g0)
         rc = np.argwhere(inner)

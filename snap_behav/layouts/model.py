@@ -175,6 +175,14 @@ class Door:
 
     @property
     def centre(self) -> tuple[float, float]:
+        """Centroid of the door's polygon, ``(x, y)`` in metres.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> load_venue("deepmind").layout.door("west_door").centre
+        (10.5, 7.0)
+        """
         c = self.geometry.centroid
         return (float(c.x), float(c.y))
 
@@ -234,6 +242,14 @@ class Layout:
 
     @property
     def size(self) -> tuple[float, float]:
+        """Width and height of the layout's bounds, ``(x, y)`` in metres.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> load_venue("deepmind").layout.size
+        (29.0, 26.0)
+        """
         xmin, ymin, xmax, ymax = self.bounds
         return (xmax - xmin, ymax - ymin)
 
@@ -248,6 +264,19 @@ class Layout:
 
     # --- doors ------------------------------------------------------------------------------
     def door(self, name: str) -> Door:
+        """The door called ``name``.
+
+        Raises
+        ------
+        LayoutError
+            No door of that name; the message lists the layout's doors.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> load_venue("deepmind").layout.door("west_door").name
+        'west_door'
+        """
         for d in self.doors:
             if d.name == name:
                 return d
@@ -266,11 +295,36 @@ class Layout:
         return replace(self, doors=doors)
 
     def with_metadata(self, **items: Any) -> Layout:
+        """A copy of the layout with ``items`` added to (or replacing entries of) its metadata.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> layout = load_venue("deepmind").layout
+        >>> layout.with_metadata(note="copy").metadata["note"]
+        'copy'
+        >>> "note" in layout.metadata
+        False
+        """
         meta = dict(self.metadata)
         meta.update(items)
         return replace(self, metadata=meta)
 
     def point(self, name: str) -> tuple[float, float]:
+        """The named point ``name`` (e.g. a start or the goal), ``(x, y)`` in metres.
+
+        Raises
+        ------
+        LayoutError
+            No point of that name; the message lists the layout's points.
+
+        Examples
+        --------
+        >>> from snap_behav.catalog import load_venue
+        >>> layout = load_venue("deepmind").layout
+        >>> layout.point("goal") == layout.points["goal"]
+        True
+        """
         if name not in self.points:
             raise LayoutError(
                 f"unknown point '{name}'; this layout names {sorted(self.points)}", source=self.name

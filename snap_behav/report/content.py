@@ -87,14 +87,17 @@ class Report:
 
     @property
     def inputs(self) -> tuple[InputRecord, ...]:
+        """The input files recorded in the report's manifest."""
         return self.manifest.inputs
 
     @property
     def results_tables(self) -> tuple[ReportTable, ...]:
+        """The tables of kind ``results``, in order."""
         return tuple(t for t in self.tables if t.kind == "results")
 
     @property
     def statistics_tables(self) -> tuple[ReportTable, ...]:
+        """The tables of kind ``statistics``, in order."""
         return tuple(t for t in self.tables if t.kind == "statistics")
 
     @property

@@ -80,6 +80,7 @@ class _PageFlow:
 
     # -- page handling -------------------------------------------------------------------------
     def new_page(self, landscape: bool = False) -> None:
+        """Finish the current page and start a new one (``landscape`` turns it) with its footer."""
         self.finish_page()
         self.page = (PAGE[1], PAGE[0]) if landscape else PAGE
         self.fig = plt.figure(figsize=self.page)
@@ -89,6 +90,7 @@ class _PageFlow:
                       ha="center", va="center", fontsize=7, color="#666")
 
     def finish_page(self) -> None:
+        """Save the current page into the PDF and close it, if any."""
         if self.fig is not None:
             self.pdf.savefig(self.fig)
             plt.close(self.fig)
@@ -115,6 +117,11 @@ class _PageFlow:
 
     def text(self, text: str, *, size: float = 9.0, bold: bool = False, colour: str = "#222",
              indent: float = 0.0, gap: float = 0.06, box: str | None = None) -> None:
+        """Write ``text``, wrapped to the page width, below what is there (new pages as needed).
+
+        ``size`` in points, ``bold``, ``colour``, ``indent`` (inches), ``gap`` (inches after it);
+        ``box`` (an edge colour) draws it in a shaded box.
+        """
         pad = 0.08 if box else 0.0
         lines = self._lines(text, size, bold, indent, pad)
         line_h = size * 1.45 / 72
@@ -137,6 +144,7 @@ class _PageFlow:
         self.y -= gap + pad
 
     def heading(self, text: str, level: int = 1) -> None:
+        """Write a bold heading of ``level`` 0, 1 or 2 (largest first), with room for it below."""
         size = {0: 17, 1: 13, 2: 10.5}[level]
         self.need(size * 3.5 / 72)
         self.y -= 0.08 if level else 0

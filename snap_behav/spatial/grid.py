@@ -166,10 +166,28 @@ class GridMap:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the grid.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.spatial.grid import GridMap
+        >>> GridMap(np.array([[True, False, True], [True, True, True]])).shape
+        (2, 3)
+        """
         return self.free.shape  # type: ignore[return-value]
 
     @property
     def n_free(self) -> int:
+        """Number of walkable cells.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.spatial.grid import GridMap
+        >>> GridMap(np.array([[True, False, True], [True, True, True]])).n_free
+        5
+        """
         return int(self.free.sum())
 
     # --- frames -----------------------------------------------------------------------------
@@ -188,6 +206,16 @@ class GridMap:
         return np.stack([x, y], axis=-1)
 
     def in_bounds(self, rc: np.ndarray) -> np.ndarray:
+        """Mask of the ``(..., 2)`` (row, col) indices ``rc`` that lie on the grid.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from snap_behav.spatial.grid import GridMap
+        >>> grid = GridMap(np.ones((2, 3), bool))
+        >>> grid.in_bounds(np.array([[0, 0], [2, 0], [1, -1]])).tolist()
+        [True, False, False]
+        """
         rc = np.asarray(rc)
         return (rc[..., 0] >= 0) & (rc[..., 0] < self.shape[0]) & (rc[..., 1] >= 0) & (
             rc[..., 1] < self.shape[1]

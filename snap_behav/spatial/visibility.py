@@ -108,6 +108,7 @@ class VisibilityGraph:
 
     @property
     def n(self) -> int:
+        """Number of nodes."""
         return len(self.nodes)
 
     def tangent(self, i: np.ndarray, towards: np.ndarray) -> np.ndarray:

@@ -118,11 +118,13 @@ class _Clock:
         self.workers_cpu_s: dict = {}
 
     def lap(self, name: str) -> None:
+        """Record the wall seconds since the previous lap (or the start) under ``name``."""
         now = self._time.perf_counter()
         self.laps[name] = now - self._t
         self._t = now
 
     def as_dict(self) -> dict:
+        """The laps, this process's CPU seconds since the start and the workers' CPU seconds."""
         return {**self.laps, "driver_cpu_s": self._time.process_time() - self._c,
                 "workers_cpu_s": dict(self.workers_cpu_s)}
 

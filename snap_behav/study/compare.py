@@ -112,6 +112,7 @@ class _Progress:
                         bar_format="{desc:<34} {bar} {n_fmt}/{total_fmt} [{elapsed}]")
 
     def step(self, name: str) -> None:
+        """Announce step ``name`` (the bar's label, or one plain line on a log) and log it."""
         self.k += 1
         if self.plain:
             print(f"[{self.k}/{self.n}] {name}", file=sys.stderr, flush=True)
@@ -119,9 +120,11 @@ class _Progress:
         log.info(name)
 
     def done(self) -> None:
+        """Advance the bar by one finished step."""
         self.bar.update(1)
 
     def close(self) -> None:
+        """Close the bar."""
         self.bar.close()
 
 
@@ -229,6 +232,7 @@ def _default_simulate(quiet: bool = True) -> SimulateFn:
 
 
 def default_agent_config() -> Any:
+    """The default :class:`~snap_behav.agent.simulate.SimConfig` of the compared SNAP agents."""
     from snap_behav.agent.simulate import SimConfig
 
     return SimConfig()

@@ -174,6 +174,7 @@ class PartialStore:
         self.units.mkdir(exist_ok=True)
 
     def done(self, key: str) -> bool:
+        """True when unit ``key`` has finished (its ``.done`` marker exists)."""
         return (self.units / f"{key}.done").is_file()
 
     def save(self, key: str, tables: dict[str, pd.DataFrame | None]) -> None:
@@ -203,6 +204,7 @@ class PartialStore:
                     else None) for n, have in names.items()}
 
     def finished(self) -> int:
+        """Number of finished units in the store."""
         return sum(1 for _ in self.units.glob("*.done"))
 
     def remove(self) -> None:
@@ -243,6 +245,7 @@ class Session:
 
     @property
     def n_workers(self) -> int:
+        """Number of Dask workers the client sees (1 when running locally, without a client)."""
         if self.client is None:
             return 1
         return len(self.client.scheduler_info(n_workers=-1).get("workers", {}))

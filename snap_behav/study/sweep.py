@@ -90,6 +90,7 @@ class Sweep:
     limit: int | None = None
 
     def as_dict(self) -> dict[str, Any]:
+        """The sweep as plain data (lists and dicts), its agents keyed by name."""
         return {"plans": list(self.plans), "suite": self.suite,
                 "tasks": list(self.tasks) if self.tasks else None, "max_tasks": self.max_tasks,
                 "seeds": list(self.seeds), "n": self.n, "study": self.study,
