@@ -7,7 +7,8 @@ of ``--repeats`` in CPU seconds (one process; the box's load average is printed)
 
 - ``bare``: ``pyarrow.parquet.read_table(...).to_pandas()`` of both files, no checks;
 - ``old``: the Parquet read followed by the schema checks as they were before this change
-  (every column coerced and copied, the frame rebuilt; kept below as ``_old_check_table``);
+  (every column coerced and copied, the frame rebuilt; kept below as ``_old_check_table``,
+  whose per-column conversion is the library's own ``tables._convert`` without the fast path);
 - ``new``: :func:`snap_behav.io.tables.read_trajectories` (columns that already have the
   schema's dtype kept as read; missing-value and finite checks as whole-column operations).
 
@@ -28,45 +29,17 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from snap_behav.errors import SchemaError
 from snap_behav.io import tables as T
 
 
-def _old_coerce(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
-    """The checks' per-column coercion before issue 18.5 (verbatim)."""
-    try:
-        if dtype == "string":
-            if col.isna().any():
-                row = int(np.flatnonzero(col.isna().to_numpy())[0])
-                raise SchemaError("expected a text value, found a missing value",
-                                  source=source, item=f"row {row}", field=name)
-            return col.astype(str)
-        if dtype == "int64":
-            vals = pd.to_numeric(col, errors="raise")
-            if not np.all(np.isfinite(vals)) or not np.all(np.asarray(vals) == np.round(vals)):
-                raise SchemaError("expected an integer", source=source, field=name)
-            return vals.astype(np.int64)
-        if dtype == "float64":
-            return pd.to_numeric(col, errors="raise").astype(np.float64)
-        if dtype == "bool":
-            if col.dtype == bool:
-                return col
-            ok = col.isin([True, False, 0, 1])
-            if not ok.all():
-                raise SchemaError("expected true/false", source=source, field=name)
-            return col.astype(bool)
-    except (ValueError, TypeError) as exc:
-        raise SchemaError(f"expected {dtype}: {exc}", source=source, field=name) from None
-    raise SchemaError(f"schema names unknown dtype {dtype!r}", source=source, field=name)
-
-
 def _old_check_table(df: pd.DataFrame, kind: str, source: str) -> pd.DataFrame:
-    """``check_table(..., sort=False)`` before issue 18.5."""
+    """``check_table(..., sort=False)`` before issue 18.5: every column through
+    ``T._convert`` (no dtype fast path), the frame rebuilt."""
     cols = T.load_schema(kind)["x-columns"]
     out = {}
     for c, spec in cols.items():
         if c in df.columns:
-            out[c] = _old_coerce(df[c].reset_index(drop=True), spec["dtype"], source, c)
+            out[c] = T._convert(df[c].reset_index(drop=True), spec["dtype"], source, c)
     for c in df.columns:
         if c not in cols:
             out[c] = df[c].reset_index(drop=True)

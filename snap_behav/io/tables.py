@@ -51,6 +51,15 @@ def _coerce(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
     (a table read from Parquet, whose schema carries the types: no copy, no per-value pass)."""
     if _already(col, dtype):
         return col
+    return _convert(col, dtype, source, name)
+
+
+def _convert(col: pd.Series, dtype: str, source: str, name: str) -> pd.Series:
+    """``col`` converted to the schema's ``dtype`` (every value checked, a new column made).
+
+    Raises :class:`~snap_behav.errors.SchemaError` naming the source, the row and the field
+    when a value cannot be converted.
+    """
     try:
         if dtype == "string":
             if col.isna().any():
