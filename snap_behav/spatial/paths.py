@@ -89,8 +89,11 @@ def astar(grid: GridMap, start_rc: Sequence[int], goal_rc: Sequence[int]) -> np.
     gscore[s] = 0.0
     heap = [(0.0, 0.0, s)]
     push, pop = heapq.heappush, heapq.heappop
-    ortho = (1, -1, W, -W)
-    diag = ((W + 1, W, 1), (W - 1, W, -1), (-W + 1, -W, 1), (-W - 1, -W, -1))
+    # (offset, step cost, the two side cells a diagonal must not cut; 0, 0 for an orthogonal
+    # move: free[p] holds for every popped p), orthogonal moves first as before
+    moves = ((1, 1.0, 0, 0), (-1, 1.0, 0, 0), (W, 1.0, 0, 0), (-W, 1.0, 0, 0),
+             (W + 1, SQRT2, W, 1), (W - 1, SQRT2, W, -1), (-W + 1, SQRT2, -W, 1),
+             (-W - 1, SQRT2, -W, -1))
     while heap:
         _, gs, p = pop(heap)
         if closed[p]:
@@ -98,22 +101,10 @@ def astar(grid: GridMap, start_rc: Sequence[int], goal_rc: Sequence[int]) -> np.
         if p == g:
             break
         closed[p] = 1
-        for d in ortho:
-            q = p + d
-            if free[q] and not closed[q]:
-                ng = gs + 1.0
-                if ng < gscore[q]:
-                    gscore[q] = ng
-                    parent[q] = p
-                    qr, qc = divmod(q, W)
-                    dx = qc - gc if qc > gc else gc - qc
-                    dy = qr - gr if qr > gr else gr - qr
-                    h = dx + dy + k * (dx if dx < dy else dy)
-                    push(heap, (ng + h, ng, q))
-        for d, a, b in diag:
+        for d, step, a, b in moves:
             q = p + d
             if free[q] and not closed[q] and free[p + a] and free[p + b]:
-                ng = gs + SQRT2
+                ng = gs + step
                 if ng < gscore[q]:
                     gscore[q] = ng
                     parent[q] = p
