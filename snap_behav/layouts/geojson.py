@@ -343,12 +343,7 @@ def parse_geojson(doc: Any, source: str = "<geojson>", name: str | None = None, 
     meta = _collection_meta(doc)
     walk, obstacles, doors, points, regions = [], [], [], [], {}
     for i, feat in enumerate(feats):
-        item = _feature_item(i, feat)
-        props = _props(feat, source, item)
-        role = props.get("role")
-        if role not in ROLES:
-            raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
-                              source=source, item=item, field="properties.role")
+        item, props, role = _tagged(i, feat, source)
         _role_feature(role, feat, props, item, source, walk, obstacles, doors, points, regions,
                       door_depth)
     if not walk:
@@ -359,6 +354,23 @@ def parse_geojson(doc: Any, source: str = "<geojson>", name: str | None = None, 
     metadata.update(meta)
     lname = str(name or meta.get("name") or Path(source).stem)
     return _assemble(lname, walkable, obstacles, doors, points, regions, metadata, source)
+
+
+def _tagged(i: int, feat: Mapping, source: str) -> tuple[str, Mapping, str]:
+    """The item label, properties and role of the ``i``-th feature, a snap-behav role.
+
+    Raises
+    ------
+    LayoutError
+        The feature's ``properties.role`` is not one of :data:`ROLES` (names the feature).
+    """
+    item = _feature_item(i, feat)
+    props = _props(feat, source, item)
+    role = props.get("role")
+    if role not in ROLES:
+        raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
+                          source=source, item=item, field="properties.role")
+    return item, props, role
 
 
 def _role_feature(role: str, feat: Mapping, props: Mapping, item: str, source: str,
@@ -525,12 +537,7 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
     points: list = []
     regions: dict = {}
     for i, f in tagged:
-        item = _feature_item(i, f)
-        props = _props(f, source, item)
-        role = props.get("role")
-        if role not in ROLES:
-            raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
-                              source=source, item=item, field="properties.role")
+        item, props, role = _tagged(i, f, source)
         projected = dict(f)
         g = _geometry(f, source, item, ("Point", "Polygon", "MultiPolygon", "LineString"))
         projected["geometry"] = mapping(_project(g, proj))
