@@ -24,3 +24,39 @@ def _package_log_level():
     level = logger.level
     yield
     logger.setLevel(level)
+
+
+@pytest.fixture
+def tmp_cache(tmp_path, monkeypatch):
+    """A fresh, empty disk cache for one test (``SNAP_BEHAV_CACHE`` set to a folder not made
+    yet); returns that folder. Modules about the cache use it for every test through
+    ``pytestmark = pytest.mark.usefixtures("tmp_cache")``."""
+    from snap_behav import cache
+
+    monkeypatch.setenv(cache.ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def refused(fn, *args, **kw) -> str:
+    """The message of the :class:`~snap_behav.errors.LayoutError` that ``fn(*args, **kw)``
+    raises, asserted to be one line."""
+    from snap_behav.errors import LayoutError
+
+    with pytest.raises(LayoutError) as exc:
+        fn(*args, **kw)
+    text = str(exc.value)
+    assert "\n" not in text, text
+    return text
+
+
+def ascii_plan(name: str, rows: str, *, cell_size: float | None = None, **legend: str) -> str:
+    """The text of an ASCII map file: the front-matter header (``name``, ``cell_size`` when
+    given, one legend line per keyword, e.g. ``D="role: door, name: gate"``), then ``rows``
+    (dedented, leading blank lines dropped)."""
+    import textwrap
+
+    head = ["---", f"name: {name}"]
+    if cell_size is not None:
+        head.append(f"cell_size: {cell_size}")
+    head += ["legend:", *(f"  {k}: {{{v}}}" for k, v in legend.items()), "---"]
+    return "\n".join(head) + "\n" + textwrap.dedent(rows).lstrip("\n")

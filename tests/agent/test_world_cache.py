@@ -15,11 +15,7 @@ from snap_behav.cognition.bvc import FIELD_KIND, BoundaryVectorCells, BVCConfig,
 from snap_behav.io.tables import write_trajectories
 from snap_behav.spatial.grid import GridMap
 
-
-@pytest.fixture(autouse=True)
-def _tmp_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(cache.ENV, str(tmp_path / "cache"))
-    return tmp_path / "cache"
+pytestmark = pytest.mark.usefixtures("tmp_cache")  # a fresh cache per test (tests/conftest.py)
 
 
 def _entries(root, kind):
@@ -42,18 +38,18 @@ def _no_building(monkeypatch):
     monkeypatch.setattr("snap_behav.agent.world._raster", refuse)
 
 
-def test_warm_world_equals_a_fresh_one_and_builds_nothing(deepmind, _tmp_cache, monkeypatch):
+def test_warm_world_equals_a_fresh_one_and_builds_nothing(deepmind, tmp_cache, monkeypatch):
     fresh = NavWorld(deepmind.layout, cache=False)
-    assert not _tmp_cache.exists()  # cache=False writes nothing
+    assert not tmp_cache.exists()  # cache=False writes nothing
     cold = NavWorld(deepmind.layout)
-    assert len(_entries(_tmp_cache, FIELD_KIND)) == 1
-    assert len(_entries(_tmp_cache, COLLISION_KIND)) == 1
+    assert len(_entries(tmp_cache, FIELD_KIND)) == 1
+    assert len(_entries(tmp_cache, COLLISION_KIND)) == 1
     _no_building(monkeypatch)
     warm = NavWorld(deepmind.layout)
     _same(fresh, cold)
     _same(fresh, warm)
     # only the rows of lattice points in free cells are stored, float32, compressed
-    path = _entries(_tmp_cache, FIELD_KIND)[0]
+    path = _entries(tmp_cache, FIELD_KIND)[0]
     with np.load(path, allow_pickle=False) as z:
         rows = z["table"].shape[0]
         assert z["table"].dtype == np.float32 and z["rays"].dtype == np.float32
@@ -62,7 +58,7 @@ def test_warm_world_equals_a_fresh_one_and_builds_nothing(deepmind, _tmp_cache, 
                                         + fresh.bvc_field.rays.nbytes)
 
 
-def test_a_world_from_a_base_is_stored_and_read_as_a_fresh_one(deepmind, _tmp_cache,
+def test_a_world_from_a_base_is_stored_and_read_as_a_fresh_one(deepmind, tmp_cache,
                                                                monkeypatch):
     task = deepmind.select("T5")[0]
     test_layout = task.test_layout(deepmind.layout)
@@ -74,7 +70,7 @@ def test_a_world_from_a_base_is_stored_and_read_as_a_fresh_one(deepmind, _tmp_ca
     _same(fresh, NavWorld(test_layout))
 
 
-def test_the_key_follows_what_changes_the_tables(_tmp_cache):
+def test_the_key_follows_what_changes_the_tables(tmp_cache):
     free = np.ones((12, 14), bool)
     free[:, 7] = False
     free[4, 7] = True
@@ -82,7 +78,7 @@ def test_the_key_follows_what_changes_the_tables(_tmp_cache):
     bvc = BoundaryVectorCells()
     BVCField(bvc, grid, cache=True)
     BVCField(bvc, grid, cache=True)  # same everything: read back, no new entry
-    assert len(_entries(_tmp_cache, FIELD_KIND)) == 1
+    assert len(_entries(tmp_cache, FIELD_KIND)) == 1
     other_door = free.copy()
     other_door[4, 7], other_door[9, 7] = False, True
     variants = [
@@ -94,36 +90,36 @@ def test_the_key_follows_what_changes_the_tables(_tmp_cache):
     ]
     for i, (b, g, spacing) in enumerate(variants, start=2):
         got = BVCField(b, g, spacing, cache=True)
-        assert len(_entries(_tmp_cache, FIELD_KIND)) == i
+        assert len(_entries(tmp_cache, FIELD_KIND)) == i
         want = BVCField(b, g, spacing)
         np.testing.assert_array_equal(got.table, want.table)
         np.testing.assert_array_equal(got.rays, want.rays)
 
 
-def test_the_key_holds_the_code(monkeypatch, _tmp_cache):
+def test_the_key_holds_the_code(monkeypatch, tmp_cache):
     """An edited ray caster or response (this module's source) never reads an old table."""
     grid = GridMap(np.ones((6, 6), bool), 1.0, (0.0, 0.0))
     BVCField(BoundaryVectorCells(), grid, cache=True)
     monkeypatch.setattr(bvcmod, "FIELD_FORMAT", bvcmod.FIELD_FORMAT + 1)
     BVCField(BoundaryVectorCells(), grid, cache=True)
-    assert len(_entries(_tmp_cache, FIELD_KIND)) == 2
+    assert len(_entries(tmp_cache, FIELD_KIND)) == 2
 
 
-def test_collision_key_follows_radius_and_resolution(deepmind, _tmp_cache):
+def test_collision_key_follows_radius_and_resolution(deepmind, tmp_cache):
     NavWorld(deepmind.layout)
     w = NavWorld(deepmind.layout, EnvConfig(agent_radius=0.2))
-    assert len(_entries(_tmp_cache, COLLISION_KIND)) == 2
+    assert len(_entries(tmp_cache, COLLISION_KIND)) == 2
     np.testing.assert_array_equal(
         w.collision.free, NavWorld(deepmind.layout, EnvConfig(agent_radius=0.2),
                                    cache=False).collision.free)
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "wrong_rows"])
-def test_damaged_entries_are_rebuilt_with_a_warning(deepmind, _tmp_cache, caplog, damage):
+def test_damaged_entries_are_rebuilt_with_a_warning(deepmind, tmp_cache, caplog, damage):
     fresh = NavWorld(deepmind.layout, cache=False)
     NavWorld(deepmind.layout)
     for kind in (FIELD_KIND, COLLISION_KIND):
-        path = _entries(_tmp_cache, kind)[0]
+        path = _entries(tmp_cache, kind)[0]
         if damage == "truncate":
             path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
         elif damage == "garbage":

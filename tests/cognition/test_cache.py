@@ -18,11 +18,7 @@ from snap_behav.cognition.cogmap import (
     grid_fingerprint,
 )
 
-
-@pytest.fixture(autouse=True)
-def _tmp_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(cache.ENV, str(tmp_path / "cache"))
-    return tmp_path / "cache"
+pytestmark = pytest.mark.usefixtures("tmp_cache")  # a fresh cache per test (tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +38,7 @@ def test_cache_dir_from_the_environment(monkeypatch, tmp_path):
     assert cache.cache_dir().parts[-2:] == (".cache", "snap-behav")
 
 
-def test_round_trip_and_no_leftovers(_tmp_cache):
+def test_round_trip_and_no_leftovers(tmp_cache):
     key = cache.content_key("t", {"a": 1})
     path = cache.save("t", key, {"x": np.arange(3), "y": np.array([0.5])}, {"note": "hi"})
     arrays, info = cache.load("t", key)
@@ -66,7 +62,7 @@ def test_object_arrays_are_refused():
 
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "pickled", "wrong key"])
-def test_a_damaged_entry_is_dropped_with_a_warning(_tmp_cache, caplog, damage):
+def test_a_damaged_entry_is_dropped_with_a_warning(tmp_cache, caplog, damage):
     key = cache.content_key("t", damage)
     path = cache.save("t", key, {"x": np.arange(1000)})
     if damage == "garbage":
@@ -86,7 +82,7 @@ def test_a_damaged_entry_is_dropped_with_a_warning(_tmp_cache, caplog, damage):
 
 
 def test_maps_are_the_single_builds_and_come_back_from_disk(fourroom_grid, monkeypatch,
-                                                            _tmp_cache):
+                                                            tmp_cache):
     grid = fourroom_grid
     cfg = CognitiveMapConfig(k=10, tau=16.0)
     maps = build_cognitive_maps(grid, cfg, [0, 1])
@@ -96,7 +92,7 @@ def test_maps_are_the_single_builds_and_come_back_from_disk(fourroom_grid, monke
         np.testing.assert_array_equal(m.subgoals.labels, one.subgoals.labels)
         assert m.graph.edges == one.graph.edges
         assert m.config.seed == seed
-    assert len(list((_tmp_cache / cogmap.MAP_KIND).glob("*.npz"))) == 2
+    assert len(list((tmp_cache / cogmap.MAP_KIND).glob("*.npz"))) == 2
 
     def boom(*a, **k):
         raise AssertionError("built although cached")
@@ -113,7 +109,7 @@ def test_maps_are_the_single_builds_and_come_back_from_disk(fourroom_grid, monke
         assert a.plan(*ends).nodes == b.plan(*ends).nodes
 
 
-def test_a_changed_plan_or_setting_misses(fourroom_grid, _tmp_cache):
+def test_a_changed_plan_or_setting_misses(fourroom_grid, tmp_cache):
     grid = fourroom_grid
     build_cognitive_maps(grid, CognitiveMapConfig(k=10), [0])
     build_cognitive_maps(grid, CognitiveMapConfig(k=11), [0])
@@ -121,15 +117,15 @@ def test_a_changed_plan_or_setting_misses(fourroom_grid, _tmp_cache):
     free[np.argwhere(free)[0][0], np.argwhere(free)[0][1]] = False
     build_cognitive_maps(type(grid)(free, grid.cell_size, grid.origin), CognitiveMapConfig(k=10),
                          [0])
-    assert len(list((_tmp_cache / cogmap.MAP_KIND).glob("*.npz"))) == 3
+    assert len(list((tmp_cache / cogmap.MAP_KIND).glob("*.npz"))) == 3
     assert grid_fingerprint(grid)["shape"] == list(grid.shape)
 
 
-def test_a_corrupt_map_entry_is_rebuilt(fourroom_grid, caplog, _tmp_cache):
+def test_a_corrupt_map_entry_is_rebuilt(fourroom_grid, caplog, tmp_cache):
     grid = fourroom_grid
     cfg = CognitiveMapConfig(k=10)
     first = build_cognitive_maps(grid, cfg, [0])[0]
-    (entry,) = (_tmp_cache / cogmap.MAP_KIND).glob("*.npz")
+    (entry,) = (tmp_cache / cogmap.MAP_KIND).glob("*.npz")
     entry.write_bytes(entry.read_bytes()[:100])
     with caplog.at_level(logging.WARNING):
         again = build_cognitive_maps(grid, cfg, [0])[0]
