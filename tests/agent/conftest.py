@@ -6,23 +6,19 @@ from snap_behav.agent.policy import default_controller
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.layouts.ascii import parse_ascii
 from snap_behav.layouts.tasks import Task
+from tests.conftest import ascii_plan
 
-OPEN_ROOM = """---
-name: openroom
-cell_size: 1.0
-legend:
-  P: {role: start, name: start}
-  G: {role: goal, name: goal}
----
-##################
-#................#
-#................#
-#..P.............#
-#................#
-#............G...#
-#................#
-##################
-"""
+OPEN_ROOM = ascii_plan("openroom", cell_size=1.0, P="role: start, name: start",
+                       G="role: goal, name: goal", rows="""
+    ##################
+    #................#
+    #................#
+    #..P.............#
+    #................#
+    #............G...#
+    #................#
+    ##################
+    """)
 
 
 @pytest.fixture(scope="session")

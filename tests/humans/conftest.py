@@ -26,15 +26,21 @@ def walk(venue, task_id: str, speed: float = 1.3, dt: float = 0.1) -> pd.DataFra
                          "y": np.interp(s, arc, pts[:, 1])})
 
 
-@pytest.fixture(scope="session")
-def clean_log(deepmind) -> pd.DataFrame:
-    """Two subjects x tasks T1, T2 in our own column names (metres, seconds)."""
+def walk_log(venue, subjects, tasks) -> pd.DataFrame:
+    """A log in our own column names (metres, seconds): each subject walks each task once
+    (:func:`walk`, trial 1), subjects outer, tasks inner."""
     parts = []
-    for subject in ("P1", "P2"):
-        for tid in ("T1", "T2"):
-            w = walk(deepmind, tid)
+    for subject in subjects:
+        for tid in tasks:
+            w = walk(venue, tid)
             w.insert(0, "subject", subject)
             w.insert(1, "task", tid)
             w.insert(2, "trial", 1)
             parts.append(w)
     return pd.concat(parts, ignore_index=True)
+
+
+@pytest.fixture(scope="session")
+def clean_log(deepmind) -> pd.DataFrame:
+    """Two subjects x tasks T1, T2 in our own column names (metres, seconds)."""
+    return walk_log(deepmind, ("P1", "P2"), ("T1", "T2"))

@@ -18,7 +18,7 @@ from snap_behav.humans.clean import CleaningConfig
 from snap_behav.humans.importer import import_logs
 from snap_behav.humans.mapping import load_mapping, parse_mapping
 from snap_behav.humans.validate import ValidationConfig
-from tests.humans.conftest import walk
+from tests.humans.conftest import walk, walk_log
 
 
 def _one_line_error(capsys, code) -> str:
@@ -29,14 +29,7 @@ def _one_line_error(capsys, code) -> str:
 
 
 def _log(venue, subjects, tid="T1") -> pd.DataFrame:
-    parts = []
-    for s in subjects:
-        w = walk(venue, tid)
-        w.insert(0, "subject", s)
-        w.insert(1, "task", tid)
-        w.insert(2, "trial", 1)
-        parts.append(w)
-    return pd.concat(parts, ignore_index=True)
+    return walk_log(venue, subjects, (tid,))
 
 
 @pytest.mark.parametrize("sep,ext", [(",", "csv"), ("\t", "tsv")])

@@ -14,20 +14,16 @@ from snap_behav.cli import main
 from snap_behav.errors import InputError
 from snap_behav.humans.importer import import_logs, require_quarantine_share
 from snap_behav.study.compare import _summary
+from tests.conftest import ascii_plan
 
-PLAN = """---
-name: two
-legend:
-  A: {role: door, name: mid}
-  S: {role: start, name: S1}
-  G: {role: goal, name: G}
----
-#############
-#.....#.....#
-#..S..A..G..#
-#.....#.....#
-#############
-"""
+PLAN = ascii_plan("two", A="role: door, name: mid", S="role: start, name: S1",
+                  G="role: goal, name: G", rows="""
+    #############
+    #.....#.....#
+    #..S..A..G..#
+    #.....#.....#
+    #############
+    """)
 
 
 @pytest.fixture

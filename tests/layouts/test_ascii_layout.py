@@ -10,20 +10,16 @@ from snap_behav.errors import LayoutError
 from snap_behav.layouts.ascii import file_row_to_grid_row, layout_to_ascii, load_ascii, parse_ascii
 from snap_behav.layouts.tasks import parse_tasks
 from snap_behav.spatial.grid import rasterize
+from tests.conftest import ascii_plan
 
-MAP = """---
-name: tiny
-legend:
-  D: {role: door, name: gate, open: false}
-  S: {role: start, name: S1}
-  G: {role: goal, name: goal}
----
-#######
-#S..#.#
-#...D.#
-#...#G#
-#######
-"""
+MAP = ascii_plan("tiny", D="role: door, name: gate, open: false", S="role: start, name: S1",
+                 G="role: goal, name: goal", rows="""
+    #######
+    #S..#.#
+    #...D.#
+    #...#G#
+    #######
+    """)
 
 
 def test_plain_map_without_header_loads_both_alphabets():

@@ -11,21 +11,13 @@ import pytest
 from shapely.geometry import box
 
 from snap_behav.catalog import load_venue, shipped_names
-from snap_behav.errors import LayoutError
 from snap_behav.layouts.ascii import parse_ascii
 from snap_behav.layouts.generate import KINDS, spec_of
 from snap_behav.layouts.geojson import load_geojson, parse_geojson
 from snap_behav.layouts.model import check_doors_bridge_walls, door_wall_contacts
+from tests.conftest import ascii_plan, refused
 from tests.layouts.test_ascii_layout import MAP
 from tests.layouts.test_geojson_layout import feat, imdf_sample, ll, poly, two_rooms
-
-
-def _refused(fn, *args, **kw) -> str:
-    with pytest.raises(LayoutError) as exc:
-        fn(*args, **kw)
-    text = str(exc.value)
-    assert "\n" not in text, text
-    return text
 
 
 def test_contacts_count_the_separate_walls_a_footprint_touches():
@@ -39,23 +31,18 @@ def test_contacts_count_the_separate_walls_a_footprint_touches():
 
 
 # --- ASCII -----------------------------------------------------------------------------------
-OPEN_FLOOR = """---
-name: hall
-legend:
-  D: {role: door, name: gate, open: false}
-  S: {role: start, name: S1}
-  G: {role: goal, name: goal}
----
-#######
-#S....#
-#..D..#
-#....G#
-#######
-"""
+OPEN_FLOOR = ascii_plan("hall", D="role: door, name: gate, open: false", S="role: start, name: S1",
+                        G="role: goal, name: goal", rows="""
+    #######
+    #S....#
+    #..D..#
+    #....G#
+    #######
+    """)
 
 
 def test_ascii_door_in_open_floor_is_refused_naming_line_column_and_letter():
-    msg = _refused(parse_ascii, OPEN_FLOOR, source="hall.txt")
+    msg = refused(parse_ascii, OPEN_FLOOR, source="hall.txt")
     assert msg == ("hall.txt: line 10, column 4: field 'legend.D': door 'gate' stands in open "
                    "floor (touches no wall); expected a door to fill a gap in a wall, touching "
                    "walls on both sides"), msg
@@ -63,7 +50,7 @@ def test_ascii_door_in_open_floor_is_refused_naming_line_column_and_letter():
 
 def test_ascii_door_leaning_on_one_wall_is_refused():
     text = OPEN_FLOOR.replace("#..D..#", "#....D#")
-    msg = _refused(parse_ascii, text, source="hall.txt")
+    msg = refused(parse_ascii, text, source="hall.txt")
     assert "door 'gate' touches a wall in one place only" in msg
     assert "field 'legend.D'" in msg
 
@@ -88,7 +75,7 @@ def test_geojson_door_in_open_floor_is_refused_naming_feature_and_id():
     doc = two_rooms()
     doc["features"][2] = feat("door", poly(1, 1, 2, 2), name="mid")
     doc["features"][2]["id"] = "d-7"
-    msg = _refused(parse_geojson, doc, source="two.geojson")
+    msg = refused(parse_geojson, doc, source="two.geojson")
     assert msg.startswith("two.geojson: feature 3 (id d-7, name 'mid'): field 'geometry': "
                           "door 'mid' stands in open floor (touches no wall)"), msg
 
@@ -97,7 +84,7 @@ def test_geojson_door_drawn_as_a_line_in_open_floor_is_refused():
     doc = two_rooms()
     doc["features"][2] = feat("door", {"type": "LineString", "coordinates": [[2, 1], [2, 3]]},
                               name="mid")
-    assert "door 'mid' stands in open floor" in _refused(parse_geojson, doc, source="t.geojson")
+    assert "door 'mid' stands in open floor" in refused(parse_geojson, doc, source="t.geojson")
     # the same line across the doorway loads (buffered to door_depth)
     doc["features"][2]["geometry"]["coordinates"] = [[5.5, 1], [5.5, 2]]
     lay = parse_geojson(doc, source="t.geojson", door_depth=1.0)
@@ -107,7 +94,7 @@ def test_geojson_door_drawn_as_a_line_in_open_floor_is_refused():
 def test_geojson_door_on_one_wall_only_is_refused():
     doc = two_rooms()
     doc["features"][2] = feat("door", poly(4, 2.5, 5, 3.5), name="mid")  # against the wall
-    assert "door 'mid' touches a wall in one place only" in _refused(
+    assert "door 'mid' touches a wall in one place only" in refused(
         parse_geojson, doc, source="t.geojson")
 
 
@@ -160,7 +147,7 @@ def test_turned_door_filling_its_gap_exactly_loads(decimals):
 def test_turned_door_touching_one_wall_only_is_still_refused(decimals):
     # a 1.2 x 1 m door standing on the wall's south face, out in room R1: one contact only
     doc = _turned_office((5.0, 8.7, 6.2, 9.7), decimals)
-    msg = _refused(parse_geojson, doc, source="turned.geojson")
+    msg = refused(parse_geojson, doc, source="turned.geojson")
     assert msg == ("turned.geojson: feature 2 (name 'r1_door'): field 'geometry': door "
                    "'r1_door' touches a wall in one place only; expected a door to fill a gap "
                    "in a wall, touching walls on both sides"), msg
@@ -174,7 +161,7 @@ def test_imdf_opening_in_the_middle_of_a_unit_is_refused(tmp_path):
     op["geometry"]["coordinates"] = [ll(-6, 2.5), ll(-4, 2.5)]  # inside shop_a
     p = tmp_path / "venue.geojson"
     p.write_text(json.dumps(doc))
-    msg = _refused(load_geojson, p)
+    msg = refused(load_geojson, p)
     assert (f"{p}: feature 6 (id o1, name 'door_a'): field 'geometry': door 'door_a' stands "
             "in open floor") in msg
 

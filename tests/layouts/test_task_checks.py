@@ -21,46 +21,34 @@ from snap_behav.layouts.taskcheck import grid_closed_doors
 from snap_behav.layouts.tasks import Task
 from snap_behav.report.caveats import CaveatInputs, data_caveats
 from snap_behav.spatial.grid import rasterize
+from tests.conftest import ascii_plan
 
 #: Two 4 x 3 m rooms drawn at 0.5 m per character; the door between them is one character,
 #: 0.5 m wide: the 1 m grid closes it.
-HALF = """---
-name: half
-cell_size: 0.5
-legend:
-  D: {role: door, name: narrow}
-  S: {role: start, name: S1}
-  G: {role: goal, name: G}
----
-###################
-#........#........#
-#........#........#
-#...S....D....G...#
-#........#........#
-#........#........#
-###################
-"""
+HALF = ascii_plan("half", cell_size=0.5, D="role: door, name: narrow", S="role: start, name: S1",
+                  G="role: goal, name: G", rows="""
+    ###################
+    #........#........#
+    #........#........#
+    #...S....D....G...#
+    #........#........#
+    #........#........#
+    ###################
+    """)
 
 #: Rooms S (west) and G (east) joined by door 'mid'; both open onto a corridor below through
 #: 'west' and 'east'; 'spare' (closed in training) also joins the G room to the corridor.
-THREE = """---
-name: three
-legend:
-  A: {role: door, name: mid}
-  B: {role: door, name: west}
-  C: {role: door, name: east}
-  E: {role: door, name: spare, open: false}
-  S: {role: start, name: S1}
-  G: {role: goal, name: G}
----
-#############
-#.....#.....#
-#..S..A..G..#
-#.....#.....#
-###B#####C#E#
-#...........#
-#############
-"""
+THREE = ascii_plan("three", A="role: door, name: mid", B="role: door, name: west",
+                   C="role: door, name: east", E="role: door, name: spare, open: false",
+                   S="role: start, name: S1", G="role: goal, name: G", rows="""
+    #############
+    #.....#.....#
+    #..S..A..G..#
+    #.....#.....#
+    ###B#####C#E#
+    #...........#
+    #############
+    """)
 
 
 def _folder(tmp_path, plan: str, tasks: str):
@@ -128,32 +116,26 @@ def test_a_closed_door_is_named_exactly_when_the_grid_splits(deg, width):
 
 #: Two rooms at 0.5 m per character joined by a 0.5 m door (closed by the grid) and, 3 m away,
 #: a 2.5 m one.
-TWO_DOORS = """---
-name: twodoors
-cell_size: 0.5
-legend:
-  D: {role: door, name: narrow}
-  W: {role: door, name: wide}
-  S: {role: start, name: S1}
-  G: {role: goal, name: G}
----
-###################
-#........#........#
-#...S....D....G...#
-#........#........#
-#........#........#
-#........#........#
-#........#........#
-#........#........#
-#........#........#
-#........W........#
-#........W........#
-#........W........#
-#........W........#
-#........W........#
-#........#........#
-###################
-"""
+TWO_DOORS = ascii_plan("twodoors", cell_size=0.5, D="role: door, name: narrow",
+                       W="role: door, name: wide", S="role: start, name: S1",
+                       G="role: goal, name: G", rows="""
+    ###################
+    #........#........#
+    #...S....D....G...#
+    #........#........#
+    #........#........#
+    #........#........#
+    #........#........#
+    #........#........#
+    #........#........#
+    #........W........#
+    #........W........#
+    #........W........#
+    #........W........#
+    #........W........#
+    #........#........#
+    ###################
+    """)
 
 
 def test_a_door_the_grid_closes_is_named_even_when_another_joins_the_rooms(tmp_path):

@@ -16,11 +16,11 @@ from shapely.geometry import box
 from snap_behav.analysis.testing import noisy_walks
 from snap_behav.catalog import load_venue
 from snap_behav.cli import main
-from snap_behav.errors import LayoutError
 from snap_behav.io.tables import write_trajectories
 from snap_behav.layouts.model import Layout
 from snap_behav.spatial import grid as G
 from snap_behav.spatial.grid import cell_cap, check_cells, rasterize
+from tests.conftest import refused
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -29,16 +29,8 @@ def _plan(w: float, h: float, **meta) -> Layout:
     return Layout("big", box(0, 0, w, h), metadata=meta)
 
 
-def _refused(fn, *args, **kw) -> str:
-    with pytest.raises(LayoutError) as exc:
-        fn(*args, **kw)
-    text = str(exc.value)
-    assert "\n" not in text, text
-    return text
-
-
 def test_a_plan_over_the_analysis_cap_is_refused_naming_count_cap_and_flag():
-    msg = _refused(rasterize, _plan(2500, 2000))
+    msg = refused(rasterize, _plan(2500, 2000))
     assert msg == ("big: field 'extent': the plan spans 2,500 x 2,000 m, 5,000,000 cells of 1 m; "
                    "at most 4,000,000 are accepted for analysis (a smaller plan, or raise the "
                    "cap with --max-cells)")
@@ -49,13 +41,13 @@ def test_a_plan_over_the_analysis_cap_is_refused_naming_count_cap_and_flag():
 def test_the_cap_in_force_is_the_commands_and_it_is_restored():
     lay = _plan(40, 30)
     with cell_cap(1000, "simulate", "--max-cells"):
-        assert "at most 1,000 are accepted for simulate" in _refused(rasterize, lay)
+        assert "at most 1,000 are accepted for simulate" in refused(rasterize, lay)
         with cell_cap(5000):
             assert rasterize(lay).n_free == 1200
-        assert "for simulate" in _refused(rasterize, lay)
+        assert "for simulate" in refused(rasterize, lay)
     assert rasterize(lay).n_free == 1200
     assert rasterize(lay, max_cells=1200).n_free == 1200
-    assert "at most 1,199" in _refused(rasterize, lay, max_cells=1199)
+    assert "at most 1,199" in refused(rasterize, lay, max_cells=1199)
 
 
 def test_fine_rasters_count_the_plan_in_metres_and_the_grid_in_cells():
@@ -63,8 +55,8 @@ def test_fine_rasters_count_the_plan_in_metres_and_the_grid_in_cells():
     # 0.1 m over 100 x 100 m: 1 M grid cells, a 10,000 m^2 plan -- inside both limits
     assert check_cells(lay, 0.1) == (1000, 1000)
     with cell_cap(5000, "simulate"):
-        assert "10,000 cells of 1 m; at most 5,000" in _refused(check_cells, lay, 0.1)
-    msg = _refused(check_cells, lay, 0.001)
+        assert "10,000 cells of 1 m; at most 5,000" in refused(check_cells, lay, 0.1)
+    msg = refused(check_cells, lay, 0.001)
     assert msg == ("big: field 'cell_size': at 0.001 m cells the plan's grid would be 100,000 x "
                    "100,000 = 10,000,000,000 cells; at most 16,000,000 are built (expected a "
                    "coarser cell size)")
@@ -74,14 +66,14 @@ def test_fine_rasters_count_the_plan_in_metres_and_the_grid_in_cells():
 
 @pytest.mark.parametrize("cell", [0.0, -1.0, float("nan"), float("inf"), True, "1"])
 def test_a_bad_cell_size_is_refused(cell):
-    assert "field 'cell_size': expected a positive finite cell size" in _refused(
+    assert "field 'cell_size': expected a positive finite cell size" in refused(
         rasterize, _plan(10, 10), cell)
 
 
 @pytest.mark.parametrize("extent", [[0, 0, float("inf"), 10], [0, 0, 1e300, 1e300], "big",
                                     [0, 0, 10], [0, 0, True, 10]])
 def test_a_bad_or_huge_extent_in_metadata_is_refused(extent):
-    msg = _refused(rasterize, _plan(10, 10, extent=extent))
+    msg = refused(rasterize, _plan(10, 10, extent=extent))
     assert "field 'metadata.extent'" in msg or "field 'extent'" in msg or \
         "field 'cell_size'" in msg, msg
 
