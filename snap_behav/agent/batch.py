@@ -38,9 +38,9 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.controller import Controller
 from snap_behav.agent.navigator import Rollout, Steps, percepts
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
+from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import OptimalARR
 
@@ -66,9 +66,18 @@ MAX_TABLE = 1 << 24
 
 @functools.cache
 def mirror_source_sha256() -> str:
-    """SHA-256 of the source of :meth:`AdaptivePlanner.step`, ``_aim`` and ``_state``, read
-    once (the code this process runs, not a later edit on disk; '' when the source cannot be
-    read)."""
+    """SHA-256 of the source of :meth:`AdaptivePlanner.step`, ``_aim`` and ``_state``, read once.
+
+    The batched loop mirrors that code; the digest is compared with :data:`MIRROR_SHA256`
+    (the code the mirror was written against), so an edit of the planner that the mirror does
+    not follow is caught.
+
+    Returns
+    -------
+    str
+        The hex digest of the code this process runs (not a later edit on disk), or ``''`` when
+        the source cannot be read.
+    """
     h = hashlib.sha256()
     try:
         for name in _MIRRORED:
@@ -136,6 +145,9 @@ class BatchPlanner:
         self.target_node = np.zeros(n, dtype=np.int64)
         self.target_state = np.zeros(n, dtype=np.int64)
         self.fail_distance = np.zeros(n)
+        # vector_rpe: where the current vector attempt began (vector steps, goal distance)
+        self.vec_since = np.zeros(n, dtype=np.int64)
+        self.vec_r0 = np.zeros(n)
         self.leg_budget = np.zeros(n)
         self.rows: list[np.ndarray | None] = [None] * n
         self.dirty = np.zeros(n, dtype=bool)
@@ -182,6 +194,8 @@ class BatchPlanner:
         self.target_state[i] = p.goal_state if tn == _GOAL else (
             int(p.graph.states[tn]) if tn >= 0 else -1)
         self.fail_distance[i] = p.vector_fail_distance
+        self.vec_since[i] = getattr(p, "_vector_since", 0)
+        self.vec_r0[i] = getattr(p, "_vector_r0", 0.0)
         self.leg_budget[i] = p.leg_budget
         row = p._target_row
         if row is not self.rows[i]:
@@ -268,8 +282,14 @@ class BatchPlanner:
         tol = _TOL * (1.0 + r_goal)
         # vector navigation goes on: the BVCs still see no boundary towards the goal
         qv = (mode == 0) & (sig_g < c.switch_on) & (r_goal < c.vector_lookahead - tol)
-        if getattr(c, "vector_rpe", False):  # its progress check is the planner's
-            qv[:] = False
+        if c.vector_rpe and qv.any():
+            # the planner's progress check (AdaptivePlanner.step), surely passed: the RPE
+            # stays below its threshold by more than the rounding of the goal distance
+            i = idx[qv]
+            steps = self.vector_steps[i] - self.vec_since[i]
+            rpe = (c.rpe_efficiency * self.planners[0].L * steps
+                   - (self.vec_r0[i] - r_goal[qv]))
+            qv[qv] = rpe < c.rpe_threshold - tol[qv]
         event = ~qv
         if qv.any():
             k = np.flatnonzero(qv)
@@ -402,6 +422,7 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     run = Steps(starts, goal_xy, goal_radius, max_steps, n)
     goal, mode, prev_target = run.goal, run.mode, run.prev_target
     within = planners[0].config.bvc_within if planners else 4.5
+    cone = planners[0].config.goal_cone if planners else 0.0
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
@@ -412,7 +433,7 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
             break
         p = run.xy[idx]
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
-                                                              within)
+                                                              within, cone)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

@@ -21,19 +21,21 @@ import logging
 import zlib
 from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from snap_behav.agent.batch import run_agents_batched
-from snap_behav.agent.controller import Controller, default_controller
 from snap_behav.agent.navigator import max_steps_for, run_agents
 from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+from snap_behav.agent.policy import Controller, default_controller
 from snap_behav.agent.world import EnvConfig, NavWorld
 from snap_behav.catalog import Venue
 from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig
-from snap_behav.errors import InputError
+from snap_behav.cognition.subgoals import subgoal_count
+from snap_behav.errors import ConfigError, InputError
 from snap_behav.layouts.tasks import Task
 from snap_behav.lru import LRUDict
 
@@ -59,13 +61,13 @@ class SimConfig:
         ``source`` column (``agent``).
     n_maps
         Distinct subgoal-discovery seeds per layout (agent ``i`` uses ``i % n_maps``).
-    k
-        Subgoals; None = :func:`subgoal_count` (16 on DeepMind, the paper's value).
-    tau
-        Graph edge threshold (m): 16 (docs/architecture.md: 12 leaves DeepMind's start and goal
-        unconnected for most seeds at k = 16).
-    gamma
-        SR discount.
+    cogmap
+        The agents' cognitive maps (:class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`):
+        ``k = "auto"`` by the plan's size (:func:`subgoal_count`: 32 on DeepMind), the SR
+        discount ``gamma`` 0.95 and the graph's edge threshold ``tau`` = 16 m
+        (docs/architecture.md: 12 leaves DeepMind's start and goal unconnected for most seeds
+        at k = 16). Its ``seed`` must stay 0: map ``j`` of a run with seed ``s`` is clustered
+        with K-means++ seed ``s * 1000 + j``.
     planner, env
         :class:`PlannerConfig`, :class:`EnvConfig`; the agent's BVC rays are cast on a 0.25 m
         raster (``bvc_resolution``, the BVC lattice's spacing) instead of the plan's 1 m grid:
@@ -73,79 +75,175 @@ class SimConfig:
         :class:`EnvConfig`'s 1 m, what the shipped controller was trained with.
     deterministic
         Take the policy's mean heading (no sampling).
+
+    Raises
+    ------
+    ConfigError
+        ``n_maps`` below 1 or a ``cogmap.seed`` other than 0 (the cognitive map's own values
+        are checked by :class:`~snap_behav.cognition.cogmap.CognitiveMapConfig`).
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from snap_behav.agent.simulate import SimConfig
+    >>> cfg = SimConfig(n_maps=2)
+    >>> cfg.cogmap.k, cfg.cogmap.tau
+    ('auto', 16.0)
+    >>> replace(cfg, cogmap=replace(cfg.cogmap, k=16)).cogmap.k
+    16
     """
 
     study: str = "snap-agent"
     source: str = "agent"
     n_maps: int = 5
-    k: int | None = None
-    tau: float | str = 16.0
-    gamma: float = 0.95
+    cogmap: CognitiveMapConfig = CognitiveMapConfig(k="auto", tau=16.0)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     env: EnvConfig = field(default_factory=lambda: EnvConfig(bvc_resolution=0.25))
     deterministic: bool = False
 
+    def __post_init__(self) -> None:
+        if isinstance(self.n_maps, bool) or not isinstance(self.n_maps, int) or self.n_maps < 1:
+            raise ConfigError(f"expected a whole number of maps >= 1, got {self.n_maps!r}",
+                              field="n_maps")
+        if self.cogmap.seed != 0:
+            raise ConfigError(f"must be 0 (map j of a run with seed s uses K-means++ seed "
+                              f"s * 1000 + j), got {self.cogmap.seed!r}", field="cogmap.seed")
 
-def subgoal_count(n_free: int) -> int:
-    """Subgoals for a grid: one per ~40 free cells, at least 32 (DeepMind: 599 cells -> 32; FEP
-    stand-in: 1964 -> 49).
+    def settings(self) -> dict[str, Any]:
+        """The settings a run records (``manifest.json``, the report's Methods table).
 
-    Large plans (more than :data:`~snap_behav.cognition.subgoals.LARGE_PLAN_STATES` = 6,000
-    cells, issue 18) grow k like the square root of the cells from where the linear rule stops,
-    ``k = 150 sqrt(n / 6000)`` (10k cells: 194, 40k: 387, 160k: 775, 500k: 1,369): on a
-    building's floor the subgoals then sit about 2-4 m farther apart than in a small plan
-    instead of K-means and the graph growing with ``k x n``."""
-    from snap_behav.cognition.subgoals import LARGE_PLAN_STATES
+        The map's ``k`` (``None`` for ``"auto"``), ``tau`` and ``gamma`` are recorded flat, where
+        they stood before the map's settings moved into ``cogmap``, so the record of an agent is
+        the same as before that move; the map's other fields (``lam``, ``method``, ...) are
+        recorded under ``cogmap`` only where they differ from the default agent's.
 
-    if n_free > LARGE_PLAN_STATES:
-        return int(round(LARGE_PLAN_STATES / 40 * (n_free / LARGE_PLAN_STATES) ** 0.5))
-    return max(32, int(round(n_free / 40)))
+        Returns
+        -------
+        dict
+            The fields in declaration order, ``cogmap`` replaced as above; nested configs as
+            dicts (:func:`dataclasses.asdict`).
+
+        Examples
+        --------
+        >>> from dataclasses import replace
+        >>> from snap_behav.agent.simulate import SimConfig
+        >>> s = SimConfig().settings()
+        >>> s["k"], s["tau"], s["gamma"], "cogmap" in s
+        (None, 16.0, 0.95, False)
+        >>> cfg = SimConfig()
+        >>> replace(cfg, cogmap=replace(cfg.cogmap, method="sr-options")).settings()["cogmap"]
+        {'method': 'sr-options'}
+        """
+        cm = self.cogmap
+        default = asdict(SimConfig.__dataclass_fields__["cogmap"].default)
+        other = {k: v for k, v in asdict(cm).items()
+                 if k not in ("k", "tau", "gamma") and v != default[k]}
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == "cogmap":
+                out.update(k=None if cm.k == "auto" else cm.k, tau=cm.tau, gamma=cm.gamma)
+                if other:
+                    out["cogmap"] = other
+            else:
+                v = getattr(self, f.name)
+                out[f.name] = asdict(v) if is_dataclass(v) else v
+        return out
 
 
-#: In-process caches, least recently used dropped first (issue 16: a worker running units of
-#: many plans keeps the maps of the last few plans only, ~13 plans at n_maps = 5): cognitive
-#: maps, and worlds (a plan's training world and one per changed-door task layout).
+#: In-process cache of cognitive maps, least recently used dropped first (issue 16: a worker
+#: running units of many plans keeps the maps of the last few plans only, ~13 plans at
+#: n_maps = 5). The worlds (a plan's training world and one per changed-door task layout) are
+#: kept with the plan's rasters (:mod:`snap_behav.rasters`).
 MAX_MAPS = 64
-MAX_WORLDS = 32
 _MAPS: LRUDict = LRUDict(MAX_MAPS)
-_WORLDS: LRUDict = LRUDict(MAX_WORLDS)
 
 
 def agent_maps(venue: Venue, config: SimConfig, seed: int) -> list[CognitiveMap]:
     """The ``n_maps`` cognitive maps of the TRAINING layout (cached in-process and on disk:
-    :func:`~snap_behav.cognition.cogmap.build_cognitive_maps`)."""
+    :func:`~snap_behav.cognition.cogmap.build_cognitive_maps`).
+
+    Map ``j`` is built with ``config.cogmap`` (``k = "auto"`` resolved for the plan) and
+    K-means++ seed ``seed * 1000 + j``.
+
+    Parameters
+    ----------
+    venue
+        The plan (its training layout's grid).
+    config
+        :class:`SimConfig` (``n_maps``, ``cogmap``).
+    seed
+        The run's seed.
+
+    Returns
+    -------
+    list of CognitiveMap
+        ``n_maps`` maps; agent ``i`` knows map ``i % n_maps``.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, agent_maps
+    >>> from snap_behav.catalog import load_venue
+    >>> maps = agent_maps(load_venue("deepmind"), SimConfig(n_maps=2), seed=0)
+    >>> len(maps), maps[0].config.k, maps[1].config.seed
+    (2, 32, 1)
+    """
     from snap_behav.cognition.cogmap import build_cognitive_maps
 
     grid = venue.grid()  # training layout
     grid.adjacency  # noqa: B018 - build the cached graph once, before the threads share it
-    k = config.k or subgoal_count(grid.n_free)
+    base = config.cogmap.for_grid(grid.n_free)
     keys = {}
     for j in range(config.n_maps):
         s = seed * 1000 + j
-        keys[s] = (venue.name, _door_key(venue.layout), _geometry_key(venue.layout), k,
-                   config.tau, config.gamma, s)
+        keys[s] = (venue.name, _door_key(venue.layout), _geometry_key(venue.layout), base, s)
     got = {s: _MAPS[key] for s, key in keys.items() if key in _MAPS}
     todo = [s for s in keys if s not in got]
     # SR, entropies and embedding once, the seeds clustered in parallel on one BLAS thread each
     # (same seed, same subgoals whatever the core count), every map from / to the disk cache
     if todo:
-        base = CognitiveMapConfig(k=k, gamma=config.gamma, tau=config.tau)
         for s, cmap in zip(todo, build_cognitive_maps(grid, base, todo), strict=True):
             _MAPS[keys[s]] = got[s] = cmap
     return [got[s] for s in keys]
 
 
 def clear_caches() -> None:
-    """Forget the in-process cognitive maps and worlds (a sweep over many plans)."""
+    """Forget the in-process cognitive maps, worlds and rasters (a sweep over many plans).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import clear_caches
+    >>> clear_caches()
+    """
+    from snap_behav import rasters
+
     _MAPS.clear()
-    _WORLDS.clear()
+    rasters.clear()
 
 
 def failing_tasks(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> pd.DataFrame:
     """Tasks on which fewer than ``threshold`` of the agents reached the goal.
 
-    Returns one row per (layout, source, task): ``reached`` (share), ``n`` (agents), sorted by
-    layout, source and task; empty when every task is above the threshold.
+    Parameters
+    ----------
+    trials
+        A trials table (:func:`simulate_agents`' second table).
+    threshold
+        The share below which a task fails.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (layout, source, task): ``reached`` (share), ``n`` (agents), sorted by
+        layout, source and task; empty when every task is above the threshold.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from snap_behav.agent.simulate import failing_tasks
+    >>> trials = pd.DataFrame({"layout": "deepmind", "source": "agent", "task": ["T1", "T1", "T2"],
+    ...                        "reached_goal": [True, False, True]})
+    >>> failing_tasks(trials)[["task", "reached", "n"]].to_dict("records")
+    [{'task': 'T1', 'reached': 0.5, 'n': 2}]
     """
     if trials.empty:
         return pd.DataFrame(columns=["layout", "source", "task", "reached", "n"])
@@ -155,8 +253,20 @@ def failing_tasks(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> p
 
 
 def failure_warning(trials: pd.DataFrame, threshold: float = REACHED_WARNING) -> str | None:
-    """One line naming every task where fewer than ``threshold`` of the agents reached the
-    goal (None when there is none)."""
+    """One line naming every task where fewer than ``threshold`` of the agents reached the goal.
+
+    Parameters
+    ----------
+    trials
+        A trials table.
+    threshold
+        As in :func:`failing_tasks`.
+
+    Returns
+    -------
+    str or None
+        The warning, or None when no task fails.
+    """
     bad = failing_tasks(trials, threshold)
     if bad.empty:
         return None
@@ -182,16 +292,43 @@ def _geometry_key(layout) -> str:
 
 
 def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
-    key = (layout.name, _door_key(layout), _geometry_key(layout), env)
-    if key in _WORLDS:
-        return _WORLDS[key]
-    world = _WORLDS[key] = NavWorld(layout, env, base=base)
-    return world
+    """The world of ``layout`` (a venue's training or test-time layout), kept with the plan's
+    rasters (:func:`snap_behav.rasters.derived`: one per door state and environment)."""
+    from snap_behav.rasters import derived
+
+    return derived(layout, ("world", env), lambda: NavWorld(layout, env, base=base))
 
 
 def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig
                   ) -> list[AdaptivePlanner]:
-    """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout)."""
+    """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout).
+
+    Parameters
+    ----------
+    maps
+        The cognitive maps (:func:`agent_maps`).
+    task
+        The task (its goal).
+    n
+        Agents.
+    config
+        :class:`SimConfig` (planner settings, step length).
+
+    Returns
+    -------
+    list of AdaptivePlanner
+        ``n`` planners.
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, agent_maps, make_planners
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> cfg = SimConfig(n_maps=2)
+    >>> planners = make_planners(agent_maps(venue, cfg, 0), venue.tasks[0], 3, cfg)
+    >>> len(planners), planners[0].cmap is planners[2].cmap
+    (3, True)
+    """
     return [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
                             config.env.step_length) for i in range(n)]
 
@@ -238,6 +375,16 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
         table (reached_goal, timed_out, seed, steps, duration, policy_step_share, mode_switches,
         edges_removed, replans, time_to_first_replan, time_to_first_edge_removal, vector_share,
         subgoal_seed, path_length).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, simulate_agents
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> samples, trials = simulate_agents(venue, venue.select("T1"), n=2, seed=0,
+    ...                                   config=SimConfig(n_maps=2))
+    >>> sorted(trials["subject"]), bool(trials["reached_goal"].all())
+    (['agent000', 'agent001'], True)
     """
     from threadpoolctl import threadpool_limits
 
@@ -456,6 +603,18 @@ def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>", *,
     InputError
         No rows for the layout, a task the layout lacks, or (without ``skip_off_grid``) a start
         farther than ``snap_m`` from the free grid, naming the trial and the distance.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from snap_behav.agent.simulate import starts_like
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("deepmind")
+    >>> x, y = venue.task("T1").start
+    >>> table = pd.DataFrame({"layout": "deepmind", "task": "T1", "subject": "p1", "trial": 0,
+    ...                       "t": [0.0, 0.5], "x": [x, x], "y": [y, y]})
+    >>> starts_like(table, venue)["T1"] == [(x, y, "p1", 0)]
+    True
     """
     from snap_behav.io.checks import number
 
@@ -506,7 +665,3 @@ def starts_like(table: pd.DataFrame, venue: Venue, source: str = "<table>", *,
     if line:
         log.warning("%s: %s", source, line)
     return result
-
-
-def with_study(config: SimConfig, study: str | None) -> SimConfig:
-    return replace(config, study=study) if study else config

@@ -38,6 +38,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -342,12 +343,7 @@ def parse_geojson(doc: Any, source: str = "<geojson>", name: str | None = None, 
     meta = _collection_meta(doc)
     walk, obstacles, doors, points, regions = [], [], [], [], {}
     for i, feat in enumerate(feats):
-        item = _feature_item(i, feat)
-        props = _props(feat, source, item)
-        role = props.get("role")
-        if role not in ROLES:
-            raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
-                              source=source, item=item, field="properties.role")
+        item, props, role = _tagged(i, feat, source)
         _role_feature(role, feat, props, item, source, walk, obstacles, doors, points, regions,
                       door_depth)
     if not walk:
@@ -358,6 +354,23 @@ def parse_geojson(doc: Any, source: str = "<geojson>", name: str | None = None, 
     metadata.update(meta)
     lname = str(name or meta.get("name") or Path(source).stem)
     return _assemble(lname, walkable, obstacles, doors, points, regions, metadata, source)
+
+
+def _tagged(i: int, feat: Mapping, source: str) -> tuple[str, Mapping, str]:
+    """The item label, properties and role of the ``i``-th feature, a snap-behav role.
+
+    Raises
+    ------
+    LayoutError
+        The feature's ``properties.role`` is not one of :data:`ROLES` (names the feature).
+    """
+    item = _feature_item(i, feat)
+    props = _props(feat, source, item)
+    role = props.get("role")
+    if role not in ROLES:
+        raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
+                          source=source, item=item, field="properties.role")
+    return item, props, role
 
 
 def _role_feature(role: str, feat: Mapping, props: Mapping, item: str, source: str,
@@ -524,12 +537,7 @@ def _parse_imdf(doc: Mapping, feats: list, source: str, name: str | None, *,
     points: list = []
     regions: dict = {}
     for i, f in tagged:
-        item = _feature_item(i, f)
-        props = _props(f, source, item)
-        role = props.get("role")
-        if role not in ROLES:
-            raise LayoutError(f"unknown role {role!r}; expected one of {', '.join(ROLES)}",
-                              source=source, item=item, field="properties.role")
+        item, props, role = _tagged(i, f, source)
         projected = dict(f)
         g = _geometry(f, source, item, ("Point", "Polygon", "MultiPolygon", "LineString"))
         projected["geometry"] = mapping(_project(g, proj))
@@ -735,13 +743,9 @@ def _jsonable(v: Any) -> bool:
 
 def write_geojson(layout: Layout, path: str | Path) -> Path:
     """Write :func:`layout_to_geojson` to ``path`` atomically."""
+    from snap_behav.io.jsonable import json_default
     from snap_behav.io.safe import write_text_atomic
 
     doc = layout_to_geojson(layout)
-    return write_text_atomic(path, json.dumps(doc, indent=1, default=_tolist) + "\n")
-
-
-def _tolist(o: Any) -> Any:
-    if isinstance(o, tuple | np.ndarray):
-        return list(o)
-    raise TypeError(type(o).__name__)
+    text = json.dumps(doc, indent=1, default=partial(json_default, strict=True))
+    return write_text_atomic(path, text + "\n")

@@ -7,7 +7,6 @@ import zipfile
 import numpy as np
 import pytest
 
-from snap_behav.agent.controller import default_controller
 from snap_behav.agent.perplan import (
     PlanAgent,
     PlanMismatchError,
@@ -16,6 +15,7 @@ from snap_behav.agent.perplan import (
     plan_agent_config,
     train_plan_agent,
 )
+from snap_behav.agent.policy import default_controller
 from snap_behav.agent.simulate import _geometry_key
 from snap_behav.catalog import load_layout
 from snap_behav.errors import InputError
@@ -64,6 +64,24 @@ def test_save_load_roundtrip_without_pickle(tiny, tmp_path):
     again = agent.save(tmp_path / "b")
     for name in ("knowledge.npz", "controller.safetensors", "agent.json"):
         assert (folder / name).read_bytes() == (again / name).read_bytes()
+
+
+def test_an_agent_json_of_the_flat_format_still_loads(tiny, tmp_path):
+    """Files written before the map's settings moved into ``cogmap`` (issue 17) held k,
+    method, gamma and tau at the top of ``incremental_config``."""
+    agent, _ = tiny
+    folder = agent.save(tmp_path / "old")
+    info = json.loads((folder / "agent.json").read_text())
+    ic = info["incremental_config"]
+    cm = ic.pop("cogmap")
+    ic.update({k: cm[k] for k in ("k", "method", "gamma", "tau")})
+    (folder / "agent.json").write_text(json.dumps(info))
+    back = PlanAgent.load(folder)
+    assert back.config == agent.config and back.config.cogmap.k == 8
+    ic["tau"] = "auto"  # Algorithm 1 needs a distance: refused, naming the file
+    (folder / "agent.json").write_text(json.dumps(info))
+    with pytest.raises(InputError, match="agent.json"):
+        PlanAgent.load(folder)
 
 
 def test_refuses_another_plan(tiny, tmp_path):

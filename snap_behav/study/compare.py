@@ -1,10 +1,11 @@
 """``compare`` and ``reproduce``: humans + SNAP agents -> analysis -> tables, figures, report.
 
-This module sits above humans, analysis and agent (like the CLI), so it may import them all; the
-CLI commands ``snap-behav compare`` / ``reproduce`` and the notebooks call it. It orchestrates
-only: loading is the humans package's, simulation the agent package's, every metric, table and
-figure the analysis package's (:func:`snap_behav.analysis.run_analysis`, the same call
-``snap-behav analyze`` makes).
+A study: it sits above humans, agent, analysis, plots and report, so it may import them all;
+the CLI commands ``snap-behav compare`` / ``reproduce`` and the notebooks call it. It
+orchestrates only: loading is the humans package's, simulation the agent package's, every
+metric and table the analysis package's (:func:`snap_behav.analysis.pipeline.run_analysis`),
+every figure the plots package's (asked for by :mod:`snap_behav.study.figures`), and the
+report's HTML / PDF / manifest the report package's (:mod:`snap_behav.report`).
 
 Everything is written into a temporary folder beside ``out`` that is renamed onto ``out`` only
 when complete (:func:`snap_behav.io.safe.atomic_dir`): an interrupted run leaves no ``out``.
@@ -40,6 +41,7 @@ import pandas as pd
 from snap_behav.catalog import Venue, load_venue
 from snap_behav.errors import InputError, UsageError
 from snap_behav.io.checks import ON_ERROR_DEFAULT
+from snap_behav.io.jsonable import jsonable
 from snap_behav.io.safe import atomic_dir, safe_child, safe_filename
 from snap_behav.io.tables import read_trajectories, write_trajectories
 from snap_behav.layouts.tasks import Task
@@ -110,6 +112,7 @@ class _Progress:
                         bar_format="{desc:<34} {bar} {n_fmt}/{total_fmt} [{elapsed}]")
 
     def step(self, name: str) -> None:
+        """Announce step ``name`` (the bar's label, or one plain line on a log) and log it."""
         self.k += 1
         if self.plain:
             print(f"[{self.k}/{self.n}] {name}", file=sys.stderr, flush=True)
@@ -117,9 +120,11 @@ class _Progress:
         log.info(name)
 
     def done(self) -> None:
+        """Advance the bar by one finished step."""
         self.bar.update(1)
 
     def close(self) -> None:
+        """Close the bar."""
         self.bar.close()
 
 
@@ -227,6 +232,7 @@ def _default_simulate(quiet: bool = True) -> SimulateFn:
 
 
 def default_agent_config() -> Any:
+    """The default :class:`~snap_behav.agent.simulate.SimConfig` of the compared SNAP agents."""
     from snap_behav.agent.simulate import SimConfig
 
     return SimConfig()
@@ -318,6 +324,35 @@ def agent_starts(venue: Venue, tasks: Sequence[Task], humans: pd.DataFrame
     return starts, how
 
 
+def simulate_at_trial_starts(venue: Venue, humans: pd.DataFrame, per_trial: int, seed: int, *,
+                             source: str, label: str, quiet: bool = True):
+    """SNAP agents started at every human trial's first sample (the agent's ``--like`` mode):
+    ``per_trial`` agents per human trial of each task of ``venue``.
+
+    ``source`` names the humans in the starts' log lines; ``label`` opens the error when no
+    trial starts within :data:`~snap_behav.agent.simulate.START_SNAP_M` of the free grid
+    (``"no seek trip of magellan-A"`` -> ``"no seek trip of magellan-A starts within 1 m of
+    the free grid (3 skipped)"``).
+
+    Returns
+    -------
+    samples, trials, starts
+        The agents' tables and the :class:`~snap_behav.agent.simulate.LikeStarts` they ran
+        (``starts.per_task()``: the starts moved onto the grid or skipped).
+    """
+    from snap_behav.agent.simulate import START_SNAP_M, simulate_agents, starts_like
+
+    starts = starts_like(humans, venue, source=source, snap_m=START_SNAP_M, skip_off_grid=True)
+    if not len(starts):
+        raise UsageError(f"{label} starts within {START_SNAP_M:g} m of the free grid "
+                         f"({len(starts.skipped)} skipped)")
+    tasks = tuple(t for t in venue.tasks if t.id in starts)
+    n = per_trial * max(len(v) for v in starts.values())
+    samples, trials = simulate_agents(venue, tasks, n=n, seed=seed, starts=starts,
+                                      progress=not quiet)
+    return samples, trials, starts
+
+
 def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
     """The Methods entry of one task's agent starts."""
     text = ("each human trial's own first sample (simulate --like)" if how == "human"
@@ -330,12 +365,20 @@ def _start_text(how: str, adjust: tuple[int, int, float] | None) -> str:
 
 
 def config_dict(config: Any) -> dict[str, Any]:
+    """A config as the plain dict a run records (manifest ``parameters``, the Methods table).
+
+    A config with a ``settings()`` method (:meth:`~snap_behav.agent.simulate.SimConfig.settings`)
+    says itself what it records; another dataclass is recorded field by field, a dict key by
+    key; anything else by its ``repr``.
+    """
     if config is None:
         return {}
+    if callable(getattr(config, "settings", None)):  # a config that says what it records
+        return {k: jsonable(v) for k, v in config.settings().items()}
     if dataclasses.is_dataclass(config):
-        return {k: _plain(v) for k, v in dataclasses.asdict(config).items()}
+        return {k: jsonable(v) for k, v in dataclasses.asdict(config).items()}
     if isinstance(config, dict):
-        return {k: _plain(v) for k, v in config.items()}
+        return {k: jsonable(v) for k, v in config.items()}
     return {"config": repr(config)}
 
 
@@ -351,25 +394,15 @@ def flatten(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _plain(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_plain(x) for x in v]
-    if hasattr(v, "item"):
-        return v.item()
-    if isinstance(v, str | int | float | bool) or v is None:
-        return v
-    return str(v)
-
-
 # --------------------------------------------------------------------------------------------
 # Analysis and report
 # --------------------------------------------------------------------------------------------
 def _default_analysis() -> AnalysisFn:
-    from snap_behav.analysis.pipeline import run_analysis
+    """The analysis step: the analysis package's tables, then the figures the study asks the
+    plots package for (:func:`snap_behav.study.figures.analyse_and_draw`)."""
+    from snap_behav.study.figures import analyse_and_draw
 
-    return run_analysis
+    return analyse_and_draw
 
 
 def analysis_config(seed: int, **overrides: Any) -> Any:
@@ -441,7 +474,7 @@ def run_comparison(
     extra_tables: Callable[[Path, Any], list] | None = None,
 ) -> ComparisonResult:
     """The one comparison run under :func:`compare`, :func:`reproduce` and
-    :func:`snap_behav.report.magellan.reproduce_magellan`.
+    :func:`snap_behav.study.magellan.reproduce_magellan`.
 
     Inside ``atomic_dir(out)``: ``agents_for(venue, tmp)`` per venue (simulate or load), the
     analysis on humans + agents, ``extra_tables(tmp, result)`` (more
@@ -485,7 +518,7 @@ def run_comparison(
             inputs = (*layout_records, *humans.inputs,
                       *[r for a in agent_sides for r in a.inputs])
             if any(a.simulated for a in agent_sides):  # the agents ran the shipped controller
-                from snap_behav.agent.controller import DEFAULT_CONTROLLER, DEFAULT_FRAME
+                from snap_behav.agent.policy import DEFAULT_CONTROLLER, DEFAULT_FRAME
 
                 inputs = (*inputs, InputRecord.from_file(
                     "controller", DEFAULT_CONTROLLER,
@@ -642,7 +675,8 @@ def compare(
         Raw logs: refuse the run when more than this share of the rows is quarantined
         (default :data:`snap_behav.humans.importer.MAX_QUARANTINED_SHARE`).
     analysis, simulate
-        Replace :func:`snap_behav.analysis.pipeline.run_analysis` / the agent's
+        Replace the analysis step (:func:`snap_behav.study.figures.analyse_and_draw`: the
+        analysis's tables, then the figures) / the agent's
         ``simulate_agents`` (for tests and experiments; the defaults are the package's).
     analysis_overrides
         Fields of :class:`snap_behav.analysis.pipeline.AnalysisConfig` to change (e.g.
