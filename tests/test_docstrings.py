@@ -21,7 +21,6 @@ PACKAGE = Path(__file__).resolve().parents[1] / "snap_behav"
 #: the files that were being edited elsewhere when the rest was documented (issue 17) may appear.
 ALLOWED = frozenset({
     "cognition/bvc.py:BoundaryVectorCells.n_cells",
-    "cognition/bvc.py:_FieldStore.save",
     "cognition/topograph.py:ARRLike.distance",
     "cognition/topograph.py:ARRLike.sums",
     "cognition/topograph.py:TopologicalGraph.k",
