@@ -19,13 +19,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "snap_behav"
 
 #: ``"path/under/snap_behav.py:Qualified.name"`` of the undocumented names allowed for now. Only
 #: the files that were being edited elsewhere when the rest was documented (issue 17) may appear.
-ALLOWED = frozenset({
-    "cognition/bvc.py:BoundaryVectorCells.n_cells",
-    "cognition/topograph.py:ARRLike.distance",
-    "cognition/topograph.py:ARRLike.sums",
-    "cognition/topograph.py:TopologicalGraph.k",
-    "cognition/topograph.py:TopologicalGraph.neighbours",
-})
+ALLOWED: frozenset[str] = frozenset()
 ALLOWED_FILES = frozenset({
     "agent/planner.py", "agent/batch.py", "agent/world.py",
     "cognition/arr.py", "cognition/bvc.py", "cognition/topograph.py",

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.navigator import Rollout, Steps, percepts
+from snap_behav.agent.navigator import Rollout, Steps, sensed_steps
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
@@ -420,20 +420,13 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     """
     n = len(planners)
     run = Steps(starts, goal_xy, goal_radius, max_steps, n)
-    goal, mode, prev_target = run.goal, run.mode, run.prev_target
-    within = planners[0].config.bvc_within if planners else 4.5
-    cone = planners[0].config.goal_cone if planners else 0.0
+    mode, prev_target = run.mode, run.prev_target
     bp = BatchPlanner(planners)
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
     ahead = np.zeros((n, CHUNK, width)) if width else None
-    for t in range(max_steps):
-        idx = run.active(t)
-        if len(idx) == 0:
-            break
-        p = run.xy[idx]
-        rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
-                                                              within, cone)
+    for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
+        rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

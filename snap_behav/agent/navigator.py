@@ -17,7 +17,7 @@ from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 
-__all__ = ["Rollout", "Steps", "percepts", "run_agents"]
+__all__ = ["Rollout", "Steps", "percepts", "run_agents", "sensed_steps"]
 
 
 @dataclass
@@ -147,6 +147,27 @@ def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.n
     return rates, sig_g, ray_g, sig_t, ray_t, clear_t
 
 
+def sensed_steps(world: NavWorld, run: Steps, planners: list[AdaptivePlanner],
+                 max_steps: int):
+    """The step loop both rollouts share: per step ``t`` while any agent is active, its active
+    agents ``idx``, their positions ``p`` and their :func:`percepts` (with the planners'
+    ``bvc_within`` and ``goal_cone``), read after the previous step's moves and targets.
+
+    Yields
+    ------
+    tuple
+        ``(t, idx, p, (rates, sig_g, ray_g, sig_t, ray_t, clear_t))``.
+    """
+    within = planners[0].config.bvc_within if planners else 4.5
+    cone = planners[0].config.goal_cone if planners else 0.0
+    for t in range(max_steps):
+        idx = run.active(t)
+        if len(idx) == 0:
+            return
+        p = run.xy[idx]
+        yield t, idx, p, percepts(world, p, run.goal, run.prev_target[idx], within, cone)
+
+
 def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
                goal_xy, goal_radius: float, max_steps: int, controller: Controller,
                rngs: list[np.random.Generator], deterministic: bool = False) -> Rollout:
@@ -170,16 +191,9 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         One generator per agent (grid-cell rate noise, then action noise, every step).
     """
     run = Steps(starts, goal_xy, goal_radius, max_steps, len(planners))
-    goal, mode, prev_target = run.goal, run.mode, run.prev_target
-    within = planners[0].config.bvc_within if planners else 4.5
-    cone = planners[0].config.goal_cone if planners else 0.0
-    for t in range(max_steps):
-        idx = run.active(t)
-        if len(idx) == 0:
-            break
-        p = run.xy[idx]
-        rates, sig_g, ray_g, sig_t, ray_t, clear_t = percepts(world, p, goal, prev_target[idx],
-                                                              within, cone)
+    mode, prev_target = run.mode, run.prev_target
+    for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
+        rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
         targets = np.empty((len(idx), 2))
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,

@@ -444,6 +444,7 @@ class BoundaryVectorCells:
 
     @property
     def n_cells(self) -> int:
+        """Number of cells (preferred distances x preferred directions)."""
         return int(len(self.pref_distance))
 
     def _response(self, r: np.ndarray, chunk: int = 8192) -> np.ndarray:

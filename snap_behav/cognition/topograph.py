@@ -54,9 +54,13 @@ class ARRLike(Protocol):
     """What the graph needs from an ARR (:class:`~snap_behav.cognition.arr.ARR` or
     :class:`~snap_behav.cognition.arr.OptimalARR`)."""
 
-    def distance(self, a, b): ...  # noqa: D102
+    def distance(self, a, b):
+        """ARR distances (m) between states ``a`` and states ``b``, ``(len(a), len(b))``."""
+        ...
 
-    def sums(self, states): ...  # noqa: D102
+    def sums(self, states):
+        """ARR sums of ``states`` (3.3: the fallback's order)."""
+        ...
 
 
 
@@ -220,6 +224,7 @@ class TopologicalGraph:
     # --- structure ---------------------------------------------------------------------------
     @property
     def k(self) -> int:
+        """Number of subgoals (nodes)."""
         return len(self.states)
 
     @property
@@ -228,6 +233,7 @@ class TopologicalGraph:
         return [(i, j, w) for i, nb in self._adj.items() for j, w in nb.items() if i < j]
 
     def neighbours(self, i: int) -> dict[int, float]:
+        """Subgoal ``i``'s neighbours and edge weights (ARR distance, m), as a new dict."""
         return dict(self._adj[i])
 
     def remove_edge(self, a: int, b: int) -> bool:
