@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from snap_behav.cognition import arr as arr_mod
+from snap_behav.cognition import topograph
 from snap_behav.cognition.arr import OptimalARR
 from snap_behav.cognition.topograph import TopologicalGraph, bridge_components
 from snap_behav.spatial.grid import GridMap
@@ -18,36 +19,16 @@ def _rooms(side: int, room: int = 6, door: int = 2) -> GridMap:
     return rooms_grid(side, room, door)
 
 
-def _every_row(graph, forbid=None):
-    """The rule as it was: every row of the smallest piece's distances computed."""
-    added = []
-    k = graph.k
-    apart = set()
-    while k >= 2:
-        lab = graph.components()
-        n = int(lab.max()) + 1
-        sizes = np.bincount(lab, minlength=n).astype(float)
-        sizes[[int(lab[a]) for a in apart]] = np.inf
-        if n == 1 or not np.isfinite(sizes).any():
-            break
-        small = int(np.argmin(sizes))
-        inside = np.flatnonzero(lab == small)
-        d = np.array(graph.distances[inside], dtype=float)
-        if not np.isfinite(d[:, lab != small]).any():
-            d = np.asarray(graph.arr.distance(graph.states[inside], graph.states), dtype=float)
-            d = d.reshape(len(inside), k)
-        d[:, lab == small] = np.inf
-        if forbid is not None:
-            d[forbid[inside]] = np.inf
-        r, j = divmod(int(np.argmin(d)), k)
-        w = float(d[r, j])
-        if not math.isfinite(w):
-            apart.add(int(inside[0]))
-            continue
-        i = int(inside[r])
-        graph.add_edge(i, j, w)
-        added.append((min(i, j), max(i, j), w))
-    return added
+def _every_row(graph, monkeypatch, forbid=None):
+    """The rule as it was: every row of the smallest piece's distances computed (the bounded
+    rows replaced by whole distance fields, the rest of bridge_components as it is)."""
+    def every(g, inside, other, forbid_):
+        d = g.arr.distance(g.states[inside], g.states)
+        return np.asarray(d, dtype=float).reshape(len(inside), g.k)
+
+    with monkeypatch.context() as m:
+        m.setattr(topograph, "_link_rows", every)
+        return bridge_components(graph, forbid)
 
 
 def _large_graph(seed: int, tau: float):
@@ -82,14 +63,14 @@ def test_bridging_a_large_plan_adds_the_same_edges(seed, tau, monkeypatch):
     n_ours = sum(fields)
     n_bounded = sum(bounded)
     fields.clear()
-    want = _every_row(ref)
+    want = _every_row(ref, monkeypatch)
     assert got == want
     assert ours.edges == ref.edges
     assert n_ours <= sum(fields)
     assert n_bounded > 0  # rows after a piece's first stop at the best link found so far
 
 
-def test_bridging_with_forbidden_pairs_adds_the_same_edges():
+def test_bridging_with_forbidden_pairs_adds_the_same_edges(monkeypatch):
     grid, states, arr, known = _large_graph(5, 6.0)
     ours = TopologicalGraph(grid, states, arr, tau=6.0, dist=known)
     ref = TopologicalGraph(grid, states, OptimalARR(grid), tau=6.0, dist=known)
@@ -97,4 +78,4 @@ def test_bridging_with_forbidden_pairs_adds_the_same_edges():
     forbid = np.random.default_rng(9).random((k, k)) < 0.3
     forbid |= forbid.T
     np.fill_diagonal(forbid, True)
-    assert bridge_components(ours, forbid) == _every_row(ref, forbid)
+    assert bridge_components(ours, forbid) == _every_row(ref, monkeypatch, forbid)
