@@ -273,7 +273,19 @@ def _load_shipped(name: str) -> Venue:
 
 
 def load_venue(spec: str | Path, **options) -> Venue:
-    """Load a venue from a shipped layout name, a layout file or a folder (layout + tasks)."""
+    """Load a venue from a shipped layout name, a layout file or a folder (layout + tasks).
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> venue = load_venue("fourroom")
+    >>> venue.name, [t.id for t in venue.tasks]
+    ('fourroom', ['T1'])
+    >>> venue.task("T1").start, venue.task("T1").goal
+    ((1.5, 11.5), (11.5, 1.5))
+    >>> venue.grid().shape
+    (13, 13)
+    """
     s = str(spec)
     if s.startswith("gen:") and not Path(s).exists():
         if options:
@@ -299,5 +311,15 @@ def load_venue(spec: str | Path, **options) -> Venue:
 
 
 def load_layout(spec: str | Path, **options) -> Layout:
-    """The layout of :func:`load_venue`."""
+    """The layout of :func:`load_venue`.
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_layout
+    >>> layout = load_layout("deepmind")
+    >>> layout.name
+    'deepmind'
+    >>> sorted(layout.points)
+    ['S1', 'S2', 'S5', 'goal']
+    """
     return load_venue(spec, **options).layout

@@ -75,7 +75,20 @@ def split_front_matter(text: str) -> tuple[dict[str, Any], list[str], int]:
 
 
 def parse_ascii(text: str, source: str = "<ascii>", name: str | None = None) -> Layout:
-    """Parse an ASCII map (with optional front matter) into a :class:`Layout`."""
+    """Parse an ASCII map (with optional front matter) into a :class:`Layout`.
+
+    ``#`` (or ``1``) is wall and ``.`` (or ``0``) free ground, one cell per metre; letters are
+    defined in the front matter's ``legend``.
+
+    Examples
+    --------
+    >>> from snap_behav.layouts.ascii import parse_ascii
+    >>> layout = parse_ascii("#####\\n#...#\\n#.#.#\\n#...#\\n#####\\n", name="ring")
+    >>> layout.name, layout.free_area.area
+    ('ring', 8.0)
+    >>> layout.metadata["extent"]
+    [0.0, 0.0, 5.0, 5.0]
+    """
     try:
         meta, rows, first = split_front_matter(text)
     except LayoutError as exc:

@@ -599,6 +599,25 @@ def load_geojson(path: str | Path, name: str | None = None, *, door_depth: float
         Layout name; default the collection's ``name`` property or the file stem.
     door_depth, level, wall_thickness
         See :func:`parse_geojson`.
+
+    Examples
+    --------
+    A 6 x 3 m hall with one start point, written to a temporary file and read back:
+
+    >>> import json, tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.layouts.geojson import load_geojson
+    >>> doc = {"type": "FeatureCollection", "properties": {"name": "hall"}, "features": [
+    ...     {"type": "Feature", "properties": {"role": "walkable"}, "geometry": {
+    ...         "type": "Polygon", "coordinates": [[[0, 0], [6, 0], [6, 3], [0, 3], [0, 0]]]}},
+    ...     {"type": "Feature", "properties": {"role": "start", "name": "S"},
+    ...      "geometry": {"type": "Point", "coordinates": [1, 1]}}]}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "hall.geojson"
+    ...     _ = path.write_text(json.dumps(doc))
+    ...     layout = load_geojson(path)
+    >>> layout.name, layout.walkable.area, layout.point("S")
+    ('hall', 18.0, (1.0, 1.0))
     """
     path = Path(path)
     text = read_text(path, "a GeoJSON floorplan", error=LayoutError)

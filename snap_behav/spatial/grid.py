@@ -281,6 +281,20 @@ def rasterize(layout: Layout, cell_size: float = 1.0, *, seal: bool = True,
     :func:`seal_thin_walls` (default on; see the module docstring for the rule). A grid of more
     than ``max_cells`` cells (default: the cap in force, :func:`cell_cap`, else
     :data:`MAX_CELLS`) is refused before it is built (:func:`check_cells`).
+
+    Examples
+    --------
+    >>> from snap_behav.layouts.ascii import parse_ascii
+    >>> from snap_behav.spatial.grid import rasterize
+    >>> grid = rasterize(parse_ascii("#####\\n#...#\\n#.#.#\\n#...#\\n#####\\n"))
+    >>> grid.shape, grid.n_free, grid.cell_size
+    ((5, 5), 8, 1.0)
+    >>> grid.free.astype(int)
+    array([[0, 0, 0, 0, 0],
+           [0, 1, 1, 1, 0],
+           [0, 1, 0, 1, 0],
+           [0, 1, 1, 1, 0],
+           [0, 0, 0, 0, 0]])
     """
     check_cells(layout, cell_size, max_cells)
     x0, y0, rows, cols = grid_frame(layout, cell_size)

@@ -74,6 +74,15 @@ def astar(grid: GridMap, start_rc: Sequence[int], goal_rc: Sequence[int]) -> np.
     ndarray or None
         ``(k, 2)`` cells from start to goal inclusive, or None when the goal is unreachable.
         Its length in metres is :func:`cell_path_length`.
+
+    Examples
+    --------
+    >>> from snap_behav.layouts.ascii import parse_ascii
+    >>> from snap_behav.spatial.grid import rasterize
+    >>> from snap_behav.spatial.paths import astar
+    >>> grid = rasterize(parse_ascii("#####\\n#...#\\n#.#.#\\n#...#\\n#####\\n"))
+    >>> astar(grid, (1, 1), (3, 3)).tolist()
+    [[1, 1], [1, 2], [1, 3], [2, 3], [3, 3]]
     """
     free, W = _flat(grid)
     s = (int(start_rc[0]) + 1) * W + int(start_rc[1]) + 1
@@ -517,6 +526,20 @@ def shortest_path(grid: GridMap, start_xy: Sequence[float], goal_xy: Sequence[fl
     The returned polyline starts exactly at ``start_xy`` and ends at ``goal_xy``; its length is in
     metres. None when unreachable (or either point is not on a free cell). ``sampled`` smooths
     with the old sampled line of sight (:func:`smooth_path`; only for the task generator).
+
+    Examples
+    --------
+    Around the pillar of a 3 x 3 m ring, from one corner cell to the opposite one:
+
+    >>> from snap_behav.layouts.ascii import parse_ascii
+    >>> from snap_behav.spatial.grid import rasterize
+    >>> from snap_behav.spatial.paths import shortest_path
+    >>> grid = rasterize(parse_ascii("#####\\n#...#\\n#.#.#\\n#...#\\n#####\\n"))
+    >>> xy, length = shortest_path(grid, (1.5, 1.5), (3.5, 3.5))
+    >>> xy.tolist(), length
+    ([[1.5, 1.5], [3.5, 1.5], [3.5, 3.5]], 4.0)
+    >>> shortest_path(grid, (1.5, 1.5), (2.5, 2.5)) is None  # the pillar's cell is a wall
+    True
     """
     s = grid.world_to_cell(np.asarray(start_xy, dtype=float))
     g = grid.world_to_cell(np.asarray(goal_xy, dtype=float))
