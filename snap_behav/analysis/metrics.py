@@ -314,6 +314,24 @@ def trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue],
     DataFrame
         :data:`KEY` columns then :data:`METRIC_COLUMNS` (definitions in
         :data:`METRIC_DEFINITIONS`), sorted by key.
+
+    Examples
+    --------
+    A trial that walks 2 m east from the start of the four-room task and stops short of the goal:
+
+    >>> import pandas as pd
+    >>> samples = pd.DataFrame({"study": "demo", "layout": "fourroom", "task": "T1",
+    ...                         "source": "human", "subject": "P01", "trial": 1,
+    ...                         "t": [0.5, 0.0, 1.0], "x": [2.5, 1.5, 3.5], "y": 11.5,
+    ...                         "synthetic": True})
+    >>> from snap_behav.analysis.metrics import trial_metrics
+    >>> from snap_behav.catalog import load_venue
+    >>> metrics = trial_metrics(samples, {"fourroom": load_venue("fourroom")})
+    >>> metrics[["kind", "n_samples", "path_length_m", "mean_speed_mps", "reached_goal"]]
+           kind  n_samples  path_length_m  mean_speed_mps  reached_goal
+    0  shortest          3            2.0             2.0         False
+    >>> round(float(metrics["shortest_length_m"].iloc[0]), 2)
+    13.79
     """
     return _trial_metrics(samples, venues, config, source)[0]
 

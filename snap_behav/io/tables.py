@@ -124,6 +124,25 @@ def check_table(df: pd.DataFrame, kind: str = "trajectories", source: str = "<ta
     (and within :data:`FINITE_LIMITS`): a NaN or infinite value is refused with one line naming
     the source, the row (counted from 0, as in the table) and the column. Rows are sorted by the
     key (and ``t`` for trajectories).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> samples = pd.DataFrame({"study": "demo", "layout": "fourroom", "task": "T1",
+    ...                         "source": "human", "subject": "P01", "trial": 1,
+    ...                         "t": [0.5, 0.0, 1.0], "x": [2.5, 1.5, 3.5], "y": 11.5,
+    ...                         "synthetic": True})
+    >>> from snap_behav.io.tables import check_table
+    >>> check_table(samples)[["t", "x"]]
+         t    x
+    0  0.0  1.5
+    1  0.5  2.5
+    2  1.0  3.5
+    >>> samples.loc[1, "x"] = float("nan")
+    >>> check_table(samples, source="demo.parquet")
+    Traceback (most recent call last):
+    ...
+    snap_behav.errors.SchemaError: demo.parquet: row 1: field 'x': expected a finite number ...
     """
     schema = load_schema(kind)
     cols = schema["x-columns"]
@@ -202,7 +221,26 @@ def read_table(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 def write_trajectories(samples: pd.DataFrame, path: str | Path, trials: pd.DataFrame | None = None,
                        metadata: dict[str, Any] | None = None) -> Path:
-    """Check and write a trajectories table (and its trials table beside it)."""
+    """Check and write a trajectories table (and its trials table beside it).
+
+    The trials table goes to :func:`trials_path` (``NAME.trials.parquet``).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> samples = pd.DataFrame({"study": "demo", "layout": "fourroom", "task": "T1",
+    ...                         "source": "human", "subject": "P01", "trial": 1,
+    ...                         "t": [0.5, 0.0, 1.0], "x": [2.5, 1.5, 3.5], "y": 11.5,
+    ...                         "synthetic": True})
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.io.tables import trials_from_samples, write_trajectories
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_trajectories(samples, Path(tmp) / "demo.parquet",
+    ...                               trials=trials_from_samples(samples))
+    ...     print(sorted(p.name for p in Path(tmp).iterdir()))
+    ['demo.parquet', 'demo.trials.parquet']
+    """
     samples = check_table(samples, "trajectories", source=str(path))
     if trials is not None:
         trials = check_table(trials, "trials", source=str(trials_path(path)))
@@ -215,7 +253,25 @@ def write_trajectories(samples: pd.DataFrame, path: str | Path, trials: pd.DataF
 def read_trajectories(path: str | Path) -> tuple[pd.DataFrame, pd.DataFrame | None, dict[str, Any]]:
     """Read a trajectories table, its trials table if present, and the table metadata.
 
-    A folder is read as a partitioned dataset (:func:`snap_behav.io.dataset.read_dataset`)."""
+    A folder is read as a partitioned dataset (:func:`snap_behav.io.dataset.read_dataset`).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> samples = pd.DataFrame({"study": "demo", "layout": "fourroom", "task": "T1",
+    ...                         "source": "human", "subject": "P01", "trial": 1,
+    ...                         "t": [0.5, 0.0, 1.0], "x": [2.5, 1.5, 3.5], "y": 11.5,
+    ...                         "synthetic": True})
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.io.tables import read_trajectories, write_trajectories
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_trajectories(samples, Path(tmp) / "demo.parquet",
+    ...                               metadata={"note": "example"})
+    ...     back, trials, meta = read_trajectories(path)
+    >>> back["t"].tolist(), trials, meta
+    ([0.0, 0.5, 1.0], None, {'note': 'example'})
+    """
     if Path(path).is_dir():
         from snap_behav.io.dataset import read_dataset
 
