@@ -71,6 +71,27 @@ def import_logs(files: list[str | Path], venue: Venue, mapping: str | Path | dic
     config, cleaning
         Validation thresholds (default from the mapping's ``validation`` block) and opt-in
         cleaning steps.
+
+    Examples
+    --------
+    A four-row log in our own column names; its last row lies off the plan and is set aside:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.humans.importer import import_logs
+    >>> log = ("subject,task,trial,t,x,y\\n"
+    ...        "P01,T1,1,0.0,1.5,11.5\\nP01,T1,1,0.5,2.5,11.5\\n"
+    ...        "P01,T1,1,1.0,3.5,11.5\\nP01,T1,1,1.5,30.5,11.5\\n")
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "P01.csv"
+    ...     _ = path.write_text(log)
+    ...     result = import_logs([path], load_venue("fourroom"), on_error="quarantine")
+    >>> len(result.samples), len(result.trials), result.report["reasons"]
+    (3, 1, {'outside_layout': 1})
+    >>> result.quarantine[["row", "reason", "column"]]
+       row          reason column
+    0    4  outside_layout    x,y
     """
     check_on_error(on_error)
     m = load_mapping(mapping)

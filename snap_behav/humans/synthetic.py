@@ -726,6 +726,20 @@ def synth_cohort(venue: Venue, n: int = 27, seed: int = 0, tasks: str | list[str
         ``SeedSequence([seed, p, 10000])``.
     tasks
         Task ids (all of the venue's tasks when None).
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.humans.synthetic import synth_cohort
+    >>> samples, trials = synth_cohort(load_venue("fourroom"), n=2, seed=0)
+    >>> trials[["study", "subject", "task", "synthetic", "reached_goal"]]
+                  study subject task  synthetic  reached_goal
+    0  synthetic-cohort     P01   T1       True          True
+    1  synthetic-cohort     P02   T1       True          True
+    >>> bool(samples["synthetic"].all())
+    True
+    >>> synth_cohort(load_venue("fourroom"), n=2, seed=0)[0].equals(samples)  # same seed
+    True
     """
     cfg = config or SynthConfig()
     chosen = venue.select(tasks)
