@@ -204,6 +204,28 @@ def run_analysis(samples: pd.DataFrame, venues: Mapping[str, Venue], out_dir: st
         :class:`AnalysisConfig`.
     provenance
         Input file names, stored in the trials table's metadata.
+
+    Examples
+    --------
+    One short (synthetic) trial on the four-room plan, analysed into a temporary folder:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import pandas as pd
+    >>> from snap_behav.analysis.pipeline import run_analysis
+    >>> from snap_behav.catalog import load_venue
+    >>> samples = pd.DataFrame({"study": "demo", "layout": "fourroom", "task": "T1",
+    ...                         "source": "human", "subject": "P01", "trial": 1,
+    ...                         "t": [0.0, 0.5, 1.0], "x": [1.5, 2.5, 3.5], "y": 11.5,
+    ...                         "synthetic": True})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     res = run_analysis(samples, {"fourroom": load_venue("fourroom")}, Path(tmp) / "out")
+    ...     written = sorted(p.relative_to(tmp).as_posix() for p in Path(tmp).rglob("*.csv"))
+    >>> sorted(res.tables), res.synthetic, len(res.trials)
+    (['rates', 'table2_path_length', 'table3_astar_overlap'], True, 1)
+    >>> written  # doctest: +NORMALIZE_WHITESPACE
+    ['out/tables/rates.csv', 'out/tables/table2_path_length.csv',
+     'out/tables/table3_astar_overlap.csv']
     """
     out = Path(out_dir)
     res = analyse(samples, venues, config)

@@ -203,6 +203,22 @@ def build_cognitive_map(grid: GridMap, config: CognitiveMapConfig | None = None,
         States to cluster; default all states, or the states in ``transitions`` when given.
     arr
         The ARR to weigh edges with; None = the optimal ARR of ``grid``.
+
+    Examples
+    --------
+    Full knowledge of the four-room grid (104 free cells), default parameters:
+
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.cognition.cogmap import build_cognitive_map
+    >>> venue = load_venue("fourroom")
+    >>> cmap = build_cognitive_map(venue.grid())
+    >>> cmap.config.k, len(cmap.subgoals.states)
+    (16, 16)
+    >>> route = cmap.plan(venue.task("T1").start, venue.task("T1").goal)
+    >>> route.connected, route.nodes[0], route.nodes[-1]
+    (True, 'start', 'goal')
+    >>> round(cmap.arr_distance((1.5, 11.5), (11.5, 1.5)), 3)  # optimal ARR: 8 + 6 sqrt(2) m
+    16.485
     """
     config = (config or CognitiveMapConfig()).for_grid(grid.n_free)
     if transitions is not None and visited is None:

@@ -684,6 +684,22 @@ def compare(
     likeness_routes
         When given, the report's human-likeness section (:func:`likeness_tables`): each human
         trial scored against this many SNAP routes and the A* route (issue 19); off when None.
+
+    Examples
+    --------
+    The shipped synthetic cohort of ``deepmind`` against 5 simulated agents on task T1 (the
+    simulation and the report take minutes, so the call is skipped under doctest):
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.study.compare import compare, shipped_cohort
+    >>> shipped_cohort("deepmind").name
+    'synthetic-deepmind.parquet'
+    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    ...     result = compare("deepmind", [shipped_cohort("deepmind")], Path(tmp) / "cmp",
+    ...                      n_agents=5, tasks="T1", seed=0, quiet=True)
+    ...     print(sorted(p.name for p in result.files if p.suffix in (".html", ".json")))
+    ['manifest.json', 'report.html']
     """
     out = Path(out)
     venue = _load_venue(layout)
@@ -809,6 +825,18 @@ def reproduce(
 
     Humans are the shipped SYNTHETIC cohorts (27 participants x 5 tasks); agents are ``n_agents``
     SNAP agents per task (100 in the paper). Tables 2-3 stand beside the paper's numbers.
+
+    Examples
+    --------
+    A small rerun (5 agents per task instead of 100; still minutes, so skipped under doctest):
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from snap_behav.study.compare import reproduce
+    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    ...     result = reproduce(Path(tmp) / "paper", n_agents=5, seed=0, quiet=True)
+    ...     print((result.out / "report.html").exists())
+    True
     """
     venues = [load_venue(name) for name in layouts]
     selected = {v.name: v.select(tasks) for v in venues}

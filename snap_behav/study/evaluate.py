@@ -201,6 +201,18 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
         The portable controller (default: the shipped one).
     paper_controller
         A controller with the paper's observation (for ``paper-observation``).
+
+    Examples
+    --------
+    Two baseline agents, 2 instances per task, on the four-room plan, without the local-target
+    part (the rollouts take tens of seconds, so the call is skipped under doctest):
+
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.study.evaluate import EvalConfig, evaluate
+    >>> config = EvalConfig(n=2, agents=("straight", "random"), local_n=0)
+    >>> result = evaluate([load_venue("fourroom")], config)  # doctest: +SKIP
+    >>> sorted(result.trials["agent"].unique()), len(result.local)  # doctest: +SKIP
+    (['random', 'straight'], 0)
     """
     from snap_behav.agent.evaluate import local_target_success
     from snap_behav.agent.policy import default_controller
