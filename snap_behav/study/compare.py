@@ -688,7 +688,7 @@ def compare(
     Examples
     --------
     The shipped synthetic cohort of ``deepmind`` against 5 simulated agents on task T1 (the
-    simulation and the report take minutes, so the call is skipped under doctest):
+    simulation and the report take about half a minute, so the call is skipped under doctest):
 
     >>> import tempfile
     >>> from pathlib import Path
@@ -828,7 +828,7 @@ def reproduce(
 
     Examples
     --------
-    A small rerun (5 agents per task instead of 100; still minutes, so skipped under doctest):
+    A small rerun (5 agents per task instead of 100; too slow for a doctest, so skipped):
 
     >>> import tempfile
     >>> from pathlib import Path

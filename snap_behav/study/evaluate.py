@@ -205,7 +205,7 @@ def evaluate(venues: list[Venue], config: EvalConfig | None = None, controller=N
     Examples
     --------
     Two baseline agents, 2 instances per task, on the four-room plan, without the local-target
-    part (the rollouts take tens of seconds, so the call is skipped under doctest):
+    part (the rollouts take about 15 s, so the call is skipped under doctest):
 
     >>> from snap_behav.catalog import load_venue
     >>> from snap_behav.study.evaluate import EvalConfig, evaluate
