@@ -26,7 +26,8 @@ import numpy as np
 
 from snap_behav.spatial.grid import GridMap
 
-__all__ = ["BVCConfig", "BVCField", "BoundaryVectorCells", "RayGrid", "grid_ray_distances"]
+__all__ = ["BVCConfig", "BVCField", "BoundaryVectorCells", "RayGrid", "grid_ray_distances",
+           "lattice_points"]
 
 
 def grid_ray_distances(grid: GridMap, xy: np.ndarray, angles: np.ndarray,
@@ -632,6 +633,34 @@ class _Rows:
             self.done[need] = True
 
 
+def lattice_points(grid: GridMap, spacing: float = 0.25) -> tuple[np.ndarray, int, int]:
+    """The BVC lattice over ``grid``'s bounding box: cell centres of a ``spacing`` raster from
+    the grid's origin, row-major from the lower left (what :class:`BVCField` tabulates).
+
+    Returns
+    -------
+    tuple
+        ``(points (nx * ny, 2), nx, ny)``.
+
+    Examples
+    --------
+    >>> from snap_behav.catalog import load_venue
+    >>> from snap_behav.cognition.bvc import lattice_points
+    >>> grid = load_venue("fourroom").grid()
+    >>> pts, nx, ny = lattice_points(grid, 0.5)
+    >>> (nx, ny) == (2 * grid.shape[1], 2 * grid.shape[0]), pts.shape == (nx * ny, 2)
+    (True, True)
+    """
+    rows, cols = grid.shape
+    nx = int(math.ceil(cols * grid.cell_size / spacing))
+    ny = int(math.ceil(rows * grid.cell_size / spacing))
+    origin = np.asarray(grid.origin, float)
+    xs = origin[0] + (np.arange(nx) + 0.5) * spacing
+    ys = origin[1] + (np.arange(ny) + 0.5) * spacing
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([gx.ravel(), gy.ravel()], -1), nx, ny
+
+
 class BVCField:
     """BVC activity precomputed on a lattice over a grid, for fast look-up in batched rollouts.
 
@@ -670,15 +699,8 @@ class BVCField:
         self.bvc = bvc
         self.grid = grid
         self.spacing = spacing
-        rows, cols = grid.shape
-        h, w = rows * grid.cell_size, cols * grid.cell_size
         self.origin = np.asarray(grid.origin, float)
-        self.nx = int(math.ceil(w / spacing))
-        self.ny = int(math.ceil(h / spacing))
-        xs = self.origin[0] + (np.arange(self.nx) + 0.5) * spacing
-        ys = self.origin[1] + (np.arange(self.ny) + 0.5) * spacing
-        gx, gy = np.meshgrid(xs, ys)
-        pts = np.stack([gx.ravel(), gy.ravel()], -1)
+        pts, self.nx, self.ny = lattice_points(grid, spacing)
         free = grid.is_free_xy(pts)
         redo = self._changed_since(base, pts)  # None: every point (no usable base)
         own = np.flatnonzero(free) if redo is None else redo[free[redo]]

@@ -12,13 +12,7 @@ from snap_behav.spatial.grid import GridMap
 def _dense(bvc: BoundaryVectorCells, grid: GridMap, spacing: float):
     """The dense table as BVCField built it before (issue 18): rows for every lattice point,
     rays cast from the free ones, blocked ones filled from the nearest free point."""
-    rows, cols = grid.shape
-    nx = int(np.ceil(cols * grid.cell_size / spacing))
-    ny = int(np.ceil(rows * grid.cell_size / spacing))
-    xs = grid.origin[0] + (np.arange(nx) + 0.5) * spacing
-    ys = grid.origin[1] + (np.arange(ny) + 0.5) * spacing
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.stack([gx.ravel(), gy.ravel()], -1)
+    pts, nx, ny = bvcmod.lattice_points(grid, spacing)
     free = grid.is_free_xy(pts)
     table = np.zeros((len(pts), bvc.n_cells), np.float32)
     rays = np.zeros((len(pts), bvc.config.n_rays), np.float32)

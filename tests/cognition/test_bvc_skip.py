@@ -14,6 +14,7 @@ from snap_behav.cognition.bvc import (
     BVCField,
     RayGrid,
     grid_ray_distances,
+    lattice_points,
 )
 from snap_behav.spatial.grid import GridMap, rasterize
 
@@ -39,13 +40,7 @@ def _layout(name: str):
 
 def _lattice(grid: GridMap, spacing: float = 0.25) -> np.ndarray:
     """The free points of the BVC lattice over ``grid`` (as :class:`BVCField` builds it)."""
-    rows, cols = grid.shape
-    nx = int(math.ceil(cols * grid.cell_size / spacing))
-    ny = int(math.ceil(rows * grid.cell_size / spacing))
-    xs = grid.origin[0] + (np.arange(nx) + 0.5) * spacing
-    ys = grid.origin[1] + (np.arange(ny) + 0.5) * spacing
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.stack([gx.ravel(), gy.ravel()], -1)
+    pts, _, _ = lattice_points(grid, spacing)
     pts = pts[grid.is_free_xy(pts)]
     return pts[:: max(1, math.ceil(len(pts) / MAX_POINTS))]
 
