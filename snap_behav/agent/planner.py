@@ -179,7 +179,7 @@ class PlannerConfig:
 
     vector_navigation: bool = True
     bvc_within: float = 4.5
-    goal_cone: float = math.pi / 6
+    goal_cone: float = math.radians(30)
     switch_on: float = 0.6
     switch_off: float = 0.6
     open_line_upper: bool = False
@@ -560,7 +560,6 @@ class AdaptivePlanner:
             if bounded:
                 tau = float(g.tau)
                 d = np.asarray(within(s, g.states, tau), dtype=float)
-                dg = float(within(s, [self.goal_state], tau)[0])
             else:
                 d = np.asarray(self.arr.distance([s], g.states)).ravel() if k else np.zeros(0)
             if md is None and g.tau != "los":  # the rule of ARR distances, as an array
@@ -578,8 +577,8 @@ class AdaptivePlanner:
                 rule[int(np.argmin(d))] = True  # no subgoal within the rule: the nearest
             adj[S] = {i: float(d[i]) for i in range(k)
                       if i not in self.leg_bans and not blocked[i] and rule[i]}
-            if not bounded:
-                dg = float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0])
+            dg = (float(within(s, [self.goal_state], float(g.tau))[0]) if bounded else
+                  float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0]))
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
                     and not self._towards_blocked(xy, self.goal)
