@@ -247,6 +247,8 @@ class OptimalARR:
         planner's edges from a free position, issue 18). A field :meth:`distance` already holds
         is read instead; the bounded fields are kept apart (the last ``cache`` of them, as
         the reached states and their distances), never in :meth:`distance`'s cache.
+        ``cache=0``: a one-off limit (the bridge's shrinking best link), not kept, so it does
+        not push out the planner's fields at a fixed tau.
         """
         s = int(a)
         lim = float(limit)
@@ -261,9 +263,10 @@ class OptimalARR:
             full = self._dijkstra([s], lim)[0]
             idx = np.flatnonzero(np.isfinite(full))
             hit = (idx, full[idx])
-            self._near[key] = hit
-            while len(self._near) > cache:
-                self._near.popitem(last=False)
+            if cache > 0:
+                self._near[key] = hit
+                while len(self._near) > cache:
+                    self._near.popitem(last=False)
         else:
             self._near.move_to_end(key)
         idx, vals = hit

@@ -419,8 +419,8 @@ def _link_rows(graph: TopologicalGraph, inside: np.ndarray, other: np.ndarray,
             break
         if math.isfinite(reach):  # only links up to the best so far can win: a bounded field
             # (exact up to ``reach``, inf beyond: the same best, the same argmin; issue 18)
-            row = np.asarray(graph.arr.distance_within(int(st[inside[r]]), st, reach),
-                             dtype=float)
+            row = np.asarray(graph.arr.distance_within(int(st[inside[r]]), st, reach,
+                                                       cache=0), dtype=float)
         else:
             row = np.asarray(graph.arr.distance([st[inside[r]]], st), dtype=float).reshape(k)
         out[r] = row

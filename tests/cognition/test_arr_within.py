@@ -70,3 +70,12 @@ def test_bounded_fields_are_kept_up_to_the_cache_size(grid):
         arr.distance_within(s, [0, 1], 2.0, cache=4)
     assert len(arr._near) == 4
     assert list(arr._near) == [(s, 2.0) for s in range(6, 10)]
+
+
+def test_a_one_off_limit_is_not_kept_and_keeps_the_kept_fields(grid):
+    arr = OptimalARR(grid)
+    arr.distance_within(3, [4, 5], 2.0)
+    kept = list(arr._near)
+    d = arr.distance_within(7, [4, 5], 1.3, cache=0)
+    assert list(arr._near) == kept  # nothing added, nothing pushed out
+    assert np.array_equal(d, arr.distance_within(7, [4, 5], 1.3))
