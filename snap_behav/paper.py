@@ -118,3 +118,16 @@ TABLE1_DISTANCES = (20, 40, 60, 80)
 METHOD_NAMES = {"snap": "SNAP", "her": "HER", "mapugr": "MAP-UGR"}
 #: Section 4's plans (Figure 7), in the paper's order.
 SECTION4_PLANS = ("fourroom", "antmaze", "deepmind")
+
+
+def limit_text(steps: float) -> str:
+    """A step limit as the section-4 tables, figures and report print it (``"unknown"`` for
+    NaN, thousands separated).
+
+    Examples
+    --------
+    >>> from snap_behav.paper import limit_text
+    >>> limit_text(6000.0), limit_text(float("nan"))
+    ('6,000', 'unknown')
+    """
+    return "unknown" if np.isnan(steps) else f"{int(steps):,}"

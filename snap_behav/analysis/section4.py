@@ -154,9 +154,6 @@ def figure7_curves(folder: Path) -> pd.DataFrame:
                          "once", source=Path(files[0]), field="seed")
     return curves.drop(columns="_file")
 
-def _limit_text(v: float) -> str:
-    return "unknown" if np.isnan(v) else f"{int(v):,}"
-
 def figure7_final(curves: pd.DataFrame) -> pd.DataFrame:
     """Per plan, method and test limit: seeds, the steps each reached (min over seeds), the
     last checkpoint's success (mean over seeds), the wall time (mean), and the success at the
@@ -278,11 +275,11 @@ def claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> dict[str, list[str]]:
         for (plan, limit), g in sel.groupby(["layout", "snap_test_limit"], sort=False,
                                             dropna=False):
             n = int(g["checkpoints"].iloc[0])
-            b_lim = " / ".join(f"{r.baseline} {_limit_text(r.baseline_test_limit)}"
+            b_lim = " / ".join(f"{r.baseline} {paper.limit_text(r.baseline_test_limit)}"
                                for r in g.itertuples())
             seeds = str(g["seeds_used"].iloc[0])
             seeds_txt = f"seed{'s' if ' ' in seeds else ''} {seeds}"
-            head = (f"{plan}, SNAP ({seeds_txt}) tested with {_limit_text(limit)}-step "
+            head = (f"{plan}, SNAP ({seeds_txt}) tested with {paper.limit_text(limit)}-step "
                     "episodes " + ("(its own limit; baselines " + b_lim + ": NOT an equal "
                                    "comparison)" if reading == "own limit" else
                                    "(as the baselines: equal limits)"))
@@ -307,7 +304,7 @@ def claim_a_lines(ca: pd.DataFrame, plans: list[str]) -> dict[str, list[str]]:
                 if plan in set(ca["layout"]) and plan not in set(sel["layout"]):
                     lim = ca.loc[ca["layout"] == plan, "baseline_test_limit"].dropna()
                     out.append(f"{plan}: no SNAP curve with the baselines' "
-                               f"{_limit_text(lim.iloc[0]) if len(lim) else 'unknown'}-step "
+                               f"{paper.limit_text(lim.iloc[0]) if len(lim) else 'unknown'}-step "
                                "test limit: claim (a) at equal limits untested on this plan")
         tested = [p for p in plans if p in verdicts]
         holds = [p for p in tested if all(verdicts[p])]

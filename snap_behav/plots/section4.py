@@ -15,10 +15,6 @@ from snap_behav import paper
 from snap_behav.plots.base import save_figure
 
 
-def _limit_text(v: float) -> str:
-    """A test limit as the legends write it (``1,200``; ``unknown`` when not recorded)."""
-    return "unknown" if np.isnan(v) else f"{int(v):,}"
-
 def figure7_success(curves: pd.DataFrame, path: Path) -> None:
     """Figure 7: every curve against environment steps; SNAP at the baselines' test limit
     solid, at any other limit faint dash-dot (both labelled with their limit); a grey line at
@@ -40,7 +36,7 @@ def figure7_success(curves: pd.DataFrame, path: Path) -> None:
         common = gp.groupby(["method", "seed", "test_limit"], dropna=False)["steps"].max().min()
         ax.axvline(common / 1000, color="0.5", lw=0.8, ls=":")
         for (m, limit), g in gp.groupby(["method", "test_limit"], sort=True, dropna=False):
-            limits.setdefault(paper.METHOD_NAMES.get(m, m), set()).add(_limit_text(limit))
+            limits.setdefault(paper.METHOD_NAMES.get(m, m), set()).add(paper.limit_text(limit))
             c = colours.get(m)
             ls, mk = styles.get(m, ("-", "o"))
             own = m == "snap" and limit not in base
@@ -62,7 +58,7 @@ def figure7_success(curves: pd.DataFrame, path: Path) -> None:
             tag = ("own limit, not equal" if own else "= baselines'") if m == "snap" else ""
             ax.plot(mean.index / 1000, 100 * mean.to_numpy(), color=c, lw=lw, ls=ls,
                     marker=mk, ms=4, alpha=alpha, mfc=mfc,
-                    label=f"{paper.METHOD_NAMES.get(m, m)}, {_limit_text(limit)}-step tests"
+                    label=f"{paper.METHOD_NAMES.get(m, m)}, {paper.limit_text(limit)}-step tests"
                           + (f" ({tag})" if tag else "")
                           + f", {n} seed{'s' if n > 1 else ''}")
         ax.set_title(plan)

@@ -45,10 +45,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from snap_behav.analysis.humanfit import held_out, moment_scales, smm_distance, trip_moments
+from snap_behav.analysis.humanfit import (
+    TRIP_KEY,
+    held_out,
+    moment_scales,
+    smm_distance,
+    trip_moments,
+)
 from snap_behav.catalog import Venue
 from snap_behav.errors import InputError, UsageError
-from snap_behav.humans.synthetic import SynthConfig, _log_samples, _raster, simulate_trial
+from snap_behav.humans.synthetic import SynthConfig, _log_samples, simulate_trial
 
 #: The fitted parameters (scale-free; module docstring).
 FIT_PARAMETERS = ("cost_noise_sd", "p_wrong_turn", "ability_sd", "wrong_turn_edges")
@@ -156,7 +162,7 @@ class FitResult:
 
 def trips(samples: pd.DataFrame) -> pd.DataFrame:
     """One row per trip of a trajectories table: key, first sample (``x0``, ``y0``)."""
-    key = ["layout", "task", "subject", "trial"]
+    key = list(TRIP_KEY)
     first = samples.sort_values([*key, "t"], kind="mergesort").groupby(key, sort=True).head(1)
     return first[key].assign(x0=first["x"].to_numpy(dtype=float),
                              y0=first["y"].to_numpy(dtype=float)).reset_index(drop=True)
@@ -197,7 +203,7 @@ def simulate_like(venues: Mapping[str, Venue], samples: pd.DataFrame,
         venue = venues[rec.layout]
         task = venue.task(rec.task)
         task = replace(task, start=(float(rec.x0), float(rec.y0)))
-        grid = _raster(task.test_layout(venue.layout))
+        grid = venue.grid(task)
         for r in range(int(replicas)):
             pk = (str(rec.subject), r)
             if pk not in person:
@@ -420,7 +426,7 @@ def fit_magellan(out: str | Path, fit_on: Sequence[str], test_on: Sequence[str],
         raise UsageError("no seek trip of the --fit or the --test participants in those towns")
     res = fit(venues, fit_s, config, progress=progress)
     held = held_out_check(venues, test_s, res.best, config)
-    keys = ["layout", "task", "subject", "trial"]
+    keys = list(TRIP_KEY)
     fit_trips, test_trips = int(fit_s.groupby(keys).ngroups), int(test_s.groupby(keys).ngroups)
     used = tuple(sorted(set(samples["layout"])))
     path = write_params(out, res, held=held, config=config, fit_on=fit_ids, test_on=test_ids,
