@@ -522,6 +522,44 @@ def _report(files, trials, cfg, vcfg, cleaning, on_error) -> dict:
     }
 
 
+def select_towns(samples: pd.DataFrame, venues, letters, option: str | None = None
+                 ) -> pd.DataFrame:
+    """The seek trips of the MAGELLAN towns named by ``letters`` (``"A"`` .. ``"H"``, any case).
+
+    Parameters
+    ----------
+    samples
+        Trajectories with a ``layout`` column (``magellan-A`` ...).
+    venues
+        The loaded towns (a mapping or collection of their names).
+    letters
+        Town letters; blanks are ignored.
+    option
+        The command-line option that named them, for the error message.
+
+    Raises
+    ------
+    UsageError
+        A letter that is not a loaded town.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from snap_behav.humans.magellan import select_towns
+    >>> s = pd.DataFrame({"layout": ["magellan-A", "magellan-B"], "x": [1.0, 2.0]})
+    >>> select_towns(s, {"magellan-A", "magellan-B"}, ["b"])["x"].tolist()
+    [2.0]
+    """
+    from snap_behav.errors import UsageError
+
+    names = {f"magellan-{t.strip().upper()}" for t in letters if t.strip()}
+    unknown = sorted(names - set(venues))
+    if unknown:
+        where = f"{option}: " if option else ""
+        raise UsageError(f"{where}MAGELLAN towns are A..H; unknown: {unknown}")
+    return samples[samples["layout"].isin(names)]
+
+
 def load_magellan(files: list[str | Path] | None = None, towns: str | Path | None = None, *,
                   block_m: float = 100.0, shortest: bool = False,
                   ) -> tuple[dict[str, Venue], pd.DataFrame]:

@@ -401,7 +401,7 @@ def fit_magellan(out: str | Path, fit_on: Sequence[str], test_on: Sequence[str],
     >>> run.held["ks"] < 0.5  # doctest: +SKIP
     True
     """
-    from snap_behav.humans.magellan import load_magellan, shipped_participants
+    from snap_behav.humans.magellan import load_magellan, select_towns, shipped_participants
     from snap_behav.study.magellan import MAGELLAN_BLOCK_M
 
     fit_ids, test_ids = list(fit_on), list(test_on)
@@ -415,11 +415,7 @@ def fit_magellan(out: str | Path, fit_on: Sequence[str], test_on: Sequence[str],
     venues, samples = load_magellan([files[i] for i in sorted(set(fit_ids + test_ids))],
                                     block_m=MAGELLAN_BLOCK_M)
     if towns:
-        names = {f"magellan-{t.strip().upper()}" for t in towns if t.strip()}
-        bad = sorted(names - set(venues))
-        if bad:
-            raise UsageError(f"--towns: MAGELLAN towns are A..H; unknown {bad}")
-        samples = samples[samples["layout"].isin(names)]
+        samples = select_towns(samples, venues, towns, option="--towns")
     fit_s = samples[samples["subject"].isin(fit_ids)].reset_index(drop=True)
     test_s = samples[samples["subject"].isin(test_ids)].reset_index(drop=True)
     if not len(fit_s) or not len(test_s):

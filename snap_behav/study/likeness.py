@@ -56,18 +56,14 @@ def load_humans(layout: str, humans: Sequence[Path] | None, tasks: str | None):
     ``humans`` its trajectories tables.
     """
     if layout.lower().startswith("magellan"):
-        from snap_behav.humans.magellan import load_magellan
+        from snap_behav.humans.magellan import load_magellan, select_towns
         from snap_behav.study.magellan import MAGELLAN_BLOCK_M
 
         venues, samples = load_magellan(list(humans) if humans is not None else None,
                                         block_m=MAGELLAN_BLOCK_M)
         if ":" in layout:
-            names = {f"magellan-{t.strip().upper()}" for t in layout.split(":", 1)[1].split(",")
-                     if t.strip()}
-            unknown = names - set(venues)
-            if unknown:
-                raise UsageError(f"--layout: MAGELLAN towns are A..H; unknown {sorted(unknown)}")
-            samples = samples[samples["layout"].isin(names)]
+            samples = select_towns(samples, venues, layout.split(":", 1)[1].split(","),
+                                   option="--layout")
         block_m = MAGELLAN_BLOCK_M
     else:
         from snap_behav.catalog import load_venue

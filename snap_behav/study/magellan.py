@@ -80,7 +80,7 @@ def reproduce_magellan(
     from snap_behav.analysis.magellan import street_path_tables
     from snap_behav.analysis.tables import ResultTable
     from snap_behav.analysis.writers import write_result_table
-    from snap_behav.humans.magellan import load_magellan, shipped_participants
+    from snap_behav.humans.magellan import load_magellan, select_towns, shipped_participants
 
     n = MAGELLAN_N_AGENTS if n_agents is None else int(n_agents)
     files = [Path(p) for p in participants] if participants else shipped_participants()
@@ -92,13 +92,9 @@ def reproduce_magellan(
             raise UsageError(f"MAGELLAN tasks are D01..D15; unknown: {sorted(unknown)}")
         samples = samples[samples["task"].isin(wanted)].reset_index(drop=True)
     if towns:
-        letters = [t.strip().upper() for t in (towns.split(",") if isinstance(towns, str)
-                                                else towns) if t.strip()]
-        names = {f"magellan-{t}" for t in letters}
-        unknown = names - set(venues_map)
-        if unknown:
-            raise UsageError(f"MAGELLAN towns are A..H; unknown: {sorted(unknown)}")
-        samples = samples[samples["layout"].isin(names)].reset_index(drop=True)
+        samples = select_towns(samples, venues_map,
+                               towns.split(",") if isinstance(towns, str) else towns
+                               ).reset_index(drop=True)
     layouts = sorted(samples["layout"].unique())
     venues = [venues_map[name] for name in layouts]
     role, note = (("humans (MAGELLAN participant file)", "given with --humans, seek trips")
