@@ -54,10 +54,10 @@ _GOAL = -2
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
 
-    The default is section 3.5 plus the three :data:`EXTENSIONS` that earned their place in the
-    ablation on the dev suite (:data:`KEPT`: route_memory, route_aim, bridge); the other eight
-    are off (their settings at their off values) and can be switched back on with
-    :meth:`with_extensions`.
+    The default is section 3.5 plus the six :data:`EXTENSIONS` that earned their place in the
+    ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
+    vector_rpe, retry_margin); the other six are off (their settings at their off values) and
+    can be switched back on with :meth:`with_extensions`.
 
     Attributes
     ----------
@@ -82,7 +82,9 @@ class PlannerConfig:
     retry_margin
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
-        between walking at a wall and backing off along the graph.
+        between walking at a wall and backing off along the graph. 1 m (the ``retry_margin``
+        extension) is the default since session 11 (dev + dev2, 260 tasks, on top of the
+        session-10 default: +1.32 points, 95 % CI -0.58 to +3.27).
     retry_clear
         Vector navigation is also retried (despite ``retry_margin``), checked every step,
         while the BVCs see no boundary along the goal heading over the next ``retry_clear``
@@ -183,7 +185,7 @@ class PlannerConfig:
     switch_on: float = 0.6
     switch_off: float = 0.6
     open_line_upper: bool = False
-    retry_margin: float = 0.0
+    retry_margin: float = 1.0
     retry_clear: float | None = None
     open_line_memory: bool = False
     retry_radius: float = 3.0
@@ -348,7 +350,10 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: 5 agents each, against the previous default): both +5.60 points (+2.35 to +9.01); without
 #: goal_cone 0.00 (vector_rpe alone changes almost nothing), without vector_rpe +2.79 (-1.08 to
 #: +6.56): each costs at least a point when removed (goal_cone 5.60, vector_rpe 2.81).
-KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe")
+#: retry_margin joined in session 11 (decided on dev + dev2 at the end of session 10, on top of
+#: that default: +1.32 points, -0.58 to +3.27; detours 86.4 -> 92.7 %, shortcuts 77.6 -> 73.2 %).
+KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
+                         "retry_margin")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
