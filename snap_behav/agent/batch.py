@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.navigator import Rollout, Steps, sensed_steps
+from snap_behav.agent.navigator import Rollout, Steps, run_agents, sensed_steps
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
@@ -407,8 +407,8 @@ def _draws(world: NavWorld, controller: Controller, deterministic: bool) -> tupl
 
 def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
                        goal_xy, goal_radius: float, max_steps: int, controller: Controller,
-                       rngs: list[np.random.Generator], deterministic: bool = False
-                       ) -> Rollout:
+                       rngs: list[np.random.Generator], deterministic: bool = False,
+                       training: NavWorld | None = None) -> Rollout:
     """:func:`~snap_behav.agent.navigator.run_agents` with the planners stepped together and
     the noise drawn ahead (module docstring): the same :class:`Rollout`, bit for bit, and the
     same planner statistics; the generators end further advanced.
@@ -417,7 +417,14 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     ----------
     world, planners, starts, goal_xy, goal_radius, max_steps, controller, rngs, deterministic
         As in :func:`~snap_behav.agent.navigator.run_agents`.
+    training
+        As in :func:`~snap_behav.agent.navigator.run_agents`: planners with ``revaluation``
+        on change their maps between steps, which this loop does not mirror, so they are
+        rolled out by :func:`~snap_behav.agent.navigator.run_agents`.
     """
+    if planners and planners[0].config.revaluation:
+        return run_agents(world, planners, starts, goal_xy, goal_radius, max_steps, controller,
+                          rngs, deterministic, training)
     n = len(planners)
     run = Steps(starts, goal_xy, goal_radius, max_steps, n)
     mode, prev_target = run.mode, run.prev_target

@@ -147,6 +147,26 @@ def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.n
     return rates, sig_g, ray_g, sig_t, ray_t, clear_t
 
 
+def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
+                       margin: float) -> list[np.ndarray]:
+    """Where the BVC rays at positions ``p`` ``(m, 2)`` meet a boundary that the training
+    layout did not have: every ray that now stops more than ``margin`` m short of where the
+    same ray stopped at the same lattice point in ``training``, as the point 0.1 m behind the
+    boundary it met (the planner's ``revaluation``). Per agent an ``(h, 2)`` array (``h``
+    may be 0).
+    """
+    now = world.bvc_field.rays_at(p)
+    then = training.bvc_field.rays_at(p)
+    n_rays = now.shape[1]
+    ang = 2 * math.pi * np.arange(n_rays) / n_rays
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    out = []
+    for k in range(len(p)):
+        hit = np.flatnonzero(now[k] < then[k] - margin)
+        out.append(p[k] + (now[k, hit, None] + 0.1) * u[hit])
+    return out
+
+
 def sensed_steps(world: NavWorld, run: Steps, planners: list[AdaptivePlanner],
                  max_steps: int):
     """The step loop both rollouts share: per step ``t`` while any agent is active, its active
@@ -170,7 +190,8 @@ def sensed_steps(world: NavWorld, run: Steps, planners: list[AdaptivePlanner],
 
 def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndarray,
                goal_xy, goal_radius: float, max_steps: int, controller: Controller,
-               rngs: list[np.random.Generator], deterministic: bool = False) -> Rollout:
+               rngs: list[np.random.Generator], deterministic: bool = False,
+               training: NavWorld | None = None) -> Rollout:
     """Roll out ``len(planners)`` agents in ``world`` (the task's test-time layout).
 
     Parameters
@@ -189,12 +210,24 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
         The PPO actor.
     rngs
         One generator per agent (grid-cell rate noise, then action noise, every step).
+    training
+        The training layout's world: with the planners' ``revaluation`` on, what the BVCs
+        sense differently from it (:func:`changed_boundaries`) reaches each planner before
+        its step (:meth:`AdaptivePlanner.sense`). None, or the test-time world itself:
+        nothing changed.
     """
     run = Steps(starts, goal_xy, goal_radius, max_steps, len(planners))
     mode, prev_target = run.mode, run.prev_target
+    revalue = (training is not None and training is not world and bool(planners)
+               and planners[0].config.revaluation)
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
         targets = np.empty((len(idx), 2))
+        if revalue:
+            margin = planners[0].config.revalue_margin
+            for k, (i, h) in enumerate(zip(idx, changed_boundaries(world, training, p, margin),
+                                            strict=True)):
+                planners[i].sense(p[k], h, t)
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
                                           bool(clear_t[k]), float(ray_t[k]),

@@ -177,6 +177,22 @@ class PlannerConfig:
         times their straight distance: a leg may bend around a corner but never goes around a
         wall (3.5: "otherwise there is a risk that an obstacle exists between subgoals"). None:
         the tau rule alone.
+    revaluation
+        Transition revaluation (the ``revaluation`` extension; off by default): where the BVC
+        rays now meet a boundary more than ``revalue_margin`` m nearer than they did at the
+        same place in the training layout
+        (:func:`~snap_behav.agent.navigator.changed_boundaries`), the training state just
+        behind the new boundary is blocked in the agent's own ARR
+        (:meth:`~snap_behav.cognition.arr.OptimalARR.revalued`: no route enters it), and so
+        is the state behind a boundary an RPE located. Every distance the planner reads
+        after that (its edges from where it stands, the goal's edges, the leg's progress, the
+        remembered route it aims along) is the revalued one; graph edges whose training
+        route ran through a newly blocked state are re-weighted, or removed where the
+        revalued route exceeds tau; a topological plan whose leg got longer is replanned.
+        The paper (1): BVCs signal "a change in the environment such as the addition of a
+        barrier", and the SR alone is insensitive to such transition revaluation.
+    revalue_margin
+        See ``revaluation`` (m).
     """
 
     vector_navigation: bool = True
@@ -205,6 +221,8 @@ class PlannerConfig:
     max_detour: float | None = None
     route_aim: bool = True
     bridge: bool = True
+    revaluation: bool = False
+    revalue_margin: float = 0.5
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -330,6 +348,14 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "line to the goal clips the door jamb read 'boundary' and turned back to the "
               "training route (dev2 shortcut tasks with the door beside the start, session 10).",
               on={"goal_cone": math.radians(30)}),
+    Extension("revaluation", {"revaluation": False},
+              "A boundary the BVC rays sense where the training layout had none (a closed door "
+              "seen from down the corridor) blocks the training state behind it in the agent's "
+              "ARR: its plans, its edges from where it stands and the route it aims along go "
+              "round it. Without it a closed door is learnt only by walking into it, and a start "
+              "room whose training exit is closed has no edge out (every route from it ran "
+              "through the door): the agent wandered in the ARR-sum fallback.",
+              on={"revaluation": True}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -430,7 +456,9 @@ class AdaptivePlanner:
         self.cmap = cmap
         self.config = config or PlannerConfig()
         self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge)
-        self.arr = cmap.arr
+        self.arr = cmap.arr  # the agent's ARR: the training one, revalued (``revaluation``)
+        self._train_arr = cmap.arr
+        self.blocked: set[int] = set()  # training states the agent sensed as blocked
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
         self._all = np.arange(self.grid.n_free)
@@ -475,6 +503,7 @@ class AdaptivePlanner:
         self.first_removal_step: int | None = None
         self.vector_steps = 0
         self.topological_steps = 0
+        self.revaluations = 0
 
     # --- knowledge lookups (training ARR) ----------------------------------------------------
     def _state(self, xy: np.ndarray) -> int:
@@ -488,8 +517,9 @@ class AdaptivePlanner:
             s = int(np.argmin(d))
         return s
 
-    def _arr_row(self, state: int) -> np.ndarray:
-        return np.asarray(self.arr.distance([state], self._all)).ravel()
+    def _arr_row(self, state: int, training: bool = False) -> np.ndarray:
+        arr = self._train_arr if training else self.arr
+        return np.asarray(arr.distance([state], self._all)).ravel()
 
     # --- planning ----------------------------------------------------------------------------
     def _plan(self, xy: np.ndarray, step: int, replan: bool) -> None:
@@ -647,7 +677,7 @@ class AdaptivePlanner:
         to_states = np.asarray(to_states, dtype=np.int64)
         out = np.zeros(len(to_states), dtype=bool)
         slack = self.config.route_slack
-        if slack is None:
+        if slack is None or self.config.revaluation:  # revalued distances go round them
             return out
         d = np.asarray(d, dtype=float)
         for row in self._boundary_rows:
@@ -691,13 +721,14 @@ class AdaptivePlanner:
         bs = int(self.grid.state_of_xy(inner[None])[0])
         if bs < 0:
             return False
-        row = self._arr_row(bs)
+        row = self._arr_row(bs, training=True)
         a = int(self.graph.states[self.origin])
         b = self.goal_state if node == _GOAL else int(self.graph.states[node])
-        d = float(np.asarray(self.arr.distance([a], [b])).ravel()[0])
+        d = float(np.asarray(self._train_arr.distance([a], [b])).ravel()[0])
         return bool(row[a] + row[b] > d + slack)
 
     def _remove_current_edge(self, step: int) -> None:
+        c_rev = self.config.revaluation
         node = self.target_node
         if self.origin >= 0 and not self._edge_spared(node):
             if node >= 0:
@@ -729,7 +760,9 @@ class AdaptivePlanner:
                                              math.sin(self._heading_to_target)])
                 bs = int(self.grid.state_of_xy(inner[None])[0])
                 if bs >= 0:  # free in the training map: a new boundary, not a known wall
-                    row = self._arr_row(bs)
+                    if c_rev:
+                        self._block([bs])
+                    row = self._arr_row(bs, training=True)
                     self._boundary_rows.append(row)
                     st = g.states
                     edges = g.edges
@@ -754,6 +787,80 @@ class AdaptivePlanner:
         self.edges_removed += 1
         if self.first_removal_step is None:
             self.first_removal_step = step
+
+    # --- transition revaluation (the ``revaluation`` extension) -------------------------------
+    def sense(self, xy: np.ndarray, points: np.ndarray, step: int) -> None:
+        """Points where the BVC rays met a boundary the training layout did not have
+        (:func:`~snap_behav.agent.navigator.changed_boundaries`, ``(m, 2)``, just behind each
+        boundary): their training states are blocked in the agent's ARR (:meth:`_block`) and
+        a topological plan whose leg got longer is made again from ``xy``. A no-op without
+        the ``revaluation`` extension or without a new blocked state."""
+        if not self.config.revaluation or len(points) == 0:
+            return
+        st = np.unique(np.asarray(self.grid.state_of_xy(np.asarray(points, float)), np.int64))
+        new = [int(s) for s in st if s >= 0 and int(s) not in self.blocked]
+        if not new:
+            return
+        xy = np.asarray(xy, dtype=float)
+        before = (float(self._target_row[self._state(xy)])
+                  if self.mode == TOPOLOGICAL and self._target_row is not None else None)
+        route_changed = self._block(new)
+        if self.mode != TOPOLOGICAL:
+            return
+        ts = self.goal_state if self.target_node == _GOAL else int(
+            self.graph.states[self.target_node])
+        after = float(self._arr_row(ts)[self._state(xy)])
+        if route_changed or before is None or not after <= before + 1e-6:
+            self._plan(xy, step, replan=True)
+
+    def _block(self, states: list[int]) -> bool:
+        """Block training ``states`` in the agent's ARR (transition revaluation). Graph and
+        goal edges whose training route ran through one of them (within a cell) are
+        re-weighted by the revalued ARR, or removed where its route is longer than
+        ``max(tau, weight)``. Returns whether an edge of the current route changed."""
+        new = [s for s in states if s not in self.blocked]
+        if not new:
+            return False
+        self.blocked.update(new)
+        self.revaluations += 1
+        self.arr = self._train_arr.revalued(np.fromiter(sorted(self.blocked), np.int64))
+        if self.config.route_aim:
+            from snap_behav.agent.route import RouteAim
+
+            self._route = RouteAim(self.grid, self.arr)
+        g = self.graph
+        st = g.states
+        tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf
+        rows = np.atleast_2d(np.asarray(self._train_arr.distance(new), dtype=float))
+        on_route = set(zip([self.origin] + self.route[:-1], self.route, strict=False))
+        changed = False
+        edges = g.edges
+        if edges:
+            e = np.array(edges, dtype=float)
+            i_, j_ = e[:, 0].astype(np.int64), e[:, 1].astype(np.int64)
+            through = ((rows[:, st[i_]] + rows[:, st[j_]]) <= e[:, 2] + 1.0).any(axis=0)
+            for i, j, w in zip(i_[through], j_[through], e[through, 2], strict=True):
+                lim = max(tau, float(w))
+                d = float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0])
+                if d <= w + 1e-9:
+                    continue
+                if math.isfinite(d):
+                    g.add_edge(int(i), int(j), d)
+                else:
+                    g.remove_edge(int(i), int(j))
+                changed |= (int(i), int(j)) in on_route or (int(j), int(i)) in on_route
+        ge = self._goal_edges
+        if ge:
+            dgoal = np.asarray(self.arr.distance([self.goal_state], st), dtype=float).ravel()
+            out = {}
+            for i, w in ge.items():
+                d = float(dgoal[i])
+                if d <= max(tau, w):
+                    out[i] = max(w, d)
+                changed |= bool(d > w + 1e-9 and self.route and self.route[-1] == _GOAL
+                                and len(self.route) >= 2 and self.route[-2] == i)
+            self._goal_edges = out
+        return changed
 
     def _sees_past_failures(self, xy: np.ndarray, r_goal: float, goal_ray: float) -> bool:
         """The goal ray reaches ``retry_margin`` past every remembered vector-failure point

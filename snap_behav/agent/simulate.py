@@ -444,7 +444,7 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress, batch
         rollout = run_agents_batched if batched else run_agents
         roll = rollout(world, planners, st, task.goal, task.goal_radius,
                        max_steps_for(task.time_limit, env.dt), controller, rngs,
-                       config.deterministic)
+                       config.deterministic, training=_world(venue.layout, env))
         for i in range(n):
             m = int(roll.n_steps[i])
             xy = roll.xy[: m + 1, i]

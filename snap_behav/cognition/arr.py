@@ -273,6 +273,45 @@ class OptimalARR:
         pos = np.minimum(np.searchsorted(idx, b), len(idx) - 1)
         return np.where(idx[pos] == b, vals[pos], np.inf)
 
+    def revalued(self, blocked: Sequence[int] | np.ndarray) -> OptimalARR:
+        """This ARR with the transitions *into* the ``blocked`` states removed (transition
+        revaluation: the agent sensed a boundary there that its training map did not have).
+
+        A route never enters a blocked state, but one that starts in it may leave it: an
+        agent standing in a 1 m cell that a closed door cuts through still has its way
+        back. Distances are directed: ``distance([a])[b]`` is the length from ``a`` to
+        ``b``; they equal this ARR's wherever the shortest route meets no blocked state.
+
+        Parameters
+        ----------
+        blocked
+            Training-grid states the agent now knows to be (partly) blocked.
+
+        Returns
+        -------
+        OptimalARR
+            A new ARR over the same grid and lambda, with empty caches.
+
+        Examples
+        --------
+        >>> from snap_behav.spatial.grid import GridMap
+        >>> import numpy as np
+        >>> g = GridMap(np.ones((1, 3), bool), 1.0)
+        >>> arr = OptimalARR(g).revalued([1])
+        >>> arr.distance([0], [1, 2]).tolist(), arr.distance([1], [0, 2]).tolist()
+        ([[inf, inf]], [[1.0, 1.0]])
+        """
+        out = OptimalARR.__new__(OptimalARR)
+        out.grid, out.lam, out.n_states = self.grid, self.lam, self.n_states
+        keep = np.ones(self.n_states)
+        keep[np.asarray(blocked, dtype=np.int64)] = 0.0
+        adj = self._adj.multiply(keep[None, :]).tocsr()
+        adj.eliminate_zeros()
+        out._adj = adj
+        out._cache, out._cache_size = OrderedDict(), self._cache_size
+        out._near = OrderedDict()
+        return out
+
     def value(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:
         """``D[a, b] = exp(-lambda * d)``."""
         return np.exp(-self.lam * self.distance(a, b))
