@@ -482,7 +482,8 @@ class AdaptivePlanner:
         self.rpe = 0.0
         self.leg_steps = 0
         self.leg_budget = math.inf
-        self._rebridged_for: tuple[int, int] | None = None  # (removals, boundaries) last tried
+        self._rebridged_for: tuple[int, int, int] | None = None  # (removals, boundaries,
+        # blocked states) at the last try
         self.vector_fail_distance = math.inf
         self.vector_fail_points: list[np.ndarray] = []
         self.open_fail_distance = math.inf  # open_line_memory: where an open-line attempt failed
@@ -628,7 +629,8 @@ class AdaptivePlanner:
             return {**nbrs, _GOAL: goal_edges[u]} if u in goal_edges else nbrs
 
         path, _ = dijkstra_path(neighbours, src, _GOAL)
-        if path is None and self.config.bridge and self.edges_removed and self._rebridge():
+        if (path is None and self.config.bridge and (self.edges_removed or self.blocked)
+                and self._rebridge()):
             path, _ = dijkstra_path(neighbours, src, _GOAL)
         return path
 
@@ -638,7 +640,7 @@ class AdaptivePlanner:
         through a boundary it met (route memory). Returns whether an edge was added."""
         g = self.graph
         k = g.k
-        state = (len(g.removed), len(self._boundary_rows))
+        state = (len(g.removed), len(self._boundary_rows), len(self.blocked))
         if k < 2 or state == self._rebridged_for:
             return False  # nothing learnt since the last try: it would find the same
         self._rebridged_for = state
@@ -654,7 +656,10 @@ class AdaptivePlanner:
                 rb = row[st]
                 forbid |= known & (rb[:, None] + rb[None, :] <= np.where(known, d, 0.0) + slack)
         np.fill_diagonal(forbid, True)
-        return bool(bridge_components(g, forbid))
+        revalued = None
+        if self.blocked:  # link by the routes the agent now knows (transition revaluation)
+            revalued = np.asarray(self.arr.pair_distances(g.states, g.states), dtype=float)
+        return bool(bridge_components(g, forbid, revalued))
 
     def _set_target(self, node: int, xy: np.ndarray) -> None:
         self.target_node = node

@@ -431,8 +431,8 @@ def _link_rows(graph: TopologicalGraph, inside: np.ndarray, other: np.ndarray,
     return out
 
 
-def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None
-                      ) -> list[tuple[int, int, float]]:
+def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None,
+                      distances: np.ndarray | None = None) -> list[tuple[int, int, float]]:
     """Join the graph's connected components by their shortest ARR links (in place).
 
     The tau rule of 3.5 leaves a graph in pieces wherever neighbouring subgoals lie more than
@@ -450,6 +450,9 @@ def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None
     forbid
         ``(k, k)`` bool: pairs that may not be joined (e.g. edges an agent removed, links whose
         route runs through a boundary it met). None: any pair.
+    distances
+        ``(k, k)`` ARR distances between the subgoals to link by (e.g. an agent's revalued
+        ARR, :meth:`~snap_behav.cognition.arr.OptimalARR.revalued`). None: the graph's own.
 
     Returns
     -------
@@ -468,8 +471,9 @@ def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None
             break
         small = int(np.argmin(sizes))
         inside = np.flatnonzero(lab == small)
-        d = np.array(graph.distances[inside], dtype=float)
-        if not np.isfinite(d[:, lab != small]).any():  # large plans: only d <= tau is known
+        d = np.array((graph.distances if distances is None else distances)[inside], dtype=float)
+        if distances is None and not np.isfinite(d[:, lab != small]).any():
+            # large plans: only d <= tau is known
             d = _link_rows(graph, inside, lab != small, forbid)
         d[:, lab == small] = np.inf
         if forbid is not None:
