@@ -180,6 +180,30 @@ def test_bridging_joins_the_pieces_the_tau_rule_leaves_by_their_shortest_arr_lin
     assert bridge_components(graph) == []  # already whole: nothing added
 
 
+def test_bridging_links_by_the_distances_given():
+    """A 6 x 30 m hall, subgoals along its bottom row at x = 0.5, 2.5, 4.5, 20.5, 22.5, 29.5,
+    tau = 5 m. Linked by an agent's revalued ARR in which the bottom row's cells 23-28 are
+    blocked, the smallest piece (29.5) joins 22.5 by the way round them, up a row and back
+    (5 + 2 sqrt 2 m), not by the 7 m along the bottom row."""
+    from snap_behav.cognition.topograph import bridge_components
+    from snap_behav.spatial.grid import GridMap
+
+    grid = GridMap(np.ones((2, 30), bool), 1.0, (0.0, 0.0))
+    arr = OptimalARR(grid)
+    states = [int(grid.state_of_xy(np.array([[x, 0.5]]))[0]) for x in (0.5, 2.5, 4.5, 20.5,
+                                                                          22.5, 29.5)]
+    blocked = [int(grid.state_of_xy(np.array([[x + 0.5, 0.5]]))[0]) for x in range(23, 29)]
+    rev = arr.revalued(blocked)
+    d = np.asarray(rev.pair_distances(states, states), dtype=float)
+    graph = TopologicalGraph(grid, states, arr, tau=5.0)
+    plain = TopologicalGraph(grid, states, arr, tau=5.0)
+    assert [(i, j) for i, j, _ in bridge_components(plain)] == [(4, 5), (2, 3)]
+    added = bridge_components(graph, distances=d)
+    assert [(i, j) for i, j, _ in added] == [(4, 5), (2, 3)]
+    assert added[0][2] == pytest.approx(d[4, 5]) and d[4, 5] == pytest.approx(5 + 2 * 2 ** 0.5)
+    assert set(graph.components().tolist()) == {0}
+
+
 def test_bridging_never_joins_a_forbidden_pair():
     """Same corridor; the 22.5-29.5 link is forbidden (an agent removed it): the smallest
     piece joins by its next shortest link, 20.5-29.5 (9 m)."""
