@@ -153,16 +153,19 @@ def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     layout did not have: every ray that now stops more than ``margin`` m short of where the
     same ray stopped at the same lattice point in ``training``, as the point 0.1 m behind the
     boundary it met (the planner's ``revaluation``). Per agent an ``(h, 2)`` array (``h``
-    may be 0).
+    may be 0). Only where both fields read the rays of that lattice point itself: in a
+    doorway that is open now and was closed in training, the training field holds the row of
+    the nearest point beside the door, not a memory of this place.
     """
     now = world.bvc_field.rays_at(p)
     then = training.bvc_field.rays_at(p)
+    own = world.bvc_field.reads_own_row(p) & training.bvc_field.reads_own_row(p)
     n_rays = now.shape[1]
     ang = 2 * math.pi * np.arange(n_rays) / n_rays
     u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     out = []
     for k in range(len(p)):
-        hit = np.flatnonzero(now[k] < then[k] - margin)
+        hit = np.flatnonzero(now[k] < then[k] - margin) if own[k] else np.zeros(0, np.int64)
         out.append(p[k] + (now[k, hit, None] + 0.1) * u[hit])
     return out
 

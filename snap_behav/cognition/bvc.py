@@ -830,6 +830,16 @@ class BVCField:
         iy = np.clip(((xy[:, 1] - self.origin[1]) / self.spacing).astype(int), 0, self.ny - 1)
         return self._index_rows[iy * self.nx + ix]
 
+    def reads_own_row(self, xy: np.ndarray) -> np.ndarray:
+        """``(n,)`` bool: the lattice point each query reads lies in a free cell of this
+        field's grid (False: it reads the nearest free point's row, e.g. a doorway that is
+        closed here)."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        ix = np.clip(((xy[:, 0] - self.origin[0]) / self.spacing).astype(int), 0, self.nx - 1)
+        iy = np.clip(((xy[:, 1] - self.origin[1]) / self.spacing).astype(int), 0, self.ny - 1)
+        pts = self.origin + (np.stack([ix, iy], axis=1) + 0.5) * self.spacing
+        return self.grid.is_free_xy(pts)
+
     def rates(self, xy: np.ndarray) -> np.ndarray:
         """``(n, n_cells)`` activity at the nearest lattice point of each query."""
         return self._gather(0, self._index(xy))

@@ -61,6 +61,16 @@ def test_rays_meet_the_closed_door_only_near_it(t4_worlds):
     assert [len(h) for h in changed_boundaries(train, train, p, 0.5)] == [0, 0]
 
 
+def test_an_opened_doorway_is_no_new_boundary(deepmind):
+    # in the T5 shortcut door (closed in training) the training field holds the row of a point
+    # beside the door: its rays are no memory of the doorway, so nothing counts as changed
+    train = NavWorld(deepmind.layout)
+    test = NavWorld(deepmind.task("T5").test_layout(deepmind.layout))
+    p = np.array([[19.5, 10.4], [19.5, 10.6], [17.0, 10.5]])
+    assert not train.bvc_field.reads_own_row(p[:2]).any() and test.bvc_field.reads_own_row(p).all()
+    assert [len(h) for h in changed_boundaries(test, train, p, 0.5)] == [0, 0, 0]
+
+
 def test_sensing_the_closed_door_replans_round_it(deepmind, t4_worlds):
     train, test, task = t4_worlds
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
