@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.navigator import Rollout, Steps, run_agents, sensed_steps
+from snap_behav.agent.navigator import Rollout, Steps, changed_boundaries, sensed_steps
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
@@ -418,13 +418,11 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     world, planners, starts, goal_xy, goal_radius, max_steps, controller, rngs, deterministic
         As in :func:`~snap_behav.agent.navigator.run_agents`.
     training
-        As in :func:`~snap_behav.agent.navigator.run_agents`: planners with ``revaluation``
-        on change their maps between steps, which this loop does not mirror, so they are
-        rolled out by :func:`~snap_behav.agent.navigator.run_agents`.
+        As in :func:`~snap_behav.agent.navigator.run_agents`: with ``revaluation`` on, an
+        agent whose BVCs sense a changed boundary has its planner brought up to date, told
+        (:meth:`~snap_behav.agent.planner.AdaptivePlanner.sense`) and read back before the
+        step, as run_agents does for every agent.
     """
-    if planners and planners[0].config.revaluation:
-        return run_agents(world, planners, starts, goal_xy, goal_radius, max_steps, controller,
-                          rngs, deterministic, training)
     n = len(planners)
     run = Steps(starts, goal_xy, goal_radius, max_steps, n)
     mode, prev_target = run.mode, run.prev_target
@@ -432,8 +430,18 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
     ahead = np.zeros((n, CHUNK, width)) if width else None
+    revalue = (training is not None and training is not world and bool(planners)
+               and planners[0].config.revaluation)
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
+        if revalue:
+            changed = changed_boundaries(world, training, p, planners[0].config.revalue_margin)
+            for k, h in enumerate(changed):
+                if len(h):
+                    i = int(idx[k])
+                    bp._flush(i)
+                    planners[i].sense(p[k], h, t)
+                    bp._load(i)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

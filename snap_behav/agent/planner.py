@@ -564,11 +564,11 @@ class AdaptivePlanner:
 
     def _shared_key(self, xy: np.ndarray) -> tuple | None:
         """Key of this plan in :attr:`shared_plans`, or None where the route may depend on
-        more than it: a planner that removed nothing (its graph, goal edges and bans as its
-        map's) plans from a subgoal by that subgoal alone, and from a free position, with no
-        leg bans and an edge rule of ARR distances only (numeric or "auto" tau, no
-        ``max_detour``), by its training state alone."""
-        if self.shared_plans is None or self.edges_removed or self.goal_bans:
+        more than it: a planner that removed and blocked nothing (its graph, goal edges, bans
+        and ARR as its map's) plans from a subgoal by that subgoal alone, and from a free
+        position, with no leg bans and an edge rule of ARR distances only (numeric or "auto"
+        tau, no ``max_detour``), by its training state alone."""
+        if self.shared_plans is None or self.edges_removed or self.goal_bans or self.blocked:
             return None
         if self.origin >= 0:
             return ("subgoal", self.origin)

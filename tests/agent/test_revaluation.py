@@ -108,9 +108,9 @@ def test_off_by_default_named_and_switchable():
 def test_agents_with_revaluation_detour_and_batched_equals_per_agent(deepmind, controller):
     cfg = SimConfig(n_maps=1, planner=PlannerConfig().with_extensions("revaluation"))
     task = deepmind.task("T4")
-    a, ta = simulate_agents(deepmind, tasks=[task], n=3, seed=1, config=cfg,
+    a, ta = simulate_agents(deepmind, tasks=[task], n=6, seed=1, config=cfg,
                             controller=controller, batched=True)
-    b, tb = simulate_agents(deepmind, tasks=[task], n=3, seed=1, config=cfg,
+    b, tb = simulate_agents(deepmind, tasks=[task], n=6, seed=1, config=cfg,
                             controller=controller, batched=False)
     assert a.equals(b)
     assert ta.reached_goal.all()
