@@ -132,3 +132,24 @@ def test_tiny_run_prints_the_problem_size_and_the_same_bytes_twice(bench, capsys
     assert [r[:3] for r in table] == [["T5", "reached_goal", "2/2"],
                                       ["T5", "shortcut_taken", "2/2"]]
     assert "wall" in first.err and "CPU" in first.err
+
+
+def test_carried_maps_are_the_original_maps_turned():
+    """benchmarks/invariance_sources.py: the original's maps moved onto the turned plan cell for
+    cell (its carried-maps check rests on this)."""
+    from snap_behav.agent.simulate import SimConfig, agent_maps
+
+    spec = importlib.util.spec_from_file_location(
+        "invariance_sources", ROOT / "benchmarks" / "invariance_sources.py")
+    src = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(src)
+    base, turned = src.plans(nudge=True)
+    t0, t1 = base.task("T5"), turned.task("T5")
+    np.testing.assert_allclose(np.array(t0.start) @ src.TURN.T + src.OFFSET, t1.start,
+                               atol=1e-9)
+    maps = agent_maps(base, SimConfig(n_maps=2), 0)
+    carried = src.carried_maps(base, turned, maps)
+    for m0, m1 in zip(maps, carried, strict=True):
+        np.testing.assert_allclose(m0.subgoals.xy @ src.TURN.T + src.OFFSET, m1.subgoals.xy)
+        assert sorted(round(w, 9) for *_, w in m0.graph.edges) == \
+            sorted(round(w, 9) for *_, w in m1.graph.edges)
