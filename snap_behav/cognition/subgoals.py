@@ -7,6 +7,10 @@ cluster's subgoal is
   ``p = M[s] / sum M[s]``, has the highest entropy ``H(s) = -sum_j p_j ln p_j`` (nats);
 - ``"sr-options"`` (Ramesh et al. 2019): its state nearest the cluster centroid.
 
+Tied states (equal within :data:`ENTROPY_TIE`: common, e.g. the two cells across a 2-cell
+corridor) are picked among at random with the seed, so a plan turned or mirrored gives the same
+distribution of subgoals over seeds (issue 13).
+
 Small state spaces cluster the SR rows themselves. Large ones (more than ``full_rows_limit``
 states) cluster the spectral coordinates of ``M`` (:func:`snap_behav.cognition.sr.sr_embedding`)
 and compute the row entropies block by block from one sparse factorisation, never holding
@@ -47,8 +51,16 @@ METHODS = ("sr-entropy", "sr-options")
 FULL_ROWS_LIMIT = 4000
 #: Default number of leading eigenvectors of M clustered on large layouts.
 EMBEDDING_DIM = 32
-#: Entropies closer than this count as tied; ties go to the lowest state id (reproducibility).
+#: Entropies closer than this count as tied. A tie is broken at random with the map's seed
+#: (:func:`cluster_subgoals`), not by the lowest state id: state ids follow the plan's raster
+#: order, so the lowest id is the bottom-left cell of a tie in one orientation and another cell
+#: in the turned plan (issue 13: on DeepMind half of the 32 clusters' picks are exact ties
+#: between the two cells across a 2-cell corridor, and every map of the turned plan took the
+#: other cell).
 ENTROPY_TIE = 1e-9
+#: Second entropy word of the tie-breaking generator (``default_rng([seed, TIE_STREAM])``),
+#: so its draws are not K-means++'s.
+TIE_STREAM = 0x7469
 #: Above this many states a plan takes the large-plan rule (:class:`LargePlan`). Every shipped
 #: plan and every generated one (at most 6,000 m^2 at 1 m cells) stays on the exact path.
 LARGE_PLAN_STATES = 6000
@@ -381,10 +393,21 @@ class Subgoals:
         return self.labels[self.states]
 
 
-def _pick_max(v: np.ndarray, candidates: np.ndarray) -> int:
-    """The candidate with the largest ``v`` (aligned with ``candidates``); near-ties: lowest id."""
+def _pick_max(v: np.ndarray, candidates: np.ndarray, u: float | None = None) -> int:
+    """The candidate with the largest ``v`` (aligned with ``candidates``).
+
+    Near-ties (within :data:`ENTROPY_TIE`): the tied candidate at position ``floor(u * m)`` of
+    the ``m`` tied ones in state-id order, ``u`` uniform in [0, 1): each tied cell is picked
+    with probability ``1 / m`` whatever the order of the plan's cells (a turned plan numbers
+    them otherwise). ``u`` None: the lowest id.
+    """
     top = np.flatnonzero(v >= v.max() - ENTROPY_TIE)
-    return int(candidates[top].min())
+    if len(top) == 1:
+        return int(candidates[top[0]])
+    tied = np.sort(candidates[top])
+    if u is None:
+        return int(tied[0])
+    return int(tied[min(int(u * len(tied)), len(tied) - 1)])
 
 
 def discover_subgoals(grid: GridMap, k: int, method: str = "sr-entropy", gamma: float = 0.95,
@@ -410,7 +433,8 @@ def discover_subgoals(grid: GridMap, k: int, method: str = "sr-entropy", gamma: 
     gamma
         SR discount (Eq. 4); the paper does not state it, 0.95 is our default.
     seed
-        Seed of K-means++ (``random_state``).
+        Seed of K-means++ (``random_state``) and of the pick among tied states
+        (:data:`ENTROPY_TIE`: one of them at random, not the lowest id).
     visited
         State ids (or a bool mask) to cluster; default all states (full knowledge).
     T
@@ -499,15 +523,17 @@ def cluster_subgoals(grid: GridMap, feats: SRFeatures, k: int, method: str = "sr
     order = np.argsort(lab, kind="stable")
     bounds = np.searchsorted(lab[order], np.arange(k + 1))
     chosen = []
+    # one uniform per cluster, drawn whether or not its pick is a tie (ENTROPY_TIE)
+    ties = np.random.default_rng([seed, TIE_STREAM]).random(k)
     for c in range(k):
         idx = order[bounds[c]:bounds[c + 1]]
         if len(idx) == 0:  # mini-batch K-means can leave a cluster empty
             continue
         if method == "sr-entropy":
-            chosen.append(_pick_max(entropy[members[idx]], members[idx]))
+            chosen.append(_pick_max(entropy[members[idx]], members[idx], ties[c]))
         else:
             d = ((features[idx] - km.cluster_centers_[c]) ** 2).sum(axis=1)
-            chosen.append(_pick_max(-d, members[idx]))
+            chosen.append(_pick_max(-d, members[idx], ties[c]))
     states = np.asarray(chosen, dtype=np.int64)
     return Subgoals(states=states, xy=grid.xy_of_state(states), cells=grid.free_cells[states],
                     labels=labels, entropy=entropy, method=method,
