@@ -56,7 +56,7 @@ class PlannerConfig:
 
     The default is section 3.5 plus the six :data:`EXTENSIONS` that earned their place in the
     ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
-    vector_rpe, retry_margin); the other six are off (their settings at their off values) and
+    vector_rpe, revaluation); the other six are off (their settings at their off values) and
     can be switched back on with :meth:`with_extensions`.
 
     Attributes
@@ -82,9 +82,10 @@ class PlannerConfig:
     retry_margin
         After vector navigation met a boundary at straight distance ``r`` from the goal, it is
         tried again only closer than ``r - retry_margin`` (m): without it the agent oscillates
-        between walking at a wall and backing off along the graph. 1 m (the ``retry_margin``
-        extension) is the default since session 11 (dev + dev2, 260 tasks, on top of the
-        session-10 default: +1.32 points, 95 % CI -0.58 to +3.27).
+        between walking at a wall and backing off along the graph. The ``retry_margin``
+        extension sets 1 m: +1.32 points on dev + dev2 on top of the session-10 default
+        (-0.58 to +3.27), but with ``revaluation`` on, switching it off gained +2.05 (+0.63 to
+        +3.69; shortcuts 71.5 -> 77.3 %), so it is off (session 11).
     retry_clear
         Vector navigation is also retried (despite ``retry_margin``), checked every step,
         while the BVCs see no boundary along the goal heading over the next ``retry_clear``
@@ -178,7 +179,9 @@ class PlannerConfig:
         wall (3.5: "otherwise there is a risk that an obstacle exists between subgoals"). None:
         the tau rule alone.
     revaluation
-        Transition revaluation (the ``revaluation`` extension; off by default): where the BVC
+        Transition revaluation (the ``revaluation`` extension; on since session 11: dev + dev2,
+        260 tasks, +5.06 points against the session-10 default, 95 % CI +2.95 to +7.27,
+        detours 86.4 -> 98.0 %): where the BVC
         rays now meet a boundary more than ``revalue_margin`` m nearer than they did at the
         same place in the training layout
         (:func:`~snap_behav.agent.navigator.changed_boundaries`), the training state just
@@ -201,7 +204,7 @@ class PlannerConfig:
     switch_on: float = 0.6
     switch_off: float = 0.6
     open_line_upper: bool = False
-    retry_margin: float = 1.0
+    retry_margin: float = 0.0
     retry_clear: float | None = None
     open_line_memory: bool = False
     retry_radius: float = 3.0
@@ -221,7 +224,7 @@ class PlannerConfig:
     max_detour: float | None = None
     route_aim: bool = True
     bridge: bool = True
-    revaluation: bool = False
+    revaluation: bool = True
     revalue_margin: float = 0.5
 
 
@@ -376,10 +379,12 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: 5 agents each, against the previous default): both +5.60 points (+2.35 to +9.01); without
 #: goal_cone 0.00 (vector_rpe alone changes almost nothing), without vector_rpe +2.79 (-1.08 to
 #: +6.56): each costs at least a point when removed (goal_cone 5.60, vector_rpe 2.81).
-#: retry_margin joined in session 11 (decided on dev + dev2 at the end of session 10, on top of
-#: that default: +1.32 points, -0.58 to +3.27; detours 86.4 -> 92.7 %, shortcuts 77.6 -> 73.2 %).
+#: revaluation joined in session 11 (dev + dev2, 45 plans, 260 tasks, 5 agents each): +5.06
+#: points against the session-10 default (+2.95 to +7.27; detours 86.4 -> 98.0 %, shortcuts
+#: 77.6 -> 77.3 %). retry_margin (+1.32 on top of the session-10 default, -0.58 to +3.27) was
+#: on for one commit; with revaluation on, removing it gained +2.05 (+0.63 to +3.69), so off.
 KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
-                         "retry_margin")
+                         "revaluation")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

@@ -75,7 +75,7 @@ def test_sensing_the_closed_door_replans_round_it(deepmind, t4_worlds):
     train, test, task = t4_worlds
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
     xy = np.array([9.4, 7.0])
-    pl = AdaptivePlanner(cmap, task.goal, PlannerConfig().with_extensions("revaluation"))
+    pl = AdaptivePlanner(cmap, task.goal, PlannerConfig())
     pl.step(xy, 1.0, 1.0, 0)  # a boundary towards the goal: topological navigation
     s = pl._state(xy)
     before = float(pl.arr.distance([s], [pl.goal_state])[0, 0])
@@ -94,19 +94,20 @@ def test_sensing_the_closed_door_replans_round_it(deepmind, t4_worlds):
     pl.sense(xy, hits, 2)
     assert pl.revaluations == 1
     # switched off, sensing is a no-op
-    off = AdaptivePlanner(cmap, task.goal, PlannerConfig())
+    off = AdaptivePlanner(cmap, task.goal, PlannerConfig().without("revaluation"))
     off.sense(xy, hits, 1)
     assert not off.blocked and off.arr is cmap.arr
 
 
-def test_off_by_default_named_and_switchable():
-    assert "revaluation" in EXTENSIONS and "revaluation" not in KEPT
-    assert not PlannerConfig().revaluation and not PlannerConfig.paper().revaluation
+def test_on_by_default_off_in_the_paper_and_switchable():
+    assert "revaluation" in EXTENSIONS and "revaluation" in KEPT
+    assert PlannerConfig().revaluation and not PlannerConfig.paper().revaluation
+    assert "revaluation" not in PlannerConfig().without("revaluation").extensions_on()
     assert "revaluation" in PlannerConfig().with_extensions("revaluation").extensions_on()
 
 
 def test_agents_with_revaluation_detour_and_batched_equals_per_agent(deepmind, controller):
-    cfg = SimConfig(n_maps=1, planner=PlannerConfig().with_extensions("revaluation"))
+    cfg = SimConfig(n_maps=1)
     task = deepmind.task("T4")
     a, ta = simulate_agents(deepmind, tasks=[task], n=6, seed=1, config=cfg,
                             controller=controller, batched=True)
