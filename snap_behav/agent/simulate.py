@@ -373,8 +373,9 @@ def simulate_agents(venue: Venue, tasks: list[Task] | tuple[Task, ...] | None = 
     samples, trials
         DESIGN.md trajectories table (``source = "agent"``, ``synthetic = False``) and its trials
         table (reached_goal, timed_out, seed, steps, duration, policy_step_share, mode_switches,
-        edges_removed, replans, time_to_first_replan, time_to_first_edge_removal, vector_share,
-        subgoal_seed, path_length).
+        edges_removed, revaluations (times the agent blocked states it sensed changed, the
+        planner's ``revaluation``), replans, time_to_first_replan, time_to_first_edge_removal,
+        vector_share, subgoal_seed, path_length).
 
     Examples
     --------
@@ -465,6 +466,7 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress, batch
                    "seed": int(seed), "steps": m, "duration": m * env.dt,
                    "policy_step_share": float(roll.policy_steps[i]) / max(m, 1),
                    "mode_switches": pl.mode_switches, "edges_removed": pl.edges_removed,
+                   "revaluations": pl.revaluations,
                    "replans": pl.replans,
                    "time_to_first_replan": (np.nan if pl.first_replan_step is None
                                             else pl.first_replan_step * env.dt),

@@ -69,11 +69,13 @@ def test_knowledge_is_the_training_layout(deepmind):
     assert deepmind.grid(deepmind.task("T5")).state_of_xy(np.array([door]))[0] >= 0
 
 
-def test_detour_trials_that_reach_the_goal_removed_edges(dm_runs, deepmind):
+def test_detour_trials_that_reach_the_goal_learnt_the_door_was_shut(dm_runs, deepmind):
     samples, trials = dm_runs
     det = trials[trials.task.isin(["T3", "T4"]) & trials.reached_goal]
     assert len(det) >= 12
-    # every successful trial that met the blocked door got round it by removing edges ...
+    # every successful trial that came near the blocked door got round it by learning it was
+    # shut: edges removed for their RPE, or states blocked where the BVCs sensed it
+    # (revaluation) ...
     door = np.array(deepmind.layout.door("west_door").centre)
     met = []
     for _, r in det.iterrows():
@@ -81,9 +83,10 @@ def test_detour_trials_that_reach_the_goal_removed_edges(dm_runs, deepmind):
         met.append(np.hypot(g.x - door[0], g.y - door[1]).min() < 1.5)
     met = np.array(met)
     assert met.sum() >= len(det) // 2
-    assert (det.loc[met, "edges_removed"] > 0).all()
+    learnt = (det["edges_removed"] > 0) | (det["revaluations"] > 0)
+    assert learnt[met].all()
     # ... and most of them did (a few walk by the south door in vector mode, never blocked)
-    assert (det["edges_removed"] > 0).mean() >= 0.8
+    assert learnt.mean() >= 0.8
 
 
 def _crosses_door(samples, door_geom):
