@@ -242,6 +242,9 @@ class GridVectorReadout:
         Template lattice per axis over the unit cell, and the Gauss-Newton steps after it.
     """
 
+    #: Bit patterns of a template's start position kept per template (:meth:`_first_step`).
+    STEP0_VARIANTS = 2
+
     def __init__(self, gc: GridCells, max_range: float = 40.0, coarse: int = 16,
                  newton_steps: int = 4) -> None:
         self.gc = gc
@@ -276,6 +279,16 @@ class GridVectorReadout:
             self._tT = [t.T for t in self._templates]
             self._bT = [b.T for b in self._bases]
             self._iT = [v.T for v in self._inv]
+            # the first Gauss-Newton step's rate-independent parts per template start
+            # (:meth:`_first_step`), filled as starts are met: STEP0_VARIANTS bit patterns
+            # of each template's start position (the matrix product that makes it can
+            # round a row differently with the batch's size), keyed by their bits
+            slots = gc.n_modules * self.coarse * self.coarse * self.STEP0_VARIANTS
+            nc = len(self._cells[0])
+            self._s0_key = np.zeros((slots, 2), dtype=np.int64)
+            self._s0_used = np.zeros(slots, dtype=bool)
+            self._s0_vec = np.empty((slots, 3, nc))  # P, jx, jy
+            self._s0_sca = np.empty((slots, 4))  # a, b, d, det
 
     def _phase(self, rates: np.ndarray, m: int) -> np.ndarray:
         """Lattice coordinates ``(n, 2)`` in [0, 1) of the phase of module ``m``: the best
@@ -318,14 +331,15 @@ class GridVectorReadout:
         order, so the same numbers; one set of array operations instead of one per module and
         array, which at ~100 agents is most of the read-out's time)."""
         n_mod = len(self._cells)
-        thr = self.gc.config.threshold
-        rs, xs = [], []
+        rs, xs, js = [], [], []
         for rates_ in rates:
             for m in range(n_mod):
                 r = rates_[:, self._cells[m]]
                 score = self._tsq[m] - 2.0 * r @ self._tT[m]
-                xs.append(self._uv[np.argmin(score, axis=1)] @ self._bT[m])  # (n, 2) metres
+                j = np.argmin(score, axis=1)
+                xs.append(self._uv[j] @ self._bT[m])  # (n, 2) metres
                 rs.append(r)
+                js.append(j)
         r = np.stack(rs)  # (B, n, c)
         x = np.stack(xs)  # (B, n, 2)
         mods = np.tile(np.arange(n_mod), len(rates))
@@ -334,31 +348,108 @@ class GridVectorReadout:
         kx = self._k3x[mods].transpose(1, 0, 2)[:, :, None, :]
         ky = self._k3y[mods].transpose(1, 0, 2)[:, :, None, :]
         ph = self._ph3[mods].transpose(1, 0, 2)[:, :, None, :]
-        for _ in range(self.newton_steps):
-            arg = x[None, :, :, 0:1] * kx + x[None, :, :, 1:2] * ky - ph  # (3, B, n, c)
-            one = 1.0 + np.cos(arg)
-            nsin = -np.sin(arg)
-            o0, o1, o2 = one
-            prod = o0 * o1 * o2
-            res = np.maximum(0.0, prod - thr) - r
-            # d prod / d x (zero where clipped); the sums over the three directions as
-            # numpy's reduction of a length-3 axis adds them: ((0 + g0) + g1) + g2
-            live = prod > thr
-            g0 = np.where(live, nsin[0] * (o1 * o2), 0.0)
-            g1 = np.where(live, nsin[1] * (o0 * o2), 0.0)
-            g2 = np.where(live, nsin[2] * (o0 * o1), 0.0)
-            jx = ((0.0 + g0 * kx[0]) + g1 * kx[1]) + g2 * kx[2]  # (B, n, c)
-            jy = ((0.0 + g0 * ky[0]) + g1 * ky[1]) + g2 * ky[2]
-            a = (jx * jx).sum(-1) + 1e-9
-            b = (jx * jy).sum(-1)
-            d = (jy * jy).sum(-1) + 1e-9
-            ex, ey = (jx * res).sum(-1), (jy * res).sum(-1)
-            det = a * d - b * b
-            x = x - np.stack([(d * ex - b * ey) / det, (a * ey - b * ex) / det], axis=-1)
+        first = 0
+        if self.newton_steps > 0 and self.step0_table:
+            tpl = np.stack(js) + (mods * len(self._uv))[:, None]  # (B, n) template slots
+            x = self._newton_update(x, r, *self._first_step(x, tpl, mods))
+            first = 1
+        for _ in range(first, self.newton_steps):
+            x = self._newton_update(x, r, *self._newton_parts(x, kx, ky, ph))
         out = []
         for i in range(len(rates)):
             out.append([(x[i * n_mod + m] @ self._iT[m]) % 1.0 for m in range(n_mod)])
         return out
+
+    #: Take the first Gauss-Newton step's rate-independent parts from the table kept per
+    #: template (:meth:`_first_step`); False computes every step (the reference, in tests).
+    step0_table = True
+
+    def _newton_parts(self, x: np.ndarray, kx: np.ndarray, ky: np.ndarray, ph: np.ndarray
+                      ) -> tuple[np.ndarray, ...]:
+        """What one Gauss-Newton step of :meth:`_phases` computes from the positions alone.
+
+        ``x`` ``(B, n, 2)`` metres; ``kx``, ``ky``, ``ph`` direction-major ``(3, B, 1, c)``
+        (or ``(3, 1, n, c)``: one module per row). Returns ``P = max(0, prod - threshold)``
+        (Eq. 6's rates at ``x``), the Jacobian's columns ``jx``, ``jy`` ``(B, n, c)`` and the
+        normal equations' ``a``, ``b``, ``d``, ``det`` ``(B, n)``: elementwise operations and
+        sums over the cells only, so each row's numbers do not depend on the other rows.
+        """
+        thr = self.gc.config.threshold
+        arg = x[None, :, :, 0:1] * kx + x[None, :, :, 1:2] * ky - ph  # (3, B, n, c)
+        one = 1.0 + np.cos(arg)
+        nsin = -np.sin(arg)
+        o0, o1, o2 = one
+        prod = o0 * o1 * o2
+        # d prod / d x (zero where clipped); the sums over the three directions as
+        # numpy's reduction of a length-3 axis adds them: ((0 + g0) + g1) + g2
+        live = prod > thr
+        g0 = np.where(live, nsin[0] * (o1 * o2), 0.0)
+        g1 = np.where(live, nsin[1] * (o0 * o2), 0.0)
+        g2 = np.where(live, nsin[2] * (o0 * o1), 0.0)
+        jx = ((0.0 + g0 * kx[0]) + g1 * kx[1]) + g2 * kx[2]  # (B, n, c)
+        jy = ((0.0 + g0 * ky[0]) + g1 * ky[1]) + g2 * ky[2]
+        a = (jx * jx).sum(-1) + 1e-9
+        b = (jx * jy).sum(-1)
+        d = (jy * jy).sum(-1) + 1e-9
+        det = a * d - b * b
+        return np.maximum(0.0, prod - thr), jx, jy, a, b, d, det
+
+    @staticmethod
+    def _newton_update(x: np.ndarray, r: np.ndarray, P: np.ndarray, jx: np.ndarray,
+                       jy: np.ndarray, a: np.ndarray, b: np.ndarray, d: np.ndarray,
+                       det: np.ndarray) -> np.ndarray:
+        """One damped Gauss-Newton step from :meth:`_newton_parts` and the rates ``r``."""
+        res = P - r
+        ex, ey = (jx * res).sum(-1), (jy * res).sum(-1)
+        return x - np.stack([(d * ex - b * ey) / det, (a * ey - b * ex) / det], axis=-1)
+
+    def _first_step(self, x: np.ndarray, tpl: np.ndarray, mods: np.ndarray
+                    ) -> tuple[np.ndarray, ...]:
+        """:meth:`_newton_parts` at the template starts ``x`` ``(B, n, 2)``, read from the table
+        where these exact starts (bit for bit; ``tpl`` ``(B, n)``: module x template) were met
+        before, computed (and kept, up to :attr:`STEP0_VARIANTS` per template) elsewhere.
+
+        The first step's parts depend on the start alone, which is one of ``coarse**2``
+        templates per module: a table look-up replaces a quarter of the read-out's cosines and
+        sines. The same numbers: each row's parts are its own elementwise operations and sums
+        over its cells (:meth:`_newton_parts`), whichever rows they were computed with.
+        """
+        V = self.STEP0_VARIANTS
+        xb = x.view(np.int64)
+        slot = np.full(tpl.shape, -1, dtype=np.int64)
+        for v in range(V - 1, -1, -1):
+            s = tpl * V + v
+            hit = self._s0_used[s] & (self._s0_key[s] == xb).all(-1)
+            slot[hit] = s[hit]
+        miss = slot < 0
+        safe = np.maximum(slot, 0)
+        vec = self._s0_vec[safe]  # (B, n, 3, c)
+        sca = self._s0_sca[safe]  # (B, n, 4)
+        if miss.any():
+            bi, ni = np.nonzero(miss)
+            mm = mods[bi]
+            dirs = (slice(None), None)  # (3, 1, k, c): one module per row
+            parts = self._newton_parts(
+                x[bi, ni][None], self._k3x[mm].transpose(1, 0, 2)[dirs],
+                self._k3y[mm].transpose(1, 0, 2)[dirs], self._ph3[mm].transpose(1, 0, 2)[dirs])
+            mv = np.stack([p[0] for p in parts[:3]], axis=1)  # (k, 3, c)
+            ms = np.stack([p[0] for p in parts[3:]], axis=1)  # (k, 4)
+            vec[bi, ni] = mv
+            sca[bi, ni] = ms
+            # keep each newly met start in a free variant slot of its template
+            t_miss = tpl[bi, ni]
+            _, first = np.unique(t_miss, return_index=True)
+            for q in first.tolist():
+                t = int(t_miss[q])
+                free = [t * V + v for v in range(V) if not self._s0_used[t * V + v]]
+                if free:
+                    s0 = free[0]
+                    self._s0_key[s0] = xb[bi[q], ni[q]]
+                    self._s0_vec[s0] = mv[q]
+                    self._s0_sca[s0] = ms[q]
+                    self._s0_used[s0] = True
+        return (vec[:, :, 0], vec[:, :, 1], vec[:, :, 2], sca[..., 0], sca[..., 1],
+                sca[..., 2], sca[..., 3])
 
     def _wrap(self, d: np.ndarray, m: int) -> np.ndarray:
         """``d`` minus its nearest point of module ``m``'s lattice (shape ``(..., 2)``).
