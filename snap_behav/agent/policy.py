@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 from pathlib import Path
 from typing import Any
 
@@ -91,6 +92,40 @@ def _turned_actions(a: np.ndarray, q: np.ndarray) -> np.ndarray:
         m = q == k
         out[m, 0] = c * x[m] - s * y[m]
         out[m, 1] = s * x[m] + c * y[m]
+    return out
+
+
+def _turned_all(a: np.ndarray, k: int) -> np.ndarray:
+    """:func:`_turned_actions` of every row by the same ``k`` quarter turns (``k`` % 4 != 0):
+    the same operations on all rows at once, without the masks."""
+    c, s = ((1, 0), (0, 1), (-1, 0), (0, -1))[k % 4]
+    x, y = a[:, 0], a[:, 1]
+    return np.stack([c * x - s * y, s * x + c * y], axis=1)
+
+
+def _quarter_views(canon: np.ndarray, n_directions: int = 12) -> np.ndarray:
+    """``canon`` and its three quarter turns stacked, ``(4 n, d)``: what
+    ``np.concatenate([canon] + [symmetry(canon, None, k, False)[0] for k in (1, 2, 3)])``
+    gives, bit for bit (the BVC bands' directions rolled by one column gather, the goal
+    direction turned with :func:`~snap_behav.agent.world.symmetry`'s own operations, the
+    length copied)."""
+    n, d = canon.shape
+    if (d - 3) % n_directions or n_directions % 4:
+        return np.concatenate([canon] + [symmetry(canon, None, k, False)[0]
+                                         for k in range(1, 4)])
+    out = np.empty((4 * n, d))
+    out[:n] = canon
+    bands = np.arange(d - 3).reshape(-1, n_directions)
+    ux, uy = canon[:, 0], canon[:, 1]
+    for k in range(1, 4):
+        v = out[k * n:(k + 1) * n]
+        perm = np.roll(bands, k * n_directions // 4, axis=1).ravel() + 3
+        np.take(canon, perm, axis=1, out=v[:, 3:])
+        ang = k * math.pi / 2
+        c, s_ = round(math.cos(ang)), round(math.sin(ang))
+        v[:, 0] = c * ux - s_ * uy
+        v[:, 1] = s_ * ux + c * uy
+        v[:, 2] = canon[:, 2]
     return out
 
 
@@ -182,12 +217,10 @@ class Controller:
             mu = self.mean(canon)
         else:  # quarter-turn-mean: the orbit's actions (one forward), each turned back,
             n = len(obs)  # summed from the canonical view on (the same order for every turn)
-            views = np.concatenate([canon] + [symmetry(canon, None, k, False)[0]
-                                              for k in range(1, 4)])
-            m = self.mean(views)
+            m = self.mean(_quarter_views(canon))
             mu = m[:n]
             for k in range(1, 4):
-                mu = mu + _turned_actions(m[k * n:(k + 1) * n], np.full(n, 4 - k))
+                mu = mu + _turned_all(m[k * n:(k + 1) * n], 4 - k)
             mu = mu / 4.0
         a = np.clip(mu if noise is None else mu + self.std * noise, -1.0, 1.0)
         return _turned_actions(a, q)
