@@ -12,11 +12,13 @@ them (warm). Each child reports wall and CPU seconds of its imports, set-up (map
 and rollouts, and its peak RSS; the parent prints the whole process's wall and CPU time and
 checks that the two runs' trajectory tables are byte-identical.
 
-``--processes --workers 2`` (issue 18): the same, the new process forking two worker processes
-(one core each): each builds or reads one layout's maps and worlds, then they run the ten
-(layout, task) units, the longest first; the new process writes each layout's tables from the
-units in task order (the same bytes as one process: checked against ``--workers 1`` when both
-run, see :func:`processes`).
+``--processes --workers 2`` (issue 18): the same, the new process building or reading every
+layout's maps and worlds (:func:`~snap_behav.agent.simulate.prepare`: the seeds' clustering
+and the worlds in threads), then forking two worker processes (one core each) that share them
+and run the ten (layout, task) units, the longest first; the new process writes each layout's
+tables from the units in task order (the same bytes as one process: checked against
+``--workers 1`` when both run, see :func:`processes`). ``--setup workers``: session 9's way,
+each worker building or reading one layout's maps and worlds.
 
 ``--rollouts`` (issue 18): the study's rollouts in one process (maps and worlds built first),
 three ways in the same run: ``landed`` (one planner step per agent, the grid-cell read-out one
@@ -101,10 +103,13 @@ def _unit(job: tuple[str, int, int]):
     return sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
 
 
-def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
+def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here") -> None:
     """One study run in this (new) process: phase times, peak RSS, trajectory hash as JSON.
-    With ``workers`` > 1 the set-up (one layout per worker) and the (layout, task) units run
-    in that many forked worker processes; the tables are written here."""
+    With ``workers`` > 1 the (layout, task) units run in that many forked worker processes
+    and the tables are written here; the set-up (every layout's maps and worlds,
+    :func:`~snap_behav.agent.simulate.prepare`) runs here before the fork (``setup="here"``)
+    or one layout per worker (``"workers"``, session 9's way: a unit of the other layout then
+    reads that layout's maps again, from the disk cache)."""
     import hashlib
     import json
     import multiprocessing
@@ -126,12 +131,13 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
     venues = [load_venue(v) for v in names]
     c1, w1 = time.process_time(), time.perf_counter()
     pool = None
-    if workers > 1:
+    if setup == "workers" and workers > 1:  # session 9: one layout per worker
         pool = multiprocessing.get_context("fork").Pool(workers)
         pool.map(_setup, names, chunksize=1)
-    else:
-        for name in names:
-            _setup(name)
+    else:  # every layout's maps and worlds here (the workers, forked after, share them)
+        sim.prepare(venues, seed=0, controller=default_controller())
+        if workers > 1:
+            pool = multiprocessing.get_context("fork").Pool(workers)
     c2, w2 = time.process_time(), time.perf_counter()
     jobs = [(v.name, j, n) for v in venues for j in range(len(v.tasks))]
     if pool is not None:  # the longest units first (step limit x the layout's free cells)
@@ -163,7 +169,7 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
     print(json.dumps({"import_cpu": c1 - c0, "import_wall": w1 - w0, "setup_cpu": c2 - c1,
                       "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
                       "agent_steps": steps, "sha256": h.hexdigest(),
-                      "code_sha256": src.hexdigest(), "workers": workers,
+                      "code_sha256": src.hexdigest(), "workers": workers, "setup": setup,
                       "workers_cpu": kids.ru_utime + kids.ru_stime,
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       "worker_peak_rss_mb": kids.ru_maxrss / 1024}))
@@ -383,10 +389,12 @@ def big(n_cells: int, n: int) -> None:
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
 
 
-def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
+def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,), setup: str = "here"
+              ) -> None:
     """``--processes``: the study cold, then warm, each in a new process (issue 18), for each
     worker count in ``workers`` (its own empty disk cache each); every run's trajectory
-    bytes are compared."""
+    bytes are compared. ``setup``: where a run with workers builds the maps and worlds
+    (:func:`_child`)."""
     import json
     import os
     import resource
@@ -405,7 +413,8 @@ def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
                 t0 = time.perf_counter()
                 proc = subprocess.run([sys.executable, __file__, "--child",
                                        os.path.join(tmp, run), "--n", str(n), "--layouts",
-                                       layouts, "--workers", str(w)], env=env,
+                                       layouts, "--workers", str(w), "--setup", setup],
+                                      env=env,
                                       capture_output=True, text=True, check=True)
                 wall = time.perf_counter() - t0
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -423,8 +432,9 @@ def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
                       f"{kids:.1f} in the workers; set-up wall {r['setup_wall']:.1f} s, "
                       f"rollouts + writing wall {r['rollout_wall']:.1f} s), peak "
                       f"{r['peak_rss_mb']:.0f} MB here, {r['worker_peak_rss_mb']:.0f} MB "
-                      f"largest worker, {r['agent_steps']} agent-steps; load average "
-                      f"{load0:.1f} before, {os.getloadavg()[0]:.1f} after", flush=True)
+                      f"largest worker, {r['agent_steps']} agent-steps, trajectory files "
+                      f"sha256 {r['sha256'][:16]}; load average {load0:.1f} before, "
+                      f"{os.getloadavg()[0]:.1f} after", flush=True)
     hashes = {k: r["sha256"] for k, r in res.items()}
     same = len(set(hashes.values())) == 1
     print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes identical across "
@@ -452,6 +462,9 @@ def main() -> None:
                     help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
     ap.add_argument("--workers", default="1",
                     help="--processes: worker counts to run, comma-separated (1 = one process)")
+    ap.add_argument("--setup", choices=("here", "workers"), default="here",
+                    help="--processes with workers: maps and worlds built in the new process "
+                         "before the fork (here) or one layout per worker (workers)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--big-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -461,11 +474,11 @@ def main() -> None:
         return big(args.big, args.n)
     workers = tuple(int(w) for w in str(args.workers).split(","))
     if args.child:
-        return _child(args.n, args.layouts, args.child, workers[0])
+        return _child(args.n, args.layouts, args.child, workers[0], args.setup)
     if args.rollouts:
         return rollouts(args.n, args.layouts, args.repeat)
     if args.processes:
-        return processes(args.n, args.layouts, workers)
+        return processes(args.n, args.layouts, workers, args.setup)
     import torch  # the SB3 baseline below only (a new process of the study does not need it)
 
     torch.set_num_threads(1)

@@ -39,7 +39,7 @@ from snap_behav.errors import ConfigError, InputError
 from snap_behav.layouts.tasks import Task
 from snap_behav.lru import LRUDict
 
-__all__ = ["SimConfig", "simulate_agents", "agent_maps", "make_planners", "starts_like",
+__all__ = ["SimConfig", "simulate_agents", "agent_maps", "make_planners", "prepare", "starts_like",
            "LikeStarts", "START_SNAP_M",
            "subgoal_count", "clear_caches", "failing_tasks", "REACHED_WARNING"]
 
@@ -333,6 +333,63 @@ def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfi
                             config.env.step_length) for i in range(n)]
 
 
+def prepare(venues: list[Venue] | tuple[Venue, ...], config: SimConfig | None = None,
+            seed: int = 0, controller: Controller | None = None) -> None:
+    """Build, or read from the disk cache, what :func:`simulate_agents` needs before its
+    rollouts for every task of each venue: the cognitive maps (:func:`agent_maps`) and the
+    worlds (the training layout's and one per task's test-time layout), kept in this process.
+
+    The worlds of all venues build in one thread beside the maps (shapely geometry in one
+    thread only; the maps are numpy and scikit-learn, their seeds clustered in threads of
+    their own). A process that forks workers after this call gives them all of it (issue 18:
+    ``bench_simulate.py --processes --workers 2``). The same maps and worlds as
+    :func:`simulate_agents` builds for itself: the trajectories do not change.
+
+    Parameters
+    ----------
+    venues
+        The plans.
+    config, seed, controller
+        As in :func:`simulate_agents` (the controller decides the worlds' observation).
+
+    Examples
+    --------
+    >>> from snap_behav.agent.simulate import SimConfig, prepare
+    >>> from snap_behav.catalog import load_venue
+    >>> prepare([load_venue("fourroom")], SimConfig(n_maps=2))
+    """
+    from threadpoolctl import threadpool_limits
+
+    config = config or SimConfig()
+    env = (controller or default_controller()).env_config(config.env)
+    with threadpool_limits(1):  # as simulate_agents builds them
+        _prepare([(v, list(v.tasks)) for v in venues], config, seed, env)
+
+
+def _prepare(work: list[tuple[Venue, list[Task]]], config: SimConfig, seed: int,
+             env: EnvConfig) -> list[list[CognitiveMap]]:
+    """:func:`prepare` of (venue, tasks) pairs; the maps of each venue."""
+
+    def build_worlds() -> None:
+        # the test-time worlds (BVC tables, collision rasters), each reusing the training
+        # layout's BVC table away from its changed doors
+        for venue, tasks in work:
+            base = _world(venue.layout, env)
+            for task in tasks:
+                _world(task.test_layout(venue.layout), env, base)
+
+    # the training grids first: shapely geometries are not safe to use from two threads at
+    # once (rasterising one layout in both crashed GEOS), and from here on only the worlds'
+    # thread touches geometry (the maps are numpy and scikit-learn)
+    for venue, _ in work:
+        venue.grid()
+    with ThreadPoolExecutor(1) as ex:
+        worlds = ex.submit(build_worlds)
+        maps = [agent_maps(venue, config, seed) for venue, _ in work]
+        worlds.result()
+    return maps
+
+
 def _task_seed(task_id: str) -> int:
     return zlib.crc32(task_id.encode())
 
@@ -402,23 +459,7 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress, batch
         raise InputError(f"expected n >= 1 agents, got {n}", field="n")
     # the controller owns its observation kind: the worlds observe what it was trained on
     env = controller.env_config(config.env)
-    # the test-time worlds (BVC tables, collision rasters) build in a thread beside the maps
-    # (each reuses the training layout's BVC table away from its changed doors)
-    layouts = [task.test_layout(venue.layout) for task in tasks]
-
-    def build_worlds() -> None:
-        base = _world(venue.layout, env)
-        for layout in layouts:
-            _world(layout, env, base)
-
-    # the training grid first: shapely geometries are not safe to use from two threads at
-    # once (rasterising one layout in both crashed GEOS), and from here on only the worlds'
-    # thread touches geometry (the maps are numpy and scikit-learn)
-    venue.grid()
-    with ThreadPoolExecutor(1) as ex:
-        worlds = ex.submit(build_worlds)
-        maps = agent_maps(venue, config, seed)
-        worlds.result()
+    maps = _prepare([(venue, tasks)], config, seed, env)[0]
     cols: dict[str, list] = {k: [] for k in _SAMPLE_COLUMNS}
     trial_rows = []
     it = tasks
