@@ -97,10 +97,15 @@ def _setup(name: str) -> None:
 
 
 def _unit(job: tuple[str, int, int]):
-    """One (layout, task index, n) unit of the study: its samples and trials tables."""
+    """One (layout, task index, n) unit of the study: its samples and trials tables, and the
+    worker's process id and CPU seconds for it."""
+    import os
+
     name, j, n = job
+    c = time.process_time()
     v = load_venue(name)
-    return sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
+    s, t = sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
+    return s, t, os.getpid(), time.process_time() - c
 
 
 def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here") -> None:
@@ -153,6 +158,7 @@ def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here"
         results = [None] * len(jobs)
     h = hashlib.sha256()
     steps = 0
+    units: list = []  # (task, layout, worker pid, CPU-s, agent-steps) with workers
     for v in venues:
         if pool is None:
             s, t = sim.simulate_agents(v, n=n, seed=0, controller=default_controller())
@@ -160,6 +166,10 @@ def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here"
             mine = [r for job, r in zip(jobs, results, strict=True) if job[0] == v.name]
             s = pd.concat([r[0] for r in mine], ignore_index=True)
             t = pd.concat([r[1] for r in mine], ignore_index=True)
+            for job, r in zip(jobs, results, strict=True):
+                if job[0] == v.name:
+                    units.append((v.tasks[job[1]].id, v.name, r[2], r[3],
+                                  int(r[1]["steps"].sum())))
         steps += int(t["steps"].sum())
         path = write_trajectories(s, f"{out}.{v.name}.parquet", t, {"seed": 0})
         h.update(path.read_bytes())
@@ -170,6 +180,7 @@ def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here"
                       "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
                       "agent_steps": steps, "sha256": h.hexdigest(),
                       "code_sha256": src.hexdigest(), "workers": workers, "setup": setup,
+                      "units": units,
                       "workers_cpu": kids.ru_utime + kids.ru_stime,
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       "worker_peak_rss_mb": kids.ru_maxrss / 1024}))
@@ -435,6 +446,15 @@ def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,), setup: str 
                       f"largest worker, {r['agent_steps']} agent-steps, trajectory files "
                       f"sha256 {r['sha256'][:16]}; load average {load0:.1f} before, "
                       f"{os.getloadavg()[0]:.1f} after", flush=True)
+                if r.get("units"):
+                    per: dict = {}
+                    for _, _, pid, cpu, _ in r["units"]:
+                        per[pid] = per.get(pid, 0.0) + cpu
+                    top = max(r["units"], key=lambda u: u[3])
+                    print(f"    units: {len(r['units'])}, CPU-s per worker "
+                          f"{', '.join(f'{c:.1f}' for c in sorted(per.values()))}; largest "
+                          f"{top[1]} {top[0]} {top[3]:.1f} CPU-s ({top[4]} agent-steps)",
+                          flush=True)
     hashes = {k: r["sha256"] for k, r in res.items()}
     same = len(set(hashes.values())) == 1
     print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes identical across "

@@ -200,7 +200,9 @@ class Controller:
         """Mean action ``(n, 2)`` for observations ``(n, obs_dim)``: one batched forward."""
         h = np.asarray(obs, np.float64)
         for w, b in self.layers[:-1]:
-            h = np.tanh(h @ w.T + b)
+            z = h @ w.T
+            z += b  # tanh(h @ w.T + b), in place (the same numbers, no temporaries)
+            h = np.tanh(z, out=z)
         w, b = self.layers[-1]
         return h @ w.T + b
 

@@ -375,24 +375,42 @@ class GridVectorReadout:
         sums over the cells only, so each row's numbers do not depend on the other rows.
         """
         thr = self.gc.config.threshold
-        arg = x[None, :, :, 0:1] * kx + x[None, :, :, 1:2] * ky - ph  # (3, B, n, c)
-        one = 1.0 + np.cos(arg)
-        nsin = -np.sin(arg)
+        # arg = x0 kx + x1 ky - ph, (3, B, n, c); the operations below in place where they
+        # can be (x * y == y * x and 1 + y == y + 1 exactly: the same numbers)
+        arg = x[None, :, :, 0:1] * kx
+        arg += x[None, :, :, 1:2] * ky
+        arg -= ph
+        one = np.cos(arg)
+        one += 1.0
+        nsin = np.sin(arg, out=arg)
+        np.negative(nsin, out=nsin)
         o0, o1, o2 = one
-        prod = o0 * o1 * o2
+        o01 = o0 * o1
+        prod = o01 * o2
         # d prod / d x (zero where clipped); the sums over the three directions as
         # numpy's reduction of a length-3 axis adds them: ((0 + g0) + g1) + g2
-        live = prod > thr
-        g0 = np.where(live, nsin[0] * (o1 * o2), 0.0)
-        g1 = np.where(live, nsin[1] * (o0 * o2), 0.0)
-        g2 = np.where(live, nsin[2] * (o0 * o1), 0.0)
-        jx = ((0.0 + g0 * kx[0]) + g1 * kx[1]) + g2 * kx[2]  # (B, n, c)
-        jy = ((0.0 + g0 * ky[0]) + g1 * ky[1]) + g2 * ky[2]
+        dead = ~(prod > thr)  # as np.where(prod > thr, g, 0.0): NaN counts as clipped
+        g0 = o1 * o2
+        g0 *= nsin[0]
+        g1 = o0 * o2
+        g1 *= nsin[1]
+        g2 = o01
+        g2 *= nsin[2]
+        for g in (g0, g1, g2):
+            np.copyto(g, 0.0, where=dead)
+        jx, jy = g0 * kx[0], g0 * ky[0]  # (B, n, c)
+        jx += 0.0
+        jy += 0.0
+        t = np.empty_like(jx)
+        for g, k in ((g1, 1), (g2, 2)):
+            jx += np.multiply(g, kx[k], out=t)
+            jy += np.multiply(g, ky[k], out=t)
         a = (jx * jx).sum(-1) + 1e-9
         b = (jx * jy).sum(-1)
         d = (jy * jy).sum(-1) + 1e-9
         det = a * d - b * b
-        return np.maximum(0.0, prod - thr), jx, jy, a, b, d, det
+        prod -= thr
+        return np.maximum(0.0, prod, out=prod), jx, jy, a, b, d, det
 
     @staticmethod
     def _newton_update(x: np.ndarray, r: np.ndarray, P: np.ndarray, jx: np.ndarray,
