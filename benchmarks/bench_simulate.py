@@ -227,8 +227,10 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     # process's CPU seconds grow with the load on the other hyperthread)
     plan = [r for k in range(repeat) for r in (order if k % 2 == 0 else order[::-1])]
     for route in plan:
-        readouts = [v[0].readout for v in list(rasters._CACHE.values())
-                    if isinstance(v[0], NavWorld)]  # the worlds kept with the rasters
+        # the worlds kept with the rasters (read without touching the LRU order: iterating
+        # the LRU mapping's values moves each entry while it is iterated)
+        readouts = [v[0].readout for v in list(rasters._CACHE._d.values())
+                    if isinstance(v[0], NavWorld)]
         stacked = [r._stack for r in readouts]
         for r in readouts:  # the landed read-out: one module at a time
             r._stack = r._stack and route != "landed"
