@@ -28,11 +28,15 @@ run_agents_batched`). For each: rollout CPU and wall seconds, and the planner's 
 (inside ``AdaptivePlanner.step`` per agent, or inside ``BatchPlanner.step`` for all of them,
 events included) per agent-step; the trajectory bytes of the three are compared.
 
+``--kernels`` (issue 18): the part of those rollouts whose bits fix their cost (numpy's tanh,
+cos and sin, and matrix products whose shapes cannot change), alone: :func:`kernels`.
+
 Usage::
 
     python benchmarks/bench_simulate.py [--n 100] [--naive-n 10]
     python benchmarks/bench_simulate.py --processes [--n 100] [--workers 1,2]
     python benchmarks/bench_simulate.py --rollouts [--n 100]
+    python benchmarks/bench_simulate.py --kernels
 """
 
 from __future__ import annotations
@@ -280,6 +284,69 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
         raise SystemExit("the three routes differ")
 
 
+def kernels(steps: int = 1115, agent_steps: int = 93208, repeat: int = 3) -> None:
+    """``--kernels``: the study's warm rollouts' bit-fixed kernels alone, at its sizes (issue 18).
+
+    The controller's quarter-turn forward (numpy's tanh and the products of the 4 n views:
+    their shapes fix the bits), the read-out's cos / sin of its three computed Gauss-Newton
+    steps (:class:`~snap_behav.cognition.gridcells.GridVectorReadout`; the first is a table
+    look-up), its template products and the two populations' rates, for ``steps`` loop steps
+    of ``agent_steps / steps`` agents (the study: 1,115 steps, 93,208 agent-steps). What is
+    left of the rollouts' CPU time is the rest (planner, percepts, moves, bookkeeping)."""
+    import os
+
+    from threadpoolctl import threadpool_limits
+
+    ctrl = default_controller()
+    rng = np.random.default_rng(0)
+    n = max(1, round(agent_steps / steps))
+    (w0, _), (w1, _), (w2, _) = ctrl.layers
+    views = rng.uniform(0, 1, (4 * n, ctrl.obs_dim))
+    arg = rng.uniform(-25, 25, (3, 8, n, 9))  # (directions, arrays x modules, agents, cells)
+    rarg = rng.uniform(-25, 25, (n, 36, 3))
+    r, t_t = rng.uniform(0, 8, (n, 9)), rng.uniform(0, 8, (9, 256))
+
+    # every result into a buffer of its own: a loop of fresh temporaries of these sizes maps
+    # and unmaps them at every call here (3.3 M page faults in 20 s), which the study's own
+    # loop does not (72 k page faults in a whole warm run)
+    z0, z1, z2 = np.empty((4 * n, len(w0))), np.empty((4 * n, len(w1))), np.empty((4 * n, 2))
+    a1, a2, s1 = np.empty_like(arg), np.empty_like(arg), np.empty((n, 256))
+    r1 = np.empty_like(rarg)
+
+    def forward():
+        np.tanh(np.matmul(views, w0.T, out=z0), out=z0)
+        np.tanh(np.matmul(z0, w1.T, out=z1), out=z1)
+        np.matmul(z1, w2.T, out=z2)
+
+    def readout():
+        for _ in range(3):
+            np.cos(arg, out=a1)
+            np.sin(arg, out=a2)
+
+    def rest():
+        for _ in range(8):
+            np.matmul(r, t_t, out=s1)
+        np.cos(rarg, out=r1)
+        np.cos(rarg, out=r1)
+
+    best: dict = {}
+    with threadpool_limits(1):
+        for _ in range(repeat):
+            for name, f in (("controller forward (gemm + tanh)", forward),
+                            ("read-out cos + sin (3 steps)", readout),
+                            ("template products + rates' cos", rest)):
+                c = time.process_time()
+                for _ in range(steps):
+                    f()
+                best[name] = min(best.get(name, np.inf), time.process_time() - c)
+    print(f"bit-fixed kernels of the study's warm rollouts: {steps} steps x {n} agents "
+          f"({agent_steps} agent-steps); fastest of {repeat}; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    for name, v in best.items():
+        print(f"{name:>34} {v:6.2f} CPU-s {1e6 * v / agent_steps:6.1f} us/agent-step")
+    print(f"{'sum':>34} {sum(best.values()):6.2f} CPU-s")
+
+
 def rooms_venue(n_cells: int, room: int = 12, door: int = 2, hops: int = 3):
     """A synthetic rooms-and-doors plan of about ``n_cells`` free 1 m cells (the grids of
     ``bench_cogmap.py`` as geometry: ``room`` m rooms, 1 m walls, a ``door`` m opening to
@@ -484,6 +551,8 @@ def main() -> None:
                     help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
     ap.add_argument("--workers", default="1",
                     help="--processes: worker counts to run, comma-separated (1 = one process)")
+    ap.add_argument("--kernels", action="store_true",
+                    help="the warm rollouts' bit-fixed kernels alone, at the study's sizes")
     ap.add_argument("--setup", choices=("here", "workers"), default="here",
                     help="--processes with workers: maps and worlds built in the new process "
                          "before the fork (here) or one layout per worker (workers)")
@@ -499,6 +568,8 @@ def main() -> None:
         return _child(args.n, args.layouts, args.child, workers[0], args.setup)
     if args.rollouts:
         return rollouts(args.n, args.layouts, args.repeat)
+    if args.kernels:
+        return kernels()
     if args.processes:
         return processes(args.n, args.layouts, workers, args.setup)
     import torch  # the SB3 baseline below only (a new process of the study does not need it)
