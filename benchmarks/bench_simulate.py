@@ -12,11 +12,13 @@ them (warm). Each child reports wall and CPU seconds of its imports, set-up (map
 and rollouts, and its peak RSS; the parent prints the whole process's wall and CPU time and
 checks that the two runs' trajectory tables are byte-identical.
 
-``--processes --workers 2`` (issue 18): the same, the new process forking two worker processes
-(one core each): each builds or reads one layout's maps and worlds, then they run the ten
-(layout, task) units, the longest first; the new process writes each layout's tables from the
-units in task order (the same bytes as one process: checked against ``--workers 1`` when both
-run, see :func:`processes`).
+``--processes --workers 2`` (issue 18): the same, the new process building or reading every
+layout's maps and worlds (:func:`~snap_behav.agent.simulate.prepare`: the seeds' clustering
+and the worlds in threads), then forking two worker processes (one core each) that share them
+and run the ten (layout, task) units, the longest first; the new process writes each layout's
+tables from the units in task order (the same bytes as one process: checked against
+``--workers 1`` when both run, see :func:`processes`). ``--setup workers``: session 9's way,
+each worker building or reading one layout's maps and worlds.
 
 ``--rollouts`` (issue 18): the study's rollouts in one process (maps and worlds built first),
 three ways in the same run: ``landed`` (one planner step per agent, the grid-cell read-out one
@@ -26,11 +28,15 @@ run_agents_batched`). For each: rollout CPU and wall seconds, and the planner's 
 (inside ``AdaptivePlanner.step`` per agent, or inside ``BatchPlanner.step`` for all of them,
 events included) per agent-step; the trajectory bytes of the three are compared.
 
+``--kernels`` (issue 18): the part of those rollouts whose bits fix their cost (numpy's tanh,
+cos and sin, and matrix products whose shapes cannot change), alone: :func:`kernels`.
+
 Usage::
 
     python benchmarks/bench_simulate.py [--n 100] [--naive-n 10]
     python benchmarks/bench_simulate.py --processes [--n 100] [--workers 1,2]
     python benchmarks/bench_simulate.py --rollouts [--n 100]
+    python benchmarks/bench_simulate.py --kernels
 """
 
 from __future__ import annotations
@@ -95,16 +101,24 @@ def _setup(name: str) -> None:
 
 
 def _unit(job: tuple[str, int, int]):
-    """One (layout, task index, n) unit of the study: its samples and trials tables."""
+    """One (layout, task index, n) unit of the study: its samples and trials tables, and the
+    worker's process id and CPU seconds for it."""
+    import os
+
     name, j, n = job
+    c = time.process_time()
     v = load_venue(name)
-    return sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
+    s, t = sim.simulate_agents(v, [v.tasks[j]], n=n, seed=0, controller=default_controller())
+    return s, t, os.getpid(), time.process_time() - c
 
 
-def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
+def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here") -> None:
     """One study run in this (new) process: phase times, peak RSS, trajectory hash as JSON.
-    With ``workers`` > 1 the set-up (one layout per worker) and the (layout, task) units run
-    in that many forked worker processes; the tables are written here."""
+    With ``workers`` > 1 the (layout, task) units run in that many forked worker processes
+    and the tables are written here; the set-up (every layout's maps and worlds,
+    :func:`~snap_behav.agent.simulate.prepare`) runs here before the fork (``setup="here"``)
+    or one layout per worker (``"workers"``, session 9's way: a unit of the other layout then
+    reads that layout's maps again, from the disk cache)."""
     import hashlib
     import json
     import multiprocessing
@@ -126,12 +140,13 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
     venues = [load_venue(v) for v in names]
     c1, w1 = time.process_time(), time.perf_counter()
     pool = None
-    if workers > 1:
+    if setup == "workers" and workers > 1:  # session 9: one layout per worker
         pool = multiprocessing.get_context("fork").Pool(workers)
         pool.map(_setup, names, chunksize=1)
-    else:
-        for name in names:
-            _setup(name)
+    else:  # every layout's maps and worlds here (the workers, forked after, share them)
+        sim.prepare(venues, seed=0, controller=default_controller())
+        if workers > 1:
+            pool = multiprocessing.get_context("fork").Pool(workers)
     c2, w2 = time.process_time(), time.perf_counter()
     jobs = [(v.name, j, n) for v in venues for j in range(len(v.tasks))]
     if pool is not None:  # the longest units first (step limit x the layout's free cells)
@@ -147,6 +162,7 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
         results = [None] * len(jobs)
     h = hashlib.sha256()
     steps = 0
+    units: list = []  # (task, layout, worker pid, CPU-s, agent-steps) with workers
     for v in venues:
         if pool is None:
             s, t = sim.simulate_agents(v, n=n, seed=0, controller=default_controller())
@@ -154,6 +170,10 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
             mine = [r for job, r in zip(jobs, results, strict=True) if job[0] == v.name]
             s = pd.concat([r[0] for r in mine], ignore_index=True)
             t = pd.concat([r[1] for r in mine], ignore_index=True)
+            for job, r in zip(jobs, results, strict=True):
+                if job[0] == v.name:
+                    units.append((v.tasks[job[1]].id, v.name, r[2], r[3],
+                                  int(r[1]["steps"].sum())))
         steps += int(t["steps"].sum())
         path = write_trajectories(s, f"{out}.{v.name}.parquet", t, {"seed": 0})
         h.update(path.read_bytes())
@@ -163,7 +183,8 @@ def _child(n: int, layouts: str, out: str, workers: int = 1) -> None:
     print(json.dumps({"import_cpu": c1 - c0, "import_wall": w1 - w0, "setup_cpu": c2 - c1,
                       "setup_wall": w2 - w1, "rollout_cpu": c3 - c2, "rollout_wall": w3 - w2,
                       "agent_steps": steps, "sha256": h.hexdigest(),
-                      "code_sha256": src.hexdigest(), "workers": workers,
+                      "code_sha256": src.hexdigest(), "workers": workers, "setup": setup,
+                      "units": units,
                       "workers_cpu": kids.ru_utime + kids.ru_stime,
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       "worker_peak_rss_mb": kids.ru_maxrss / 1024}))
@@ -210,8 +231,10 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     # process's CPU seconds grow with the load on the other hyperthread)
     plan = [r for k in range(repeat) for r in (order if k % 2 == 0 else order[::-1])]
     for route in plan:
-        readouts = [v[0].readout for v in list(rasters._CACHE.values())
-                    if isinstance(v[0], NavWorld)]  # the worlds kept with the rasters
+        # the worlds kept with the rasters (read without touching the LRU order: iterating
+        # the LRU mapping's values moves each entry while it is iterated)
+        readouts = [v[0].readout for v in list(rasters._CACHE._d.values())
+                    if isinstance(v[0], NavWorld)]
         stacked = [r._stack for r in readouts]
         for r in readouts:  # the landed read-out: one module at a time
             r._stack = r._stack and route != "landed"
@@ -259,6 +282,69 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
           f"{os.getloadavg()[0]:.1f} at the end (targets: planner >= 4x, rollouts >= 1.5x)")
     if not same:
         raise SystemExit("the three routes differ")
+
+
+def kernels(steps: int = 1115, agent_steps: int = 93208, repeat: int = 3) -> None:
+    """``--kernels``: the study's warm rollouts' bit-fixed kernels alone, at its sizes (issue 18).
+
+    The controller's quarter-turn forward (numpy's tanh and the products of the 4 n views:
+    their shapes fix the bits), the read-out's cos / sin of its three computed Gauss-Newton
+    steps (:class:`~snap_behav.cognition.gridcells.GridVectorReadout`; the first is a table
+    look-up), its template products and the two populations' rates, for ``steps`` loop steps
+    of ``agent_steps / steps`` agents (the study: 1,115 steps, 93,208 agent-steps). What is
+    left of the rollouts' CPU time is the rest (planner, percepts, moves, bookkeeping)."""
+    import os
+
+    from threadpoolctl import threadpool_limits
+
+    ctrl = default_controller()
+    rng = np.random.default_rng(0)
+    n = max(1, round(agent_steps / steps))
+    (w0, _), (w1, _), (w2, _) = ctrl.layers
+    views = rng.uniform(0, 1, (4 * n, ctrl.obs_dim))
+    arg = rng.uniform(-25, 25, (3, 8, n, 9))  # (directions, arrays x modules, agents, cells)
+    rarg = rng.uniform(-25, 25, (n, 36, 3))
+    r, t_t = rng.uniform(0, 8, (n, 9)), rng.uniform(0, 8, (9, 256))
+
+    # every result into a buffer of its own: a loop of fresh temporaries of these sizes maps
+    # and unmaps them at every call here (3.3 M page faults in 20 s), which the study's own
+    # loop does not (72 k page faults in a whole warm run)
+    z0, z1, z2 = np.empty((4 * n, len(w0))), np.empty((4 * n, len(w1))), np.empty((4 * n, 2))
+    a1, a2, s1 = np.empty_like(arg), np.empty_like(arg), np.empty((n, 256))
+    r1 = np.empty_like(rarg)
+
+    def forward():
+        np.tanh(np.matmul(views, w0.T, out=z0), out=z0)
+        np.tanh(np.matmul(z0, w1.T, out=z1), out=z1)
+        np.matmul(z1, w2.T, out=z2)
+
+    def readout():
+        for _ in range(3):
+            np.cos(arg, out=a1)
+            np.sin(arg, out=a2)
+
+    def rest():
+        for _ in range(8):
+            np.matmul(r, t_t, out=s1)
+        np.cos(rarg, out=r1)
+        np.cos(rarg, out=r1)
+
+    best: dict = {}
+    with threadpool_limits(1):
+        for _ in range(repeat):
+            for name, f in (("controller forward (gemm + tanh)", forward),
+                            ("read-out cos + sin (3 steps)", readout),
+                            ("template products + rates' cos", rest)):
+                c = time.process_time()
+                for _ in range(steps):
+                    f()
+                best[name] = min(best.get(name, np.inf), time.process_time() - c)
+    print(f"bit-fixed kernels of the study's warm rollouts: {steps} steps x {n} agents "
+          f"({agent_steps} agent-steps); fastest of {repeat}; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    for name, v in best.items():
+        print(f"{name:>34} {v:6.2f} CPU-s {1e6 * v / agent_steps:6.1f} us/agent-step")
+    print(f"{'sum':>34} {sum(best.values()):6.2f} CPU-s")
 
 
 def rooms_venue(n_cells: int, room: int = 12, door: int = 2, hops: int = 3):
@@ -383,10 +469,12 @@ def big(n_cells: int, n: int) -> None:
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
 
 
-def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
+def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,), setup: str = "here"
+              ) -> None:
     """``--processes``: the study cold, then warm, each in a new process (issue 18), for each
     worker count in ``workers`` (its own empty disk cache each); every run's trajectory
-    bytes are compared."""
+    bytes are compared. ``setup``: where a run with workers builds the maps and worlds
+    (:func:`_child`)."""
     import json
     import os
     import resource
@@ -405,7 +493,8 @@ def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
                 t0 = time.perf_counter()
                 proc = subprocess.run([sys.executable, __file__, "--child",
                                        os.path.join(tmp, run), "--n", str(n), "--layouts",
-                                       layouts, "--workers", str(w)], env=env,
+                                       layouts, "--workers", str(w), "--setup", setup],
+                                      env=env,
                                       capture_output=True, text=True, check=True)
                 wall = time.perf_counter() - t0
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -423,8 +512,18 @@ def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,)) -> None:
                       f"{kids:.1f} in the workers; set-up wall {r['setup_wall']:.1f} s, "
                       f"rollouts + writing wall {r['rollout_wall']:.1f} s), peak "
                       f"{r['peak_rss_mb']:.0f} MB here, {r['worker_peak_rss_mb']:.0f} MB "
-                      f"largest worker, {r['agent_steps']} agent-steps; load average "
-                      f"{load0:.1f} before, {os.getloadavg()[0]:.1f} after", flush=True)
+                      f"largest worker, {r['agent_steps']} agent-steps, trajectory files "
+                      f"sha256 {r['sha256'][:16]}; load average {load0:.1f} before, "
+                      f"{os.getloadavg()[0]:.1f} after", flush=True)
+                if r.get("units"):
+                    per: dict = {}
+                    for _, _, pid, cpu, _ in r["units"]:
+                        per[pid] = per.get(pid, 0.0) + cpu
+                    top = max(r["units"], key=lambda u: u[3])
+                    print(f"    units: {len(r['units'])}, CPU-s per worker "
+                          f"{', '.join(f'{c:.1f}' for c in sorted(per.values()))}; largest "
+                          f"{top[1]} {top[0]} {top[3]:.1f} CPU-s ({top[4]} agent-steps)",
+                          flush=True)
     hashes = {k: r["sha256"] for k, r in res.items()}
     same = len(set(hashes.values())) == 1
     print(f"study: {layouts} x all tasks x {n} agents; trajectory bytes identical across "
@@ -452,6 +551,11 @@ def main() -> None:
                     help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
     ap.add_argument("--workers", default="1",
                     help="--processes: worker counts to run, comma-separated (1 = one process)")
+    ap.add_argument("--kernels", action="store_true",
+                    help="the warm rollouts' bit-fixed kernels alone, at the study's sizes")
+    ap.add_argument("--setup", choices=("here", "workers"), default="here",
+                    help="--processes with workers: maps and worlds built in the new process "
+                         "before the fork (here) or one layout per worker (workers)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--big-child", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -461,11 +565,13 @@ def main() -> None:
         return big(args.big, args.n)
     workers = tuple(int(w) for w in str(args.workers).split(","))
     if args.child:
-        return _child(args.n, args.layouts, args.child, workers[0])
+        return _child(args.n, args.layouts, args.child, workers[0], args.setup)
     if args.rollouts:
         return rollouts(args.n, args.layouts, args.repeat)
+    if args.kernels:
+        return kernels()
     if args.processes:
-        return processes(args.n, args.layouts, workers)
+        return processes(args.n, args.layouts, workers, args.setup)
     import torch  # the SB3 baseline below only (a new process of the study does not need it)
 
     torch.set_num_threads(1)
