@@ -163,10 +163,12 @@ def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     n_rays = now.shape[1]
     ang = 2 * math.pi * np.arange(n_rays) / n_rays
     u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    out = []
-    for k in range(len(p)):
-        hit = np.flatnonzero(now[k] < then[k] - margin) if own[k] else np.zeros(0, np.int64)
-        out.append(p[k] + (now[k, hit, None] + 0.1) * u[hit])
+    changed = (now < then - margin) & own[:, None]
+    none = np.zeros((0, 2))
+    out = [none] * len(p)
+    for k in np.flatnonzero(changed.any(axis=1)):
+        hit = np.flatnonzero(changed[k])
+        out[k] = p[k] + (now[k, hit, None] + 0.1) * u[hit]
     return out
 
 
