@@ -159,6 +159,10 @@ class BatchPlanner:
         # route aims per (route, target state) and training state: -1 not looked up yet
         self._slot = np.full(n, -1, dtype=np.int64)  # -1 no route aim, -2 per agent
         self._slots: dict[tuple[int, int], int] = {}
+        # the routes the slots were made for, kept alive: a slot is keyed by the route's id(),
+        # and a route dropped by its planner (revaluation makes a new one) could otherwise
+        # free its id for a new route, which would then read the old route's aims
+        self._slot_routes: list = []
         self._aims = np.full((0, n_free), -1, dtype=np.int32)
         # plans shared by the agents of one map (AdaptivePlanner.shared_plans): same goal and
         # configuration, an ARR that never changes
@@ -222,6 +226,7 @@ class BatchPlanner:
                 grown[:rows] = self._aims
                 self._aims = grown
             self._slots[key] = slot
+            self._slot_routes.append(route)
         return slot
 
     def _flush(self, i: int) -> None:

@@ -181,3 +181,31 @@ def test_per_agent_look_ups_beyond_the_table_limit_give_the_same_bytes(controlle
     assert _bytes(s1, t1) == _bytes(s2, t2)
     assert seen and all(no_rows and slots <= {-1, -2} for no_rows, slots in seen)
     assert sum(q for q, _ in stats) > 0
+
+
+def test_a_route_aim_slot_outlives_the_route_its_planner_dropped(deepmind, controller):
+    # revaluation gives a planner a new RouteAim; the slot table is keyed by id(route), so the
+    # dropped route must stay alive or a new route could take its id and read its aims
+    from snap_behav.agent.planner import AdaptivePlanner, PlannerConfig
+    from snap_behav.agent.route import RouteAim
+    from snap_behav.agent.simulate import SimConfig, agent_maps
+
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    bp = batch.BatchPlanner([AdaptivePlanner(cmap, deepmind.task("T3").goal, PlannerConfig())
+                             for _ in range(4)])
+    first = RouteAim(cmap.grid, cmap.arr)
+    slot = bp._aim_slot(first, 7)
+    del first
+    later = [RouteAim(cmap.grid, cmap.arr) for _ in range(20)]
+    assert all(bp._aim_slot(r, 7) != slot for r in later)
+
+
+@pytest.mark.slow
+def test_revaluing_agents_batched_give_the_per_agent_bytes(deepmind, controller, mirrored,
+                                                           monkeypatch):
+    # deepmind T3 at the study's 100 agents: revaluing planners drop their route aims many
+    # times (a stale id once gave one agent another route's aims)
+    task = deepmind.task("T3")
+    (s1, t1), (s2, t2), _ = _both(deepmind, [task], 100, controller, monkeypatch)
+    assert (t2["revaluations"] > 0).mean() > 0.5
+    assert _bytes(s1, t1) == _bytes(s2, t2)
