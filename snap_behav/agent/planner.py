@@ -834,10 +834,13 @@ class AdaptivePlanner:
         self.blocked.update(new)
         self.revaluations += 1
         self.arr = self._train_arr.revalued(np.fromiter(sorted(self.blocked), np.int64))
-        if self.config.route_aim:
+        if self.config.route_aim:  # one RouteAim per revalued ARR, shared like the ARR
             from snap_behav.agent.route import RouteAim
 
-            self._route = RouteAim(self.grid, self.arr)
+            route = self.arr.__dict__.get("_route_aim")
+            if route is None:
+                route = self.arr.__dict__["_route_aim"] = RouteAim(self.grid, self.arr)
+            self._route = route
         g = self.graph
         st = g.states
         tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf

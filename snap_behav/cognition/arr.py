@@ -167,6 +167,10 @@ class ARR:
         return self._D.copy() if self.dense else self._D.toarray()
 
 
+#: Revalued ARRs (:meth:`OptimalARR.revalued`) kept per ARR, by blocked set.
+REVALUED_KEPT = 32
+
+
 class OptimalARR:
     """The optimal ARR ``exp(-lambda * geodesic)`` of a grid, computed lazily (paper 5).
 
@@ -290,7 +294,9 @@ class OptimalARR:
         Returns
         -------
         OptimalARR
-            A new ARR over the same grid and lambda, with empty caches.
+            An ARR over the same grid and lambda. The same blocked set gives the same object
+            (the last :data:`REVALUED_KEPT` sets are kept), so agents of one map that sensed
+            the same change share its distance fields; its values never depend on that.
 
         Examples
         --------
@@ -301,15 +307,24 @@ class OptimalARR:
         >>> arr.distance([0], [1, 2]).tolist(), arr.distance([1], [0, 2]).tolist()
         ([[inf, inf]], [[1.0, 1.0]])
         """
+        key = frozenset(int(s) for s in np.asarray(blocked, dtype=np.int64).ravel())
+        kept = self.__dict__.setdefault("_revalued", OrderedDict())
+        hit = kept.get(key)
+        if hit is not None:
+            kept.move_to_end(key)
+            return hit
         out = OptimalARR.__new__(OptimalARR)
         out.grid, out.lam, out.n_states = self.grid, self.lam, self.n_states
         keep = np.ones(self.n_states)
-        keep[np.asarray(blocked, dtype=np.int64)] = 0.0
+        keep[np.fromiter(sorted(key), dtype=np.int64, count=len(key))] = 0.0
         adj = self._adj.multiply(keep[None, :]).tocsr()
         adj.eliminate_zeros()
         out._adj = adj
         out._cache, out._cache_size = OrderedDict(), self._cache_size
         out._near = OrderedDict()
+        kept[key] = out
+        while len(kept) > REVALUED_KEPT:
+            kept.popitem(last=False)
         return out
 
     def value(self, a: int | Sequence[int], b: int | Sequence[int] | None = None) -> np.ndarray:

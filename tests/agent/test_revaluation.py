@@ -115,3 +115,12 @@ def test_agents_with_revaluation_detour_and_batched_equals_per_agent(deepmind, c
                             controller=controller, batched=False)
     assert a.equals(b)
     assert ta.reached_goal.all()
+
+
+def test_the_same_blocked_set_shares_one_revalued_arr_with_the_same_distances():
+    grid = GridMap(FREE, 1.0)
+    arr = OptimalARR(grid)
+    a = arr.revalued([4])
+    assert arr.revalued(np.array([4])) is a and arr.revalued([4, 3]) is not a
+    fresh = OptimalARR(grid).revalued([4])
+    assert np.array_equal(a.distance([0]), fresh.distance([0]))
