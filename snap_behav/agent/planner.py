@@ -56,7 +56,7 @@ class PlannerConfig:
 
     The default is section 3.5 plus the six :data:`EXTENSIONS` that earned their place in the
     ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
-    vector_rpe, revaluation); the other six are off (their settings at their off values) and
+    vector_rpe, revaluation); the other eight are off (their settings at their off values) and
     can be switched back on with :meth:`with_extensions`.
 
     Attributes
