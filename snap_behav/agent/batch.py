@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from snap_behav.agent.navigator import Rollout, Steps, changed_boundaries, sensed_steps
+from snap_behav.agent.navigator import Rollout, Steps, revaluing, sensed_changes, sensed_steps
 from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
@@ -435,18 +435,14 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     n_obs, n_act = _draws(world, controller, deterministic)
     width = n_obs + n_act if n_obs >= 0 else 0
     ahead = np.zeros((n, CHUNK, width)) if width else None
-    revalue = (training is not None and training is not world and bool(planners)
-               and planners[0].config.revaluation)
+    revalue = revaluing(world, training, planners)
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
-        if revalue:
-            changed = changed_boundaries(world, training, p, planners[0].config.revalue_margin)
-            for k, h in enumerate(changed):
-                if len(h):
-                    i = int(idx[k])
-                    bp._flush(i)
-                    planners[i].sense(p[k], h, t)
-                    bp._load(i)
+        for k, h in (sensed_changes(world, training, planners, p) if revalue else ()):
+            i = int(idx[k])
+            bp._flush(i)
+            planners[i].sense(p[k], h, t)
+            bp._load(i)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes
         prev_target[idx] = targets

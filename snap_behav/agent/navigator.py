@@ -172,6 +172,25 @@ def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     return out
 
 
+def revaluing(world: NavWorld, training: NavWorld | None,
+              planners: list[AdaptivePlanner]) -> bool:
+    """Whether the rollouts tell the planners what changed since training: their
+    ``revaluation`` is on and ``training`` is another world than the test-time one."""
+    return (training is not None and training is not world and bool(planners)
+            and planners[0].config.revaluation)
+
+
+def sensed_changes(world: NavWorld, training: NavWorld, planners: list[AdaptivePlanner],
+                   p: np.ndarray):
+    """The agents (positions ``p`` ``(m, 2)``, in the order of the active ones) whose BVCs
+    sense a changed boundary this step: ``(k, points)`` per such agent, ``k`` its row in
+    ``p`` (:func:`changed_boundaries` with the planners' ``revalue_margin``)."""
+    changed = changed_boundaries(world, training, p, planners[0].config.revalue_margin)
+    for k, h in enumerate(changed):
+        if len(h):
+            yield k, h
+
+
 def sensed_steps(world: NavWorld, run: Steps, planners: list[AdaptivePlanner],
                  max_steps: int):
     """The step loop both rollouts share: per step ``t`` while any agent is active, its active
@@ -223,16 +242,12 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     """
     run = Steps(starts, goal_xy, goal_radius, max_steps, len(planners))
     mode, prev_target = run.mode, run.prev_target
-    revalue = (training is not None and training is not world and bool(planners)
-               and planners[0].config.revaluation)
+    revalue = revaluing(world, training, planners)
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
         targets = np.empty((len(idx), 2))
-        if revalue:
-            margin = planners[0].config.revalue_margin
-            for k, (i, h) in enumerate(zip(idx, changed_boundaries(world, training, p, margin),
-                                            strict=True)):
-                planners[i].sense(p[k], h, t)
+        for k, h in (sensed_changes(world, training, planners, p) if revalue else ()):
+            planners[idx[k]].sense(p[k], h, t)
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
                                           bool(clear_t[k]), float(ray_t[k]),

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snap_behav.agent.route import route_aim_for
+from snap_behav.agent.route import revalued_route_aim, route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
 from snap_behav.cognition.topograph import TopologicalGraph, bridge_components, dijkstra_path
 
@@ -835,12 +835,7 @@ class AdaptivePlanner:
         self.revaluations += 1
         self.arr = self._train_arr.revalued(np.fromiter(sorted(self.blocked), np.int64))
         if self.config.route_aim:  # one RouteAim per revalued ARR, shared like the ARR
-            from snap_behav.agent.route import RouteAim
-
-            route = self.arr.__dict__.get("_route_aim")
-            if route is None:
-                route = self.arr.__dict__["_route_aim"] = RouteAim(self.grid, self.arr)
-            self._route = route
+            self._route = revalued_route_aim(self.grid, self.arr)
         g = self.graph
         st = g.states
         tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf

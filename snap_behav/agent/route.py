@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import weakref
+from collections import OrderedDict
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from snap_behav.cognition.arr import OptimalARR
 from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import lines_of_sight
 
-__all__ = ["RouteAim", "route_aim_for", "AIMS_KIND", "MAX_STORED_AIMS"]
+__all__ = ["RouteAim", "route_aim_for", "revalued_route_aim", "AIMS_KIND", "MAX_STORED_AIMS"]
 
 log = logging.getLogger(__name__)
 
@@ -205,3 +206,24 @@ def route_aim_for(cmap) -> RouteAim:
             ra = _SHARED[cmap.arr] = RouteAim(cmap.grid, cmap.arr, stored=True)
         return ra
     return RouteAim(cmap.grid, cmap.arr)
+
+
+#: Route aims of revalued ARRs kept (the last ones asked for; each holds its ARR).
+REVALUED_AIMS_KEPT = 32
+_REVALUED: OrderedDict[int, RouteAim] = OrderedDict()
+
+
+def revalued_route_aim(grid: GridMap, arr: OptimalARR) -> RouteAim:
+    """The :class:`RouteAim` of a revalued ARR (:meth:`~snap_behav.cognition.arr.OptimalARR.
+    revalued`), shared by every planner holding that ARR (one blocked set) and never stored on
+    disk: the stored aims are keyed by the grid alone, and these follow other routes. The
+    last :data:`REVALUED_AIMS_KEPT` are kept (a weak table would keep them all: an aim holds
+    its ARR); an entry holds its ARR, so its id is not reused while it is kept."""
+    ra = _REVALUED.get(id(arr))
+    if ra is None or ra.arr is not arr or ra.grid is not grid:
+        ra = _REVALUED[id(arr)] = RouteAim(grid, arr)
+        while len(_REVALUED) > REVALUED_AIMS_KEPT:
+            _REVALUED.popitem(last=False)
+    else:
+        _REVALUED.move_to_end(id(arr))
+    return ra

@@ -199,6 +199,8 @@ class OptimalARR:
         self._cache_size = int(cache)
         # bounded fields (distance_within): (state, limit) -> (sorted reached states, distances)
         self._near: OrderedDict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        # revalued copies by blocked set (:meth:`revalued`)
+        self._revalued: OrderedDict[frozenset, OptimalARR] = OrderedDict()
 
     def _dijkstra(self, indices, limit: float = np.inf) -> np.ndarray:
         """Dijkstra distance fields ``(len(indices), n)`` from ``indices``.
@@ -308,7 +310,7 @@ class OptimalARR:
         ([[inf, inf]], [[1.0, 1.0]])
         """
         key = frozenset(int(s) for s in np.asarray(blocked, dtype=np.int64).ravel())
-        kept = self.__dict__.setdefault("_revalued", OrderedDict())
+        kept = self._revalued
         hit = kept.get(key)
         if hit is not None:
             kept.move_to_end(key)
@@ -322,6 +324,7 @@ class OptimalARR:
         out._adj = adj
         out._cache, out._cache_size = OrderedDict(), self._cache_size
         out._near = OrderedDict()
+        out._revalued = OrderedDict()
         kept[key] = out
         while len(kept) > REVALUED_KEPT:
             kept.popitem(last=False)
