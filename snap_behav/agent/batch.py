@@ -438,10 +438,10 @@ def run_agents_batched(world: NavWorld, planners: list[AdaptivePlanner], starts:
     revalue = revaluing(world, training, planners)
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
-        for k, h in (sensed_changes(world, training, planners, p) if revalue else ()):
+        for k, h, o in (sensed_changes(world, training, planners, p) if revalue else ()):
             i = int(idx[k])
             bp._flush(i)
-            planners[i].sense(p[k], h, t)
+            planners[i].sense(p[k], h, t, o)
             bp._load(i)
         targets, modes = bp.step(idx, p, sig_g, sig_t, t, clear_t, ray_t, ray_g)
         mode[t, idx] = modes

@@ -17,7 +17,8 @@ from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 
-__all__ = ["Rollout", "Steps", "percepts", "run_agents", "sensed_steps"]
+__all__ = ["Rollout", "Steps", "percepts", "run_agents", "sensed_steps", "changed_boundaries",
+           "opened_boundaries"]
 
 
 @dataclass
@@ -147,6 +148,17 @@ def percepts(world: NavWorld, p: np.ndarray, goal: np.ndarray, prev_target: np.n
     return rates, sig_g, ray_g, sig_t, ray_t, clear_t
 
 
+def _ray_changes(world: NavWorld, training: NavWorld, p: np.ndarray):
+    """The rays at ``p`` now and in ``training``, whether each field reads its own lattice
+    row there (``(2, m)``: now, training), and the rays' unit vectors."""
+    now = world.bvc_field.rays_at(p)
+    then = training.bvc_field.rays_at(p)
+    own = np.stack([world.bvc_field.reads_own_row(p), training.bvc_field.reads_own_row(p)])
+    n_rays = now.shape[1]
+    ang = 2 * math.pi * np.arange(n_rays) / n_rays
+    return now, then, own, np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
 def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
                        margin: float) -> list[np.ndarray]:
     """Where the BVC rays at positions ``p`` ``(m, 2)`` meet a boundary that the training
@@ -157,13 +169,12 @@ def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     doorway that is open now and was closed in training, the training field holds the row of
     the nearest point beside the door, not a memory of this place.
     """
-    now = world.bvc_field.rays_at(p)
-    then = training.bvc_field.rays_at(p)
-    own = world.bvc_field.reads_own_row(p) & training.bvc_field.reads_own_row(p)
-    n_rays = now.shape[1]
-    ang = 2 * math.pi * np.arange(n_rays) / n_rays
-    u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    changed = (now < then - margin) & own[:, None]
+    now, then, own, u = _ray_changes(world, training, p)
+    return _closer(p, now, then, own, u, margin)
+
+
+def _closer(p, now, then, own, u, margin) -> list[np.ndarray]:
+    changed = (now < then - margin) & (own[0] & own[1])[:, None]
     none = np.zeros((0, 2))
     out = [none] * len(p)
     for k in np.flatnonzero(changed.any(axis=1)):
@@ -172,23 +183,63 @@ def changed_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     return out
 
 
+def opened_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
+                      margin: float) -> list[np.ndarray]:
+    """Where the BVC rays at positions ``p`` ``(m, 2)`` may now pass a boundary the training
+    layout had (the planner's ``openings``): every ray that now reaches more than ``margin``
+    m farther than the same ray did at the same lattice point in ``training``. Per agent an
+    ``(h, 2, 2)`` array of segments along those rays: from 0.1 m before the training
+    boundary to where the ray now stops (``h`` may be 0).
+
+    Only where the test-time field reads the rays of that lattice point itself (the
+    segments start at the agent). The training field may read a neighbouring point's row
+    (in front of a door closed in training, the lattice point in the doorway is not free
+    there): a ray that differs only because it starts a little elsewhere passes through
+    space the training map knew, which the planner does not count as an opening
+    (:meth:`~snap_behav.agent.planner.AdaptivePlanner.sense`: the training route across it
+    must be longer than the straight way)."""
+    now, then, own, u = _ray_changes(world, training, p)
+    return _farther(p, now, then, own, u, margin)
+
+
+def _farther(p, now, then, own, u, margin) -> list[np.ndarray]:
+    opened = (now > then + margin) & own[0][:, None]
+    none = np.zeros((0, 2, 2))
+    out = [none] * len(p)
+    for k in np.flatnonzero(opened.any(axis=1)):
+        hit = np.flatnonzero(opened[k])
+        t0 = np.maximum(then[k, hit] - 0.1, 0.0)
+        t1 = now[k, hit]
+        out[k] = np.stack([p[k] + t0[:, None] * u[hit], p[k] + t1[:, None] * u[hit]], axis=1)
+    return out
+
+
 def revaluing(world: NavWorld, training: NavWorld | None,
               planners: list[AdaptivePlanner]) -> bool:
     """Whether the rollouts tell the planners what changed since training: their
-    ``revaluation`` is on and ``training`` is another world than the test-time one."""
+    ``revaluation`` or ``openings`` is on and ``training`` is another world than the
+    test-time one."""
     return (training is not None and training is not world and bool(planners)
-            and planners[0].config.revaluation)
+            and (planners[0].config.revaluation or planners[0].config.openings))
 
 
 def sensed_changes(world: NavWorld, training: NavWorld, planners: list[AdaptivePlanner],
                    p: np.ndarray):
     """The agents (positions ``p`` ``(m, 2)``, in the order of the active ones) whose BVCs
-    sense a changed boundary this step: ``(k, points)`` per such agent, ``k`` its row in
-    ``p`` (:func:`changed_boundaries` with the planners' ``revalue_margin``)."""
-    changed = changed_boundaries(world, training, p, planners[0].config.revalue_margin)
-    for k, h in enumerate(changed):
-        if len(h):
-            yield k, h
+    sense a changed boundary this step: ``(k, closer, opened)`` per such agent, ``k`` its row
+    in ``p``, ``closer`` the :func:`changed_boundaries` points (with ``revaluation``) and
+    ``opened`` the :func:`opened_boundaries` segments (with ``openings``), with the planners'
+    ``revalue_margin``."""
+    c = planners[0].config
+    now, then, own, u = _ray_changes(world, training, p)
+    m = len(p)
+    closer = (_closer(p, now, then, own, u, c.revalue_margin) if c.revaluation
+              else [np.zeros((0, 2))] * m)
+    farther = (_farther(p, now, then, own, u, c.revalue_margin) if c.openings
+               else [np.zeros((0, 2, 2))] * m)
+    for k in range(m):
+        if len(closer[k]) or len(farther[k]):
+            yield k, closer[k], farther[k]
 
 
 def sensed_steps(world: NavWorld, run: Steps, planners: list[AdaptivePlanner],
@@ -246,8 +297,8 @@ def run_agents(world: NavWorld, planners: list[AdaptivePlanner], starts: np.ndar
     for t, idx, p, sensed in sensed_steps(world, run, planners, max_steps):
         rates, sig_g, ray_g, sig_t, ray_t, clear_t = sensed
         targets = np.empty((len(idx), 2))
-        for k, h in (sensed_changes(world, training, planners, p) if revalue else ()):
-            planners[idx[k]].sense(p[k], h, t)
+        for k, h, o in (sensed_changes(world, training, planners, p) if revalue else ()):
+            planners[idx[k]].sense(p[k], h, t, o)
         for k, i in enumerate(idx):
             targets[k] = planners[i].step(p[k], float(sig_g[k]), float(sig_t[k]), t,
                                           bool(clear_t[k]), float(ray_t[k]),

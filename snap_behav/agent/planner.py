@@ -195,7 +195,21 @@ class PlannerConfig:
         The paper (1): BVCs signal "a change in the environment such as the addition of a
         barrier", and the SR alone is insensitive to such transition revaluation.
     revalue_margin
-        See ``revaluation`` (m).
+        See ``revaluation`` (m); also the margin of ``openings``.
+    openings
+        The mirror of ``revaluation`` (the ``openings`` extension): where a BVC ray now
+        reaches more than ``revalue_margin`` m farther than it did at the same place in the
+        training layout (:func:`~snap_behav.agent.navigator.opened_boundaries`), a boundary
+        of the training map is gone. Along that ray, the training state just before the old
+        boundary and the first one past it whose training route from it is more than
+        ``opening_gain`` m longer than the straight way are joined by a new transition in the
+        agent's ARR (:meth:`~snap_behav.cognition.arr.OptimalARR.revalued`, ``opened``).
+        Graph and goal edges the new transition shortens are re-weighted, pairs it brings
+        within tau get an edge, and a topological plan is made again from where the agent
+        stands when its way to the goal got shorter. The paper (1): the SR alone cannot
+        revalue a transition; the BVCs sense the change.
+    opening_gain
+        See ``openings`` (m).
     """
 
     vector_navigation: bool = True
@@ -226,6 +240,8 @@ class PlannerConfig:
     bridge: bool = True
     revaluation: bool = True
     revalue_margin: float = 0.5
+    openings: bool = False
+    opening_gain: float = 1.0
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -359,6 +375,14 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "room whose training exit is closed has no edge out (every route from it ran "
               "through the door): the agent wandered in the ARR-sum fallback.",
               on={"revaluation": True}),
+    Extension("openings", {"openings": False},
+              "A boundary of the training layout that the BVC rays now see through (an opened "
+              "door seen from the corridor) joins the states either side of it by a new "
+              "transition in the agent's ARR: its plans, edges and route aims use the new "
+              "link. Without it a door beside the training route, outside the goal cone of "
+              "vector navigation, was walked past: the training graph has no edge through it "
+              "(dev gen:corridors:2000 C1, session 11).",
+              on={"openings": True}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -464,6 +488,8 @@ class AdaptivePlanner:
         self.arr = cmap.arr  # the agent's ARR: the training one, revalued (``revaluation``)
         self._train_arr = cmap.arr
         self.blocked: set[int] = set()  # training states the agent sensed as blocked
+        self.opened: set[tuple[int, int, float]] = set()  # transitions it sensed as opened
+        self._open_seen: set[tuple[int, int]] = set()  # (a, b) pairs already judged
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
         self._all = np.arange(self.grid.n_free)
@@ -573,7 +599,8 @@ class AdaptivePlanner:
         and ARR as its map's) plans from a subgoal by that subgoal alone, and from a free
         position, with no leg bans and an edge rule of ARR distances only (numeric or "auto"
         tau, no ``max_detour``), by its training state alone."""
-        if self.shared_plans is None or self.edges_removed or self.goal_bans or self.blocked:
+        if (self.shared_plans is None or self.edges_removed or self.goal_bans or self.blocked
+                or self.opened):
             return None
         if self.origin >= 0:
             return ("subgoal", self.origin)
@@ -662,7 +689,7 @@ class AdaptivePlanner:
                 forbid |= known & (rb[:, None] + rb[None, :] <= np.where(known, d, 0.0) + slack)
         np.fill_diagonal(forbid, True)
         revalued = None
-        if self.blocked:  # link by the routes the agent now knows (transition revaluation)
+        if self.blocked or self.opened:  # link by the routes the agent now knows
             revalued = np.asarray(self.arr.pair_distances(g.states, g.states), dtype=float)
         return bool(bridge_components(g, forbid, revalued))
 
@@ -799,19 +826,29 @@ class AdaptivePlanner:
             self.first_removal_step = step
 
     # --- transition revaluation (the ``revaluation`` extension) -------------------------------
-    def sense(self, xy: np.ndarray, points: np.ndarray, step: int) -> None:
-        """Points where the BVC rays met a boundary the training layout did not have
+    def sense(self, xy: np.ndarray, points: np.ndarray, step: int,
+              openings: np.ndarray | None = None) -> None:
+        """What the BVCs sensed changed since training, at ``xy``.
+
+        ``points``: where the rays met a boundary the training layout did not have
         (:func:`~snap_behav.agent.navigator.changed_boundaries`, ``(m, 2)``, just behind each
         boundary): their training states are blocked in the agent's ARR (:meth:`_block`) and
-        a topological plan whose leg got longer is made again from ``xy``. A no-op without
-        the ``revaluation`` extension or without a new blocked state."""
-        if not self.config.revaluation or len(points) == 0:
-            return
+        a topological plan whose leg got longer is made again from ``xy`` (``revaluation``).
+        ``openings``: ray segments past a boundary the training layout had
+        (:func:`~snap_behav.agent.navigator.opened_boundaries`, ``(h, 2, 2)``): new
+        transitions (:meth:`_open`; ``openings``). A no-op for what the configuration does
+        not sense, and for what the agent already knows.
+        """
+        if self.config.revaluation and len(points):
+            self._sense_closer(np.asarray(xy, dtype=float), points, step)
+        if self.config.openings and openings is not None and len(openings):
+            self._sense_opened(np.asarray(xy, dtype=float), openings, step)
+
+    def _sense_closer(self, xy: np.ndarray, points: np.ndarray, step: int) -> None:
         st = np.unique(np.asarray(self.grid.state_of_xy(np.asarray(points, float)), np.int64))
         new = [int(s) for s in st if s >= 0 and int(s) not in self.blocked]
         if not new:
             return
-        xy = np.asarray(xy, dtype=float)
         before = (float(self._target_row[self._state(xy)])
                   if self.mode == TOPOLOGICAL and self._target_row is not None else None)
         route_changed = self._block(new)
@@ -823,6 +860,105 @@ class AdaptivePlanner:
         if route_changed or before is None or not after <= before + 1e-6:
             self._plan(xy, step, replan=True)
 
+    def _revalue(self) -> None:
+        """The agent's ARR from the training one, its blocked states and opened transitions
+        (and the route aims that descend it)."""
+        self.arr = self._train_arr.revalued(np.fromiter(sorted(self.blocked), np.int64),
+                                            sorted(self.opened))
+        if self.config.route_aim:  # one RouteAim per revalued ARR, shared like the ARR
+            self._route = revalued_route_aim(self.grid, self.arr)
+
+    # --- new openings (the ``openings`` extension) --------------------------------------------
+    def _sense_opened(self, xy: np.ndarray, segments: np.ndarray, step: int) -> None:
+        links = self._links_along(np.asarray(segments, dtype=float))
+        if not links:
+            return
+        s = self._state(xy)
+        before = float(self.arr.distance([s], [self.goal_state])[0, 0])
+        self._open(links)
+        after = float(self.arr.distance([s], [self.goal_state])[0, 0])
+        if self.mode == TOPOLOGICAL and after < before - 1e-6:
+            # a shorter way from here: plan from where the agent stands
+            self.origin = -1
+            self.leg_bans = set()
+            self._plan(xy, step, replan=True)
+
+    def _links_along(self, segments: np.ndarray) -> list[tuple[int, int, float]]:
+        """The new transitions along ray segments past old boundaries: per segment, from the
+        training state at its start (the nearest one where the start is no training state,
+        e.g. in an opened doorway) to the first state along it (0.25 m samples) whose
+        training route from there exceeds the straight way by more than ``opening_gain``."""
+        g = self.grid
+        out: list[tuple[int, int, float]] = []
+        known = {(a, b) for a, b, _ in self.opened}
+        for q0, q1 in segments:
+            n = max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1)
+            pts = q0 + (q1 - q0) * (np.arange(n + 1) / n)[:, None]
+            st = np.asarray(g.state_of_xy(pts), dtype=np.int64)
+            a = int(st[0]) if st[0] >= 0 else self._state(q0)  # in a doorway: the nearest
+            ca = g.xy_of_state(np.array([a]))[0]
+            for b in dict.fromkeys(int(x) for x in st[1:] if x >= 0 and x != a):
+                key = (min(a, b), max(a, b))
+                if key in known:
+                    break  # this opening is known already
+                if key in self._open_seen:
+                    continue
+                self._open_seen.add(key)
+                cb = g.xy_of_state(np.array([b]))[0]
+                w = float(math.hypot(*(cb - ca)))
+                d = float(self._train_arr.distance([a], [b])[0, 0])
+                if d > w + self.config.opening_gain:
+                    out.append((key[0], key[1], w))
+                    known.add(key)
+                    break
+        return out
+
+    def _open(self, links: list[tuple[int, int, float]]) -> None:
+        """Add opened transitions to the agent's ARR; graph and goal edges they shorten are
+        re-weighted and subgoal pairs they bring within tau get an edge (unless removed)."""
+        self.opened.update(links)
+        self.revaluations += 1
+        self._revalue()
+        g = self.graph
+        k = g.k
+        if k == 0:
+            return
+        st = g.states
+        tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf
+        ends = sorted({a for a, _, _ in links} | {b for _, b, _ in links})
+        rows = np.asarray(self.arr.distance(ends), dtype=float)  # from the links' ends
+        dsub = rows[:, st]
+        lim = max([tau if math.isfinite(tau) else 0.0] + [w for _, _, w in g.edges])
+        near = np.flatnonzero((dsub <= lim).any(axis=0))
+        if len(near):
+            sub = dsub[:, near]
+            via = (sub[:, :, None] + sub[:, None, :]).min(axis=0)  # through a link's end
+            removed = g.removed
+            for x, i in enumerate(near.tolist()):
+                nb = g.neighbours(i)
+                for y, j in enumerate(near.tolist()):
+                    if j <= i:
+                        continue
+                    d = float(via[x, y])
+                    w = nb.get(j)
+                    if w is not None:
+                        if d < w - 1e-9:
+                            g.add_edge(i, j, d)
+                    elif ((i, j) not in removed and g.tau != "auto"
+                          and g.edge_rule(g.xy[i], g.xy[j], d)):
+                        g.add_edge(i, j, d)
+        if self._goal_edges is not None:
+            via_goal = (dsub + rows[:, [self.goal_state]]).min(axis=0)
+            ge = dict(self._goal_edges)
+            for i in range(k):
+                d = float(via_goal[i])
+                if i in ge:
+                    ge[i] = min(ge[i], d)
+                elif (i not in self.goal_bans and g.tau != "auto"
+                      and g.edge_rule(self.goal, g.xy[i], d)):
+                    ge[i] = d
+            self._goal_edges = ge
+
     def _block(self, states: list[int]) -> bool:
         """Block training ``states`` in the agent's ARR (transition revaluation). Graph and
         goal edges whose training route ran through one of them (within a cell) are
@@ -833,9 +969,7 @@ class AdaptivePlanner:
             return False
         self.blocked.update(new)
         self.revaluations += 1
-        self.arr = self._train_arr.revalued(np.fromiter(sorted(self.blocked), np.int64))
-        if self.config.route_aim:  # one RouteAim per revalued ARR, shared like the ARR
-            self._route = revalued_route_aim(self.grid, self.arr)
+        self._revalue()
         g = self.graph
         st = g.states
         tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf

@@ -135,11 +135,13 @@ class RouteAim:
 
     def next_hops(self, target_state: int) -> np.ndarray:
         """Per state, the neighbouring state one step along the route to ``target_state``
-        (-1 at the target, or where the ARR distance does not decrease: the route ends)."""
+        (-1 at the target, or where the ARR distance does not decrease: the route ends).
+        Neighbours are the grid's cells, and also the far side of a transition the ARR has
+        opened (:meth:`~snap_behav.cognition.arr.OptimalARR.revalued`)."""
         hops = self._next.get(target_state)
         if hops is not None:
             return hops
-        adj = self.grid.adjacency
+        adj = self.arr.adjacency if getattr(self.arr, "opened", None) else self.grid.adjacency
         row = np.asarray(self.arr.distance([target_state], self._all), dtype=float).ravel()
         owner = np.repeat(np.arange(adj.shape[0]), np.diff(adj.indptr))
         via = adj.data + row[adj.indices]

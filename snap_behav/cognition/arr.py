@@ -16,6 +16,7 @@ Two implementations share one query interface (``value``, ``distance``, ``sums``
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Sequence
 
@@ -199,8 +200,17 @@ class OptimalARR:
         self._cache_size = int(cache)
         # bounded fields (distance_within): (state, limit) -> (sorted reached states, distances)
         self._near: OrderedDict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = OrderedDict()
-        # revalued copies by blocked set (:meth:`revalued`)
-        self._revalued: OrderedDict[frozenset, OptimalARR] = OrderedDict()
+        # revalued copies by blocked (and opened) set (:meth:`revalued`)
+        self._revalued: OrderedDict[frozenset | tuple, OptimalARR] = OrderedDict()
+        #: the transitions :meth:`revalued` added, ``(a, b, length)`` with ``a < b`` (none here)
+        self.opened: frozenset[tuple[int, int, float]] = frozenset()
+
+    @property
+    def adjacency(self) -> sp.csr_matrix:
+        """The transition graph the distances are searched on: the grid's 8-connected cells
+        (:func:`~snap_behav.spatial.grid.grid_adjacency`), less the transitions into blocked
+        states and plus the opened ones of :meth:`revalued`. Read-only."""
+        return self._adj
 
     def _dijkstra(self, indices, limit: float = np.inf) -> np.ndarray:
         """Dijkstra distance fields ``(len(indices), n)`` from ``indices``.
@@ -279,9 +289,12 @@ class OptimalARR:
         pos = np.minimum(np.searchsorted(idx, b), len(idx) - 1)
         return np.where(idx[pos] == b, vals[pos], np.inf)
 
-    def revalued(self, blocked: Sequence[int] | np.ndarray) -> OptimalARR:
+    def revalued(self, blocked: Sequence[int] | np.ndarray,
+                 opened: Sequence[tuple[int, int, float]] = ()) -> OptimalARR:
         """This ARR with the transitions *into* the ``blocked`` states removed (transition
-        revaluation: the agent sensed a boundary there that its training map did not have).
+        revaluation: the agent sensed a boundary there that its training map did not have),
+        and the ``opened`` transitions added (the agent sensed that a boundary of its
+        training map is gone: a door opened between two states that were not neighbours).
 
         A route never enters a blocked state, but one that starts in it may leave it: an
         agent standing in a 1 m cell that a closed door cuts through still has its way
@@ -292,13 +305,18 @@ class OptimalARR:
         ----------
         blocked
             Training-grid states the agent now knows to be (partly) blocked.
+        opened
+            ``(a, b, length)`` transitions the agent now knows, both ways (``length`` m,
+            positive); none into a blocked state. Their states need not be grid neighbours:
+            the routes that descend this ARR follow its :attr:`adjacency`.
 
         Returns
         -------
         OptimalARR
-            An ARR over the same grid and lambda. The same blocked set gives the same object
-            (the last :data:`REVALUED_KEPT` sets are kept), so agents of one map that sensed
-            the same change share its distance fields; its values never depend on that.
+            An ARR over the same grid and lambda. The same blocked and opened sets give the
+            same object (the last :data:`REVALUED_KEPT` sets are kept), so agents of one map
+            that sensed the same change share its distance fields; its values never depend
+            on that.
 
         Examples
         --------
@@ -308,8 +326,19 @@ class OptimalARR:
         >>> arr = OptimalARR(g).revalued([1])
         >>> arr.distance([0], [1, 2]).tolist(), arr.distance([1], [0, 2]).tolist()
         ([[inf, inf]], [[1.0, 1.0]])
+        >>> OptimalARR(g).revalued([], opened=[(0, 2, 1.5)]).distance([0]).tolist()
+        [[0.0, 1.0, 1.5]]
         """
-        key = frozenset(int(s) for s in np.asarray(blocked, dtype=np.int64).ravel())
+        shut = frozenset(int(s) for s in np.asarray(blocked, dtype=np.int64).ravel())
+        links = frozenset((min(int(a), int(b)), max(int(a), int(b)), float(w))
+                          for a, b, w in opened)
+        for a, b, w in links:
+            if not (0 <= a < self.n_states and 0 <= b < self.n_states and a != b
+                    and math.isfinite(w) and w > 0):
+                raise ValueError(f"revalued: an opened transition joins two states of the "
+                                 f"grid (0..{self.n_states - 1}) by a positive length; got "
+                                 f"({a}, {b}, {w})")
+        key = (shut, links) if links else shut
         kept = self._revalued
         hit = kept.get(key)
         if hit is not None:
@@ -318,10 +347,21 @@ class OptimalARR:
         out = OptimalARR.__new__(OptimalARR)
         out.grid, out.lam, out.n_states = self.grid, self.lam, self.n_states
         keep = np.ones(self.n_states)
-        keep[np.fromiter(sorted(key), dtype=np.int64, count=len(key))] = 0.0
+        keep[np.fromiter(sorted(shut), dtype=np.int64, count=len(shut))] = 0.0
         adj = self._adj.multiply(keep[None, :]).tocsr()
         adj.eliminate_zeros()
+        if links:
+            ab = sorted(links)
+            a_ = np.array([x[0] for x in ab] + [x[1] for x in ab], dtype=np.int64)
+            b_ = np.array([x[1] for x in ab] + [x[0] for x in ab], dtype=np.int64)
+            w_ = np.array([x[2] for x in ab] * 2)
+            had = np.asarray(adj[a_, b_]).ravel()  # a grid edge there already (0: none)
+            # the shorter of the two; never into a blocked state
+            add = np.where(had > 0, np.minimum(w_, had) - had, w_) * keep[b_]
+            adj = (adj + sp.csr_matrix((add, (a_, b_)), shape=adj.shape)).tocsr()
+            adj.eliminate_zeros()
         out._adj = adj
+        out.opened = links
         out._cache, out._cache_size = OrderedDict(), self._cache_size
         out._near = OrderedDict()
         out._revalued = OrderedDict()
