@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "86c1d5ba9245983b9ab7544386344f9fe79c544a17c11f079d95c9045d8880e6"
+MIRROR_SHA256 = "7014adc7b2d3c7195ce726b8520cb884c015fb166ecca648a081c558e2196b7f"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64
@@ -316,6 +316,8 @@ class BatchPlanner:
         # 1. surely no switch to vector navigation
         if c.vector_navigation:
             no_a = (sg >= c.switch_off) | (rg >= self.fail_distance[i] - c.retry_margin + tl)
+            if c.retry_elsewhere:  # a retry from farther away may come: the planner decides
+                no_a = sg >= c.switch_off
             if c.retry_clear is None:
                 no_b = np.ones(len(k), dtype=bool)
             else:

@@ -86,6 +86,14 @@ class PlannerConfig:
         extension sets 1 m: +1.32 points on dev + dev2 on top of the session-10 default
         (-0.58 to +3.27), but with ``revaluation`` on, switching it off gained +2.05 (+0.63 to
         +3.69; shortcuts 71.5 -> 77.3 %), so it is off (session 11).
+    retry_elsewhere
+        Vector navigation is also retried farther from the goal than where it last failed
+        (the ``retry_elsewhere`` extension), while the BVC signal towards the goal is below
+        ``switch_off`` and no place where an attempt failed (the point its goal ray met the
+        boundary) lies within ``retry_radius`` m of the straight line to the goal: the memory
+        of a failure is of a place, and a line that runs elsewhere is another attempt (e.g.
+        a corridor leading straight to the goal, reached through a side passage that the
+        first attempt could not take).
     retry_clear
         Vector navigation is also retried (despite ``retry_margin``), checked every step,
         while the BVCs see no boundary along the goal heading over the next ``retry_clear``
@@ -219,6 +227,7 @@ class PlannerConfig:
     switch_off: float = 0.6
     open_line_upper: bool = False
     retry_margin: float = 0.0
+    retry_elsewhere: bool = False
     retry_clear: float | None = None
     open_line_memory: bool = False
     retry_radius: float = 3.0
@@ -320,6 +329,13 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "retried only closer than r - 1 m: without it the agent oscillates between the "
               "wall and the graph.",
               on={"retry_margin": 1.0}),
+    Extension("retry_elsewhere", {"retry_elsewhere": False},
+              "Vector navigation is retried from farther than where it failed when no failed "
+              "attempt's end lies near the new straight line to the goal: without it an agent "
+              "that came out of a side passage into a corridor leading straight to the goal, "
+              "a little farther from it than its last failure, kept to the graph's long way "
+              "round (dev gen:corridors:2000 C1, session 12).",
+              on={"retry_elsewhere": True}),
     Extension("open_line", {"retry_clear": None, "open_line_upper": False},
               "Vector navigation is retried whenever the BVC ray in the goal heading sees no "
               "boundary up to the goal or its range, past earlier failures: a newly opened door "
@@ -1016,6 +1032,18 @@ class AdaptivePlanner:
         near = (perp < self.config.retry_radius) & (along > 0) & (along < r_goal + 1.0)
         return bool(np.all(along[near] <= goal_ray - self.config.retry_margin))
 
+    def _line_clear_of_failures(self, xy: np.ndarray, r_goal: float) -> bool:
+        """No remembered vector-failure point lies within ``retry_radius`` of the straight
+        line to the goal (ahead of the agent, up to 1 m past the goal): ``retry_elsewhere``."""
+        if not self.vector_fail_points:
+            return True
+        u = (self.goal - xy) / max(r_goal, 1e-9)
+        f = np.asarray(self.vector_fail_points) - xy
+        along = f @ u
+        perp = np.abs(f[:, 0] * u[1] - f[:, 1] * u[0])
+        return not bool(np.any((perp < self.config.retry_radius) & (along > 0)
+                               & (along < r_goal + 1.0)))
+
     # --- the step ----------------------------------------------------------------------------
     def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int,
              target_clear: bool = True, target_ray: float = math.inf,
@@ -1071,7 +1099,9 @@ class AdaptivePlanner:
             # an open line (the ray sees no boundary up to the goal / its range) switches at
             # the upper threshold: a door frame beside the line raises the signal, not the ray
             by_distance = (goal_signal < c.switch_off
-                           and r_goal < self.vector_fail_distance - c.retry_margin)
+                           and (r_goal < self.vector_fail_distance - c.retry_margin
+                                or (c.retry_elsewhere
+                                    and self._line_clear_of_failures(xy, r_goal))))
             want_vector = c.vector_navigation and (
                 by_distance
                 or (open_line and goal_signal < (c.switch_on if c.open_line_upper
