@@ -76,7 +76,7 @@ def test_sensing_the_opened_door_links_its_sides_and_replans(deepmind, t5):
     train, test, task = t5
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
     xy = np.array([21.5, 10.5])  # east of the door; the goal lies west of it
-    pl = AdaptivePlanner(cmap, task.goal, PlannerConfig().with_extensions("openings"))
+    pl = AdaptivePlanner(cmap, task.goal, PlannerConfig())
     pl.step(xy, 1.0, 1.0, 0)  # a boundary towards the goal: topological navigation
     s = pl._state(xy)
     before = float(pl.arr.distance([s], [pl.goal_state])[0, 0])
@@ -93,7 +93,7 @@ def test_sensing_the_opened_door_links_its_sides_and_replans(deepmind, t5):
     # the same segments again teach nothing; switched off, sensing them is a no-op
     pl.sense(xy, np.zeros((0, 2)), 2, segs)
     assert pl.revaluations == 1
-    off = AdaptivePlanner(cmap, task.goal, PlannerConfig())
+    off = AdaptivePlanner(cmap, task.goal, PlannerConfig().without("openings"))
     off.sense(xy, np.zeros((0, 2)), 1, segs)
     assert not off.opened and off.arr is cmap.arr
 
@@ -101,21 +101,22 @@ def test_sensing_the_opened_door_links_its_sides_and_replans(deepmind, t5):
 def test_a_ray_past_known_space_is_no_opening(deepmind):
     # a segment whose far end the training map reaches straight (no boundary crossed) adds nothing
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
-    pl = AdaptivePlanner(cmap, (15.5, 11.5), PlannerConfig().with_extensions("openings"))
+    pl = AdaptivePlanner(cmap, (15.5, 11.5), PlannerConfig())
     seg = np.array([[[5.0, 22.5], [12.0, 22.5]]])  # along a free row: 4.5 .. 13.5 m
     assert cmap.grid.is_free_xy(np.linspace(*seg[0], 30)).all()
     pl.sense(np.array([4.6, 22.5]), np.zeros((0, 2)), 0, seg)
     assert not pl.opened and pl.arr is cmap.arr
 
 
-def test_off_by_default_and_switchable():
-    assert "openings" in EXTENSIONS and "openings" not in KEPT
-    assert not PlannerConfig().openings and not PlannerConfig.paper().openings
-    assert "openings" in PlannerConfig().with_extensions("openings").extensions_on()
+def test_on_by_default_off_in_the_paper_and_switchable():
+    assert "openings" in EXTENSIONS and "openings" in KEPT
+    assert PlannerConfig().openings and not PlannerConfig.paper().openings
+    assert "openings" not in PlannerConfig().without("openings").extensions_on()
+    assert "openings" in PlannerConfig.paper().with_extensions("openings").extensions_on()
 
 
 def test_agents_with_openings_batched_equals_per_agent(deepmind, controller):
-    cfg = SimConfig(n_maps=1, planner=PlannerConfig().with_extensions("openings"))
+    cfg = SimConfig(n_maps=1, planner=PlannerConfig())
     task = deepmind.task("T5")
     a, ta = simulate_agents(deepmind, tasks=[task], n=6, seed=1, config=cfg,
                             controller=controller, batched=True)
