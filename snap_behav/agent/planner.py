@@ -93,9 +93,10 @@ class PlannerConfig:
         boundary) lies within ``retry_radius`` m of the straight line to the goal: the memory
         of a failure is of a place, and a line that runs elsewhere is another attempt (e.g.
         a corridor leading straight to the goal, reached through a side passage that the
-        first attempt could not take). Off: with ``openings`` on, dev + dev2 (39 of the 45
-        plans, 224 tasks) -9.74 points (-15.11 to -4.78; detours 98.4 -> 69.7 %: lines from
-        beside a closed door were retried again and again).
+        first attempt could not take). Off: on top of the session-12 default (``openings``
+        on), dev + dev2 (39 of the 45 plans, 224 tasks) -15.26 points (-19.96 to -10.89;
+        detours 98.4 -> 69.7 %: lines from beside a closed door were retried again and
+        again).
     retry_clear
         Vector navigation is also retried (despite ``retry_margin``), checked every step,
         while the BVCs see no boundary along the goal heading over the next ``retry_clear``
@@ -429,7 +430,7 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: on for one commit; with revaluation on, removing it gained +2.05 (+0.63 to +3.69), so off.
 #: openings joined in session 12 (dev + dev2, 260 tasks, 5 agents each): +4.78 points against
 #: the session-11 default (+2.62 to +7.27; dev +5.99, dev2 +4.19; shortcuts 77.3 -> 90.8 %).
-#: retry_elsewhere, tried on top of it, lost 9.74 points (-15.11 to -4.78), so off.
+#: retry_elsewhere, tried on top of it, lost 15.26 points (224 tasks, -19.96 to -10.89), so off.
 KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
                          "revaluation", "openings")
 
