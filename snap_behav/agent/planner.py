@@ -223,6 +223,14 @@ class PlannerConfig:
         shortcuts taken 77.3 -> 90.8 %, detours unchanged at 98.0 %).
     opening_gain
         See ``openings`` (m).
+    door_subgoal
+        With ``openings``: an opened transition is a way through that the graph's tau rule
+        applies to on each side (the ``door_subgoal`` extension), as if the door were a
+        subgoal: two subgoals, or the agent's position and a subgoal or the goal, whose
+        distances to the two ends of the link are each within tau get an edge through it
+        (their distance: both parts plus the link). SR-entropy subgoals lie at doorways
+        (3.3); a door that opened after training has none, and with tau on the whole way
+        a door with subgoals 8-10 m either side joined nothing.
     """
 
     vector_navigation: bool = True
@@ -256,6 +264,7 @@ class PlannerConfig:
     revalue_margin: float = 0.5
     openings: bool = True
     opening_gain: float = 1.0
+    door_subgoal: bool = False
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -404,6 +413,13 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "vector navigation, was walked past: the training graph has no edge through it "
               "(dev gen:corridors:2000 C1, session 11).",
               on={"openings": True}),
+    Extension("door_subgoal", {"door_subgoal": False},
+              "With openings: the tau rule applies on each side of an opened door, as if it "
+              "were a subgoal, so subgoals (and the agent, and the goal) within tau of its two "
+              "sides are joined through it: with tau on the whole way a door whose nearest "
+              "subgoals lay 8-10 m either side joined nothing, and the plan went the long way "
+              "round (dev gen:hall:2002:random C1, session 12).",
+              on={"door_subgoal": True}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -671,11 +687,21 @@ class AdaptivePlanner:
                       if i not in self.leg_bans and not blocked[i] and rule[i]}
             dg = (float(within(s, [self.goal_state], float(g.tau))[0]) if bounded else
                   float(np.asarray(self.arr.distance([s], [self.goal_state])).ravel()[0]))
+            door_goal = math.inf
+            if self.opened and self.config.door_subgoal and g.tau not in ("auto", "los"):
+                hops, door_goal = self._door_hops(s)
+                for i, w in hops.items():
+                    if i not in self.leg_bans and not blocked[i] and w < adj[S].get(i, math.inf):
+                        adj[S][i] = w
             if (_GOAL not in self.leg_bans and g.edge_rule(xy, self.goal, dg)
                     and _straight_enough(xy, self.goal, dg, md)
                     and not self._towards_blocked(xy, self.goal)
                     and not self._via_boundary(s, [self.goal_state], [dg])[0]):
                 adj[S][_GOAL] = dg
+            if (math.isfinite(door_goal) and _GOAL not in self.leg_bans
+                    and not self._towards_blocked(xy, self.goal)
+                    and door_goal < adj[S].get(_GOAL, math.inf)):
+                adj[S][_GOAL] = door_goal
         goal_edges = {i: w for i, w in self._goal_edges.items() if i not in self.goal_bans}
 
         def neighbours(u: int) -> dict[int, float]:
@@ -982,6 +1008,64 @@ class AdaptivePlanner:
                       and g.edge_rule(self.goal, g.xy[i], d)):
                     ge[i] = d
             self._goal_edges = ge
+        if self.config.door_subgoal and math.isfinite(tau):
+            self._door_edges(links, tau)
+
+    def _door_sides(self, links, tau: float):
+        """Per opened link and direction ``(p, q, w)``: the ARR distances from ``p`` and
+        from ``q`` to every state (``door_subgoal``: the tau rule on each side)."""
+        ends = sorted({a for a, _, _ in links} | {b for _, b, _ in links})
+        rows = np.asarray(self.arr.distance(ends), dtype=float)
+        at = {e: r for r, e in enumerate(ends)}
+        for a, b, w in sorted(links):
+            yield rows[at[a]], rows[at[b]], w
+            yield rows[at[b]], rows[at[a]], w
+
+    def _door_edges(self, links, tau: float) -> None:
+        """Edges through the new ``links`` between subgoals (and from subgoals to the goal)
+        within tau of either side (``door_subgoal``); never one the agent removed."""
+        g = self.graph
+        st = g.states
+        removed = g.removed
+        ge = self._goal_edges
+        for dp, dq, w in self._door_sides(links, tau):
+            sp, sq = dp[st], dq[st]
+            xs = np.flatnonzero(sp <= tau).tolist()
+            ys = np.flatnonzero(sq <= tau).tolist()
+            for x in xs:
+                nb = g.neighbours(x)
+                for y in ys:
+                    if x == y or (min(x, y), max(x, y)) in removed:
+                        continue
+                    d = float(sp[x] + w + sq[y])
+                    if d < nb.get(y, math.inf) - 1e-9:
+                        g.add_edge(x, y, d)
+                        nb[y] = d
+            dg = float(dq[self.goal_state])
+            if ge is not None and dg <= tau:
+                for x in xs:
+                    if x not in self.goal_bans:
+                        ge[x] = min(ge.get(x, math.inf), float(sp[x] + w + dg))
+
+    def _door_hops(self, s: int) -> tuple[dict[int, float], float]:
+        """From state ``s`` (the agent's free position): the subgoals within tau of the far
+        side of an opened link whose near side lies within tau of ``s``, with the distance
+        through it, and the goal's distance that way (inf where none)."""
+        g = self.graph
+        tau = float(g.tau)
+        st = g.states
+        hops: dict[int, float] = {}
+        goal = math.inf
+        for dp, dq, w in self._door_sides(self.opened, tau):
+            ds = float(dp[s])
+            if ds > tau:
+                continue
+            sq = dq[st]
+            for y in np.flatnonzero(sq <= tau).tolist():
+                hops[y] = min(hops.get(y, math.inf), ds + w + float(sq[y]))
+            if dq[self.goal_state] <= tau:
+                goal = min(goal, ds + w + float(dq[self.goal_state]))
+        return hops, goal
 
     def _block(self, states: list[int]) -> bool:
         """Block training ``states`` in the agent's ARR (transition revaluation). Graph and
