@@ -124,3 +124,22 @@ def test_agents_with_openings_batched_equals_per_agent(deepmind, controller):
                             controller=controller, batched=False)
     assert a.equals(b)
     assert ta.equals(tb)
+
+
+def test_a_door_subgoal_joins_what_lies_within_tau_of_either_side(deepmind, t5):
+    # 20.7 m from the goal through the opened door (more than tau = 16 m), each side within tau:
+    # only with door_subgoal does the plan lead through the door to the goal directly
+    train, test, task = t5
+    cmap = agent_maps(deepmind, SimConfig(), 0)[0]
+    segs = opened_boundaries(test, train, np.array([[21.5, 10.5]]), 0.5)[0]
+    xy = np.array([25.5, 10.5])
+    routes = {}
+    for on in (False, True):
+        pl = AdaptivePlanner(cmap, task.goal, PlannerConfig(door_subgoal=on))
+        pl.sense(np.array([21.5, 10.5]), np.zeros((0, 2)), 0, segs)
+        pl.step(xy, 1.0, 1.0, 1)
+        s = pl._state(xy)
+        assert pl.arr.distance([s], [pl.goal_state])[0, 0] > float(cmap.graph.tau)
+        routes[on] = list(pl.route)
+    assert routes[True] == [-2] and routes[False] != [-2]
+    assert "door_subgoal" in EXTENSIONS and not PlannerConfig().door_subgoal
