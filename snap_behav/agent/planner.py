@@ -54,10 +54,10 @@ _GOAL = -2
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
 
-    The default is section 3.5 plus the seven :data:`EXTENSIONS` that earned their place in the
+    The default is section 3.5 plus the eight :data:`EXTENSIONS` that earned their place in the
     ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
-    vector_rpe, revaluation, openings); the other nine are off (their settings at their off
-    values) and can be switched back on with :meth:`with_extensions`.
+    vector_rpe, revaluation, openings, door_subgoal); the other nine are off (their settings
+    at their off values) and can be switched back on with :meth:`with_extensions`.
 
     Attributes
     ----------
@@ -230,7 +230,10 @@ class PlannerConfig:
         distances to the two ends of the link are each within tau get an edge through it
         (their distance: both parts plus the link). SR-entropy subgoals lie at doorways
         (3.3); a door that opened after training has none, and with tau on the whole way
-        a door with subgoals 8-10 m either side joined nothing.
+        a door with subgoals 8-10 m either side joined nothing. On since session 12: dev +
+        dev2 (its 59 shortcut tasks; it changes nothing where no door opened) +1.01 points
+        over all 260 tasks against ``openings`` alone (+0.10 to +2.43; shortcuts 90.9 ->
+        93.6 %, no task worse).
     """
 
     vector_navigation: bool = True
@@ -264,7 +267,7 @@ class PlannerConfig:
     revalue_margin: float = 0.5
     openings: bool = True
     opening_gain: float = 1.0
-    door_subgoal: bool = False
+    door_subgoal: bool = True
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -447,8 +450,9 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: openings joined in session 12 (dev + dev2, 260 tasks, 5 agents each): +4.78 points against
 #: the session-11 default (+2.62 to +7.27; dev +5.99, dev2 +4.19; shortcuts 77.3 -> 90.8 %).
 #: retry_elsewhere, tried on top of it, lost 15.26 points (224 tasks, -19.96 to -10.89), so off.
+#: door_subgoal joined on top of openings: +1.01 points (260 tasks, +0.10 to +2.43).
 KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
-                         "revaluation", "openings")
+                         "revaluation", "openings", "door_subgoal")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

@@ -142,4 +142,5 @@ def test_a_door_subgoal_joins_what_lies_within_tau_of_either_side(deepmind, t5):
         assert pl.arr.distance([s], [pl.goal_state])[0, 0] > float(cmap.graph.tau)
         routes[on] = list(pl.route)
     assert routes[True] == [-2] and routes[False] != [-2]
-    assert "door_subgoal" in EXTENSIONS and not PlannerConfig().door_subgoal
+    assert "door_subgoal" in KEPT and PlannerConfig().door_subgoal
+    assert not PlannerConfig.paper().door_subgoal
