@@ -40,7 +40,12 @@ import numpy as np
 
 from snap_behav.agent.route import revalued_route_aim, route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
-from snap_behav.cognition.topograph import TopologicalGraph, bridge_components, dijkstra_path
+from snap_behav.cognition.topograph import (
+    TopologicalGraph,
+    bridge_components,
+    dijkstra_path,
+    spanner_edges,
+)
 
 __all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "KEPT", "VECTOR",
            "TOPOLOGICAL"]
@@ -204,6 +209,12 @@ class PlannerConfig:
         through ``o`` is lost wherever no subgoal pair spans it within tau (long street blocks
         and maze corridors). With ``o`` kept, its edges are ARR distances from its training
         state like any subgoal's, revalued and removed like theirs.
+    stretch
+        The ``spanner`` extension (off by default, None): after ``bridge``, edges are added
+        to the graph (:func:`~snap_behav.cognition.topograph.spanner_edges`, once per map)
+        until every pair of subgoals is at most ``stretch`` times farther apart through the
+        graph than by the ARR: where street blocks or maze corridors are longer than tau, the
+        tau rule leaves a graph that is connected only the long way round.
     """
 
     vector_navigation: bool = True
@@ -235,6 +246,7 @@ class PlannerConfig:
     revaluation: bool = True
     revalue_margin: float = 0.5
     origin_node: bool = False
+    stretch: float | None = None
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -376,6 +388,13 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "are longer than tau the graph has no edge back past the start, and the agents "
               "took the long loop on the wrong side and timed out (dev gen:streets:4001 D1).",
               on={"origin_node": True}),
+    Extension("spanner", {"stretch": None},
+              "Edges are added to the subgoal graph until no two subgoals are more than 1.5x "
+              "farther apart through it than by the ARR (a greedy spanner, after bridge): "
+              "where street blocks and maze corridors are longer than tau, the graph is "
+              "connected only the long way round, and agents whose way ahead was closed "
+              "planned round the wrong block and timed out (dev gen:streets:4001 D1).",
+              on={"stretch": 1.5}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -411,12 +430,14 @@ def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
 
 
 def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
-               bridge: bool = False) -> TopologicalGraph:
+               bridge: bool = False, stretch: float | None = None) -> TopologicalGraph:
     """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR).
 
     With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out;
     with ``bridge``, the components left are then joined by their shortest ARR links
-    (:func:`~snap_behav.cognition.topograph.bridge_components`).
+    (:func:`~snap_behav.cognition.topograph.bridge_components`); with ``stretch``, edges are
+    then added until no pair is more than ``stretch`` times farther apart through the graph
+    than by the ARR (:func:`~snap_behav.cognition.topograph.spanner_edges`).
     """
     g = graph.copy()
     for i, j, w in graph.edges:
@@ -424,6 +445,8 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
             g.remove_edge(i, j)
     if bridge:
         bridge_components(g)
+    if stretch is not None:
+        spanner_edges(g, stretch)
     return g
 
 
@@ -432,13 +455,14 @@ _PRUNED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _pruned_copy(graph: TopologicalGraph, max_detour: float | None,
-                 bridge: bool) -> TopologicalGraph:
+                 bridge: bool, stretch: float | None = None) -> TopologicalGraph:
     """:func:`copy_graph` of ``graph``, pruned once per graph and copied for each planner (a map's
     graph is never changed in place: planners remove edges from their own copies)."""
     per = _PRUNED.setdefault(graph, {})
-    if (max_detour, bridge) not in per:
-        per[max_detour, bridge] = copy_graph(graph, max_detour, bridge)
-    return per[max_detour, bridge].copy()
+    key = (max_detour, bridge) if stretch is None else (max_detour, bridge, stretch)
+    if key not in per:
+        per[key] = copy_graph(graph, max_detour, bridge, stretch)
+    return per[key].copy()
 
 
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -480,7 +504,8 @@ class AdaptivePlanner:
                  step_length: float = 0.5, start_xy=None) -> None:
         self.cmap = cmap
         self.config = config or PlannerConfig()
-        self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge)
+        self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge,
+                                  self.config.stretch)
         self.arr = cmap.arr  # the agent's ARR: the training one, revalued (``revaluation``)
         self._train_arr = cmap.arr
         self.blocked: set[int] = set()  # training states the agent sensed as blocked

@@ -36,7 +36,7 @@ from snap_behav.spatial.grid import GridMap
 from snap_behav.spatial.paths import line_of_sight
 
 __all__ = ["AUTO_FACTOR", "DEFAULT_TAU", "TAU_RULES", "ARRLike", "Route", "TopologicalGraph",
-           "relative_neighbourhood", "bridge_components"]
+           "relative_neighbourhood", "bridge_components", "spanner_edges"]
 
 #: The named edge rules besides a numeric tau.
 TAU_RULES = ("auto", "los")
@@ -534,4 +534,71 @@ def bridge_components(graph: TopologicalGraph, forbid: np.ndarray | None = None,
         i = int(inside[r])
         graph.add_edge(i, j, w)
         added.append((min(i, j), max(i, j), w))
+    return added
+
+
+def spanner_edges(graph: TopologicalGraph, stretch: float,
+                  distances: np.ndarray | None = None) -> list[tuple[int, int, float]]:
+    """Add edges until no pair of subgoals is more than ``stretch`` times farther apart
+    through the graph than by the ARR (in place; the greedy t-spanner of Althöfer et al. 1993).
+
+    The tau rule of 3.5 links only subgoals at most tau apart, and :func:`bridge_components`
+    joins what it leaves in pieces by their shortest links. Where a street block or maze
+    corridor is longer than tau, the graph stays connected but only the long way round: two
+    subgoals 20 m apart along a street can lie 80 m apart through the graph, and an agent whose
+    way ahead is closed plans round the wrong block. Pairs are taken in increasing ARR distance
+    ``d`` (ties: lower ``i``, then lower ``j``); a pair whose graph distance exceeds
+    ``stretch * d`` gets an edge of weight ``d`` (the remembered route), and graph distances are
+    brought up to date. Every pair then has a graph route at most ``stretch`` times its ARR
+    distance, and no edge is added that a shorter one made unnecessary.
+
+    Parameters
+    ----------
+    graph
+        The graph (edges are added in place).
+    stretch
+        The largest allowed ratio of graph to ARR distance (> 1).
+    distances
+        ``(k, k)`` ARR distances to use (e.g. an agent's revalued ones); default the graph's
+        own (``inf`` beyond tau on large plans: those pairs get no edge).
+
+    Returns
+    -------
+    list of (i, j, weight)
+        The added edges, in the order added.
+
+    Raises
+    ------
+    ValueError
+        ``stretch`` not above 1, or ``distances`` of the wrong shape.
+    """
+    if not (isinstance(stretch, (int, float)) and stretch > 1.0):
+        raise ValueError(f"spanner_edges: stretch: expected a number above 1, got {stretch!r}")
+    k = graph.k
+    d = np.asarray(graph.distances if distances is None else distances, dtype=float)
+    if d.shape != (k, k):
+        raise ValueError(f"spanner_edges: distances: expected ({k}, {k}), got {d.shape}")
+    if k < 2:
+        return []
+    # all-pairs graph distances (Floyd-Warshall, k is small: tens to a few hundred subgoals)
+    G = np.full((k, k), np.inf)
+    np.fill_diagonal(G, 0.0)
+    for i, j, w in graph.edges:
+        G[i, j] = G[j, i] = min(G[i, j], w)
+    for m in range(k):
+        G = np.minimum(G, G[:, m : m + 1] + G[m : m + 1, :])
+    ii, jj = np.triu_indices(k, 1)
+    w = d[ii, jj]
+    fin = np.isfinite(w) & (w > 0)
+    ii, jj, w = ii[fin], jj[fin], w[fin]
+    order = np.lexsort((jj, ii, w))
+    added = []
+    for n in order.tolist():
+        i, j, dij = int(ii[n]), int(jj[n]), float(w[n])
+        if G[i, j] <= stretch * dij + 1e-9:
+            continue
+        graph.add_edge(i, j, dij)
+        added.append((i, j, dij))
+        G = np.minimum(G, np.minimum(G[:, i : i + 1] + dij + G[j : j + 1, :],
+                                     G[:, j : j + 1] + dij + G[i : i + 1, :]))
     return added

@@ -1,0 +1,38 @@
+"""The ``spanner`` planner extension: the agent's graph gets the edges the tau rule left out
+where it is connected only the long way round (street blocks longer than tau)."""
+
+from dataclasses import replace
+
+import numpy as np
+
+from snap_behav.agent.planner import EXTENSIONS, KEPT, AdaptivePlanner, PlannerConfig
+from snap_behav.cognition.cogmap import CognitiveMap, CognitiveMapConfig
+from tests.cognition.test_spanner import _ring
+
+START = np.array([4.5, 0.5])
+GOAL = np.array([20.5, 0.5])  # 16 m along the bottom street, 44 m the other way round
+
+
+def _route(config: PlannerConfig) -> tuple[list[int], AdaptivePlanner]:
+    g = _ring()
+    cmap = CognitiveMap(g.grid, CognitiveMapConfig(tau=12.0), None, g.arr, g)
+    pl = AdaptivePlanner(cmap, GOAL, replace(config, route_aim=False), start_xy=START)
+    pl.step(START, 1.0, 1.0, 0)  # a boundary towards the goal: topological navigation
+    return [pl.target_node, *pl.route[1:]], pl
+
+
+def test_the_plan_goes_along_the_street_not_round_the_block():
+    route, pl = _route(PlannerConfig())
+    assert route == [2, 3, 4, 5, -2]  # round the block (9 + 9 + 8 + 9 + 9 = 44 m)
+    route, pl = _route(PlannerConfig().with_extensions("spanner"))
+    assert route == [0, 1, -2]  # A, B, the goal (2 + 20 + 2 = 24 m)
+    assert pl.graph.neighbours(0)[1] == 20.0
+    assert 1 not in pl.cmap.graph.neighbours(0)  # the map's own graph is never changed
+
+
+def test_spanner_is_a_named_extension_off_by_default():
+    assert PlannerConfig().stretch is None and "spanner" not in KEPT
+    on = PlannerConfig().with_extensions("spanner")
+    assert on.stretch == 1.5 and "spanner" in on.extensions_on()
+    assert on.without("spanner") == PlannerConfig()
+    assert EXTENSIONS["spanner"].rationale
