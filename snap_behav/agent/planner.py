@@ -723,6 +723,7 @@ class AdaptivePlanner:
         revalued = None
         if self.blocked:  # link by the routes the agent now knows (transition revaluation)
             revalued = np.asarray(self.arr.pair_distances(g.states, g.states), dtype=float)
+            revalued = np.maximum(revalued, revalued.T)  # into a blocked subgoal: no link
         return bool(bridge_components(g, forbid, revalued))
 
     def _set_target(self, node: int, xy: np.ndarray) -> None:
@@ -908,7 +909,10 @@ class AdaptivePlanner:
             through = ((rows[:, st[i_]] + rows[:, st[j_]]) <= e[:, 2] + 1.0).any(axis=0)
             for i, j, w in zip(i_[through], j_[through], e[through, 2], strict=True):
                 lim = max(tau, float(w))
-                d = float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0])
+                # the revalued ARR never enters a blocked state but leaves it: an edge with a
+                # blocked end (a subgoal in the closed doorway) cannot be walked either way
+                d = (math.inf if int(st[i]) in self.blocked or int(st[j]) in self.blocked else
+                     float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0]))
                 if d <= w + 1e-9:
                     continue
                 if math.isfinite(d):
