@@ -201,14 +201,6 @@ class PlannerConfig:
         barrier", and the SR alone is insensitive to such transition revaluation.
     revalue_margin
         See ``revaluation`` (m).
-    origin_node
-        The trial's origin ``o`` stays a node of the agent's graph for the whole trial (the
-        ``origin_node`` extension; off by default): 3.5 plans "between o and d", with ``o``
-        and ``d`` joined to the subgoals under the edge rule, but after the agent leaves
-        ``o`` every replan from a free position starts from where it stands, and the way back
-        through ``o`` is lost wherever no subgoal pair spans it within tau (long street blocks
-        and maze corridors). With ``o`` kept, its edges are ARR distances from its training
-        state like any subgoal's, revalued and removed like theirs.
     stretch
         The ``spanner`` extension (off by default, None): after ``bridge``, edges are added
         to the graph (:func:`~snap_behav.cognition.topograph.spanner_edges`, once per map)
@@ -245,7 +237,6 @@ class PlannerConfig:
     bridge: bool = True
     revaluation: bool = True
     revalue_margin: float = 0.5
-    origin_node: bool = False
     stretch: float | None = None
 
 
@@ -380,14 +371,6 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "room whose training exit is closed has no edge out (every route from it ran "
               "through the door): the agent wandered in the ARR-sum fallback.",
               on={"revaluation": True}),
-    Extension("origin_node", {"origin_node": False},
-              "The trial's start stays a node of the graph after the agent leaves it (3.5 "
-              "plans between o and d). Without it an agent that walked from the start to a "
-              "closed door by vector navigation replans from the door, where the only subgoals "
-              "within tau lie ahead or round the block: in street grids and mazes whose blocks "
-              "are longer than tau the graph has no edge back past the start, and the agents "
-              "took the long loop on the wrong side and timed out (dev gen:streets:4001 D1).",
-              on={"origin_node": True}),
     Extension("spanner", {"stretch": None},
               "Edges are added to the subgoal graph until no two subgoals are more than 1.5x "
               "farther apart through it than by the ARR (a greedy spanner, after bridge): "
@@ -490,9 +473,6 @@ class AdaptivePlanner:
         :class:`PlannerConfig`.
     step_length
         Metres per step (the ARR's predicted progress per step).
-    start_xy
-        Where the agent starts: the node ``o`` that ``origin_node`` keeps (default: where
-        the first plan is made).
     """
 
     #: Routes shared by planners of one map, goal and configuration whose graphs are untouched
@@ -501,7 +481,7 @@ class AdaptivePlanner:
     shared_plans: dict | None = None
 
     def __init__(self, cmap: CognitiveMap, goal_xy, config: PlannerConfig | None = None,
-                 step_length: float = 0.5, start_xy=None) -> None:
+                 step_length: float = 0.5) -> None:
         self.cmap = cmap
         self.config = config or PlannerConfig()
         self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge,
@@ -555,9 +535,6 @@ class AdaptivePlanner:
         self.vector_steps = 0
         self.topological_steps = 0
         self.revaluations = 0
-        self.origin_node: int | None = None  # ``origin_node``: o's index in self.graph
-        if self.config.origin_node and start_xy is not None:
-            self._add_origin_node(np.asarray(start_xy, dtype=float))
 
     # --- knowledge lookups (training ARR) ----------------------------------------------------
     def _state(self, xy: np.ndarray) -> int:
@@ -576,16 +553,7 @@ class AdaptivePlanner:
         return np.asarray(arr.distance([state], self._all)).ravel()
 
     # --- planning ----------------------------------------------------------------------------
-    def _add_origin_node(self, xy: np.ndarray) -> None:
-        """``origin_node``: the trial's origin ``o`` (at ``xy``) joins the agent's graph as
-        node ``k`` under the edge rule (:meth:`TopologicalGraph.with_node`, by the agent's
-        own ARR; with ``bridge``, to its nearest subgoal when none is within the rule)."""
-        self.graph = self.graph.with_node(self._state(xy), self.arr, nearest=self.config.bridge)
-        self.origin_node = self.graph.k - 1
-
     def _plan(self, xy: np.ndarray, step: int, replan: bool) -> None:
-        if self.config.origin_node and self.origin_node is None:
-            self._add_origin_node(xy)
         if self._goal_edges is None:
             self._goal_edges = self._initial_goal_edges()
         key = self._shared_key(xy)
@@ -632,13 +600,11 @@ class AdaptivePlanner:
         tau, no ``max_detour``), by its training state alone."""
         if self.shared_plans is None or self.edges_removed or self.goal_bans or self.blocked:
             return None
-        # with ``origin_node`` the graph holds o as well: plans depend on its state too
-        o = () if self.origin_node is None else (int(self.graph.states[self.origin_node]),)
         if self.origin >= 0:
-            return ("subgoal", self.origin, *o)
+            return ("subgoal", self.origin)
         if self.leg_bans or self.config.max_detour is not None or self.graph.tau == "los":
             return None
-        return ("state", self._state(xy), *o)
+        return ("state", self._state(xy))
 
     def _search(self, xy: np.ndarray) -> list[int] | None:
         """Dijkstra's route (nodes from the start, ``_GOAL`` last) or None (section 3.5)."""

@@ -299,8 +299,8 @@ def _world(layout, env: EnvConfig, base: NavWorld | None = None) -> NavWorld:
     return derived(layout, ("world", env), lambda: NavWorld(layout, env, base=base))
 
 
-def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig,
-                  starts: np.ndarray | None = None) -> list[AdaptivePlanner]:
+def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfig
+                  ) -> list[AdaptivePlanner]:
     """One planner per agent; agent ``i`` knows map ``i % len(maps)`` (training layout).
 
     Parameters
@@ -313,9 +313,6 @@ def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfi
         Agents.
     config
         :class:`SimConfig` (planner settings, step length).
-    starts
-        ``(n, 2)`` the agents' starts (the planner's origin node, ``origin_node``); default:
-        the task's start.
 
     Returns
     -------
@@ -332,9 +329,8 @@ def make_planners(maps: list[CognitiveMap], task: Task, n: int, config: SimConfi
     >>> len(planners), planners[0].cmap is planners[2].cmap
     (3, True)
     """
-    st = np.broadcast_to(np.asarray(task.start if starts is None else starts, float), (n, 2))
     return [AdaptivePlanner(maps[i % len(maps)], task.goal, config.planner,
-                            config.env.step_length, start_xy=st[i]) for i in range(n)]
+                            config.env.step_length) for i in range(n)]
 
 
 def prepare(venues: list[Venue] | tuple[Venue, ...], config: SimConfig | None = None,
@@ -485,7 +481,7 @@ def _simulate(venue, tasks, n, seed, config, controller, starts, progress, batch
                 like_cols.append((subj, trial))
             else:
                 st[i] = task.start
-        planners = make_planners(maps, task, n, config, st)
+        planners = make_planners(maps, task, n, config)
         rngs = [np.random.default_rng([seed, i, ts]) for i in range(n)]
         rollout = run_agents_batched if batched else run_agents
         roll = rollout(world, planners, st, task.goal, task.goal_radius,

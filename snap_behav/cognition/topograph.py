@@ -283,54 +283,6 @@ class TopologicalGraph:
         g._removed = set(self._removed)
         return g
 
-    def with_node(self, state: int, arr: ARRLike | None = None,
-                  nearest: bool = False) -> TopologicalGraph:
-        """A copy (as :meth:`copy`) with one more node, index ``k``, at training state
-        ``state``, joined to the other nodes under the edge rule by its ARR distances.
-
-        Parameters
-        ----------
-        state
-            The new node's state id.
-        arr
-            ARR to read the new node's distances from (default: the graph's own; a planner
-            passes its revalued one).
-        nearest
-            With no edge under the rule, join the new node to its nearest node by ARR
-            distance (as ``bridge`` does for a start or goal no subgoal reaches).
-
-        Notes
-        -----
-        With ``tau="auto"`` the new node's edges are those the relative neighbourhood graph of
-        all ``k + 1`` nodes gives it; the other nodes' edges are kept as they are.
-        """
-        k = self.k
-        state = int(state)
-        if not 0 <= state < self.grid.n_free:
-            raise ValueError(f"with_node: expected a state id in [0, {self.grid.n_free}), "
-                             f"got {state}")
-        src = self.arr if arr is None else arr
-        d = (np.asarray(src.distance([state], self.states), dtype=float).ravel() if k
-             else np.zeros(0))
-        g = self.copy()
-        g.states = np.append(self.states, state).astype(np.int64)
-        g.xy = np.vstack([self.xy, self.grid.xy_of_state(np.array([state]))])
-        dist = np.zeros((k + 1, k + 1))
-        dist[:k, :k] = self._dist
-        dist[k, :k] = dist[:k, k] = d
-        g._dist = dist
-        g._sums_cache = None
-        g._adj[k] = {}
-        if self.tau == "auto":
-            nbrs = [j if i == k else i for i, j in relative_neighbourhood(dist) if k in (i, j)]
-        else:
-            nbrs = [j for j in range(k) if g.edge_rule(g.xy[k], g.xy[j], d[j])]
-        if not nbrs and nearest and k and np.isfinite(d).any():
-            nbrs = [int(np.argmin(d))]
-        for j in nbrs:
-            g._adj[k][j] = g._adj[j][k] = float(d[j])
-        return g
-
     # --- planning ----------------------------------------------------------------------------
     def _terminal_edges(self, xy: np.ndarray, state: int) -> dict[int, float]:
         if self.k == 0:

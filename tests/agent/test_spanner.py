@@ -16,7 +16,7 @@ GOAL = np.array([20.5, 0.5])  # 16 m along the bottom street, 44 m the other way
 def _route(config: PlannerConfig) -> tuple[list[int], AdaptivePlanner]:
     g = _ring()
     cmap = CognitiveMap(g.grid, CognitiveMapConfig(tau=12.0), None, g.arr, g)
-    pl = AdaptivePlanner(cmap, GOAL, replace(config, route_aim=False), start_xy=START)
+    pl = AdaptivePlanner(cmap, GOAL, replace(config, route_aim=False))
     pl.step(START, 1.0, 1.0, 0)  # a boundary towards the goal: topological navigation
     return [pl.target_node, *pl.route[1:]], pl
 
@@ -36,3 +36,19 @@ def test_spanner_is_a_named_extension_off_by_default():
     assert on.stretch == 1.5 and "spanner" in on.extensions_on()
     assert on.without("spanner") == PlannerConfig()
     assert EXTENSIONS["spanner"].rationale
+
+
+def test_spanner_batched_rollouts_give_the_per_agent_bytes(controller):
+    from snap_behav.agent.simulate import SimConfig, simulate_agents
+    from snap_behav.catalog import load_venue
+
+    venue = load_venue("gen:streets:4001:random")
+    tasks = [t for t in venue.tasks if t.id == "D1"]
+    cfg = SimConfig(n_maps=2, planner=PlannerConfig().with_extensions("spanner"))
+    out = []
+    for batched in (False, True):
+        s, t = simulate_agents(venue, tasks, n=3, seed=0, config=cfg, controller=controller,
+                               batched=batched)
+        out.append((s.to_csv(index=False), t.to_csv(index=False)))
+    assert out[0] == out[1]
+    assert t.reached_goal.all()  # the street the tau rule left out (2 of 5 reached without)
