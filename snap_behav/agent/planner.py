@@ -40,7 +40,12 @@ import numpy as np
 
 from snap_behav.agent.route import revalued_route_aim, route_aim_for
 from snap_behav.cognition.cogmap import CognitiveMap
-from snap_behav.cognition.topograph import TopologicalGraph, bridge_components, dijkstra_path
+from snap_behav.cognition.topograph import (
+    TopologicalGraph,
+    bridge_components,
+    dijkstra_path,
+    spanner_edges,
+)
 
 __all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "KEPT", "VECTOR",
            "TOPOLOGICAL"]
@@ -234,6 +239,12 @@ class PlannerConfig:
         dev2 (its 59 shortcut tasks; it changes nothing where no door opened) +1.01 points
         over all 260 tasks against ``openings`` alone (+0.10 to +2.43; shortcuts 90.9 ->
         93.6 %, no task worse).
+    stretch
+        The ``spanner`` extension (off by default, None): after ``bridge``, edges are added
+        to the graph (:func:`~snap_behav.cognition.topograph.spanner_edges`, once per map)
+        until every pair of subgoals is at most ``stretch`` times farther apart through the
+        graph than by the ARR: where street blocks or maze corridors are longer than tau, the
+        tau rule leaves a graph that is connected only the long way round.
     """
 
     vector_navigation: bool = True
@@ -268,6 +279,7 @@ class PlannerConfig:
     openings: bool = True
     opening_gain: float = 1.0
     door_subgoal: bool = True
+    stretch: float | None = None
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -423,6 +435,13 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "subgoals lay 8-10 m either side joined nothing, and the plan went the long way "
               "round (dev gen:hall:2002:random C1, session 12).",
               on={"door_subgoal": True}),
+    Extension("spanner", {"stretch": None},
+              "Edges are added to the subgoal graph until no two subgoals are more than 1.5x "
+              "farther apart through it than by the ARR (a greedy spanner, after bridge): "
+              "where street blocks and maze corridors are longer than tau, the graph is "
+              "connected only the long way round, and agents whose way ahead was closed "
+              "planned round the wrong block and timed out (dev gen:streets:4001 D1).",
+              on={"stretch": 1.5}),
     Extension("route_aim", {"route_aim": False},
               "In topological navigation the controller aims at the farthest point of the "
               "remembered route to the subgoal in sight (training map) instead of the subgoal "
@@ -462,12 +481,14 @@ def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
 
 
 def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
-               bridge: bool = False) -> TopologicalGraph:
+               bridge: bool = False, stretch: float | None = None) -> TopologicalGraph:
     """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR).
 
     With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out;
     with ``bridge``, the components left are then joined by their shortest ARR links
-    (:func:`~snap_behav.cognition.topograph.bridge_components`).
+    (:func:`~snap_behav.cognition.topograph.bridge_components`); with ``stretch``, edges are
+    then added until no pair is more than ``stretch`` times farther apart through the graph
+    than by the ARR (:func:`~snap_behav.cognition.topograph.spanner_edges`).
     """
     g = graph.copy()
     for i, j, w in graph.edges:
@@ -475,6 +496,8 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
             g.remove_edge(i, j)
     if bridge:
         bridge_components(g)
+    if stretch is not None:
+        spanner_edges(g, stretch)
     return g
 
 
@@ -483,13 +506,14 @@ _PRUNED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _pruned_copy(graph: TopologicalGraph, max_detour: float | None,
-                 bridge: bool) -> TopologicalGraph:
+                 bridge: bool, stretch: float | None = None) -> TopologicalGraph:
     """:func:`copy_graph` of ``graph``, pruned once per graph and copied for each planner (a map's
     graph is never changed in place: planners remove edges from their own copies)."""
     per = _PRUNED.setdefault(graph, {})
-    if (max_detour, bridge) not in per:
-        per[max_detour, bridge] = copy_graph(graph, max_detour, bridge)
-    return per[max_detour, bridge].copy()
+    key = (max_detour, bridge) if stretch is None else (max_detour, bridge, stretch)
+    if key not in per:
+        per[key] = copy_graph(graph, max_detour, bridge, stretch)
+    return per[key].copy()
 
 
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -528,7 +552,8 @@ class AdaptivePlanner:
                  step_length: float = 0.5) -> None:
         self.cmap = cmap
         self.config = config or PlannerConfig()
-        self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge)
+        self.graph = _pruned_copy(cmap.graph, self.config.max_detour, self.config.bridge,
+                                  self.config.stretch)
         self.arr = cmap.arr  # the agent's ARR: the training one, revalued (``revaluation``)
         self._train_arr = cmap.arr
         self.blocked: set[int] = set()  # training states the agent sensed as blocked
@@ -745,6 +770,7 @@ class AdaptivePlanner:
         revalued = None
         if self.blocked or self.opened:  # link by the routes the agent now knows
             revalued = np.asarray(self.arr.pair_distances(g.states, g.states), dtype=float)
+            revalued = np.maximum(revalued, revalued.T)  # into a blocked subgoal: no link
         return bool(bridge_components(g, forbid, revalued))
 
     def _set_target(self, node: int, xy: np.ndarray) -> None:
@@ -1095,7 +1121,10 @@ class AdaptivePlanner:
             through = ((rows[:, st[i_]] + rows[:, st[j_]]) <= e[:, 2] + 1.0).any(axis=0)
             for i, j, w in zip(i_[through], j_[through], e[through, 2], strict=True):
                 lim = max(tau, float(w))
-                d = float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0])
+                # the revalued ARR never enters a blocked state but leaves it: an edge with a
+                # blocked end (a subgoal in the closed doorway) cannot be walked either way
+                d = (math.inf if int(st[i]) in self.blocked or int(st[j]) in self.blocked else
+                     float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0]))
                 if d <= w + 1e-9:
                     continue
                 if math.isfinite(d):
