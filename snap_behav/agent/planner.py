@@ -59,10 +59,10 @@ _GOAL = -2
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
 
-    The default is section 3.5 plus the eight :data:`EXTENSIONS` that earned their place in the
+    The default is section 3.5 plus the nine :data:`EXTENSIONS` that earned their place in the
     ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
-    vector_rpe, revaluation, openings, door_subgoal); the other nine are off (their settings
-    at their off values) and can be switched back on with :meth:`with_extensions`.
+    vector_rpe, revaluation, openings, door_subgoal, spanner); the other nine are off (their
+    settings at their off values) and can be switched back on with :meth:`with_extensions`.
 
     Attributes
     ----------
@@ -240,11 +240,16 @@ class PlannerConfig:
         over all 260 tasks against ``openings`` alone (+0.10 to +2.43; shortcuts 90.9 ->
         93.6 %, no task worse).
     stretch
-        The ``spanner`` extension (off by default, None): after ``bridge``, edges are added
-        to the graph (:func:`~snap_behav.cognition.topograph.spanner_edges`, once per map)
-        until every pair of subgoals is at most ``stretch`` times farther apart through the
-        graph than by the ARR: where street blocks or maze corridors are longer than tau, the
-        tau rule leaves a graph that is connected only the long way round.
+        The ``spanner`` extension (None: off): after ``bridge``, edges are added to the graph
+        (:func:`~snap_behav.cognition.topograph.spanner_edges`, once per map) until every
+        pair of subgoals is at most ``stretch`` times farther apart through the graph than by
+        the ARR: where street blocks or maze corridors are longer than tau, the tau rule
+        leaves a graph that is connected only the long way round. On since session 12 (1.5,
+        with the revaluation fix of the same merge: an edge with a blocked end is removed):
+        dev + dev2, 260 tasks, +1.31 points against the default before it (-0.16 to +2.96;
+        dev +1.12, dev2 +1.42; every task reached 100 %, detours 98.0 -> 100 %, shortcuts
+        93.6 -> 93.2 %). Stretch 1.25 to 2.0 changed at most 13 of 520 trials on dev maze
+        and street plans.
     """
 
     vector_navigation: bool = True
@@ -279,7 +284,7 @@ class PlannerConfig:
     openings: bool = True
     opening_gain: float = 1.0
     door_subgoal: bool = True
-    stretch: float | None = None
+    stretch: float | None = 1.5
 
 
     # --- the paper's planner and the named extensions ----------------------------------------
@@ -469,9 +474,10 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: openings joined in session 12 (dev + dev2, 260 tasks, 5 agents each): +4.78 points against
 #: the session-11 default (+2.62 to +7.27; dev +5.99, dev2 +4.19; shortcuts 77.3 -> 90.8 %).
 #: retry_elsewhere, tried on top of it, lost 15.26 points (224 tasks, -19.96 to -10.89), so off.
-#: door_subgoal joined on top of openings: +1.01 points (260 tasks, +0.10 to +2.43).
+#: door_subgoal joined on top of openings: +1.01 points (260 tasks, +0.10 to +2.43). spanner
+#: (stretch 1.5) joined last, with the revaluation fix of its merge: +1.31 (-0.16 to +2.96).
 KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
-                         "revaluation", "openings", "door_subgoal")
+                         "revaluation", "openings", "door_subgoal", "spanner")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

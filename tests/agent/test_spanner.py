@@ -22,19 +22,20 @@ def _route(config: PlannerConfig) -> tuple[list[int], AdaptivePlanner]:
 
 
 def test_the_plan_goes_along_the_street_not_round_the_block():
-    route, pl = _route(PlannerConfig())
+    route, pl = _route(PlannerConfig().without("spanner"))
     assert route == [2, 3, 4, 5, -2]  # round the block (9 + 9 + 8 + 9 + 9 = 44 m)
-    route, pl = _route(PlannerConfig().with_extensions("spanner"))
+    route, pl = _route(PlannerConfig())
     assert route == [0, 1, -2]  # A, B, the goal (2 + 20 + 2 = 24 m)
     assert pl.graph.neighbours(0)[1] == 20.0
     assert 1 not in pl.cmap.graph.neighbours(0)  # the map's own graph is never changed
 
 
-def test_spanner_is_a_named_extension_off_by_default():
-    assert PlannerConfig().stretch is None and "spanner" not in KEPT
-    on = PlannerConfig().with_extensions("spanner")
-    assert on.stretch == 1.5 and "spanner" in on.extensions_on()
-    assert on.without("spanner") == PlannerConfig()
+def test_spanner_is_a_named_extension_on_by_default():
+    assert PlannerConfig().stretch == 1.5 and "spanner" in KEPT
+    assert PlannerConfig.paper().stretch is None
+    off = PlannerConfig().without("spanner")
+    assert off.stretch is None and "spanner" not in off.extensions_on()
+    assert off.with_extensions("spanner") == PlannerConfig()
     assert EXTENSIONS["spanner"].rationale
 
 
@@ -44,7 +45,7 @@ def test_spanner_batched_rollouts_give_the_per_agent_bytes(controller):
 
     venue = load_venue("gen:streets:4001:random")
     tasks = [t for t in venue.tasks if t.id == "D1"]
-    cfg = SimConfig(n_maps=2, planner=PlannerConfig().with_extensions("spanner"))
+    cfg = SimConfig(n_maps=2, planner=PlannerConfig())
     out = []
     for batched in (False, True):
         s, t = simulate_agents(venue, tasks, n=3, seed=0, config=cfg, controller=controller,
