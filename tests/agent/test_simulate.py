@@ -98,19 +98,30 @@ def _crosses_door(samples, door_geom):
     return pd.Series(out)
 
 
-def test_shortcut_needs_vector_navigation(deepmind, controller, dm_runs):
+def test_shortcut_needs_vector_navigation_or_a_sensed_opening(deepmind, controller, dm_runs):
+    # section 3.5: the shortcut is taken by vector navigation; with the ``openings`` extension
+    # (session 12) the BVCs that see through the opened door also revalue the map, so
+    # topological navigation takes it too, and only then
     door = deepmind.layout.door("shortcut_door").geometry
     samples, _ = dm_runs
     with_vector = _crosses_door(samples[samples.task == "T5"], door).mean()
-    cfg = SimConfig()
     from dataclasses import replace
-    cfg = replace(cfg, planner=replace(cfg.planner, vector_navigation=False))
-    s2, t2 = simulate_agents(deepmind, deepmind.select("T5"), n=40, seed=0, config=cfg,
+    base = SimConfig()
+    no_vector = replace(base.planner, vector_navigation=False)
+    s2, t2 = simulate_agents(deepmind, deepmind.select("T5"), n=40, seed=0,
+                             config=replace(base, planner=no_vector.without("openings")),
                              controller=controller)
     without = _crosses_door(s2, door).mean()
     assert (t2["vector_share"] == 0).all()
     assert without <= 0.05
     assert with_vector > without
+    s3, t3 = simulate_agents(deepmind, deepmind.select("T5"), n=40, seed=0,
+                             config=replace(base, planner=no_vector), controller=controller)
+    crossed = _crosses_door(s3, door)
+    assert (t3["vector_share"] == 0).all()
+    assert crossed.mean() >= 0.5
+    learnt = t3.set_index("subject")["revaluations"] > 0
+    assert learnt[crossed[crossed].index].all()  # every agent through the door sensed it open
     # (the route aim's own justification, the previous controller taking the opened door when
     # aimed at a subgoal round the corner, is an ablation: `snap-behav evaluate --ablation`)
 
