@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "7014adc7b2d3c7195ce726b8520cb884c015fb166ecca648a081c558e2196b7f"
+MIRROR_SHA256 = "087d4e3b740f456daa5de29c4d79889a722af928403e6efa82fc50fd3110806c"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64

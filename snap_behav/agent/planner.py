@@ -522,6 +522,18 @@ def _pruned_copy(graph: TopologicalGraph, max_detour: float | None,
     return per[key].copy()
 
 
+#: per grid, its states' cell centres (the openings' sampling reads them)
+_CENTRES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _centres(grid) -> np.ndarray:
+    """``(n_free, 2)`` cell centres of ``grid``'s states, computed once per grid."""
+    c = _CENTRES.get(grid)
+    if c is None:
+        c = _CENTRES[grid] = grid.xy_of_state(np.arange(grid.n_free))
+    return c
+
+
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from point(s) ``p`` to segment(s) ``a``-``b`` (``(2,)`` or ``(m, 2)`` arrays,
     broadcast against each other)."""
@@ -620,7 +632,7 @@ class AdaptivePlanner:
         rows, cols = g.shape
         s = int(self._index[r, c]) if 0 <= r < rows and 0 <= c < cols else -1
         if s < 0:  # a test-time door cell unknown to the training map: nearest known state
-            d = np.hypot(*(self.grid.xy_of_state(np.arange(self.grid.n_free)) - xy).T)
+            d = np.hypot(*(_centres(g) - xy).T)
             s = int(np.argmin(d))
         return s
 
@@ -977,12 +989,22 @@ class AdaptivePlanner:
         g = self.grid
         out: list[tuple[int, int, float]] = []
         known = {(a, b) for a, b, _ in self.opened}
-        for q0, q1 in segments:
-            n = max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1)
-            pts = q0 + (q1 - q0) * (np.arange(n + 1) / n)[:, None]
-            st = np.asarray(g.state_of_xy(pts), dtype=np.int64)
+        seg = np.asarray(segments, dtype=float)
+        if len(seg) == 0:
+            return out
+        # every segment's samples at once (the same numbers as one segment at a time)
+        ns = np.array([max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1) for q0, q1 in seg])
+        which = np.repeat(np.arange(len(seg)), ns + 1)
+        first = np.concatenate([[0], np.cumsum(ns + 1)[:-1]])
+        k = np.arange(len(which)) - first[which]
+        q0s, d = seg[:, 0], seg[:, 1] - seg[:, 0]
+        pts = q0s[which] + d[which] * (k / ns[which])[:, None]
+        states = np.asarray(g.state_of_xy(pts), dtype=np.int64)
+        centres = _centres(g)
+        for m, q0 in enumerate(q0s):
+            st = states[first[m]:first[m] + ns[m] + 1]
             a = int(st[0]) if st[0] >= 0 else self._state(q0)  # in a doorway: the nearest
-            ca = g.xy_of_state(np.array([a]))[0]
+            ca = centres[a]
             for b in dict.fromkeys(int(x) for x in st[1:] if x >= 0 and x != a):
                 key = (min(a, b), max(a, b))
                 if key in known:
@@ -990,10 +1012,10 @@ class AdaptivePlanner:
                 if key in self._open_seen:
                     continue
                 self._open_seen.add(key)
-                cb = g.xy_of_state(np.array([b]))[0]
+                cb = centres[b]
                 w = float(math.hypot(*(cb - ca)))
-                d = float(self._train_arr.distance([a], [b])[0, 0])
-                if d > w + self.config.opening_gain:
+                dab = float(self._train_arr.distance([a], [b])[0, 0])
+                if dab > w + self.config.opening_gain:
                     out.append((key[0], key[1], w))
                     known.add(key)
                     break
