@@ -1033,8 +1033,7 @@ class AdaptivePlanner:
             return
         st = g.states
         tau = float(g.tau) if g.tau not in ("auto", "los") else math.inf
-        ends = sorted({a for a, _, _ in links} | {b for _, b, _ in links})
-        rows = np.asarray(self.arr.distance(ends), dtype=float)  # from the links' ends
+        ends, rows = self._end_fields(links)  # distances from the links' ends
         dsub = rows[:, st]
         lim = max([tau if math.isfinite(tau) else 0.0] + [w for _, _, w in g.edges])
         near = np.flatnonzero((dsub <= lim).any(axis=0))
@@ -1067,26 +1066,31 @@ class AdaptivePlanner:
                     ge[i] = d
             self._goal_edges = ge
         if self.config.door_subgoal and math.isfinite(tau):
-            self._door_edges(links, tau)
+            self._door_edges(links, tau, (ends, rows))
 
-    def _door_sides(self, links, tau: float):
+    def _door_sides(self, links, fields=None):
         """Per opened link and direction ``(p, q, w)``: the ARR distances from ``p`` and
-        from ``q`` to every state (``door_subgoal``: the tau rule on each side)."""
-        ends = sorted({a for a, _, _ in links} | {b for _, b, _ in links})
-        rows = np.asarray(self.arr.distance(ends), dtype=float)
+        from ``q`` to every state (``door_subgoal``: the tau rule on each side).
+        ``fields``: ``(ends, rows)``, those distances already read for the links' ends."""
+        ends, rows = fields if fields is not None else self._end_fields(links)
         at = {e: r for r, e in enumerate(ends)}
         for a, b, w in sorted(links):
             yield rows[at[a]], rows[at[b]], w
             yield rows[at[b]], rows[at[a]], w
 
-    def _door_edges(self, links, tau: float) -> None:
+    def _end_fields(self, links) -> tuple[list[int], np.ndarray]:
+        """The links' end states (sorted) and the agent's ARR distances from each."""
+        ends = sorted({a for a, _, _ in links} | {b for _, b, _ in links})
+        return ends, np.asarray(self.arr.distance(ends), dtype=float)
+
+    def _door_edges(self, links, tau: float, fields=None) -> None:
         """Edges through the new ``links`` between subgoals (and from subgoals to the goal)
         within tau of either side (``door_subgoal``); never one the agent removed."""
         g = self.graph
         st = g.states
         removed = g.removed
         ge = self._goal_edges
-        for dp, dq, w in self._door_sides(links, tau):
+        for dp, dq, w in self._door_sides(links, fields):
             sp, sq = dp[st], dq[st]
             xs = np.flatnonzero(sp <= tau).tolist()
             ys = np.flatnonzero(sq <= tau).tolist()
@@ -1114,7 +1118,7 @@ class AdaptivePlanner:
         st = g.states
         hops: dict[int, float] = {}
         goal = math.inf
-        for dp, dq, w in self._door_sides(self.opened, tau):
+        for dp, dq, w in self._door_sides(self.opened):
             ds = float(dp[s])
             if ds > tau:
                 continue
@@ -1173,29 +1177,28 @@ class AdaptivePlanner:
             self._goal_edges = out
         return changed
 
+    def _failures_near_line(self, xy: np.ndarray, r_goal: float) -> np.ndarray:
+        """How far along the straight line to the goal each remembered vector-failure point
+        lies that is within ``retry_radius`` of it (ahead of the agent, up to 1 m past the
+        goal)."""
+        u = (self.goal - xy) / max(r_goal, 1e-9)
+        f = np.asarray(self.vector_fail_points) - xy
+        along = f @ u
+        perp = np.abs(f[:, 0] * u[1] - f[:, 1] * u[0])
+        return along[(perp < self.config.retry_radius) & (along > 0) & (along < r_goal + 1.0)]
+
     def _sees_past_failures(self, xy: np.ndarray, r_goal: float, goal_ray: float) -> bool:
         """The goal ray reaches ``retry_margin`` past every remembered vector-failure point
         near the straight line to the goal."""
         if not self.vector_fail_points:
             return True
-        u = (self.goal - xy) / max(r_goal, 1e-9)
-        f = np.asarray(self.vector_fail_points) - xy
-        along = f @ u
-        perp = np.abs(f[:, 0] * u[1] - f[:, 1] * u[0])
-        near = (perp < self.config.retry_radius) & (along > 0) & (along < r_goal + 1.0)
-        return bool(np.all(along[near] <= goal_ray - self.config.retry_margin))
+        near = self._failures_near_line(xy, r_goal)
+        return bool(np.all(near <= goal_ray - self.config.retry_margin))
 
     def _line_clear_of_failures(self, xy: np.ndarray, r_goal: float) -> bool:
-        """No remembered vector-failure point lies within ``retry_radius`` of the straight
-        line to the goal (ahead of the agent, up to 1 m past the goal): ``retry_elsewhere``."""
-        if not self.vector_fail_points:
-            return True
-        u = (self.goal - xy) / max(r_goal, 1e-9)
-        f = np.asarray(self.vector_fail_points) - xy
-        along = f @ u
-        perp = np.abs(f[:, 0] * u[1] - f[:, 1] * u[0])
-        return not bool(np.any((perp < self.config.retry_radius) & (along > 0)
-                               & (along < r_goal + 1.0)))
+        """No remembered vector-failure point lies near the straight line to the goal
+        (:meth:`_failures_near_line`): ``retry_elsewhere``."""
+        return not self.vector_fail_points or len(self._failures_near_line(xy, r_goal)) == 0
 
     # --- the step ----------------------------------------------------------------------------
     def step(self, xy: np.ndarray, goal_signal: float, target_signal: float, step: int,
