@@ -16,6 +16,7 @@ import numpy as np
 from snap_behav.agent.planner import AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
+from snap_behav.cognition.bvc import grid_ray_distances
 
 __all__ = ["Rollout", "Steps", "percepts", "run_agents", "sensed_steps", "changed_boundaries",
            "opened_boundaries"]
@@ -184,7 +185,7 @@ def _closer(p, now, then, own, u, margin) -> list[np.ndarray]:
 
 
 def opened_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
-                      margin: float) -> list[np.ndarray]:
+                      margin: float, sight: float | None = None) -> list[np.ndarray]:
     """Where the BVC rays at positions ``p`` ``(m, 2)`` may now pass a boundary the training
     layout had (the planner's ``openings``): every ray that now reaches more than ``margin``
     m farther than the same ray did at the same lattice point in ``training``. Per agent an
@@ -197,19 +198,31 @@ def opened_boundaries(world: NavWorld, training: NavWorld, p: np.ndarray,
     there): a ray that differs only because it starts a little elsewhere passes through
     space the training map knew, which the planner does not count as an opening
     (:meth:`~snap_behav.agent.planner.AdaptivePlanner.sense`: the training route across it
-    must be longer than the straight way)."""
+    must be longer than the straight way).
+
+    ``sight`` (m; the planner's ``opening_sight``, None: off): an opened ray that reaches
+    the BVCs' range is followed on through the test-time layout, up to ``sight`` m from
+    the agent, to the boundary it meets there (the far end of a new passage longer than
+    the range)."""
     now, then, own, u = _ray_changes(world, training, p)
-    return _farther(p, now, then, own, u, margin)
+    return _farther(world, p, now, then, own, u, margin, sight)
 
 
-def _farther(p, now, then, own, u, margin) -> list[np.ndarray]:
+def _farther(world, p, now, then, own, u, margin, sight=None) -> list[np.ndarray]:
     opened = (now > then + margin) & own[0][:, None]
     none = np.zeros((0, 2, 2))
     out = [none] * len(p)
+    reach = world.bvc.config.max_range - 1e-9
     for k in np.flatnonzero(opened.any(axis=1)):
         hit = np.flatnonzero(opened[k])
         t0 = np.maximum(then[k, hit] - 0.1, 0.0)
         t1 = now[k, hit]
+        far = t1 >= reach
+        if sight is not None and far.any():  # opening_sight: on past the BVCs' range
+            ang = np.arctan2(u[hit[far], 1], u[hit[far], 0])
+            seen = grid_ray_distances(world.bvc_field.grid, p[k][None], ang, sight)[0]
+            t1 = t1.copy()
+            t1[far] = np.maximum(t1[far], seen)
         out[k] = np.stack([p[k] + t0[:, None] * u[hit], p[k] + t1[:, None] * u[hit]], axis=1)
     return out
 
@@ -235,7 +248,8 @@ def sensed_changes(world: NavWorld, training: NavWorld, planners: list[AdaptiveP
     m = len(p)
     closer = (_closer(p, now, then, own, u, c.revalue_margin) if c.revaluation
               else [np.zeros((0, 2))] * m)
-    farther = (_farther(p, now, then, own, u, c.revalue_margin) if c.openings
+    farther = (_farther(world, p, now, then, own, u, c.revalue_margin, c.opening_sight)
+               if c.openings
                else [np.zeros((0, 2, 2))] * m)
     for k in range(m):
         if len(closer[k]) or len(farther[k]):

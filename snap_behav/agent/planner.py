@@ -228,6 +228,16 @@ class PlannerConfig:
         shortcuts taken 77.3 -> 90.8 %, detours unchanged at 98.0 %).
     opening_gain
         See ``openings`` (m).
+    opening_sight
+        With ``openings`` (the ``opening_sight`` extension; None: off): an opened ray that
+        reaches the BVCs' range (9 m) is followed on, up to ``opening_sight`` m from the
+        agent, to the boundary it meets in the test-time layout, and ``openings`` looks for
+        its first state past the old boundary along all of it. A passage opened through a
+        street block (20-25 m in the generator's street grids) has no training state within
+        the BVCs' range of its mouth, so openings linked nothing, a narrow passage's walls
+        keep the BVC signal above threshold in every heading of the goal cone, and the agent
+        took the known streets round the block (dev gen:streets:4005 C1). What the agent
+        sees down a straight passage is not limited to the BVCs' distance tuning.
     door_subgoal
         With ``openings``: an opened transition is a way through that the graph's tau rule
         applies to on each side (the ``door_subgoal`` extension), as if the door were a
@@ -283,6 +293,7 @@ class PlannerConfig:
     revalue_margin: float = 0.5
     openings: bool = True
     opening_gain: float = 1.0
+    opening_sight: float | None = None
     door_subgoal: bool = True
     stretch: float | None = 1.5
 
@@ -433,6 +444,14 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "vector navigation, was walked past: the training graph has no edge through it "
               "(dev gen:corridors:2000 C1, session 11).",
               on={"openings": True}),
+    Extension("opening_sight", {"opening_sight": None},
+              "With openings: an opened ray that reaches the BVCs' 9 m range is followed on "
+              "through the test-time layout (up to 100 m) to the boundary it meets, and the "
+              "new transition joins the states at both ends of what the agent sees: a passage "
+              "opened through a street block is longer than the BVCs' range, no training state "
+              "lay within it, and the agent took the known streets round the block (dev "
+              "gen:streets:4005:random C1, session 13).",
+              on={"opening_sight": 100.0}),
     Extension("door_subgoal", {"door_subgoal": False},
               "With openings: the tau rule applies on each side of an opened door, as if it "
               "were a subgoal, so subgoals (and the agent, and the goal) within tau of its two "
