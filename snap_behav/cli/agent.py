@@ -246,7 +246,7 @@ def simulate(
 @app.command("evaluate")
 def evaluate(
     suite: str | None = typer.Option(None, "--suite",
-                                     help="generated plans: dev, dev2 or test (or train)"),
+                                     help="generated plans: dev, dev2, dev3 or test (or train)"),
     layout: str | None = typer.Option(None, "--layout",
                                       help="instead of --suite: layout(s), comma-separated"),
     n: int = typer.Option(20, "--n", help="agents per task"),

@@ -115,7 +115,7 @@ def generate_layout(
         None, "--rotation", help="turn the plan: degrees counter-clockwise, or 'random' "
                                  "(an angle drawn from the seed)"),
     suite: str | None = typer.Option(
-        None, "--suite", help="write every plan of a fixed suite: train, dev, dev2 or test"),
+        None, "--suite", help="write every plan of a fixed suite: train, dev, dev2, dev3 or test"),
 ) -> None:
     """Generate floorplans with shortest, detour and shortcut tasks (GeoJSON + tasks.yaml).
 

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from snap_behav.catalog import Venue
 
 SUITES_FILE = Path(__file__).with_name("suites.yaml")
-SUITE_NAMES = ("train", "dev", "dev2", "test")
+SUITE_NAMES = ("train", "dev", "dev2", "dev3", "test")
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,8 @@ def _read(path: str) -> dict[str, tuple[SuiteEntry, ...]]:
 
 
 def suite(name: str, path: str | Path | None = None) -> list[SuiteEntry]:
-    """The entries of suite ``name`` (``train``, ``dev``, ``dev2`` or ``test``), in file order."""
+    """The entries of suite ``name`` (``train``, ``dev``, ``dev2``, ``dev3`` or ``test``), in
+    file order."""
     suites = _read(str(path or SUITES_FILE))
     if name not in suites:
         raise UsageError(f"unknown suite {name!r}; expected one of {', '.join(suites)}")
@@ -106,7 +107,7 @@ def write_suite(name: str, folder: str | Path, path: str | Path | None = None) -
     Parameters
     ----------
     name
-        The suite (``train``, ``dev``, ``dev2`` or ``test``).
+        The suite (``train``, ``dev``, ``dev2``, ``dev3`` or ``test``).
     folder
         The output folder (not a ``.geojson`` file).
     path

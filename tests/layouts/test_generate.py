@@ -100,16 +100,17 @@ def test_suites_file_sizes_disjoint_seeds_and_safe_load():
     src = inspect.getsource(suites_mod)
     assert "yaml.safe_load(" in src and "yaml.load(" not in src
     doc = yaml.safe_load(SUITES_FILE.read_text())
-    assert set(doc["suites"]) == {"train", "dev", "dev2", "test"}
-    names = ("train", "dev", "dev2", "test")
+    assert set(doc["suites"]) == {"train", "dev", "dev2", "dev3", "test"}
+    names = ("train", "dev", "dev2", "dev3", "test")
     sizes = {n: len(suite(n)) for n in names}
-    assert sizes == {"train": 60, "dev": 15, "dev2": 30, "test": 35}
-    for n, per in (("train", 12), ("dev", 3), ("dev2", 6), ("test", 7)):
+    assert sizes == {"train": 60, "dev": 15, "dev2": 30, "dev3": 30, "test": 35}
+    for n, per in (("train", 12), ("dev", 3), ("dev2", 6), ("dev3", 6), ("test", 7)):
         kinds = [e.kind for e in suite(n)]
         assert all(kinds.count(k) == per for k in KINDS)
     train = suite("train")
     assert sum(e.rotation is not None for e in train) == 30
     assert sum(e.rotation is not None for e in suite("dev2")) == 15
+    assert sum(e.rotation is not None for e in suite("dev3")) == 15
     assert any(e.rotation is not None for e in suite("test"))
     seeds = {n: {(e.kind, e.seed) for e in suite(n)} for n in names}
     for i, a in enumerate(names):
