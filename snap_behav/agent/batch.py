@@ -39,7 +39,7 @@ import math
 import numpy as np
 
 from snap_behav.agent.navigator import Rollout, Steps, revaluing, sensed_changes, sensed_steps
-from snap_behav.agent.planner import _GOAL, VECTOR, AdaptivePlanner
+from snap_behav.agent.planner import _GOAL, PROBE, VECTOR, AdaptivePlanner
 from snap_behav.agent.policy import Controller
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.arr import OptimalARR
@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "087d4e3b740f456daa5de29c4d79889a722af928403e6efa82fc50fd3110806c"
+MIRROR_SHA256 = "fa95624b6c2d997b5b94acab86be988ce970415390f8aa850316bf1d6a9d19ab"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64
@@ -127,6 +127,7 @@ class BatchPlanner:
         # the topological quiet step mirrors dwell_radius None only (the default)
         self.fast_topo = self.fast and self.config.dwell_radius is None
         self.mode = np.full(n, -1, dtype=np.int8)  # -1 none yet, 0 vector, 1 topological
+        self.probing = np.zeros(n, dtype=bool)  # opening_probe (recorded as topological)
         self.vector_steps = np.zeros(n, dtype=np.int64)
         self.topological_steps = np.zeros(n, dtype=np.int64)
         self.leg_steps = np.zeros(n, dtype=np.int64)
@@ -185,6 +186,7 @@ class BatchPlanner:
     def _load(self, i: int) -> None:
         p = self.planners[i]
         self.mode[i] = -1 if p.mode is None else (0 if p.mode == VECTOR else 1)
+        self.probing[i] = p.mode == PROBE  # its steps are the planner's own (events)
         for name, arr in (("vector_steps", self.vector_steps),
                           ("topological_steps", self.topological_steps),
                           ("leg_steps", self.leg_steps), ("_prev_d", self.prev_d),
@@ -306,7 +308,7 @@ class BatchPlanner:
             out[k] = self.goal
         if not self.fast_topo:
             return event
-        cand = mode == 1
+        cand = (mode == 1) & ~self.probing[idx]
         if not cand.any():
             return event
         k = np.flatnonzero(cand)

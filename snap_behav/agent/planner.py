@@ -52,6 +52,7 @@ __all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "KEPT"
 
 VECTOR = "vector"
 TOPOLOGICAL = "topological"
+PROBE = "probe"  # opening_probe: walking to newly seen free space (recorded as topological)
 _GOAL = -2
 
 
@@ -238,6 +239,19 @@ class PlannerConfig:
         keep the BVC signal above threshold in every heading of the goal cone, and the agent
         took the known streets round the block (dev gen:streets:4005 C1). What the agent
         sees down a straight passage is not limited to the BVCs' distance tuning.
+    opening_probe
+        With ``openings`` (the ``opening_probe`` extension; None: off): in topological
+        navigation, where an opened ray ends in space that was wall in the training map (no
+        training state there, so ``openings`` can link nothing to it) at a point ``q`` at least
+        ``opening_probe`` m nearer the goal in straight line than the agent, and the straight
+        way through ``q`` (agent to ``q`` to goal) is at least ``opening_probe`` m shorter than
+        the agent's known (ARR) way, the agent walks to ``q`` (in sight by construction) and
+        looks again: from there the BVCs see past the new space (its far side links, or the
+        goal's heading clears for vector navigation). A probe ends at ``q``
+        (``subgoal_radius``), on an RPE of the walk (``rpe_efficiency``, ``rpe_threshold``)
+        or when a new link shortens the way; a point within 2 m of an earlier probe is not
+        probed again. A passage opened beside the start whose axis the agent did not stand on
+        (dev gen:corridors:5004 C1) was walked past: no ray ran down it to a training state.
     door_subgoal
         With ``openings``: an opened transition is a way through that the graph's tau rule
         applies to on each side (the ``door_subgoal`` extension), as if the door were a
@@ -294,6 +308,7 @@ class PlannerConfig:
     openings: bool = True
     opening_gain: float = 1.0
     opening_sight: float | None = None
+    opening_probe: float | None = None
     door_subgoal: bool = True
     stretch: float | None = 1.5
 
@@ -452,6 +467,14 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
               "lay within it, and the agent took the known streets round the block (dev "
               "gen:streets:4005:random C1, session 13).",
               on={"opening_sight": 100.0}),
+    Extension("opening_probe", {"opening_probe": None},
+              "With openings: in topological navigation, an opened ray ending in space that "
+              "was wall in the training map, at a point 2 m nearer the goal with a straight way "
+              "through it 2 m shorter than the known one, is walked to, and the agent looks "
+              "again from there: a new passage beside the start whose axis the agent never "
+              "stood on showed no training state along any ray, and the agent took the known "
+              "way round (dev gen:corridors:5004 C1, session 13).",
+              on={"opening_probe": 2.0}),
     Extension("door_subgoal", {"door_subgoal": False},
               "With openings: the tau rule applies on each side of an opened door, as if it "
               "were a subgoal, so subgoals (and the agent, and the goal) within tau of its two "
@@ -596,6 +619,10 @@ class AdaptivePlanner:
         self.blocked: set[int] = set()  # training states the agent sensed as blocked
         self.opened: set[tuple[int, int, float]] = set()  # transitions it sensed as opened
         self._open_seen: set[tuple[int, int]] = set()  # (a, b) pairs already judged
+        self.probe: np.ndarray | None = None  # opening_probe: the point walked to
+        self.probed: list[np.ndarray] = []  # points probed (or given up) in this trial
+        self._probe_r0 = 0.0
+        self._probe_steps = 0
         self.grid = cmap.grid
         self._goal_edges: dict[int, float] | None = None
         self._all = np.arange(self.grid.n_free)
@@ -642,6 +669,7 @@ class AdaptivePlanner:
         self.vector_steps = 0
         self.topological_steps = 0
         self.revaluations = 0
+        self.probes = 0
 
     # --- knowledge lookups (training ARR) ----------------------------------------------------
     def _state(self, xy: np.ndarray) -> int:
@@ -987,18 +1015,72 @@ class AdaptivePlanner:
 
     # --- new openings (the ``openings`` extension) --------------------------------------------
     def _sense_opened(self, xy: np.ndarray, segments: np.ndarray, step: int) -> None:
-        links = self._links_along(np.asarray(segments, dtype=float))
-        if not links:
+        seg = np.asarray(segments, dtype=float)
+        links = self._links_along(seg)
+        if links:
+            s = self._state(xy)
+            before = float(self.arr.distance([s], [self.goal_state])[0, 0])
+            self._open(links)
+            after = float(self.arr.distance([s], [self.goal_state])[0, 0])
+            if after < before - 1e-6:
+                if self.mode == PROBE:  # what the probe looked for: plan at the next step
+                    self._end_probe()
+                elif self.mode == TOPOLOGICAL:
+                    # a shorter way from here: plan from where the agent stands
+                    self.origin = -1
+                    self.leg_bans = set()
+                    self._plan(xy, step, replan=True)
+                return
+        if self.config.opening_probe is not None and self.mode == TOPOLOGICAL:
+            self._start_probe(xy, seg)
+
+    # --- walking to new space (the ``opening_probe`` extension) --------------------------------
+    def _start_probe(self, xy: np.ndarray, seg: np.ndarray) -> None:
+        """Walk to the end of an opened ray in space the training map had as wall, where the
+        straight way through it beats the known one (``opening_probe``)."""
+        gain = float(self.config.opening_probe)
+        d = seg[:, 1] - seg[:, 0]
+        length = np.hypot(d[:, 0], d[:, 1])
+        ok = length > 0.5
+        if not ok.any():
             return
-        s = self._state(xy)
-        before = float(self.arr.distance([s], [self.goal_state])[0, 0])
-        self._open(links)
-        after = float(self.arr.distance([s], [self.goal_state])[0, 0])
-        if self.mode == TOPOLOGICAL and after < before - 1e-6:
-            # a shorter way from here: plan from where the agent stands
-            self.origin = -1
-            self.leg_bans = set()
-            self._plan(xy, step, replan=True)
+        q = seg[ok, 1] - 0.5 * d[ok] / length[ok, None]  # half a metre short of the wall
+        new = np.asarray(self.grid.state_of_xy(q), dtype=np.int64) < 0
+        dg = np.hypot(*(q - self.goal).T)
+        da = np.hypot(*(q - xy).T)
+        r_goal = math.hypot(*(self.goal - xy))
+        known = float(self.arr.distance([self._state(xy)], [self.goal_state])[0, 0])
+        ok = new & (dg <= r_goal - gain) & (da + dg <= known - gain)
+        for p in self.probed:
+            ok &= np.hypot(*(q - p).T) > 2.0
+        if not ok.any():
+            return
+        k = int(np.flatnonzero(ok)[np.argmin((da + dg)[ok])])
+        self.probe = q[k].copy()
+        self._probe_r0 = float(da[k])
+        self._probe_steps = 0
+        self.probes += 1
+        self.mode_switches += 1
+        self.mode = PROBE
+
+    def _end_probe(self) -> None:
+        self.probed.append(self.probe)
+        self.probe = None
+
+    def _probe_step(self, xy: np.ndarray) -> np.ndarray | None:
+        """This step's target while probing, or None where the probe ends (the step then
+        decides afresh, as after any mode)."""
+        c = self.config
+        r = math.hypot(*(self.probe - xy))
+        self._probe_steps += 1
+        rpe = c.rpe_efficiency * self.L * self._probe_steps - (self._probe_r0 - r)
+        if r <= c.subgoal_radius or rpe > c.rpe_threshold:
+            self._end_probe()
+            return None
+        self.topological_steps += 1
+        self.target = self.probe.copy()
+        self.aim = self.target
+        return self.target
 
     def _links_along(self, segments: np.ndarray) -> list[tuple[int, int, float]]:
         """The new transitions along ray segments past old boundaries: per segment, from the
@@ -1252,6 +1334,10 @@ class AdaptivePlanner:
         """
         c = self.config
         xy = np.asarray(xy, dtype=float)
+        if self.probe is not None:  # opening_probe
+            aim = self._probe_step(xy)
+            if aim is not None:
+                return aim
         # 1. mode: vector navigation while the BVCs see no boundary towards the goal
         r_goal = math.hypot(*(self.goal - xy))
         if self.mode == VECTOR:
