@@ -1039,18 +1039,14 @@ class AdaptivePlanner:
         """Walk to the end of an opened ray in space the training map had as wall, where the
         straight way through it beats the known one (``opening_probe``)."""
         gain = float(self.config.opening_probe)
-        d = seg[:, 1] - seg[:, 0]
-        length = np.hypot(d[:, 0], d[:, 1])
-        ok = length > 0.5
-        if not ok.any():
+        q = self._new_space_ends(seg)
+        if not len(q):
             return
-        q = seg[ok, 1] - 0.5 * d[ok] / length[ok, None]  # half a metre short of the wall
-        new = np.asarray(self.grid.state_of_xy(q), dtype=np.int64) < 0
         dg = np.hypot(*(q - self.goal).T)
         da = np.hypot(*(q - xy).T)
         r_goal = math.hypot(*(self.goal - xy))
         known = float(self.arr.distance([self._state(xy)], [self.goal_state])[0, 0])
-        ok = new & (dg <= r_goal - gain) & (da + dg <= known - gain)
+        ok = (dg <= r_goal - gain) & (da + dg <= known - gain)
         for p in self.probed:
             ok &= np.hypot(*(q - p).T) > 2.0
         if not ok.any():
@@ -1062,6 +1058,26 @@ class AdaptivePlanner:
         self.probes += 1
         self.mode_switches += 1
         self.mode = PROBE
+
+    def _new_space_ends(self, seg: np.ndarray) -> np.ndarray:
+        """Per opened ray segment that runs, past the old boundary, through space the
+        training map had as wall only (0.25 m samples: no training state after the first
+        that is none): its last sample at least 0.5 m short of where it stops, ``(h, 2)``.
+        A ray that passes an opened door into a known room is not new space."""
+        out = []
+        for q0, q1 in seg:
+            length = math.hypot(*(q1 - q0))
+            n = max(int(math.ceil(length / 0.25)), 1)
+            t = np.arange(n + 1) / n
+            pts = q0 + (q1 - q0) * t[:, None]
+            st = np.asarray(self.grid.state_of_xy(pts), dtype=np.int64)
+            off = np.flatnonzero(st < 0)
+            if not len(off) or (st[off[0]:] >= 0).any():
+                continue
+            far = np.flatnonzero(t * length <= length - 0.5)
+            if len(far) and far[-1] >= off[0]:
+                out.append(pts[far[-1]])
+        return np.asarray(out, dtype=float).reshape(-1, 2)
 
     def _end_probe(self) -> None:
         self.probed.append(self.probe)
