@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from snap_behav.agent.navigator import opened_boundaries
-from snap_behav.agent.planner import EXTENSIONS, PROBE, TOPOLOGICAL, AdaptivePlanner, PlannerConfig
+from snap_behav.agent.planner import (
+    EXTENSIONS,
+    KEPT,
+    PROBE,
+    TOPOLOGICAL,
+    AdaptivePlanner,
+    PlannerConfig,
+)
 from snap_behav.agent.simulate import SimConfig, agent_maps, simulate_agents
 from snap_behav.agent.world import NavWorld
 from snap_behav.catalog import Venue
@@ -42,7 +49,7 @@ def _sensed(setup, config):
 
 
 def test_without_it_the_passage_seen_aslant_teaches_nothing(setup):
-    pl = _sensed(setup, PlannerConfig())
+    pl = _sensed(setup, PlannerConfig().without("opening_probe"))
     # ... but no ray runs down it to a training state: no link, no probe
     assert not pl.opened and pl.probe is None and pl.mode == TOPOLOGICAL
 
@@ -81,8 +88,8 @@ def test_a_walk_that_makes_no_progress_is_given_up(setup):
 def test_agents_that_probe_take_the_passage_and_batched_equals_per_agent(setup):
     venue = setup[0]
     out = {}
-    for name, cfg in (("off", PlannerConfig()),
-                      ("on", PlannerConfig().with_extensions("opening_probe"))):
+    for name, cfg in (("off", PlannerConfig().without("opening_probe")),
+                      ("on", PlannerConfig())):
         sim = SimConfig(n_maps=1, planner=cfg)
         a, ta = simulate_agents(venue, n=4, seed=3, config=sim, batched=True)
         b, tb = simulate_agents(venue, n=4, seed=3, config=sim, batched=False)
@@ -92,7 +99,8 @@ def test_agents_that_probe_take_the_passage_and_batched_equals_per_agent(setup):
     assert out["on"].path_length.median() < 22.0 < out["off"].path_length.median()
 
 
-def test_is_a_named_extension_off_by_default():
-    assert PlannerConfig().opening_probe is None
-    assert "opening_probe" not in PlannerConfig().extensions_on()
-    assert EXTENSIONS["opening_probe"].on == {"opening_probe": 2.0}
+def test_is_a_named_extension_on_by_default_and_off_in_the_paper():
+    assert PlannerConfig().opening_probe == EXTENSIONS["opening_probe"].on["opening_probe"] == 2.0
+    assert "opening_probe" in KEPT and "opening_probe" in PlannerConfig().extensions_on()
+    assert PlannerConfig.paper().opening_probe is None
+    assert "opening_probe" not in PlannerConfig().without("opening_probe").extensions_on()
