@@ -44,20 +44,53 @@ def _inside(geom: BaseGeometry, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def crossed_door(x: np.ndarray, y: np.ndarray, trial: np.ndarray, n_trials: int,
-                 door: BaseGeometry, sides: tuple[BaseGeometry, ...]) -> np.ndarray:
+                 door: BaseGeometry, sides: tuple[BaseGeometry, ...],
+                 goal: tuple[float, float] | None = None,
+                 reached: np.ndarray | None = None) -> np.ndarray:
     """Per trial: whether the path crosses ``door`` from one side to the other.
 
     Definition: label every sample as on side A, on side B, in the door footprint, or elsewhere;
     drop the in-door samples; the trial crosses when two consecutive remaining samples lie on
     opposite sides (so the path went A -> door -> B, or B -> A, without leaving the door's
-    neighbourhood in between). With fewer than two sides, any sample in the footprint counts.
+    neighbourhood in between). A trial that reached the goal ends at the goal: with ``goal``
+    and ``reached`` given, the goal point is its last sample. A trip is cut where it first
+    enters the goal disc, and where the goal lies beside the door that point can still be in
+    the door's footprint, so a path A -> door -> goal on side B would otherwise never show a
+    sample on B. With fewer than two sides, any sample in the footprint counts.
 
     Parameters
     ----------
     x, y, trial
         Samples (time order within each trial) and their trial numbers (non-decreasing).
+    n_trials
+        Number of trials (the length of the result).
+    door, sides
+        The door's footprint and the free ground either side (:func:`door_sides`).
+    goal, reached
+        The task's goal and, per trial, whether it was reached (both or neither).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from shapely.geometry import box
+    >>> door, sides = box(1, 0, 2, 1), (box(0, 0, 1, 1), box(2, 0, 3, 1))
+    >>> x, y, trial = np.array([0.5, 1.2, 1.9]), np.full(3, 0.5), np.zeros(3, int)
+    >>> crossed_door(x, y, trial, 1, door, sides).tolist()  # cut inside the door
+    [False]
+    >>> crossed_door(x, y, trial, 1, door, sides, (2.3, 0.5), np.array([True])).tolist()
+    [True]
     """
     out = np.zeros(n_trials, dtype=bool)
+    if (goal is None) != (reached is None):
+        raise ValueError("crossed_door: give both `goal` and `reached`, or neither")
+    if goal is not None:
+        ends = np.flatnonzero(np.asarray(reached, dtype=bool))
+        if len(ends):  # the goal as the last sample of every trial that reached it
+            x = np.concatenate([x, np.full(len(ends), float(goal[0]))])
+            y = np.concatenate([y, np.full(len(ends), float(goal[1]))])
+            trial = np.concatenate([trial, ends])
+            order = np.argsort(trial, kind="stable")
+            x, y, trial = x[order], y[order], trial[order]
     in_door = _inside(door, x, y)
     if len(sides) < 2:
         out[np.unique(trial[in_door])] = True

@@ -118,9 +118,10 @@ METRIC_DEFINITIONS: dict[str, str] = {
         "detour tasks only (T3/T4): reached_goal, and no sample or segment midpoint of the trip "
         "inside the blocked door's footprint; NA for other tasks"),
     "shortcut_taken": (
-        "shortcut tasks only (T5): the trip (up to its entry into the goal radius) crosses the "
-        "opened door's footprint from the free ground on one side to the other (see "
-        "analysis.doors.crossed_door); NA for other tasks"),
+        "shortcut tasks only (T5): the trip (up to its entry into the goal radius, then the "
+        "goal itself when reached_goal) crosses the opened door's footprint from the free "
+        "ground on one side to the other (see analysis.doors.crossed_door); NA for other "
+        "tasks"),
     "leave_x": ("x (m) of the trip's first resampled point farther than overlap_tolerance "
                 "from A*"),
     "leave_y": "y (m) of that point",
@@ -435,7 +436,8 @@ def _trial_metrics(samples: pd.DataFrame, venues: Mapping[str, Venue], config: M
             for name in task.doors_opened:
                 door = test.door(name)
                 sides = door_sides(test, door, config.door_side_radius)
-                took |= crossed_door(sx, sy, str_, n, door.geometry, sides)
+                took |= crossed_door(sx, sy, str_, n, door.geometry, sides, task.goal,
+                                     reached)
             shortcut[rows] = took[rows]
 
     with np.errstate(divide="ignore", invalid="ignore"):

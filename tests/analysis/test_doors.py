@@ -51,3 +51,24 @@ def test_sparse_samples_still_cross(deepmind):
     m = trial_metrics(trial_frame(xy, np.arange(4.0), layout="deepmind", task="T5"),
                       {"deepmind": deepmind})
     assert bool(m.loc[0, "shortcut_taken"])
+
+
+def test_a_trip_cut_inside_the_door_by_a_goal_beside_it_still_crosses(deepmind):
+    # the goal 0.6 m west of the opened door (x 19-20): the trip is cut where it enters the
+    # 1 m goal disc, at x = 19.4, inside the door's footprint; it reached the goal on the far
+    # side, so it crossed (the stranger plan gen:streets:7905 C2 scored 0 % for this)
+    from dataclasses import replace
+
+    from snap_behav.catalog import Venue
+
+    t5 = deepmind.task("T5")
+    task = replace(t5, id="C9", goal=(18.4, 10.5))
+    venue = Venue(deepmind.layout, (task,))
+    frames = []
+    for k, corners in enumerate([[t5.start, (20.5, 10.5), (18.4, 10.5)],
+                                 [t5.start, (20.5, 10.5), (19.6, 10.5), (20.5, 12.5)]]):
+        xy, t = walk(corners)
+        frames.append(trial_frame(xy, t, layout="deepmind", task="C9", trial=k))
+    m = trial_metrics(pd.concat(frames), {"deepmind": venue})
+    assert m["reached_goal"].tolist() == [True, False]
+    assert m["shortcut_taken"].tolist() == [True, False]  # the second turned back in the door
