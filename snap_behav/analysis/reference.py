@@ -88,13 +88,15 @@ class ReferenceCache:
         return self._grids[key]
 
     def free_area(self, layout: str, task_id: str):
-        """The free area (shapely, prepared) of the task's test-time layout."""
+        """The free area (shapely, prepared) of the task's test-time layout, without the
+        floating-point cracks beside closed doors
+        (:attr:`~snap_behav.layouts.model.Layout.sealed_free_area`)."""
         key = (layout, task_id)
         if key not in self._areas:
             import shapely
 
             venue = self.venue(layout)
-            area = venue.task(task_id).test_layout(venue.layout).free_area
+            area = venue.task(task_id).test_layout(venue.layout).sealed_free_area
             shapely.prepare(area)
             self._areas[key] = area
         return self._areas[key]

@@ -236,6 +236,32 @@ class Layout:
         return self.walkable.difference(shapely.union_all(closed))
 
     @property
+    def sealed_free_area(self) -> BaseGeometry:
+        """:attr:`free_area` without cracks beside its closed doors: what exact geometry
+        (the reference geodesic, :class:`~snap_behav.analysis.reference.ReferenceCache`)
+        measures in.
+
+        Within :data:`SLIVER_M` (1 mm) of a closed door, free ground thinner than that is
+        removed (a morphological opening of the free area near the doors). On a turned plan a
+        door's footprint and the wall gap it fills do not meet exactly, and the difference
+        kept a crack thinner than a millimetre through the wall, which the exact geodesic
+        walked through (a stranger's hall plan turned 37 deg, session 13: shortest 23.9 m
+        through the closed door, 66.8 m round it). :attr:`free_area` itself is left as it
+        was: the rasters and the generator's task picks (the committed suites) are built
+        from it, and no cell centre lies in such a crack.
+        """
+        free = self.free_area
+        closed = [d.geometry for d in self.doors if not d.is_open]
+        if not closed:
+            return free
+        near = free.intersection(shapely.union_all(closed).buffer(2 * SLIVER_M,
+                                                                  join_style="mitre"))
+        kept = near.buffer(-SLIVER_M / 2, join_style="mitre").buffer(SLIVER_M / 2,
+                                                                      join_style="mitre")
+        cracks = near.difference(kept.buffer(1e-9, join_style="mitre"))
+        return free.difference(cracks) if not cracks.is_empty else free
+
+    @property
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax) of the walkable area (all doors included)."""
         return tuple(float(b) for b in self.walkable.bounds)  # type: ignore[return-value]
