@@ -298,7 +298,7 @@ def evaluate(
 
     command = "snap-behav " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     if merge is not None:
-        from snap_behav.study.evaluate import read_evaluations, targets_report
+        from snap_behav.study.evaluate import read_evaluations
 
         if suite is not None or layout is not None:
             raise UsageError("--merge combines earlier outputs: give no --suite or --layout")
@@ -307,9 +307,7 @@ def evaluate(
         files = write_evaluation(res, out, title=f"evaluate: merged {merge}", command=command)
         typer.echo((out / "summary.md").read_text())
         typer.echo("wrote " + ", ".join(str(f) for f in files))
-        for what, value, target, met in targets_report(res.trials, res.local):
-            if not met:
-                typer.echo(f"warning: {what} = {value:.3g} (target {target})", err=True)
+        _evaluation_warnings(res)
         return
     if (suite is None) == (layout is None):
         raise UsageError("give exactly one of --suite or --layout")
@@ -357,11 +355,24 @@ def evaluate(
         files = write_evaluation(res, out, title=title, command=command)
     typer.echo((out / "summary.md").read_text() if (out / "summary.md").exists() else "")
     typer.echo("wrote " + ", ".join(str(f) for f in files))
+    _evaluation_warnings(res)
+
+
+def _evaluation_warnings(res) -> None:
+    """``evaluate``'s warnings on stderr: every target the run misses, and (as ``simulate``
+    does) every task where fewer than 95 % of the full agent's trials reached the goal (the
+    stand-ins fail on purpose and are not listed)."""
+    from snap_behav.agent.simulate import failure_warning
     from snap_behav.study.evaluate import targets_report
 
     for what, value, target, met in targets_report(res.trials, res.local):
         if not met:
             typer.echo(f"warning: {what} = {value:.3g} (target {target})", err=True)
+    trials = res.trials
+    if "agent" in trials.columns and not trials.empty:
+        line = failure_warning(trials[trials["agent"] == "snap"])
+        if line:
+            typer.echo(line.replace("warning: agents", "warning: snap agents", 1), err=True)
 
 
 def _simulate_plan_agent(folder: Path, venue, tasks: str | None, n: int, seed: int,

@@ -103,3 +103,20 @@ def test_candidate_agents_switch_extensions_on_top_of_the_default():
     for bad in ("snap-with-nope", "snap-with-", "snap-with-dwell+nope"):
         with pytest.raises(Exception, match="unknown"):
             EvalConfig(agents=(bad,))
+
+
+def test_evaluate_names_every_task_the_full_agent_failed(tmp_path, capsys):
+    # as simulate and compare do: a task where fewer than 95 % of the snap agents reached the
+    # goal is named on stderr (here made to fail by editing a finished run, then merged)
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--layout", "fourroom", "--n", "2", "--local-n", "0",
+                 "--agents", "snap", "--out", str(out), "--quiet"]) == 0
+    assert "snap agents reached the goal" not in capsys.readouterr().err
+    trials = pd.read_parquet(out / "trials.parquet")
+    first = trials["task"].iloc[0]
+    trials.loc[trials.index[0], "reached_goal"] = False
+    trials.to_parquet(out / "trials.parquet", index=False)
+    assert main(["evaluate", "--merge", str(out), "--out", str(tmp_path / "merged")]) == 0
+    err = capsys.readouterr().err
+    assert "warning: snap agents reached the goal in fewer than 95% of trials" in err
+    assert f"fourroom {first} 50% of 2" in err
