@@ -283,7 +283,8 @@ def evaluate(
     shortest, time-outs, for the full agent, the paper-only planner, the controller replaced by
     a straight heading and by a random one; each controller alone on local targets. Writes
     OUT/summary.md, summary.csv, overall.csv, local_targets.csv, targets.csv, trials.parquet
-    and evaluate.png.
+    and evaluate.png. The agents know 2 cognitive maps per plan (simulate: 5), so a task's
+    trajectories differ from simulate's at the same --seed; each command repeats its own bytes.
 
     Example:  snap-behav evaluate --suite dev --n 20 --out runs/eval-dev
     Example:  snap-behav evaluate --suite dev --ablation --agents snap --out runs/ablation-dev
