@@ -260,8 +260,8 @@ class PlannerConfig:
         through an opened door into a known room is not). On since session 13: dev + dev2 +
         dev3 (75 plans; its 104 shortcut tasks, the only ones where a door opens) shortcuts
         taken 91.9 -> 95.6 %, 11 tasks better, none worse, every trial still reached;
-        +1.83 points on those tasks (95 % CI +0.77 to +3.08), +0.45 over all 422 tasks
-        (+0.19 to +0.76).
+        +1.83 points on those tasks (95 % CI +0.77 to +3.08), +0.44 over all 437 tasks
+        (+0.18 to +0.73).
     door_subgoal
         With ``openings``: an opened transition is a way through that the graph's tau rule
         applies to on each side (the ``door_subgoal`` extension), as if the door were a
@@ -530,8 +530,8 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: (stretch 1.5) joined last, with the revaluation fix of its merge: +1.31 (-0.16 to +2.96).
 #: opening_probe joined in session 13 (dev + dev2 + dev3, 75 plans, judged on the 104 shortcut
 #: tasks, the only ones where a door opens and so the only ones it can change): +1.83 points
-#: (+0.77 to +3.08; shortcuts 91.9 -> 95.6 %, no task worse), +0.45 over all 422 tasks (+0.19
-#: to +0.76): under the one-point line over all tasks, which no mechanism acting on a quarter
+#: (+0.77 to +3.08; shortcuts 91.9 -> 95.6 %, no task worse), +0.44 over all 437 tasks (+0.18
+#: to +0.73): under the one-point line over all tasks, which no mechanism acting on a quarter
 #: of the tasks at 92 % can reach, and kept for its interval and its 11-to-0 tasks.
 #: opening_sight, tried with it, added nothing (the same 104 task scores), so off.
 KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
