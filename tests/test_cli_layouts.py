@@ -75,3 +75,26 @@ def test_bad_layout_file_error_through_the_console_script(tmp_path):
     assert proc.returncode == 1
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert "ragged.txt: line 3: ragged row" in proc.stderr
+
+
+def test_show_draws_a_tasks_trajectories_and_names_a_missing_task(tmp_path, capsys):
+    traj = tmp_path / "a.parquet"
+    assert main(["simulate", "--layout", "fourroom", "--tasks", "T1", "--n", "2", "--seed", "0",
+                 "--out", str(traj), "--quiet"]) == 0
+    png = tmp_path / "t1.png"
+    assert main(["layouts", "show", "fourroom", "--task", "T1", "--trajectories", str(traj),
+                 "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a plain show of the same task draws another picture (no paths)
+    plain = tmp_path / "plain.png"
+    assert main(["layouts", "show", "fourroom", "--task", "T1", "--out", str(plain)]) == 0
+    assert plain.read_bytes() != png.read_bytes()
+    capsys.readouterr()
+    assert main(["layouts", "show", "fourroom", "--task", "T2", "--trajectories", str(traj),
+                 "--out", str(tmp_path / "t2.png")]) == 1
+    err = capsys.readouterr().err
+    assert "no trips of layout 'fourroom' task 'T2'; the table holds fourroom T1" in err
+    assert not (tmp_path / "t2.png").exists()
+    assert main(["layouts", "show", "fourroom", "--trajectories", str(traj),
+                 "--out", str(tmp_path / "x.png")]) == 1
+    assert "give --task too" in capsys.readouterr().err

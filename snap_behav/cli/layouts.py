@@ -64,6 +64,10 @@ def show_layout(
         [], "--option", "-o",
         help="loader option KEY=VALUE for layout files, repeatable: height=1.2, up=y (meshes); "
              "level=1, wall_thickness=0.2 (IMDF); door_depth=0.5 (GeoJSON)"),
+    trajectories: Path | None = typer.Option(
+        None, "--trajectories",
+        help="with --task: a trajectories table (simulate's --out, or people's logs) whose "
+             "trips of this layout and task are drawn on the plan"),
 ) -> None:
     """Draw a layout: walls, doors coloured by state, starts, goal and a task's A* path.
 
@@ -83,6 +87,8 @@ def show_layout(
       snap-behav layouts show plans/mall.geojson --out mall.png
 
       snap-behav layouts show scan.glb -o up=y -o height=1.2 --out scan.png
+
+      snap-behav layouts show fep --task T5 --trajectories agents.parquet --out t5_paths.png
     """
     from snap_behav.catalog import UnreachableTaskError, load_venue
     from snap_behav.errors import LayoutError, one_line
@@ -94,7 +100,10 @@ def show_layout(
         venue, failed = exc.venue, exc.errors
     for line in venue.warning_lines():
         typer.echo(line, err=True)
-    save_layout_figure(venue, venue.task(task) if task else None, out)
+    if trajectories is not None:
+        _show_trajectories(venue, task, trajectories, out)
+    else:
+        save_layout_figure(venue, venue.task(task) if task else None, out)
     typer.echo(str(out))
     if failed:
         for err in failed:
@@ -102,6 +111,25 @@ def show_layout(
         raise LayoutError(f"drew {out}, but {len(failed)} of {len(venue.tasks)} task(s) fail "
                           "(the warnings above); no other command accepts this plan until "
                           "they are fixed", source=failed[0].source)
+
+
+def _show_trajectories(venue, task: str | None, path: Path, out: Path) -> None:
+    """``layouts show --trajectories``: the table's trips of ``venue``'s task ``task``."""
+    from snap_behav.errors import UsageError
+    from snap_behav.io.tables import read_trajectories
+    from snap_behav.plots.trajectories import save_task_trajectories
+
+    if task is None:
+        raise UsageError("--trajectories draws one task's trips: give --task too")
+    samples, _, _ = read_trajectories(path)
+    mine = samples[(samples["layout"] == venue.name) & (samples["task"] == task)]
+    if mine.empty:
+        pairs = sorted({f"{a} {b}" for a, b in zip(samples["layout"], samples["task"],
+                                                   strict=True)})
+        raise UsageError(f"{path}: no trips of layout '{venue.name}' task '{task}'; the table "
+                         f"holds {', '.join(pairs[:12]) or 'no trips'}"
+                         + (" ..." if len(pairs) > 12 else ""))
+    save_task_trajectories(venue, venue.task(task), mine, out)
 
 
 @layouts_app.command("generate")

@@ -89,6 +89,22 @@ def _segments(samples: pd.DataFrame) -> list[np.ndarray]:
     return np.split(xy, idx.starts[1:-1])
 
 
+def save_task_trajectories(venue: Venue, task: Task, samples: pd.DataFrame, out) -> object:
+    """One task's trajectories (:func:`plot_trajectories`) on its test-time plan, its changed
+    doors marked, saved to ``out`` (png / svg / pdf; ``snap-behav layouts show
+    --trajectories``)."""
+    from snap_behav.plots.base import save_figure
+
+    w, h = venue.layout.size
+    fig, ax = plt.subplots(figsize=(7, max(3.0, 7 * h / max(w, 1e-9))))
+    plot_trajectories(venue, task, samples, ax)
+    ax.set_title(f"{venue.name} {task.id}: {task.kind}")
+    try:
+        return save_figure(fig, out)
+    finally:
+        plt.close(fig)
+
+
 def plot_trajectories(venue: Venue, task: Task, samples: pd.DataFrame, ax: Axes | None = None, *,
                       reference: np.ndarray | None = None, legend: bool = True) -> Axes:
     """One task's panel of Figure 1/10.
