@@ -141,7 +141,8 @@ def parse_tasks(data: Any, layout: Layout, source: str = "<tasks>") -> tuple[Tas
             for n in names:
                 if n not in door_names:
                     raise LayoutError(
-                        f"unknown door '{n}'; the layout's doors are {sorted(door_names)}",
+                        f"unknown door '{n}'; the layout's doors are "
+                        f"{sorted(door_names, key=_natural)}",
                         source=source,
                         item=item,
                         field=fld,
@@ -184,3 +185,15 @@ def load_tasks(path: str | Path, layout: Layout) -> tuple[Task, ...]:
     data = load_document(path, "a tasks file (YAML or JSON)", max_bytes=4 << 20,
                          error=LayoutError)
     return parse_tasks(data, layout, source=str(path))
+
+
+def _natural(name: str) -> tuple:
+    """Sort key that orders names by their numbers as numbers (door2 before door10).
+
+    >>> sorted(["door10", "door2", "hall"], key=_natural)
+    ['door2', 'door10', 'hall']
+    """
+    import re
+
+    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p)
+                 for p in re.split(r"(\d+)", name) if p)

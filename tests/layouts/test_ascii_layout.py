@@ -116,3 +116,15 @@ def test_unknown_door_and_kind_in_tasks():
     with pytest.raises(LayoutError, match=r"field 'kind'"):
         parse_tasks({"tasks": [{"id": "T1", "start": "S1", "goal": "goal", "kind": "maze"}]},
                     lay, "t.yaml")
+
+
+def test_unknown_door_error_lists_the_doors_in_number_order():
+    # a plan with doors door1, door2 and door10: listed 1, 2, 10 (not 1, 10, 2)
+    from dataclasses import replace
+
+    lay = parse_ascii(MAP, source="tiny.txt")
+    gate = lay.door("gate")
+    lay = replace(lay, doors=tuple(replace(gate, name=n) for n in ("door10", "door2", "door1")))
+    with pytest.raises(LayoutError, match=r"the layout's doors are \['door1', 'door2', 'door10'\]"):
+        parse_tasks({"tasks": [{"id": "T1", "start": "S1", "goal": "goal",
+                                "doors_closed": ["door99"]}]}, lay, "t.yaml")
