@@ -60,10 +60,10 @@ _GOAL = -2
 class PlannerConfig:
     """Parameters of adaptive navigation; the paper states none of them (docs/architecture.md).
 
-    The default is section 3.5 plus the ten :data:`EXTENSIONS` that earned their place in the
-    ablation on the dev suites (:data:`KEPT`: route_memory, route_aim, bridge, goal_cone,
-    vector_rpe, revaluation, openings, door_subgoal, spanner, opening_probe); the other ten
-    are off (their settings at their off values) and can be switched back on with
+    The default is section 3.5 plus the nine :data:`EXTENSIONS` that earned their place in the
+    ablation on the dev suites (:data:`KEPT`: route_aim, bridge, goal_cone, vector_rpe,
+    revaluation, openings, door_subgoal, spanner, opening_probe); the other eleven are off
+    (their settings at their off values) and can be switched back on with
     :meth:`with_extensions`.
 
     Attributes
@@ -156,7 +156,10 @@ class PlannerConfig:
         ``d(i, b) + d(b, j) <= d(i, j) + route_slack`` (m), is removed too, whatever its
         straight leg (a blocked door cuts every route that used it); so are such hops from the
         agent's position. 1.5 m covers a route through a cell next to ``b`` on the 8-connected
-        grid. None: off.
+        grid. None: off. ``boundary_radius`` 1 m and ``route_slack`` 1.5 m are the
+        ``route_memory`` extension, on from session 6 (+21.1 points on dev then) to session 13,
+        when revaluation, spanner and openings did its work: off, it changed no task score on
+        dev + dev2 + dev3 (437 tasks) or on test.
     vector_rpe
         The reward-prediction error of 3.5 in vector navigation too: the predicted progress
         towards the goal (``rpe_efficiency * step_length`` per step, straight-line distance
@@ -302,8 +305,8 @@ class PlannerConfig:
     rpe_efficiency: float = 0.5
     rpe_threshold: float = 2.0
     blocked_cone: float = 0.0
-    boundary_radius: float = 1.0
-    route_slack: float | None = 1.5
+    boundary_radius: float = 0.0
+    route_slack: float | None = None
     vector_rpe: bool = True
     leg_step_factor: float = 1e9
     leg_step_slack: int = 10
@@ -534,8 +537,11 @@ EXTENSIONS: dict[str, Extension] = {e.name: e for e in (
 #: to +0.73): under the one-point line over all tasks, which no mechanism acting on a quarter
 #: of the tasks at 92 % can reach, and kept for its interval and its 11-to-0 tasks.
 #: opening_sight, tried with it, added nothing (the same 104 task scores), so off.
-KEPT: tuple[str, ...] = ("route_memory", "route_aim", "bridge", "goal_cone", "vector_rpe",
-                         "revaluation", "openings", "door_subgoal", "spanner", "opening_probe")
+#: route_memory left in session 13: with revaluation, spanner and openings on it changed no task
+#: score on dev + dev2 + dev3 (437 tasks, 0.00; 5 of 2,185 trials changed length) nor on test
+#: (0.00; 3 of 1,020 trials).
+KEPT: tuple[str, ...] = ("route_aim", "bridge", "goal_cone", "vector_rpe", "revaluation",
+                         "openings", "door_subgoal", "spanner", "opening_probe")
 
 
 def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:

@@ -13,7 +13,8 @@ from snap_behav.agent.simulate import SimConfig, agent_maps, simulate_agents
 def _planner_at_west_door(deepmind):
     cmap = agent_maps(deepmind, SimConfig(), 0)[0]
     task = deepmind.task("T4")
-    pl = AdaptivePlanner(cmap, task.goal, SimConfig().planner)
+    # route_memory (off by default since session 13) is what these tests are about
+    pl = AdaptivePlanner(cmap, task.goal, SimConfig().planner.with_extensions("route_memory"))
     xy = np.array([9.4, 7.0])  # in front of the (closed) west door, facing it
     pl._plan(xy, 0, replan=False)
     pl._heading_to_target = 0.0
