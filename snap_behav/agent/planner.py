@@ -1038,7 +1038,8 @@ class AdaptivePlanner:
     # --- new openings (the ``openings`` extension) --------------------------------------------
     def _sense_opened(self, xy: np.ndarray, segments: np.ndarray, step: int) -> None:
         seg = np.asarray(segments, dtype=float)
-        links = self._links_along(seg)
+        samples = self._ray_samples(seg)
+        links = self._links_along(seg, samples)
         if links:
             s = self._state(xy)
             before = float(self.arr.distance([s], [self.goal_state])[0, 0])
@@ -1054,14 +1055,28 @@ class AdaptivePlanner:
                     self._plan(xy, step, replan=True)
                 return
         if self.config.opening_probe is not None and self.mode == TOPOLOGICAL:
-            self._start_probe(xy, seg)
+            self._start_probe(xy, seg, samples)
+
+    def _ray_samples(self, seg: np.ndarray):
+        """Every ray segment sampled every 0.25 m (at least its two ends), in one state
+        look-up: ``(ns, first, pts, states)``, segment ``m``'s samples being
+        ``pts[first[m]:first[m] + ns[m] + 1]`` (``ns[m]`` steps) and their training states."""
+        ns = np.array([max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1) for q0, q1 in seg],
+                      dtype=np.int64)
+        which = np.repeat(np.arange(len(seg)), ns + 1)
+        first = np.concatenate([[0], np.cumsum(ns + 1)[:-1]]).astype(np.int64)
+        k = np.arange(len(which)) - first[which]
+        d = seg[:, 1] - seg[:, 0]
+        pts = seg[which, 0] + d[which] * (k / ns[which])[:, None]
+        return ns, first, pts, np.asarray(self.grid.state_of_xy(pts), dtype=np.int64)
 
     # --- walking to new space (the ``opening_probe`` extension) --------------------------------
-    def _start_probe(self, xy: np.ndarray, seg: np.ndarray) -> None:
+    def _start_probe(self, xy: np.ndarray, seg: np.ndarray, samples) -> None:
         """Walk to the end of an opened ray in space the training map had as wall, where the
-        straight way through it beats the known one (``opening_probe``)."""
+        straight way through it beats the known one (``opening_probe``); ``samples``: the
+        segments' :meth:`_ray_samples`."""
         gain = float(self.config.opening_probe)
-        q = self._new_space_ends(seg)
+        q = self._new_space_ends(seg, samples)
         if not len(q):
             return
         dg = np.hypot(*(q - self.goal).T)
@@ -1081,24 +1096,22 @@ class AdaptivePlanner:
         self.mode_switches += 1
         self.mode = PROBE
 
-    def _new_space_ends(self, seg: np.ndarray) -> np.ndarray:
+    def _new_space_ends(self, seg: np.ndarray, samples) -> np.ndarray:
         """Per opened ray segment that runs, past the old boundary, through space the
-        training map had as wall only (0.25 m samples: no training state after the first
-        that is none): its last sample at least 0.5 m short of where it stops, ``(h, 2)``.
-        A ray that passes an opened door into a known room is not new space."""
+        training map had as wall only (its :meth:`_ray_samples`: no training state after the
+        first that is none): its last sample at least 0.5 m short of where it stops,
+        ``(h, 2)``. A ray that passes an opened door into a known room is not new space."""
+        ns, first, pts, states = samples
         out = []
-        for q0, q1 in seg:
-            length = math.hypot(*(q1 - q0))
-            n = max(int(math.ceil(length / 0.25)), 1)
-            t = np.arange(n + 1) / n
-            pts = q0 + (q1 - q0) * t[:, None]
-            st = np.asarray(self.grid.state_of_xy(pts), dtype=np.int64)
+        for m, (q0, q1) in enumerate(seg):
+            st = states[first[m]:first[m] + ns[m] + 1]
             off = np.flatnonzero(st < 0)
             if not len(off) or (st[off[0]:] >= 0).any():
                 continue
-            far = np.flatnonzero(t * length <= length - 0.5)
+            length = math.hypot(*(q1 - q0))
+            far = np.flatnonzero(np.arange(ns[m] + 1) / ns[m] * length <= length - 0.5)
             if len(far) and far[-1] >= off[0]:
-                out.append(pts[far[-1]])
+                out.append(pts[first[m] + far[-1]])
         return np.asarray(out, dtype=float).reshape(-1, 2)
 
     def _end_probe(self) -> None:
@@ -1120,27 +1133,21 @@ class AdaptivePlanner:
         self.aim = self.target
         return self.target
 
-    def _links_along(self, segments: np.ndarray) -> list[tuple[int, int, float]]:
+    def _links_along(self, segments: np.ndarray, samples=None) -> list[tuple[int, int, float]]:
         """The new transitions along ray segments past old boundaries: per segment, from the
         training state at its start (the nearest one where the start is no training state,
-        e.g. in an opened doorway) to the first state along it (0.25 m samples) whose
-        training route from there exceeds the straight way by more than ``opening_gain``."""
+        e.g. in an opened doorway) to the first state along it (0.25 m samples,
+        :meth:`_ray_samples`, given or computed) whose training route from there exceeds the
+        straight way by more than ``opening_gain``."""
         g = self.grid
         out: list[tuple[int, int, float]] = []
         known = {(a, b) for a, b, _ in self.opened}
         seg = np.asarray(segments, dtype=float)
         if len(seg) == 0:
             return out
-        # every segment's samples at once (the same numbers as one segment at a time)
-        ns = np.array([max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1) for q0, q1 in seg])
-        which = np.repeat(np.arange(len(seg)), ns + 1)
-        first = np.concatenate([[0], np.cumsum(ns + 1)[:-1]])
-        k = np.arange(len(which)) - first[which]
-        q0s, d = seg[:, 0], seg[:, 1] - seg[:, 0]
-        pts = q0s[which] + d[which] * (k / ns[which])[:, None]
-        states = np.asarray(g.state_of_xy(pts), dtype=np.int64)
+        ns, first, _, states = samples if samples is not None else self._ray_samples(seg)
         centres = _centres(g)
-        for m, q0 in enumerate(q0s):
+        for m, q0 in enumerate(seg[:, 0]):
             st = states[first[m]:first[m] + ns[m] + 1]
             a = int(st[0]) if st[0] >= 0 else self._state(q0)  # in a doorway: the nearest
             ca = centres[a]

@@ -7,6 +7,7 @@ A task's test-time layout closes ``doors_closed`` (detour tasks T3/T4) and opens
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -193,7 +194,5 @@ def _natural(name: str) -> tuple:
     >>> sorted(["door10", "door2", "hall"], key=_natural)
     ['door2', 'door10', 'hall']
     """
-    import re
-
     return tuple((0, int(p), "") if p.isdigit() else (1, 0, p)
                  for p in re.split(r"(\d+)", name) if p)
