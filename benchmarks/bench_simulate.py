@@ -278,10 +278,101 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
         b, o = res[base], res["batched"]
         print(f"batched vs {base}: rollouts {b[0] / o[0]:.2f}x less CPU ({b[1] / o[1]:.2f}x "
               f"wall), planner {b[2] / o[2]:.2f}x less CPU per agent-step")
+    parts = budget(venues, ctrl, n)
+    total = sum(parts.values())
+    print(f"where the batched rollouts' CPU goes (one more round, each part timed; "
+          f"{total:.2f} CPU-s in all):")
+    for name, v in parts.items():
+        print(f"{name:>44} {v:6.2f} CPU-s {100 * v / total:5.1f} %")
+    pa = res["per-agent"]
+    events = parts["planner: event steps (the planner's own step)"]
+    scale = res["batched"][0] / total  # the timers' round against the fastest batched round
+    print(f"bounds with the quiet steps free: planner <= {pa[2] / (events * scale):.2f}x "
+          f"less CPU than per-agent; rollouts <= "
+          f"{pa[0] / (pa[0] - pa[2] + events * scale):.2f}x (the event steps run the "
+          f"planner's own code in both routes)")
     print(f"trajectory bytes identical across the three: {same}; load average "
           f"{os.getloadavg()[0]:.1f} at the end (targets: planner >= 4x, rollouts >= 1.5x)")
     if not same:
         raise SystemExit("the three routes differ")
+
+
+def budget(venues, ctrl: Controller, n: int) -> dict[str, float]:
+    """CPU seconds of the batched rollouts of ``venues`` x ``n`` agents by part: each part's
+    function timed (a wrapper per call: a few microseconds each), the rest what is left."""
+    import functools
+
+    from snap_behav.agent import batch, navigator, planner
+    from snap_behav.cognition.gridcells import GridVectorReadout
+
+    acc: dict[str, float] = {}
+    depth = {"n": 0}
+    spots = [  # (owner, attribute, part); the first timer that is running takes the time
+        (Controller, "act", "controller forward (quarter-turn mean)"),
+        (GridVectorReadout, "decode", "grid-cell goal vector read-out"),
+        (NavWorld, "observe", "observation (less the read-out)"),
+        (batch.BatchPlanner, "_quiet", "planner: quiet steps (arrays)"),
+        (planner.AdaptivePlanner, "step", "planner: event steps (the planner's own step)"),
+        (planner.AdaptivePlanner, "sense", "planner: sensed changes (revaluation, openings)"),
+        (navigator, "sensed_changes", "BVC rays against the training map"),
+        (navigator, "percepts", "percepts (BVC rates, rays)"),
+        (navigator.Steps, "move", "moves (collisions)"),
+    ]
+    saved = [(o, a, getattr(o, a)) for o, a, _ in spots]
+
+    def timer(f, name):
+        @functools.wraps(f)
+        def g(*a, **k):
+            if depth["n"]:
+                return f(*a, **k)
+            depth["n"] += 1
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                depth["n"] -= 1
+                acc[name] = acc.get(name, 0.0) + time.process_time() - c
+        return g
+
+    def nested(f, name):  # a part inside another: its time moves from the outer part
+        @functools.wraps(f)
+        def g(*a, **k):
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                dt = time.process_time() - c
+                acc[name] = acc.get(name, 0.0) + dt
+                acc["_inner"] = acc.get("_inner", 0.0) + dt
+        return g
+
+    def listed(f):  # a generator whose work is done before its first item: all of it timed
+        @functools.wraps(f)
+        def g(*a, **k):
+            return iter(list(f(*a, **k)))
+        return g
+
+    for o, a, name in spots:
+        f = getattr(o, a)
+        if a == "sensed_changes":
+            f = listed(f)
+        setattr(o, a, nested(f, name) if a == "decode" else timer(f, name))
+    if hasattr(batch, "sensed_changes"):  # the batched loop imports these by name
+        batch.sensed_changes = navigator.sensed_changes
+    try:
+        c0 = time.process_time()
+        for v in venues:
+            sim.simulate_agents(v, n=n, seed=0, controller=ctrl, batched=True)
+        total = time.process_time() - c0
+    finally:
+        for o, a, f in saved:
+            setattr(o, a, f)
+        batch.sensed_changes = saved[6][2]
+    obs = "observation (less the read-out)"
+    acc[obs] = acc.get(obs, 0.0) - acc.pop("_inner", 0.0)
+    out = {name: acc.get(name, 0.0) for _, _, name in spots}
+    out["the rest (loop, noise, tables)"] = total - sum(out.values())
+    return out
 
 
 def kernels(steps: int = 1115, agent_steps: int = 93208, repeat: int = 3) -> None:

@@ -50,7 +50,7 @@ log = logging.getLogger(__name__)
 
 #: SHA-256 of the source of the planner methods :class:`BatchPlanner` mirrors (see the module
 #: docstring); :func:`mirror_source_sha256` is the digest of the code that is running.
-MIRROR_SHA256 = "fa95624b6c2d997b5b94acab86be988ce970415390f8aa850316bf1d6a9d19ab"
+MIRROR_SHA256 = "b546726a23627941b6476f0d0c1696368ba118a649ba936941e66f8a838d30a0"
 _MIRRORED = ("step", "_aim", "_state")
 #: Noise rows drawn per refill (steps ahead).
 CHUNK = 64

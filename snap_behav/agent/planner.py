@@ -598,6 +598,52 @@ def _centres(grid) -> np.ndarray:
     return c
 
 
+#: Off-map points x training states up to which :meth:`AdaptivePlanner._states` searches the
+#: whole plan for all points at once (beyond: square windows per point, :func:`_nearest_state`).
+_NEAREST_TOGETHER = 1 << 16
+
+
+def _nearest_state(grid, index: np.ndarray, xy: np.ndarray, r: int, c: int) -> int:
+    """The state whose centre is nearest ``xy`` (in cell ``(r, c)``, maybe off the grid):
+    ``argmin(hypot(centres - xy))`` over all states, the lowest state on a tie.
+
+    Searched in square windows of the grid around the cell, widened until the nearest centre
+    in the window is nearer than any centre outside it can be (those lie at least the
+    window's half-width in cells away): the same hypot values of the same states, so the
+    same argmin as over the whole plan, at a window's cost (issue 18)."""
+    rows, cols = index.shape
+    cell = float(grid.cell_size)
+    centres = _centres(grid)
+    half = 2
+    while True:
+        r0, r1 = max(r - half, 0), min(r + half + 1, rows)
+        c0, c1 = max(c - half, 0), min(c + half + 1, cols)
+        whole = r0 == 0 and c0 == 0 and r1 == rows and c1 == cols
+        if r0 < r1 and c0 < c1:
+            w = index[r0:r1, c0:c1].ravel()
+            w = np.sort(w[w >= 0])
+            if len(w):
+                d = np.hypot(*(centres[w] - xy).T)
+                k = int(np.argmin(d))
+                if whole or d[k] < half * cell * (1.0 - 1e-9):
+                    return int(w[k])
+        if whole:
+            return int(np.argmin(np.hypot(*(centres - xy).T)))
+        half *= 2
+
+
+def _sample_counts(seg: np.ndarray) -> np.ndarray:
+    """``max(ceil(|q1 - q0| / 0.25), 1)`` per segment ``(m, 2, 2)``, the lengths as
+    ``math.hypot`` gives them: numpy's hypot for all, ``math.hypot`` again where the quotient
+    lies within 1e-6 of a whole number (where the two could round to different counts)."""
+    d = seg[:, 1] - seg[:, 0]
+    q = np.hypot(d[:, 0], d[:, 1]) / 0.25
+    ns = np.ceil(q)
+    for m in np.flatnonzero(np.abs(q - np.rint(q)) < 1e-6).tolist():
+        ns[m] = math.ceil(math.hypot(*d[m]) / 0.25)
+    return np.maximum(ns, 1).astype(np.int64)
+
+
 def _seg_dists(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from point(s) ``p`` to segment(s) ``a``-``b`` (``(2,)`` or ``(m, 2)`` arrays,
     broadcast against each other)."""
@@ -701,8 +747,28 @@ class AdaptivePlanner:
         rows, cols = g.shape
         s = int(self._index[r, c]) if 0 <= r < rows and 0 <= c < cols else -1
         if s < 0:  # a test-time door cell unknown to the training map: nearest known state
-            d = np.hypot(*(_centres(g) - xy).T)
-            s = int(np.argmin(d))
+            s = _nearest_state(g, self._index, xy, r, c)
+        return s
+
+    def _states(self, xy: np.ndarray) -> np.ndarray:
+        """:meth:`_state` of each point ``(m, 2)``: the same states (the nearest known one
+        off the training map), the off-map ones searched together on small plans."""
+        g = self.grid
+        r = np.floor((xy[:, 1] - g.origin[1]) / g.cell_size).astype(np.int64)
+        c = np.floor((xy[:, 0] - g.origin[0]) / g.cell_size).astype(np.int64)
+        rows, cols = g.shape
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        s = np.full(len(xy), -1, dtype=np.int64)
+        s[inside] = self._index[r[inside], c[inside]]
+        off = np.flatnonzero(s < 0)
+        if len(off) > 1 and g.n_free * len(off) <= _NEAREST_TOGETHER:
+            centres = _centres(g)  # as _nearest_state's whole-plan search, all rows at once
+            q = xy[off]
+            d = np.hypot(centres[None, :, 0] - q[:, None, 0], centres[None, :, 1] - q[:, None, 1])
+            s[off] = np.argmin(d, axis=1)
+        else:
+            for k in off.tolist():
+                s[k] = _nearest_state(g, self._index, xy[k], int(r[k]), int(c[k]))
         return s
 
     def _arr_row(self, state: int, training: bool = False) -> np.ndarray:
@@ -1061,8 +1127,7 @@ class AdaptivePlanner:
         """Every ray segment sampled every 0.25 m (at least its two ends), in one state
         look-up: ``(ns, first, pts, states)``, segment ``m``'s samples being
         ``pts[first[m]:first[m] + ns[m] + 1]`` (``ns[m]`` steps) and their training states."""
-        ns = np.array([max(int(math.ceil(math.hypot(*(q1 - q0)) / 0.25)), 1) for q0, q1 in seg],
-                      dtype=np.int64)
+        ns = _sample_counts(seg)
         which = np.repeat(np.arange(len(seg)), ns + 1)
         first = np.concatenate([[0], np.cumsum(ns + 1)[:-1]]).astype(np.int64)
         k = np.arange(len(which)) - first[which]
@@ -1147,12 +1212,33 @@ class AdaptivePlanner:
             return out
         ns, first, _, states = samples if samples is not None else self._ray_samples(seg)
         centres = _centres(g)
-        for m, q0 in enumerate(seg[:, 0]):
-            st = states[first[m]:first[m] + ns[m] + 1]
-            a = int(st[0]) if st[0] >= 0 else self._state(q0)  # in a doorway: the nearest
+        # each segment's start state (the nearest one in a doorway), then the states along
+        # every segment after its start, each once per segment in ray order (one unique over
+        # all segments: segment x state keys, first occurrences in sample order)
+        a_of = states[first].copy()
+        off = np.flatnonzero(a_of < 0)
+        if len(off):
+            a_of[off] = self._states(seg[off, 0])
+        a_of = a_of.tolist()
+        which = np.repeat(np.arange(len(seg)), ns + 1)
+        keep = states >= 0
+        keep[first] = False
+        keep &= states != np.asarray(a_of, dtype=np.int64)[which]
+        mk = which[keep] * np.int64(g.n_free) + states[keep]
+        _, once = np.unique(mk, return_index=True)
+        once.sort()
+        seg_of = which[keep][once]
+        bs = states[keep][once]
+        ends = np.asarray(a_of, dtype=np.int64)[seg_of]
+        # each pair as (lower state, higher state), the key of the known and seen openings
+        ordered = list(zip(bs.tolist(), np.minimum(ends, bs).tolist(),
+                           np.maximum(ends, bs).tolist(), strict=True))
+        bounds = np.searchsorted(seg_of, np.arange(len(seg) + 1)).tolist()
+        for m in range(len(seg)):
+            a = a_of[m]
             ca = centres[a]
-            for b in dict.fromkeys(int(x) for x in st[1:] if x >= 0 and x != a):
-                key = (min(a, b), max(a, b))
+            for b, lo, hi in ordered[bounds[m]:bounds[m + 1]]:
+                key = (lo, hi)
                 if key in known:
                     break  # this opening is known already
                 if key in self._open_seen:
@@ -1186,20 +1272,7 @@ class AdaptivePlanner:
         if len(near):
             sub = dsub[:, near]
             via = (sub[:, :, None] + sub[:, None, :]).min(axis=0)  # through a link's end
-            removed = g.removed
-            for x, i in enumerate(near.tolist()):
-                nb = g.neighbours(i)
-                for y, j in enumerate(near.tolist()):
-                    if j <= i:
-                        continue
-                    d = float(via[x, y])
-                    w = nb.get(j)
-                    if w is not None:
-                        if d < w - 1e-9:
-                            g.add_edge(i, j, d)
-                    elif ((i, j) not in removed and g.tau != "auto"
-                          and g.edge_rule(g.xy[i], g.xy[j], d)):
-                        g.add_edge(i, j, d)
+            self._open_pairs(near, via)
         if self._goal_edges is not None:
             via_goal = (dsub + rows[:, [self.goal_state]]).min(axis=0)
             ge = dict(self._goal_edges)
@@ -1213,6 +1286,40 @@ class AdaptivePlanner:
             self._goal_edges = ge
         if self.config.door_subgoal and math.isfinite(tau):
             self._door_edges(links, tau, (ends, rows))
+
+    def _open_pairs(self, near: np.ndarray, via: np.ndarray) -> None:
+        """:meth:`_open`'s edges between the subgoals ``near`` (ascending) through the new
+        links' ends (``via``: their distances that way): an edge the way shortens is
+        re-weighted, a pair with none gets one where the tau rule allows (never one removed).
+        The pairs in row order, as a loop over them would add them (each pair once: no pair's
+        test reads an edge an earlier pair added)."""
+        g = self.graph
+        m = len(near)
+        nodes = near.tolist()
+        w = np.full((m, m), np.nan)  # the current edges among them (nan: none)
+        pos = {j: y for y, j in enumerate(nodes)}
+        for x, i in enumerate(nodes):
+            for j, wj in g._adj.get(i, {}).items():
+                y = pos.get(j)
+                if y is not None:
+                    w[x, y] = wj
+        upper = np.triu(np.ones((m, m), dtype=bool), 1)
+        has = ~np.isnan(w)
+        with np.errstate(invalid="ignore"):
+            shorter = has & (via < w - 1e-9)
+        new = ~has & upper
+        if g.tau == "auto":
+            new[:] = False
+        elif g.tau == "los":
+            for x, y in zip(*np.nonzero(new), strict=True):
+                new[x, y] = g.edge_rule(g.xy[nodes[x]], g.xy[nodes[y]], float(via[x, y]))
+        else:  # a numeric tau: edge_rule is a finite distance up to tau
+            new &= np.isfinite(via) & (via <= float(g.tau))
+        removed = g.removed
+        for x, y in zip(*np.nonzero((shorter & upper) | new), strict=True):
+            i, j = nodes[x], nodes[y]
+            if has[x, y] or (i, j) not in removed:
+                g.add_edge(i, j, float(via[x, y]))
 
     def _door_sides(self, links, fields=None):
         """Per opened link and direction ``(p, q, w)``: the ARR distances from ``p`` and
@@ -1301,8 +1408,10 @@ class AdaptivePlanner:
                 lim = max(tau, float(w))
                 # the revalued ARR never enters a blocked state but leaves it: an edge with a
                 # blocked end (a subgoal in the closed doorway) cannot be walked either way
+                # the bounded field is kept (the agents of a map that sensed the same change
+                # share one revalued ARR and ask for the same edges: issue 18)
                 d = (math.inf if int(st[i]) in self.blocked or int(st[j]) in self.blocked else
-                     float(self.arr.distance_within(int(st[i]), [int(st[j])], lim, cache=0)[0]))
+                     float(self.arr.distance_within(int(st[i]), [int(st[j])], lim)[0]))
                 if d <= w + 1e-9:
                     continue
                 if math.isfinite(d):
