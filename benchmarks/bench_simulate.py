@@ -283,7 +283,7 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     print(f"where the batched rollouts' CPU goes (one more round, each part timed; "
           f"{total:.2f} CPU-s in all):")
     for name, v in parts.items():
-        print(f"{name:>44} {v:6.2f} CPU-s {100 * v / total:5.1f} %")
+        print(f"{name:>48} {v:6.2f} CPU-s {100 * v / total:5.1f} %")
     pa = res["per-agent"]
     events = parts["planner: event steps (the planner's own step)"]
     scale = res["batched"][0] / total  # the timers' round against the fastest batched round

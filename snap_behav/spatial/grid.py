@@ -257,11 +257,15 @@ class GridMap:
         return adj
 
     def state_of_xy(self, xy: np.ndarray) -> np.ndarray:
-        """State id under each world point (-1 where not free)."""
-        rc = self.world_to_cell(xy)
-        ok = self.in_bounds(rc)
+        """State id under each world point (-1 where not free): the cells of
+        :meth:`world_to_cell`, without stacking them (the planners ask for a few points at a
+        time, thousands of times per rollout)."""
+        xy = np.asarray(xy, dtype=float)
+        col = np.floor((xy[..., 0] - self.origin[0]) / self.cell_size).astype(np.int64)
+        row = np.floor((xy[..., 1] - self.origin[1]) / self.cell_size).astype(np.int64)
+        ok = (row >= 0) & (row < self.shape[0]) & (col >= 0) & (col < self.shape[1])
         out = np.full(ok.shape, -1, dtype=np.int64)
-        out[ok] = self.state_index[rc[..., 0][ok], rc[..., 1][ok]]
+        out[ok] = self.state_index[row[ok], col[ok]]
         return out
 
     def xy_of_state(self, s: np.ndarray) -> np.ndarray:
