@@ -28,6 +28,10 @@ run_agents_batched`). For each: rollout CPU and wall seconds, and the planner's 
 (inside ``AdaptivePlanner.step`` per agent, or inside ``BatchPlanner.step`` for all of them,
 events included) per agent-step; the trajectory bytes of the three are compared.
 
+``--agents`` (issue 18): the warm rollouts' CPU per agent-step with the paper's agent (the
+section 3.5 planner; one forward pass per step) beside the default one (its extensions; the
+quarter-turn mean's four passes): :func:`agents`.
+
 ``--kernels`` (issue 18): the part of those rollouts whose bits fix their cost (numpy's tanh,
 cos and sin, and matrix products whose shapes cannot change), alone: :func:`kernels`.
 
@@ -37,6 +41,7 @@ Usage::
     python benchmarks/bench_simulate.py --processes [--n 100] [--workers 1,2]
     python benchmarks/bench_simulate.py --rollouts [--n 100]
     python benchmarks/bench_simulate.py --kernels
+    python benchmarks/bench_simulate.py --agents [--n 100]
 """
 
 from __future__ import annotations
@@ -295,6 +300,55 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
           f"{os.getloadavg()[0]:.1f} at the end (targets: planner >= 4x, rollouts >= 1.5x)")
     if not same:
         raise SystemExit("the three routes differ")
+
+
+def agents(n: int, layouts: str, repeat: int = 2) -> None:
+    """``--agents`` (issue 18): the warm study's rollouts with the agent as the paper has it
+    and as the default has it, in one run: CPU per agent-step of each, so the study's time can be
+    read against what the agent does per step (not a speed-up: the agents differ, and their
+    trajectories do). The paper's planner (section 3.5, :meth:`PlannerConfig.paper`) or the
+    default (its extensions), with the controller's default frame (the quarter-turn mean: four
+    forward passes per step) or the goal-quadrant frame (one)."""
+    import os
+    from dataclasses import replace
+
+    from snap_behav.agent.planner import PlannerConfig
+
+    base = default_controller()
+    venues = [load_venue(v) for v in layouts.split(",")]
+    arms = [("default planner, quarter-turn mean", sim.SimConfig(), base),
+            ("default planner, goal quadrant", sim.SimConfig(), base.with_frame("goal-quadrant")),
+            ("paper planner, quarter-turn mean",
+             replace(sim.SimConfig(), planner=PlannerConfig.paper()), base),
+            ("paper planner, goal quadrant",
+             replace(sim.SimConfig(), planner=PlannerConfig.paper()),
+             base.with_frame("goal-quadrant"))]
+    for _, cfg, ctrl in arms:  # maps and worlds once, outside the timings
+        for v in venues:
+            sim.simulate_agents(v, n=2, seed=0, config=cfg, controller=ctrl)
+    print(f"the warm study's rollouts by agent: {layouts} x all tasks x {n} agents; "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; fastest of {repeat}")
+    print(f"{'agent':>36} {'cpu s':>7} {'agent-steps':>12} {'us/step':>8} {'reached':>8}")
+    best: dict = {}
+    for r in range(repeat):
+        for name, cfg, ctrl in (arms if r % 2 == 0 else arms[::-1]):
+            c0 = time.process_time()
+            steps, reached, trials = 0, 0, 0
+            for v in venues:
+                _, t = sim.simulate_agents(v, n=n, seed=0, config=cfg, controller=ctrl)
+                steps += int(t["steps"].sum())
+                reached += int(t["reached_goal"].sum())
+                trials += len(t)
+            cpu = time.process_time() - c0
+            if name not in best or cpu < best[name][0]:
+                best[name] = (cpu, steps, reached / trials)
+    for name, _, _ in arms:
+        cpu, steps, share = best[name]
+        print(f"{name:>36} {cpu:7.2f} {steps:12d} {1e6 * cpu / steps:8.1f} {100 * share:7.1f}%")
+    d = best[arms[0][0]]
+    p = best[arms[-1][0]]
+    print(f"per agent-step the default agent costs {d[0] / d[1] / (p[0] / p[1]):.2f}x the "
+          f"paper's agent in the goal-quadrant frame; load average {os.getloadavg()[0]:.1f}")
 
 
 def budget(venues, ctrl: Controller, n: int) -> dict[str, float]:
@@ -642,6 +696,9 @@ def main() -> None:
                     help="one task x --n agents on a rooms-and-doors plan of CELLS cells, cold")
     ap.add_argument("--workers", default="1",
                     help="--processes: worker counts to run, comma-separated (1 = one process)")
+    ap.add_argument("--agents", action="store_true",
+                    help="the warm rollouts' CPU per agent-step, the paper's agent against the "
+                         "default one (issue 18)")
     ap.add_argument("--kernels", action="store_true",
                     help="the warm rollouts' bit-fixed kernels alone, at the study's sizes")
     ap.add_argument("--setup", choices=("here", "workers"), default="here",
@@ -661,6 +718,8 @@ def main() -> None:
         return rollouts(args.n, args.layouts, args.repeat)
     if args.kernels:
         return kernels()
+    if args.agents:
+        return agents(args.n, args.layouts, args.repeat)
     if args.processes:
         return processes(args.n, args.layouts, workers, args.setup)
     import torch  # the SB3 baseline below only (a new process of the study does not need it)
