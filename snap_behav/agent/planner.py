@@ -32,6 +32,7 @@ Edges between the temporary start / goal nodes and subgoals are removed per tria
 
 from __future__ import annotations
 
+import logging
 import math
 import weakref
 from dataclasses import dataclass
@@ -49,6 +50,8 @@ from snap_behav.cognition.topograph import (
 
 __all__ = ["PlannerConfig", "AdaptivePlanner", "Extension", "EXTENSIONS", "KEPT", "VECTOR",
            "TOPOLOGICAL"]
+
+log = logging.getLogger(__name__)
 
 VECTOR = "vector"
 TOPOLOGICAL = "topological"
@@ -550,8 +553,16 @@ def _straight_enough(a_xy, b_xy, d: float, max_detour: float | None) -> bool:
     return d <= max_detour * float(np.hypot(*(np.asarray(b_xy) - np.asarray(a_xy)))) + 1e-9
 
 
+#: Disk-cache kind of the edges :func:`copy_graph` adds (bridge, spanner) on large plans.
+LINKS_KIND = "graph-links"
+#: Training states from which :func:`copy_graph` keeps its added edges in the disk cache (the
+#: large-plan rule's size: bridging a 160,000-cell map's pieces costs ~6 CPU-s per map).
+LINKS_CACHE_STATES = 6000
+
+
 def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
-               bridge: bool = False, stretch: float | None = None) -> TopologicalGraph:
+               bridge: bool = False, stretch: float | None = None,
+               cache: bool = True) -> TopologicalGraph:
     """A copy whose edges can be removed without touching ``graph`` (shares grid and ARR).
 
     With ``max_detour``, edges longer than ``max_detour`` x their straight distance are left out;
@@ -559,16 +570,67 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
     (:func:`~snap_behav.cognition.topograph.bridge_components`); with ``stretch``, edges are
     then added until no pair is more than ``stretch`` times farther apart through the graph
     than by the ARR (:func:`~snap_behav.cognition.topograph.spanner_edges`).
+
+    On plans of at least :data:`LINKS_CACHE_STATES` states with the optimal ARR, the edges
+    bridge and spanner add are kept in the disk cache (:mod:`snap_behav.cache`, ``cache``),
+    keyed by the pruned graph, its ARR and the code, and replayed in the order they were added:
+    the same graph, without the distance fields (issue 18: a second run builds nothing).
     """
     g = graph.copy()
     for i, j, w in graph.edges:
         if not _straight_enough(graph.xy[i], graph.xy[j], w, max_detour):
             g.remove_edge(i, j)
+    if not bridge and stretch is None:
+        return g
+    key = _links_key(g, bridge, stretch) if cache else None
+    if key is not None:
+        from snap_behav import cache as disk
+
+        hit = disk.load(LINKS_KIND, key)
+        if hit is not None:
+            a, _ = hit
+            try:
+                links = list(zip(a["i"].tolist(), a["j"].tolist(), a["w"].tolist(),
+                                 strict=True))
+            except (KeyError, ValueError) as exc:
+                log.warning("cache: graph-links entry %s unusable (%s); rebuilding", key[:12],
+                            exc)
+            else:
+                for i, j, w in links:
+                    g.add_edge(i, j, w)
+                return g
+    added = []
     if bridge:
-        bridge_components(g)
+        added += bridge_components(g)
     if stretch is not None:
-        spanner_edges(g, stretch)
+        added += spanner_edges(g, stretch)
+    if key is not None:
+        disk.save(LINKS_KIND, key, {"i": np.array([e[0] for e in added], dtype=np.int64),
+                                    "j": np.array([e[1] for e in added], dtype=np.int64),
+                                    "w": np.array([e[2] for e in added], dtype=float)},
+                  {"k": g.k, "n_states": g.grid.n_free, "added": len(added)})
     return g
+
+
+def _links_key(g: TopologicalGraph, bridge: bool, stretch: float | None) -> str | None:
+    """Disk-cache key of the edges :func:`copy_graph` adds to the pruned graph ``g``, or None
+    where they are not kept (a small plan, a learnt ARR, the cache off)."""
+    from snap_behav import cache as disk
+    from snap_behav.cognition.arr import OptimalARR
+    from snap_behav.cognition.cogmap import grid_fingerprint
+
+    if (g.grid.n_free < LINKS_CACHE_STATES or type(g.arr) is not OptimalARR
+            or disk.cache_dir() is None):
+        return None
+    adj = g.arr.adjacency
+    edges = sorted(g.edges)
+    return disk.content_key(
+        LINKS_KIND, grid_fingerprint(g.grid), np.asarray(g.states, dtype=np.int64),
+        np.array([(i, j) for i, j, _ in edges], dtype=np.int64).reshape(-1, 2),
+        np.array([w for _, _, w in edges], dtype=float), str(g.tau), float(g.arr.lam),
+        adj.data, adj.indices, adj.indptr, bool(bridge),
+        None if stretch is None else float(stretch),
+        disk.source_key("cognition/topograph.py", "cognition/arr.py", "agent/planner.py"))
 
 
 #: per map graph, its pruned copy per ``max_detour`` (every agent of a map starts from it)

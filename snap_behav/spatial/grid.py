@@ -332,13 +332,33 @@ def seal_thin_walls(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray) -> n
         ``(rows, cols)`` world coordinates of the cell centres.
     """
     free = free.copy()
-    _seal(free, area, gx, gy, ((0, 1), (1, 0)))
-    _seal(free, area, gx, gy, ((1, 1), (1, -1)))
+    near = _near_boundary(area, gx, gy)
+    _seal(free, area, gx, gy, ((0, 1), (1, 0)), near)
+    _seal(free, area, gx, gy, ((1, 1), (1, -1)), near)
     return free
 
 
+def _near_boundary(area, gx: np.ndarray, gy: np.ndarray) -> np.ndarray | None:
+    """Cells whose centre lies within two cell sizes of ``area``'s boundary (a superset: the
+    boundary buffered by 2 cells, whose polygon lies within 0.5 % of that distance), or None
+    for a grid too small to tell its cell size.
+
+    A neighbour pair's segment (at most sqrt 2 cells long) between two centres inside ``area``
+    can leave it only where the boundary comes within the segment's length of an end: pairs
+    with neither end in this mask are covered, and only the others are tested (issue 18: the
+    0.05 m collision raster of a 160,000 m2 plan tested 20 million segments, 16 CPU-s).
+    """
+    rows, cols = gx.shape
+    if rows < 2 or cols < 2:
+        return None
+    cell = max(abs(float(gx[0, 1] - gx[0, 0])), abs(float(gy[1, 0] - gy[0, 0])))
+    band = shapely.buffer(area.boundary, 2.0 * cell)
+    shapely.prepare(band)
+    return shapely.intersects_xy(band, gx, gy)
+
+
 def _seal(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray,
-          moves: tuple[tuple[int, int], ...]) -> None:
+          moves: tuple[tuple[int, int], ...], near: np.ndarray | None = None) -> None:
     rows, cols = free.shape
     a_idx, b_idx = [], []
     for dr, dc in moves:
@@ -351,6 +371,8 @@ def _seal(free: np.ndarray, area, gx: np.ndarray, gy: np.ndarray,
         ok = free[rr, cc] & free[rr + dr, cc + dc]
         if dr and dc:
             ok &= free[rr + dr, cc] & free[rr, cc + dc]
+        if near is not None:  # the others are covered (see _near_boundary)
+            ok &= near[rr, cc] | near[rr + dr, cc + dc]
         a_idx.append(np.stack([rr[ok], cc[ok]], 1))
         b_idx.append(np.stack([rr[ok] + dr, cc[ok] + dc], 1))
     if not a_idx:

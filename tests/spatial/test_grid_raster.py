@@ -108,3 +108,31 @@ def test_gridmap_is_read_only_but_leaves_the_callers_array_alone():
         grid.free[0, 0] = False
     with pytest.raises(ValueError):
         grid.free_cells[0, 0] = 5
+
+
+@pytest.mark.parametrize("spec, cell", [("thin", 0.05), ("thin", 1.0), ("thin", 0.25),
+                                        ("gen:office:5002:random", 0.25),
+                                        ("gen:corridors:7903:random", 0.25), ("deepmind", 0.05)])
+def test_sealing_near_the_boundary_only_is_sealing_every_pair(spec, cell, monkeypatch):
+    # issue 18: only neighbour pairs with an end within two cells of the boundary are tested;
+    # the others are covered by the free area, so the grid is the one of testing all pairs
+    from snap_behav.catalog import load_venue
+    from snap_behav.spatial import grid as grid_mod
+
+    if spec == "thin":  # walls thinner than a cell, turned: leaks at every cell size
+        from shapely import affinity
+
+        base = thin_wall_room(door_open=False)
+        lays = [Layout("thin", affinity.rotate(base.walkable, a, origin=(5, 3)), ())
+                for a in (0.0, 17.0, 45.0)]
+    else:
+        v = load_venue(spec)
+        lays = [v.layout, v.tasks[0].test_layout(v.layout)]
+    for lay in lays:
+        banded = rasterize(lay, cell)
+        with monkeypatch.context() as m:
+            m.setattr(grid_mod, "_near_boundary", lambda *a: None)
+            every = rasterize(lay, cell)
+        assert np.array_equal(banded.free, every.free)
+        if spec == "thin" and cell == 1.0:  # the 0.3 m wall is thinner than a cell: sealed
+            assert not np.array_equal(rasterize(lay, cell, seal=False).free, every.free)
