@@ -587,31 +587,42 @@ def _big_child(n_cells: int, n: int) -> None:
 
 def big(n_cells: int, n: int) -> None:
     """``--big``: one task x ``n`` agents on a rooms-and-doors plan of ``n_cells`` cells, cold
-    (empty disk cache), in a new process (issue 18: 160,000 cells, 20 agents, < 10 min, 8 GB)."""
+    (empty disk cache), in a new process (issue 18: 160,000 cells, 20 agents, < 10 min, 8 GB);
+    then warm, in another new process reading what the first stored (maps, worlds, the graph
+    links), and the two runs' trajectory bytes compared."""
     import json
     import os
     import subprocess
     import sys
     import tempfile
 
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, SNAP_BEHAV_CACHE=os.path.join(tmp, "cache"),
                    OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, __file__, "--big-child", str(n_cells),
-                               "--n", str(n)], env=env, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise SystemExit(f"--big child failed:\n{proc.stderr[-3000:]}")
-    r = json.loads(proc.stdout.strip().splitlines()[-1])
-    print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task x {n} "
-          f"agents, cold, new process: {wall:.1f} s wall, {r['total_cpu']:.1f} CPU-s (plan "
-          f"{r['plan_cpu']:.1f}, 5 maps {r['maps_cpu']:.1f}, {r.get('worlds', 2)} world(s) "
-          f"{r['worlds_cpu']:.1f}, "
-          f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps, of them "
-          f"the planner {r['planner_cpu']:.1f}), peak {r['peak_rss_mb']:.0f} MB; reached "
-          f"{100 * r['reached']:.0f} %; trajectory sha256 {r['sha256'][:16]}; load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (target: < 10 min, 8 GB)")
+        for state in ("cold", "warm"):
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, __file__, "--big-child", str(n_cells),
+                                   "--n", str(n)], env=env, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            if proc.returncode != 0:
+                raise SystemExit(f"--big child failed:\n{proc.stderr[-3000:]}")
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            runs.append(r)
+            print(f"rooms-and-doors plan (synthetic), {r['cells']} cells, k = {r['k']}, 1 task "
+                  f"x {n} agents, {state}, new process: {wall:.1f} s wall, "
+                  f"{r['total_cpu']:.1f} CPU-s (plan {r['plan_cpu']:.1f}, 5 maps "
+                  f"{r['maps_cpu']:.1f}, {r.get('worlds', 2)} world(s) {r['worlds_cpu']:.1f}, "
+                  f"rollouts {r['rollout_cpu']:.1f} CPU-s for {r['agent_steps']} agent-steps, "
+                  f"of them the planner {r['planner_cpu']:.1f}), peak {r['peak_rss_mb']:.0f} "
+                  f"MB; reached {100 * r['reached']:.0f} %; trajectory sha256 "
+                  f"{r['sha256'][:16]}; load average {os.getloadavg()[0]:.1f} on "
+                  f"{os.cpu_count()} cores (target cold: < 10 min, 8 GB)", flush=True)
+    same = runs[0]["sha256"] == runs[1]["sha256"]
+    print(f"cold / warm: {runs[0]['total_cpu'] / runs[1]['total_cpu']:.1f}x less CPU warm; "
+          f"trajectory bytes identical: {same}")
+    if not same:
+        raise SystemExit("the cold and warm runs differ")
 
 
 def processes(n: int, layouts: str, workers: tuple[int, ...] = (1,), setup: str = "here"
