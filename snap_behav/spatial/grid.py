@@ -346,7 +346,7 @@ def _near_boundary(area, gx: np.ndarray, gy: np.ndarray) -> np.ndarray | None:
     A neighbour pair's segment (at most sqrt 2 cells long) between two centres inside ``area``
     can leave it only where the boundary comes within the segment's length of an end: pairs
     with neither end in this mask are covered, and only the others are tested (issue 18: the
-    0.05 m collision raster of a 160,000 m2 plan tested 20 million segments, 16 CPU-s).
+    0.25 m grid of the BVC rays on a 160,000 m2 plan tested millions of segments, 16 CPU-s).
     """
     rows, cols = gx.shape
     if rows < 2 or cols < 2:
