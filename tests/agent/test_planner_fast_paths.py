@@ -154,3 +154,36 @@ def test_subgoal_pairs_through_new_links_are_the_pair_loops(cmap, deepmind):
         # the same edges, weights and insertion order (later searches iterate them in order)
         assert [list(nb.items()) for nb in pl.graph._adj.values()] == \
             [list(nb.items()) for nb in ref.graph._adj.values()]
+
+
+def _adj(g):
+    return [list(nb.items()) for nb in g._adj.values()]
+
+
+def test_graph_links_from_the_disk_cache_are_the_ones_computed(deepmind, monkeypatch, tmp_path):
+    # issue 18: the edges bridge and spanner add are stored and replayed in their order; the
+    # graph is the one computing them gives (a small plan here: the size rule set to 0)
+    monkeypatch.setenv("SNAP_BEHAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(planner_mod, "LINKS_CACHE_STATES", 0)
+    graph = agent_maps(deepmind, SimConfig(), 0)[1].graph.copy()
+    for node in (0, 1):  # two subgoals cut off: pieces for the bridge to join
+        for j in list(graph.neighbours(node)):
+            graph.remove_edge(node, j)
+    ref = planner_mod.copy_graph(graph, None, True, 1.5, cache=False)
+    first = planner_mod.copy_graph(graph, None, True, 1.5)
+    files = list((tmp_path / planner_mod.LINKS_KIND).glob("*.npz"))
+    assert len(files) == 1
+    calls = []
+    monkeypatch.setattr(planner_mod, "bridge_components", lambda *a: calls.append(a) or [])
+    again = planner_mod.copy_graph(graph, None, True, 1.5)
+    assert not calls  # read, not computed
+    assert _adj(first) == _adj(ref) == _adj(again)
+    assert len(ref.edges) > len(graph.edges)  # the bridge or spanner added edges
+    # another setting is another entry; a damaged entry is rebuilt, not trusted
+    planner_mod.copy_graph(graph, None, True, None)
+    assert len(list((tmp_path / planner_mod.LINKS_KIND).glob("*.npz"))) == 2
+    files[0].write_bytes(b"not a zip")
+    monkeypatch.undo()
+    monkeypatch.setenv("SNAP_BEHAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(planner_mod, "LINKS_CACHE_STATES", 0)
+    assert _adj(planner_mod.copy_graph(graph, None, True, 1.5)) == _adj(ref)
