@@ -116,11 +116,54 @@ def raster(layout: Layout, cell_size: float = 1.0, *, seal: bool = True,
     >>> raster(lay) is raster(lay.with_doors())  # same content, same grid
     True
     """
-    from snap_behav.spatial.grid import check_cells, rasterize
+    from snap_behav.spatial.grid import check_cells
 
     check_cells(layout, cell_size, max_cells)
     return derived(layout, ("raster", float(cell_size), bool(seal)),
-                   lambda: rasterize(layout, cell_size, seal=seal, max_cells=max_cells))
+                   lambda: _rasterize(layout, cell_size, seal, max_cells))
+
+
+#: Cache kind of large rasters on disk (:mod:`snap_behav.cache`).
+RASTER_KIND = "raster"
+#: Rasters of at least this many cells are kept in the disk cache too (a 160,000 m2 plan's
+#: 0.25 m grid of the BVC rays, 2.6 million cells, costs seconds to seal; a 1 m grid of a
+#: building, milliseconds).
+DISK_CELLS = 1_000_000
+
+
+def _rasterize(layout: Layout, cell_size: float, seal: bool, max_cells: int | None) -> GridMap:
+    """:func:`~snap_behav.spatial.grid.rasterize`, read from / written to the disk cache for
+    rasters of :data:`DISK_CELLS` cells or more (issue 18: a second run on a large plan builds
+    nothing). Keyed by the free area's exact geometry (WKB), the grid's frame, the cell size,
+    the sealing rule, the shapely and GEOS versions and the source of ``spatial/grid.py``;
+    stored as packed bits."""
+    import numpy as np
+    import shapely
+
+    from snap_behav import cache as disk
+    from snap_behav.spatial.grid import GridMap, grid_frame, rasterize
+
+    x0, y0, rows, cols = grid_frame(layout, cell_size)
+    if rows * cols < DISK_CELLS or disk.cache_dir() is None:
+        return rasterize(layout, cell_size, seal=seal, max_cells=max_cells)
+    key = disk.content_key(RASTER_KIND, shapely.to_wkb(layout.free_area),
+                           [float(x0), float(y0), int(rows), int(cols)], float(cell_size),
+                           bool(seal), shapely.__version__, shapely.geos_version_string,
+                           disk.source_key("spatial/grid.py"))
+    hit = disk.load(RASTER_KIND, key)
+    if hit is not None:
+        bits = hit[0].get("free")
+        if bits is not None and bits.dtype == np.uint8 and bits.size == -(-rows * cols // 8):
+            free = np.unpackbits(bits, count=rows * cols).astype(bool).reshape(rows, cols)
+            return GridMap(free, cell_size, (x0, y0), name=layout.name)
+        import logging
+
+        logging.getLogger(__name__).warning(
+            "cache: raster %s does not fit its plan; rebuilding", key[:12])
+    out = rasterize(layout, cell_size, seal=seal, max_cells=max_cells)
+    disk.save(RASTER_KIND, key, {"free": np.packbits(out.free, axis=None)},
+              {"shape": [int(rows), int(cols)], "cell_size": float(cell_size)}, compress=True)
+    return out
 
 
 def clear() -> None:

@@ -68,3 +68,38 @@ def test_venue_records_the_files_it_was_loaded_from(tmp_path):
     assert venue.sources == (plan,)
     assert load_venue("gen:office:3").sources == ()  # generated: no file
     assert venue == load_venue(plan)  # the sources are not part of equality
+
+
+def test_large_rasters_come_back_from_the_disk_cache_as_built(monkeypatch, tmp_path):
+    # issue 18: a raster of DISK_CELLS cells or more is stored as bits and read back by a later
+    # run (here: after forgetting the in-process cache), the same grid without rasterising
+    from snap_behav.spatial import grid as grid_mod
+
+    monkeypatch.setenv("SNAP_BEHAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(rasters, "DISK_CELLS", 1000)
+    venue = load_venue("deepmind")
+    lay = venue.task("T5").test_layout(venue.layout)
+    rasters.clear()
+    built = rasters.raster(lay, 0.25)
+    small = rasters.raster(lay, 1.0)  # 868 cells: not stored
+    files = list((tmp_path / rasters.RASTER_KIND).glob("*.npz"))
+    assert len(files) == 1
+    rasters.clear()
+    monkeypatch.setattr(grid_mod, "rasterize", lambda *a, **k: (_ for _ in ()).throw(
+        AssertionError("rasterised again")))
+    read = rasters.raster(lay, 0.25)
+    assert read is not built and np.array_equal(read.free, built.free)
+    assert (read.origin, read.cell_size, read.name) == (built.origin, built.cell_size, built.name)
+    # another door state is another entry; a damaged entry is rebuilt
+    monkeypatch.undo()
+    monkeypatch.setenv("SNAP_BEHAV_CACHE", str(tmp_path))
+    monkeypatch.setattr(rasters, "DISK_CELLS", 1000)
+    rasters.clear()
+    rasters.raster(venue.layout, 0.25)
+    assert len(list((tmp_path / rasters.RASTER_KIND).glob("*.npz"))) == 2
+    files[0].write_bytes(b"damaged")
+    rasters.clear()
+    again = rasters.raster(lay, 0.25)
+    assert np.array_equal(again.free, built.free)
+    assert np.array_equal(small.free, rasterize(lay, 1.0).free)
+    rasters.clear()
