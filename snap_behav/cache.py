@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ENV", "FORMAT", "cache_dir", "content_key", "load", "save", "source_key"]
+__all__ = ["ENV", "FORMAT", "cache_dir", "content_key", "load", "load_mask", "save",
+           "save_mask", "source_key"]
 
 log = logging.getLogger(__name__)
 
@@ -192,3 +193,27 @@ def save(kind: str, key: str, arrays: Mapping[str, np.ndarray],
             except OSError:
                 pass
     return path
+
+
+def load_mask(kind: str, key: str, shape: tuple[int, int]) -> np.ndarray | None:
+    """A boolean ``shape`` array stored by :func:`save_mask` under ``key``, or None (absent,
+    off, damaged, or of another size: logged, and the caller rebuilds it)."""
+    hit = load(kind, key)
+    if hit is None:
+        return None
+    bits = hit[0].get("free")
+    n = int(shape[0]) * int(shape[1])
+    if bits is None or bits.dtype != np.uint8 or bits.size != -(-n // 8):
+        log.warning("cache: %s entry %s does not fit its plan (%s); rebuilding", kind, key[:12],
+                    "x".join(str(int(v)) for v in shape))
+        return None
+    return np.unpackbits(bits, count=n).astype(bool).reshape(shape)
+
+
+def save_mask(kind: str, key: str, mask: np.ndarray,
+              info: Mapping[str, Any] | None = None) -> Path | None:
+    """Store the boolean array ``mask`` under ``key`` as packed bits (deflated), with its shape
+    and ``info``; read back by :func:`load_mask`."""
+    mask = np.asarray(mask, dtype=bool)
+    return save(kind, key, {"free": np.packbits(mask, axis=None)},
+                {"shape": [int(v) for v in mask.shape], **dict(info or {})}, compress=True)

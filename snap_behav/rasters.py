@@ -137,7 +137,6 @@ def _rasterize(layout: Layout, cell_size: float, seal: bool, max_cells: int | No
     nothing). Keyed by the free area's exact geometry (WKB), the grid's frame, the cell size,
     the sealing rule, the shapely and GEOS versions and the source of ``spatial/grid.py``;
     stored as packed bits."""
-    import numpy as np
     import shapely
 
     from snap_behav import cache as disk
@@ -150,19 +149,11 @@ def _rasterize(layout: Layout, cell_size: float, seal: bool, max_cells: int | No
                            [float(x0), float(y0), int(rows), int(cols)], float(cell_size),
                            bool(seal), shapely.__version__, shapely.geos_version_string,
                            disk.source_key("spatial/grid.py"))
-    hit = disk.load(RASTER_KIND, key)
-    if hit is not None:
-        bits = hit[0].get("free")
-        if bits is not None and bits.dtype == np.uint8 and bits.size == -(-rows * cols // 8):
-            free = np.unpackbits(bits, count=rows * cols).astype(bool).reshape(rows, cols)
-            return GridMap(free, cell_size, (x0, y0), name=layout.name)
-        import logging
-
-        logging.getLogger(__name__).warning(
-            "cache: raster %s does not fit its plan; rebuilding", key[:12])
+    free = disk.load_mask(RASTER_KIND, key, (rows, cols))
+    if free is not None:
+        return GridMap(free, cell_size, (x0, y0), name=layout.name)
     out = rasterize(layout, cell_size, seal=seal, max_cells=max_cells)
-    disk.save(RASTER_KIND, key, {"free": np.packbits(out.free, axis=None)},
-              {"shape": [int(rows), int(cols)], "cell_size": float(cell_size)}, compress=True)
+    disk.save_mask(RASTER_KIND, key, out.free, {"cell_size": float(cell_size)})
     return out
 
 

@@ -524,20 +524,11 @@ def _collision_raster(layout: Layout, shrunk, grid: GridMap, config: EnvConfig,
         shapely.geos_version_string, _code_hash())
     rows, cols = grid.shape
     shape = (int(round(rows * grid.cell_size / res)), int(round(cols * grid.cell_size / res)))
-    hit = disk.load(COLLISION_KIND, key)
-    if hit is not None:
-        bits = hit[0].get("free")
-        if bits is not None and bits.dtype == np.uint8 and bits.size == -(-shape[0] * shape[1]
-                                                                           // 8):
-            free = np.unpackbits(bits, count=shape[0] * shape[1]).astype(bool).reshape(shape)
-            return GridMap(free, res, grid.origin)
-        import logging
-
-        logging.getLogger(__name__).warning(
-            "cache: collision raster %s does not fit its plan; rebuilding", key[:12])
+    free = disk.load_mask(COLLISION_KIND, key, shape)
+    if free is not None:
+        return GridMap(free, res, grid.origin)
     out = _raster(shrunk, grid, res)
-    disk.save(COLLISION_KIND, key, {"free": np.packbits(out.free, axis=None)},
-              {"shape": list(shape)}, compress=True)
+    disk.save_mask(COLLISION_KIND, key, out.free)
     return out
 
 

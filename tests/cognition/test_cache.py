@@ -132,3 +132,17 @@ def test_a_corrupt_map_entry_is_rebuilt(fourroom_grid, caplog, tmp_cache):
     assert "damaged entry" in caplog.text
     np.testing.assert_array_equal(first.subgoals.states, again.subgoals.states)
     assert entry.exists()  # written again
+
+
+def test_masks_round_trip_as_bits_and_a_wrong_size_is_refused(caplog):
+    # 3 x 5 = 15 cells in 2 bytes: the padding bits are dropped on the way back
+    mask = np.array([[1, 0, 1, 1, 0], [0, 0, 1, 0, 1], [1, 1, 1, 0, 0]], dtype=bool)
+    path = cache.save_mask("masks", "k1", mask, {"note": "test"})
+    assert path is not None and path.is_file()
+    back = cache.load_mask("masks", "k1", (3, 5))
+    assert back.dtype == bool and np.array_equal(back, mask)
+    assert cache.load("masks", "k1")[1] == {"shape": [3, 5], "note": "test"}
+    with caplog.at_level(logging.WARNING, logger="snap_behav.cache"):
+        assert cache.load_mask("masks", "k1", (4, 5)) is None
+    assert "does not fit" in caplog.text
+    assert cache.load_mask("masks", "absent", (3, 5)) is None
