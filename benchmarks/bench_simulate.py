@@ -195,9 +195,33 @@ def _child(n: int, layouts: str, out: str, workers: int = 1, setup: str = "here"
                       "worker_peak_rss_mb": kids.ru_maxrss / 1024}))
 
 
+def _timing(f, acc: dict, name: str, depth: dict | None = None, also: str | None = None):
+    """``f`` wrapped to add the CPU seconds of each call to ``acc[name]`` (and to
+    ``acc[also]``); with ``depth``, a call made while another timed call of the same ``depth``
+    runs is not timed again (its time stays with the outer one)."""
+    import functools
+
+    @functools.wraps(f)
+    def g(*a, **k):
+        if depth is not None:
+            if depth["n"]:
+                return f(*a, **k)
+            depth["n"] += 1
+        c = time.process_time()
+        try:
+            return f(*a, **k)
+        finally:
+            dt = time.process_time() - c
+            acc[name] = acc.get(name, 0.0) + dt
+            if also is not None:
+                acc[also] = acc.get(also, 0.0) + dt
+            if depth is not None:
+                depth["n"] -= 1
+    return g
+
+
 def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     """``--rollouts``: the landed, per-agent and batched rollout loops in one run (issue 18)."""
-    import functools
     import hashlib
     import io
     import os
@@ -215,14 +239,7 @@ def rollouts(n: int, layouts: str, repeat: int = 2) -> None:
     acc = {"cpu": 0.0}
 
     def timed(f):
-        @functools.wraps(f)
-        def g(*a, **k):
-            c = time.process_time()
-            try:
-                return f(*a, **k)
-            finally:
-                acc["cpu"] += time.process_time() - c
-        return g
+        return _timing(f, acc, "cpu")
 
     step0, bstep0 = planner.AdaptivePlanner.step, batch.BatchPlanner.step
     print(f"study rollouts: {layouts} x all tasks x {n} agents, maps and worlds built; "
@@ -374,32 +391,6 @@ def budget(venues, ctrl: Controller, n: int) -> dict[str, float]:
     ]
     saved = [(o, a, getattr(o, a)) for o, a, _ in spots]
 
-    def timer(f, name):
-        @functools.wraps(f)
-        def g(*a, **k):
-            if depth["n"]:
-                return f(*a, **k)
-            depth["n"] += 1
-            c = time.process_time()
-            try:
-                return f(*a, **k)
-            finally:
-                depth["n"] -= 1
-                acc[name] = acc.get(name, 0.0) + time.process_time() - c
-        return g
-
-    def nested(f, name):  # a part inside another: its time moves from the outer part
-        @functools.wraps(f)
-        def g(*a, **k):
-            c = time.process_time()
-            try:
-                return f(*a, **k)
-            finally:
-                dt = time.process_time() - c
-                acc[name] = acc.get(name, 0.0) + dt
-                acc["_inner"] = acc.get("_inner", 0.0) + dt
-        return g
-
     def listed(f):  # a generator whose work is done before its first item: all of it timed
         @functools.wraps(f)
         def g(*a, **k):
@@ -410,7 +401,9 @@ def budget(venues, ctrl: Controller, n: int) -> dict[str, float]:
         f = getattr(o, a)
         if a == "sensed_changes":
             f = listed(f)
-        setattr(o, a, nested(f, name) if a == "decode" else timer(f, name))
+        # the read-out runs inside the observation: its time moves from that part ("_inner")
+        setattr(o, a, _timing(f, acc, name, also="_inner") if a == "decode"
+                else _timing(f, acc, name, depth=depth))
     if hasattr(batch, "sensed_changes"):  # the batched loop imports these by name
         batch.sensed_changes = navigator.sensed_changes
     try:
@@ -555,15 +548,7 @@ def _big_child(n_cells: int, n: int) -> None:
         c3, w3 = time.process_time(), time.perf_counter()
         acc = {"planner": 0.0}
         bstep0 = batch.BatchPlanner.step
-
-        def timed(*a, **k):
-            c = time.process_time()
-            try:
-                return bstep0(*a, **k)
-            finally:
-                acc["planner"] += time.process_time() - c
-
-        batch.BatchPlanner.step = timed
+        batch.BatchPlanner.step = _timing(bstep0, acc, "planner")
         try:
             s, t = sim.simulate_agents(venue, n=n, seed=0, controller=ctrl)
         finally:

@@ -60,3 +60,15 @@ def ascii_plan(name: str, rows: str, *, cell_size: float | None = None, **legend
         head.append(f"cell_size: {cell_size}")
     head += ["legend:", *(f"  {k}: {{{v}}}" for k, v in legend.items()), "---"]
     return "\n".join(head) + "\n" + textwrap.dedent(rows).lstrip("\n")
+
+
+def load_benchmark(name: str):
+    """The module ``benchmarks/<name>.py`` (benchmarks are scripts, not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

@@ -582,10 +582,10 @@ def copy_graph(graph: TopologicalGraph, max_detour: float | None = None,
             g.remove_edge(i, j)
     if not bridge and stretch is None:
         return g
+    from snap_behav import cache as disk
+
     key = _links_key(g, bridge, stretch) if cache else None
     if key is not None:
-        from snap_behav import cache as disk
-
         hit = disk.load(LINKS_KIND, key)
         if hit is not None:
             a, _ = hit
@@ -816,12 +816,7 @@ class AdaptivePlanner:
         """:meth:`_state` of each point ``(m, 2)``: the same states (the nearest known one
         off the training map), the off-map ones searched together on small plans."""
         g = self.grid
-        r = np.floor((xy[:, 1] - g.origin[1]) / g.cell_size).astype(np.int64)
-        c = np.floor((xy[:, 0] - g.origin[0]) / g.cell_size).astype(np.int64)
-        rows, cols = g.shape
-        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-        s = np.full(len(xy), -1, dtype=np.int64)
-        s[inside] = self._index[r[inside], c[inside]]
+        s = g.state_of_xy(xy)
         off = np.flatnonzero(s < 0)
         if len(off) > 1 and g.n_free * len(off) <= _NEAREST_TOGETHER:
             centres = _centres(g)  # as _nearest_state's whole-plan search, all rows at once
@@ -829,8 +824,8 @@ class AdaptivePlanner:
             d = np.hypot(centres[None, :, 0] - q[:, None, 0], centres[None, :, 1] - q[:, None, 1])
             s[off] = np.argmin(d, axis=1)
         else:
-            for k in off.tolist():
-                s[k] = _nearest_state(g, self._index, xy[k], int(r[k]), int(c[k]))
+            for k, (r, c) in zip(off.tolist(), g.world_to_cell(xy[off]).tolist(), strict=True):
+                s[k] = _nearest_state(g, self._index, xy[k], r, c)
         return s
 
     def _arr_row(self, state: int, training: bool = False) -> np.ndarray:
@@ -1277,21 +1272,21 @@ class AdaptivePlanner:
         # each segment's start state (the nearest one in a doorway), then the states along
         # every segment after its start, each once per segment in ray order (one unique over
         # all segments: segment x state keys, first occurrences in sample order)
-        a_of = states[first].copy()
-        off = np.flatnonzero(a_of < 0)
+        starts = states[first].copy()
+        off = np.flatnonzero(starts < 0)
         if len(off):
-            a_of[off] = self._states(seg[off, 0])
-        a_of = a_of.tolist()
+            starts[off] = self._states(seg[off, 0])
         which = np.repeat(np.arange(len(seg)), ns + 1)
         keep = states >= 0
         keep[first] = False
-        keep &= states != np.asarray(a_of, dtype=np.int64)[which]
+        keep &= states != starts[which]
         mk = which[keep] * np.int64(g.n_free) + states[keep]
         _, once = np.unique(mk, return_index=True)
         once.sort()
         seg_of = which[keep][once]
         bs = states[keep][once]
-        ends = np.asarray(a_of, dtype=np.int64)[seg_of]
+        ends = starts[seg_of]
+        a_of = starts.tolist()
         # each pair as (lower state, higher state), the key of the known and seen openings
         ordered = list(zip(bs.tolist(), np.minimum(ends, bs).tolist(),
                            np.maximum(ends, bs).tolist(), strict=True))
@@ -1361,7 +1356,7 @@ class AdaptivePlanner:
         w = np.full((m, m), np.nan)  # the current edges among them (nan: none)
         pos = {j: y for y, j in enumerate(nodes)}
         for x, i in enumerate(nodes):
-            for j, wj in g._adj.get(i, {}).items():
+            for j, wj in g.neighbours(i).items():
                 y = pos.get(j)
                 if y is not None:
                     w[x, y] = wj

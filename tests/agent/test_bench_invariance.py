@@ -1,24 +1,18 @@
 """benchmarks/bench_invariance.py: the map-clustered TOST (issue 13) on hand-built tables."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 from scipy.stats import t as student_t
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_invariance",
-                                                  ROOT / "benchmarks" / "bench_invariance.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_invariance")
 
 
 def test_cluster_variance_by_hand(bench):
@@ -139,10 +133,7 @@ def test_carried_maps_are_the_original_maps_turned():
     cell (its carried-maps check rests on this)."""
     from snap_behav.agent.simulate import SimConfig, agent_maps
 
-    spec = importlib.util.spec_from_file_location(
-        "invariance_sources", ROOT / "benchmarks" / "invariance_sources.py")
-    src = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(src)
+    src = load_benchmark("invariance_sources")
     base, turned = src.plans(nudge=True)
     t0, t1 = base.task("T5"), turned.task("T5")
     np.testing.assert_allclose(np.array(t0.start) @ src.TURN.T + src.OFFSET, t1.start,

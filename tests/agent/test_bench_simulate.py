@@ -1,9 +1,6 @@
 """benchmarks/bench_simulate.py's budget (issue 18): the batched rollouts' CPU by part, on a
 tiny run; the timed functions are put back afterwards and the rollouts do not change."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from snap_behav.agent import batch, navigator, planner
@@ -11,17 +8,12 @@ from snap_behav.agent.policy import Controller
 from snap_behav.agent.simulate import simulate_agents
 from snap_behav.agent.world import NavWorld
 from snap_behav.cognition.gridcells import GridVectorReadout
-
-ROOT = Path(__file__).resolve().parents[2]
+from tests.conftest import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_simulate",
-                                                  ROOT / "benchmarks" / "bench_simulate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("bench_simulate")
 
 
 def test_the_budget_parts_add_up_and_leave_the_code_as_it_was(bench, open_room, controller):

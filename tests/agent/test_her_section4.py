@@ -1,19 +1,14 @@
 """benchmarks/section4.py: the assembled Figure 7 / Table 1 tables' shape (not their values)."""
 
-import importlib.util
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.conftest import load_benchmark
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("section4", ROOT / "benchmarks" / "section4.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("section4")
 
 
 def test_assemble_labels_rows_and_puts_the_paper_beside(tmp_path):
